@@ -1,0 +1,3 @@
+"""Controllers for cooperative flexible arms, installed as ``flexarm.control``."""
+
+__all__: list[str] = []

@@ -1,0 +1,92 @@
+"""Command-line interface: ``flexarm make-flexible``, ``flexarm info``, ``flexarm reproduce``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .exceptions import FlexarmError
+
+__all__ = ["main"]
+
+
+def _cmd_make_flexible(args) -> int:
+    from .spec import load_specs
+    from .urdf_swap import make_flexible
+
+    specs = load_specs(args.spec)
+    make_flexible(args.urdf, specs, output=args.output)
+    print(f"wrote {args.output} ({len(specs)} flexible links, {2 * len(specs)} springs)")
+    return 0
+
+
+def _cmd_info(args) -> int:
+    from .adam import PARAMS, adam_arm_model
+    from .mechanics import locked_joint_modes, static_equilibrium
+
+    fm = adam_arm_model()
+    q = fm.neutral()
+    q[fm.theta_idx_v] = PARAMS.value("posture_arm1")
+    print("ADAM arm (joints 2, 4, 6; links 3 and 5 flexible)")
+    for s in fm.springs:
+        print(f"  spring {s.joint:14s} k = {s.stiffness:10.1f} N/m   c = {s.damping:6.3f} N s/m")
+    eq = static_equilibrium(fm, q)
+    print("  gravity sag at the posture [mm]:", np.array2string(1e3 * eq.deflections, precision=3))
+    modes = locked_joint_modes(fm, eq.q)
+    print(
+        "  locked-joint natural frequencies [Hz]:", np.array2string(modes.frequencies, precision=2)
+    )
+    return 0
+
+
+def _cmd_reproduce(args) -> int:
+    from .control.scenario import reproduce
+
+    reproduce(out_dir=Path(args.out), progress=not args.quiet)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``flexarm`` command."""
+    parser = argparse.ArgumentParser(prog="flexarm", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser(
+        "make-flexible",
+        help="write a flexible URDF from a rigid URDF and a TOML spec",
+        description="Split the links named in SPEC at the tip of their elastic part and "
+        "insert passive prismatic spring joints; the spring data travels inside the URDF.",
+    )
+    p.add_argument("urdf", help="rigid-arm URDF")
+    p.add_argument("--spec", required=True, help="TOML file with one [[link]] table per link")
+    p.add_argument("-o", "--output", required=True, help="flexible URDF to write")
+    p.set_defaults(func=_cmd_make_flexible)
+
+    p = sub.add_parser("info", help="print the ADAM arm's springs, sag and frequencies")
+    p.set_defaults(func=_cmd_info)
+
+    p = sub.add_parser(
+        "reproduce",
+        help="run the paper's section-6 experiment on ADAM (paper and integral laws)",
+    )
+    p.add_argument("--out", default="results", help="output folder (default: results)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_reproduce)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``flexarm`` command."""
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except FlexarmError as exc:
+        print(f"flexarm: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,229 @@
+"""The flexible-arm model: a ``pin.Model`` plus the lumped springs.
+
+:class:`FlexibleModel` is flexarm's own wrapper around a Pinocchio model read
+from a flexible URDF (see :mod:`flexarm.urdf_swap`). Pinocchio knows nothing of
+joint stiffness; the wrapper holds it, with the partition of the paper's
+generalised coordinates :math:`q = [\\theta; e]` (eq. 8) into joint angles
+:math:`\\theta` and elastic deflections :math:`e`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import InvalidInputError, URDFError
+from .spec import FlexibleLinkSpec
+from .urdf_swap import SpringRecord, _read_text, read_flexarm_element
+from .validation import as_finite_vector
+
+__all__ = ["FlexibleModel", "Spring"]
+
+
+@dataclass(frozen=True)
+class Spring:
+    """A lumped spring of the model, located in Pinocchio's vectors.
+
+    Attributes:
+        joint: Name of its passive prismatic joint.
+        link: The flexible link it belongs to.
+        axis: Local deflection axis.
+        stiffness: Stiffness :math:`k = 3EI/l^3` [N/m].
+        damping: Structural damping coefficient [N s/m].
+        rest: Rest deflection [m].
+        idx_q: Index of the deflection in ``q``.
+        idx_v: Index of the deflection rate in ``v``.
+    """
+
+    joint: str
+    link: str
+    axis: str
+    stiffness: float
+    damping: float
+    rest: float
+    idx_q: int
+    idx_v: int
+
+
+@dataclass(frozen=True, eq=False)
+class FlexibleModel:
+    """A Pinocchio model with lumped springs (paper eq. 8).
+
+    .. math::
+
+        L\\tau = M(q)\\ddot q + h(q,\\dot q) + K q + g(q) + J^T f
+
+    Attributes:
+        model: The Pinocchio model (never modified by flexarm after loading,
+            apart from ``armature`` set at construction).
+        springs: The springs, in Pinocchio joint order.
+        links: The flexible-link specifications read from the URDF.
+        theta_idx_v: Indices in ``v`` of the actuated joints :math:`\\theta`.
+        e_idx_v: Indices in ``v`` of the deflections :math:`e`.
+        e_idx_q: Indices in ``q`` of the deflections.
+        K: Stiffness matrix, ``(nv, nv)``, non-zero on the deflection block [N/m].
+        C: Structural damping matrix, ``(nv, nv)`` [N s/m].
+        L: Actuation matrix ``(nv, n_theta)``: :math:`\\dot\\theta = L^T \\dot q`.
+        urdf: The URDF text the model was built from.
+    """
+
+    model: pin.Model
+    springs: tuple[Spring, ...]
+    links: tuple[FlexibleLinkSpec, ...]
+    theta_idx_v: np.ndarray
+    e_idx_v: np.ndarray
+    e_idx_q: np.ndarray
+    K: np.ndarray
+    C: np.ndarray
+    L: np.ndarray
+    e_rest: np.ndarray
+    urdf: str = field(repr=False)
+
+    @classmethod
+    def from_urdf(
+        cls,
+        urdf: str | Path,
+        armature: Mapping[str, float] | None = None,
+        gravity: Sequence[float] | None = None,
+    ) -> FlexibleModel:
+        """Load a flexible URDF (path or XML text).
+
+        A URDF without a ``<flexarm>`` element loads as a rigid arm (no springs).
+
+        Args:
+            urdf: Path or XML text of the flexible URDF.
+            armature: Reflected rotor inertia per joint name, :math:`G_r^2 J_m`
+                [kg m^2] (revolute) or [kg] (prismatic). Written to
+                ``model.armature``.
+            gravity: Gravity vector in the world frame [m/s^2]; default
+                ``(0, 0, -9.81)``.
+
+        Raises:
+            URDFError: malformed URDF, or a spring joint that is missing or not
+                a one-degree-of-freedom prismatic joint.
+        """
+        text = _read_text(urdf)
+        specs, records = read_flexarm_element(text)
+        try:
+            model = pin.buildModelFromXML(text)
+        except Exception as exc:
+            raise URDFError(f"Pinocchio cannot build a model from the URDF: {exc}") from exc
+        if gravity is not None:
+            model.gravity.linear = as_finite_vector("gravity", gravity, 3)
+        if armature:
+            for name, value in armature.items():
+                if not model.existJointName(name):
+                    raise InvalidInputError("armature", name, "a joint name of the model")
+                jid = model.getJointId(name)
+                val = float(value)
+                if not np.isfinite(val) or val < 0:
+                    raise InvalidInputError(f"armature[{name!r}]", value, "a finite value >= 0")
+                j = model.joints[jid]
+                model.armature[j.idx_v : j.idx_v + j.nv] = val
+        return cls._build(model, specs, records, text)
+
+    @classmethod
+    def _build(cls, model, specs, records: Sequence[SpringRecord], text: str) -> FlexibleModel:
+        springs = []
+        for r in records:
+            if not model.existJointName(r.joint):
+                raise URDFError(f"spring joint {r.joint!r} is not a joint of the model")
+            j = model.joints[model.getJointId(r.joint)]
+            if j.nv != 1 or j.nq != 1 or not j.shortname().startswith("JointModelP"):
+                raise URDFError(f"spring joint {r.joint!r} must be prismatic, is {j.shortname()}")
+            springs.append(
+                Spring(r.joint, r.link, r.axis, r.stiffness, r.damping, r.rest, j.idx_q, j.idx_v)
+            )
+        springs.sort(key=lambda s: s.idx_v)
+        e_idx_v = np.array([s.idx_v for s in springs], dtype=int)
+        e_idx_q = np.array([s.idx_q for s in springs], dtype=int)
+        theta = np.setdiff1d(np.arange(model.nv), e_idx_v)
+        K = np.zeros((model.nv, model.nv))
+        C = np.zeros((model.nv, model.nv))
+        for s in springs:
+            K[s.idx_v, s.idx_v] = s.stiffness
+            C[s.idx_v, s.idx_v] = s.damping
+        L = np.zeros((model.nv, theta.size))
+        L[theta, np.arange(theta.size)] = 1.0
+        return cls(
+            model=model,
+            springs=tuple(springs),
+            links=tuple(specs),
+            theta_idx_v=theta,
+            e_idx_v=e_idx_v,
+            e_idx_q=e_idx_q,
+            K=K,
+            C=C,
+            L=L,
+            e_rest=np.array([s.rest for s in springs]),
+            urdf=text,
+        )
+
+    # ------------------------------------------------------------------ helpers
+    @property
+    def nq(self) -> int:
+        """Dimension of the configuration vector."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Dimension of the velocity vector."""
+        return self.model.nv
+
+    @property
+    def n_theta(self) -> int:
+        """Number of actuated joint velocities."""
+        return int(self.theta_idx_v.size)
+
+    @property
+    def n_e(self) -> int:
+        """Number of elastic deflections."""
+        return int(self.e_idx_v.size)
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass of all moving bodies [kg]."""
+        return float(sum(self.model.inertias[i].mass for i in range(1, self.model.njoints)))
+
+    def neutral(self) -> np.ndarray:
+        """Neutral configuration with every spring at rest."""
+        q = pin.neutral(self.model)
+        q[self.e_idx_q] = self.e_rest
+        return q
+
+    def deflections(self, q) -> np.ndarray:
+        """The deflection vector :math:`e` of a configuration [m]."""
+        q = self.check_q(q)
+        return q[self.e_idx_q] - self.e_rest
+
+    def spring_force(self, q, v) -> np.ndarray:
+        """Generalised spring and damping force :math:`-K(e-e_0) - C\\dot e` [N]."""
+        tau = np.zeros(self.nv)
+        tau[self.e_idx_v] = (
+            -self.K[self.e_idx_v, self.e_idx_v] * (q[self.e_idx_q] - self.e_rest)
+            - self.C[self.e_idx_v, self.e_idx_v] * v[self.e_idx_v]
+        )
+        return tau
+
+    def spring_energy(self, q) -> float:
+        """Potential energy of the springs :math:`\\tfrac12 e^T K e` [J]."""
+        e = q[self.e_idx_q] - self.e_rest
+        return 0.5 * float(e @ (self.K[self.e_idx_v, self.e_idx_v] * e))
+
+    def check_q(self, q, name: str = "q") -> np.ndarray:
+        """Validate a configuration vector (shape ``(nq,)``, finite)."""
+        return as_finite_vector(name, q, self.nq)
+
+    def check_v(self, v, name: str = "v") -> np.ndarray:
+        """Validate a velocity vector (shape ``(nv,)``, finite)."""
+        return as_finite_vector(name, v, self.nv)
+
+    def frame_id(self, name: str) -> int:
+        """Index of a frame, with a flexarm error for unknown names."""
+        if not self.model.existFrame(name):
+            raise InvalidInputError("frame", name, "a frame name of the model")
+        return self.model.getFrameId(name)

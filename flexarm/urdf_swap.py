@@ -1,0 +1,337 @@
+"""Turn a rigid-arm URDF into a lumped-parameter flexible-arm URDF.
+
+For every :class:`~flexarm.spec.FlexibleLinkSpec` the named link is split at the
+tip of its elastic part. Two passive prismatic joints (along ``axes[0]`` then
+``axes[1]`` of the link frame) are inserted there, the lumped mass is moved to a
+new tip link, and the link's original child joint is re-attached to that tip
+link so that, with zero deflection, every original frame keeps its pose.
+
+The spring data (stiffness, damping, rest position and which joints are passive)
+is written into the URDF inside a ``<flexarm>`` element, so the file alone
+describes the flexible arm; :func:`flexarm.model.FlexibleModel.from_urdf` reads it
+back. yourdfpy drops elements it does not know when it writes a file, so the
+``<flexarm>`` element is added with lxml after yourdfpy has written the robot.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yourdfpy
+from lxml import etree
+
+from .exceptions import InvalidSpecError, URDFError
+from .spec import FlexibleLinkSpec
+
+__all__ = [
+    "FLEXARM_TAG",
+    "SpringRecord",
+    "load_rigid_urdf",
+    "make_flexible",
+    "read_flexarm_element",
+]
+
+FLEXARM_TAG = "flexarm"
+_AXIS_VECTORS = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+
+
+def spring_joint_name(link: str, axis: str) -> str:
+    """Name of the passive prismatic joint of ``link`` along ``axis``."""
+    return f"{link}_flex_{axis}"
+
+
+def tip_link_name(link: str) -> str:
+    """Name of the link that carries the lumped mass of ``link``."""
+    return f"{link}_tip"
+
+
+def load_rigid_urdf(urdf: str | Path) -> yourdfpy.URDF:
+    """Read a URDF (path or XML text) with yourdfpy, without meshes.
+
+    Raises:
+        URDFError: the file does not exist or is not a well-formed URDF.
+    """
+    text = _read_text(urdf)
+    try:
+        etree.fromstring(text.encode())
+    except etree.XMLSyntaxError as exc:
+        raise URDFError(f"{_label(urdf)} is not well-formed XML: {exc}") from exc
+    try:
+        import io
+
+        robot = yourdfpy.URDF.load(
+            io.BytesIO(text.encode()),
+            build_scene_graph=False,
+            load_meshes=False,
+            load_collision_meshes=False,
+        )
+    except Exception as exc:  # yourdfpy raises assorted errors on bad files
+        raise URDFError(f"{_label(urdf)} is not a valid URDF: {exc}") from exc
+    if robot.robot is None or not robot.robot.links:
+        raise URDFError(f"{_label(urdf)} is not a valid URDF: it has no links")
+    names = [j.name for j in robot.robot.joints]
+    for joint in robot.robot.joints:
+        if joint.parent is None or joint.child is None:
+            raise URDFError(f"{_label(urdf)}: joint {joint.name!r} lacks a parent or child link")
+    if len(set(names)) != len(names):
+        raise URDFError(f"{_label(urdf)}: duplicate joint names")
+    return robot
+
+
+@dataclass(frozen=True)
+class SpringRecord:
+    """One spring as written in the ``<flexarm>`` element.
+
+    Attributes:
+        joint: Name of the passive prismatic joint.
+        link: Name of the flexible link it belongs to.
+        axis: Local axis of the deflection (``"x"``, ``"y"`` or ``"z"``).
+        stiffness: Spring stiffness [N/m].
+        damping: Structural damping coefficient [N s/m].
+        rest: Rest deflection [m].
+    """
+
+    joint: str
+    link: str
+    axis: str
+    stiffness: float
+    damping: float
+    rest: float
+
+
+def make_flexible(
+    urdf: str | Path,
+    specs: Sequence[FlexibleLinkSpec],
+    output: str | Path | None = None,
+) -> str:
+    """Write the flexible version of a rigid-arm URDF.
+
+    Args:
+        urdf: Path of the rigid URDF, or its XML text.
+        specs: One specification per flexible link.
+        output: If given, the flexible URDF is written there (only after every
+            check has passed: on error nothing is written).
+
+    Returns:
+        The flexible URDF as XML text.
+
+    Raises:
+        URDFError: the input is not a valid URDF.
+        InvalidSpecError: a specification names an unknown link, a link with no
+            (or several) child joints, or asks for more mass than the link has.
+    """
+    specs = list(specs)
+    for i, s in enumerate(specs):
+        if not isinstance(s, FlexibleLinkSpec):
+            raise InvalidSpecError(f"specs[{i}]", s, "a FlexibleLinkSpec")
+    if not specs:
+        raise InvalidSpecError("specs", specs, "at least one flexible link")
+    names = [s.link for s in specs]
+    if len(set(names)) != len(names):
+        raise InvalidSpecError("link", names, "each link named once")
+
+    src = load_rigid_urdf(urdf)
+    robot = copy.deepcopy(src.robot)
+    links = {link.name: link for link in robot.links}
+    existing = set(links) | {j.name for j in robot.joints}
+    records: list[SpringRecord] = []
+    link_rows = []
+
+    for spec in specs:
+        if spec.link not in links:
+            raise InvalidSpecError(
+                "link", spec.link, f"a link of {robot.name!r} (one of {', '.join(sorted(links))})"
+            )
+        children = [j for j in robot.joints if j.parent == spec.link]
+        if len(children) != 1:
+            raise InvalidSpecError(
+                "link",
+                spec.link,
+                "a link with exactly one child joint to split at",
+                f"it has {len(children)} child joints",
+            )
+        child = children[0]
+        link = links[spec.link]
+        link_mass = float(link.inertial.mass) if link.inertial is not None else 0.0
+        tip_mass = link_mass if spec.mass is None else spec.mass
+        if tip_mass <= 0.0:
+            raise InvalidSpecError(
+                "mass", spec.mass, f"a lumped mass > 0 [kg] (link {spec.link!r} has no URDF mass)"
+            )
+        if tip_mass > link_mass * (1.0 + 1e-12) + 1e-15:
+            raise InvalidSpecError(
+                "mass", tip_mass, f"at most the URDF mass of {spec.link!r}, {link_mass} kg"
+            )
+        new_names = [spring_joint_name(spec.link, a) for a in spec.axes]
+        new_names += [f"{n}_link" for n in new_names[:1]] + [tip_link_name(spec.link)]
+        clash = sorted(set(new_names) & existing)
+        if clash:
+            raise InvalidSpecError("link", spec.link, "no name clash", f"{clash[0]} exists")
+        existing |= set(new_names)
+
+        child_origin = np.eye(4) if child.origin is None else np.asarray(child.origin, float)
+        tip = np.asarray(spec.tip if spec.tip is not None else child_origin[:3, 3], float)
+        T_tip = np.eye(4)
+        T_tip[:3, 3] = tip
+
+        # Redistribute the mass: the rigid root keeps what is not lumped.
+        rest_mass = link_mass - tip_mass
+        if rest_mass <= 1e-12 * max(link_mass, 1.0):
+            link.inertial = None
+        else:
+            scale = rest_mass / link_mass
+            link.inertial = yourdfpy.Inertial(
+                origin=link.inertial.origin,
+                mass=rest_mass,
+                inertia=np.asarray(link.inertial.inertia, float) * scale,
+            )
+
+        mid_link = yourdfpy.Link(name=new_names[2])
+        tip_link = yourdfpy.Link(
+            name=new_names[3],
+            inertial=yourdfpy.Inertial(origin=np.eye(4), mass=tip_mass, inertia=np.zeros((3, 3))),
+        )
+        limit = yourdfpy.Limit(effort=1e6, velocity=1e3, lower=-spec.length, upper=spec.length)
+        j0 = yourdfpy.Joint(
+            name=new_names[0],
+            type="prismatic",
+            parent=spec.link,
+            child=mid_link.name,
+            origin=T_tip,
+            axis=np.array(_AXIS_VECTORS[spec.axes[0]]),
+            limit=copy.deepcopy(limit),
+        )
+        j1 = yourdfpy.Joint(
+            name=new_names[1],
+            type="prismatic",
+            parent=mid_link.name,
+            child=tip_link.name,
+            origin=np.eye(4),
+            axis=np.array(_AXIS_VECTORS[spec.axes[1]]),
+            limit=copy.deepcopy(limit),
+        )
+        child.parent = tip_link.name
+        child.origin = np.linalg.solve(T_tip, child_origin)
+        robot.links += [mid_link, tip_link]
+        robot.joints += [j0, j1]
+        for axis, k in zip(spec.axes, spec.stiffness, strict=True):
+            damping = 2.0 * spec.damping_ratio * math.sqrt(k * tip_mass)
+            records.append(
+                SpringRecord(spring_joint_name(spec.link, axis), spec.link, axis, k, damping, 0.0)
+            )
+        link_rows.append((spec, tip_mass))
+
+    text = yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
+    xml = text.write_xml_string()
+    root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
+    root.append(_flexarm_element(link_rows, records))
+    etree.indent(root, space="  ")
+    out = etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="utf-8").decode()
+    if output is not None:
+        Path(output).write_text(out)
+    return out
+
+
+def _flexarm_element(link_rows, records) -> etree._Element:
+    el = etree.Element(FLEXARM_TAG, version="1")
+    el.append(etree.Comment(" Lumped-parameter springs written by flexarm; SI units. "))
+    for spec, tip_mass in link_rows:
+        attrs = {
+            "link": spec.link,
+            "length": repr(spec.length),
+            "EI_y": repr(spec.EI_y),
+            "EI_z": repr(spec.EI_z),
+            "mass": repr(tip_mass),
+            "axes": " ".join(spec.axes),
+            "damping_ratio": repr(spec.damping_ratio),
+        }
+        if spec.GJ is not None:
+            attrs["GJ"] = repr(spec.GJ)
+        if spec.tip is not None:
+            attrs["tip"] = " ".join(repr(t) for t in spec.tip)
+        etree.SubElement(el, "flexible_link", attrs)
+    for r in records:
+        etree.SubElement(
+            el,
+            "spring",
+            joint=r.joint,
+            link=r.link,
+            axis=r.axis,
+            stiffness=repr(r.stiffness),
+            damping=repr(r.damping),
+            rest=repr(r.rest),
+        )
+    return el
+
+
+def read_flexarm_element(xml: str) -> tuple[list[FlexibleLinkSpec], list[SpringRecord]]:
+    """Read the ``<flexarm>`` element of a flexible URDF.
+
+    Returns:
+        The flexible-link specifications and the spring records. Both lists are
+        empty for a URDF without a ``<flexarm>`` element (a rigid arm).
+
+    Raises:
+        URDFError: malformed XML or a malformed ``<flexarm>`` element.
+    """
+    try:
+        root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
+    except etree.XMLSyntaxError as exc:
+        raise URDFError(f"not well-formed XML: {exc}") from exc
+    specs, records = [], []
+    for el in root.findall(FLEXARM_TAG):
+        try:
+            for fl in el.findall("flexible_link"):
+                a = dict(fl.attrib)
+                kwargs = {
+                    "link": a["link"],
+                    "length": float(a["length"]),
+                    "EI_y": float(a["EI_y"]),
+                    "EI_z": float(a["EI_z"]),
+                    "mass": float(a["mass"]),
+                    "axes": tuple(a.get("axes", "y z").split()),
+                    "damping_ratio": float(a.get("damping_ratio", 0.0)),
+                }
+                if "GJ" in a:
+                    kwargs["GJ"] = float(a["GJ"])
+                if "tip" in a:
+                    kwargs["tip"] = tuple(float(t) for t in a["tip"].split())
+                specs.append(FlexibleLinkSpec(**kwargs))
+            for sp in el.findall("spring"):
+                a = sp.attrib
+                records.append(
+                    SpringRecord(
+                        a["joint"],
+                        a.get("link", ""),
+                        a.get("axis", ""),
+                        float(a["stiffness"]),
+                        float(a.get("damping", 0.0)),
+                        float(a.get("rest", 0.0)),
+                    )
+                )
+        except (KeyError, ValueError) as exc:
+            raise URDFError(f"malformed <{FLEXARM_TAG}> element: {exc!r}") from exc
+    return specs, records
+
+
+def _read_text(urdf: str | Path) -> str:
+    if isinstance(urdf, Path) or (isinstance(urdf, str) and not urdf.lstrip().startswith("<")):
+        path = Path(urdf)
+        try:
+            return path.read_text()
+        except OSError as exc:
+            raise URDFError(f"cannot read URDF {str(path)!r}: {exc}") from exc
+    if isinstance(urdf, str):
+        return urdf
+    raise URDFError(f"expected a URDF path or XML text, got {type(urdf).__name__}")
+
+
+def _label(urdf) -> str:
+    if isinstance(urdf, Path) or (isinstance(urdf, str) and not urdf.lstrip().startswith("<")):
+        return f"URDF {str(urdf)!r}"
+    return "URDF text"
