@@ -1,0 +1,331 @@
+"""Two flexible arms holding one rigid object (paper sections 2-4).
+
+:class:`CooperativeSystem` joins two flexible-arm URDFs into one Pinocchio
+model (names prefixed ``arm1_`` / ``arm2_``) and attaches the object.
+
+**How the object enters.** As in eq. (20), the object is not a free body: its
+dynamics (eq. 12) are shared between the arms, half of its inertia rigidly
+attached to each hand at the object frame. When the grasp is closed both halves
+move together, so the pair carries exactly the object's Newton-Euler wrench
+:math:`f_a = \\Psi_a \\dot s_a + h_a + g_a`, and the multiplier of the
+closed-chain constraint :math:`A = [J_{b1}, -J_{b2}]` (eq. 17) is the internal
+force :math:`f_r` of eq. (5):
+:math:`f_{b1} = \\tfrac12 f_a + f_r`, :math:`f_{b2} = \\tfrac12 f_a - f_r`
+(eq. 4). :mod:`flexarm.reference` builds the independent formulation (object as
+a free-flyer welded to both hands) used to check this one.
+
+Frames: ``arm{i}_<grasp frame>`` is hand *i*'s grasp frame :math:`\\Sigma_{hi}`;
+``arm{i}_object`` is the object frame :math:`\\Sigma_{bi}` carried by hand *i*
+(the tip of the virtual stick, eq. 1). With a rigid grasp
+:math:`\\Sigma_{b1} = \\Sigma_{b2} = \\Sigma_a`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from lxml import etree
+
+from .exceptions import GraspError, InvalidInputError, URDFError
+from .model import FlexibleModel
+from .urdf_swap import FLEXARM_TAG, _read_text
+from .validation import as_finite_matrix, check_positive
+
+__all__ = [
+    "DIRECTIONS",
+    "ArmInfo",
+    "CooperativeSystem",
+    "RigidObject",
+    "combine_urdfs",
+]
+
+#: Names of the six constraint directions (world-aligned, at the object frame).
+DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
+
+
+@dataclass(frozen=True, eq=False)
+class RigidObject:
+    """The rigid object held by the two hands.
+
+    Attributes:
+        mass: Mass [kg].
+        inertia: Rotational inertia about the centre of mass, in the object
+            frame, ``(3, 3)`` [kg m^2].
+        placement: Pose of the object frame :math:`\\Sigma_a` (origin at the
+            centre of mass) in the world, ``transform_object_to_world``.
+        grasp_placements: Pose of each hand's grasp frame in the object frame,
+            ``(transform_grasp1_to_object, transform_grasp2_to_object)``.
+        size: Box dimensions for drawing [m], optional.
+    """
+
+    mass: float
+    inertia: np.ndarray
+    placement: pin.SE3
+    grasp_placements: tuple[pin.SE3, pin.SE3]
+    size: tuple[float, float, float] | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "mass", check_positive("object.mass", self.mass))
+        inertia = as_finite_matrix("object.inertia", self.inertia, (3, 3))
+        if not np.allclose(inertia, inertia.T, atol=1e-12) or np.linalg.eigvalsh(inertia)[0] < 0:
+            raise InvalidInputError(
+                "object.inertia", inertia, "a symmetric positive semi-definite matrix [kg m^2]"
+            )
+        object.__setattr__(self, "inertia", inertia)
+        if not isinstance(self.placement, pin.SE3):
+            raise InvalidInputError("object.placement", self.placement, "a pinocchio.SE3")
+        if len(self.grasp_placements) != 2 or not all(
+            isinstance(g, pin.SE3) for g in self.grasp_placements
+        ):
+            raise InvalidInputError(
+                "object.grasp_placements", self.grasp_placements, "two pinocchio.SE3"
+            )
+
+    @classmethod
+    def box(cls, mass, size, placement, grasp_placements) -> RigidObject:
+        """A homogeneous box of ``size`` = (a, b, c) [m] and ``mass`` [kg]."""
+        a, b, c = (check_positive("object.size", s) for s in size)
+        m = check_positive("object.mass", mass)
+        inertia = m / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
+        return cls(m, inertia, placement, tuple(grasp_placements), (a, b, c))
+
+    @property
+    def spatial_inertia(self) -> pin.Inertia:
+        """The object's spatial inertia in its own frame."""
+        return pin.Inertia(self.mass, np.zeros(3), self.inertia)
+
+
+@dataclass(frozen=True)
+class ArmInfo:
+    """Indices and frames of one arm inside the combined model.
+
+    Attributes:
+        prefix: Name prefix of the arm's joints, links and frames.
+        hand_frame: Frame id of the hand's grasp frame :math:`\\Sigma_{hi}`.
+        object_frame: Frame id of the object frame carried by the hand.
+        hand_joint: Id of the joint that carries the hand.
+        theta_idx_v: Indices in ``v`` of this arm's actuated joints.
+        e_idx_v: Indices in ``v`` of this arm's deflections.
+        idx_v: All of this arm's indices in ``v``.
+        idx_q: All of this arm's indices in ``q``.
+    """
+
+    prefix: str
+    hand_frame: int
+    object_frame: int
+    hand_joint: int
+    theta_idx_v: np.ndarray
+    e_idx_v: np.ndarray
+    idx_v: np.ndarray
+    idx_q: np.ndarray
+
+
+def _prefix_urdf(root: etree._Element, prefix: str) -> list[etree._Element]:
+    """Prefix every link, joint, material and flexarm name of a robot element."""
+    out = []
+    for el in root:
+        if not isinstance(el.tag, str):
+            continue
+        el = etree.fromstring(etree.tostring(el))
+        if el.tag in ("link", "joint", "material"):
+            el.set("name", prefix + el.get("name"))
+        for sub in el.iter():
+            if not isinstance(sub.tag, str):
+                continue
+            if sub.tag in ("parent", "child") and sub.get("link"):
+                sub.set("link", prefix + sub.get("link"))
+            if sub.tag == "mimic" and sub.get("joint"):
+                sub.set("joint", prefix + sub.get("joint"))
+            if sub.tag == "material" and sub is not el and sub.get("name"):
+                sub.set("name", prefix + sub.get("name"))
+            if sub.tag in ("spring", "flexible_link"):
+                for key in ("joint", "link"):
+                    if sub.get(key):
+                        sub.set(key, prefix + sub.get(key))
+        if el.tag in ("link", "joint", "material", FLEXARM_TAG):
+            out.append(el)
+    return out
+
+
+def combine_urdfs(
+    urdfs: Sequence[str | Path],
+    base_placements: Sequence[pin.SE3],
+    prefixes: Sequence[str] = ("arm1_", "arm2_"),
+) -> str:
+    """One URDF holding several arms under a common ``world`` link.
+
+    Each arm's names get its prefix; arm *i*'s root link is fixed to ``world``
+    at ``base_placements[i]`` (``transform_base_to_world``).
+    """
+    robot = etree.Element("robot", name="cooperative")
+    etree.SubElement(robot, "link", name="world")
+    for urdf, base, prefix in zip(urdfs, base_placements, prefixes, strict=True):
+        text = _read_text(urdf)
+        try:
+            root = etree.fromstring(text.encode())
+        except etree.XMLSyntaxError as exc:
+            raise URDFError(f"arm URDF is not well-formed XML: {exc}") from exc
+        links = [el.get("name") for el in root.findall("link")]
+        children = {j.find("child").get("link") for j in root.findall("joint")}
+        roots = [n for n in links if n not in children]
+        if len(roots) != 1:
+            raise URDFError(f"arm URDF must have exactly one root link, has {roots}")
+        robot.extend(_prefix_urdf(root, prefix))
+        joint = etree.SubElement(robot, "joint", name=f"{prefix}base_joint", type="fixed")
+        etree.SubElement(joint, "parent", link="world")
+        etree.SubElement(joint, "child", link=prefix + roots[0])
+        xyz = " ".join(repr(float(x)) for x in base.translation)
+        rpy = " ".join(repr(float(x)) for x in pin.rpy.matrixToRpy(base.rotation))
+        etree.SubElement(joint, "origin", xyz=xyz, rpy=rpy)
+    # Merge the per-arm <flexarm> elements into one.
+    blocks = robot.findall(FLEXARM_TAG)
+    if blocks:
+        merged = etree.SubElement(robot, FLEXARM_TAG, version="1")
+        for b in blocks:
+            merged.extend(list(b))
+            robot.remove(b)
+    return etree.tostring(robot, pretty_print=True).decode()
+
+
+class CooperativeSystem:
+    """Two flexible arms and the rigid object they hold.
+
+    Args:
+        urdfs: The two arms' flexible URDFs (paths or XML text; the same file
+            twice is fine).
+        base_placements: ``transform_base_to_world`` of each arm.
+        hand_frames: Name of the grasp frame in each arm's URDF (unprefixed).
+        obj: The object.
+        q0: A configuration of the combined model in which the hands are at the
+            object's grasp points [rad, m].
+        armature: Reflected rotor inertia per (prefixed) joint name [kg m^2].
+        gravity: World gravity [m/s^2], default ``(0, 0, -9.81)``.
+        constrained: Directions of the grasp constraint, a subset of
+            :data:`DIRECTIONS` (default: all six, a rigid weld).
+        grasp_tolerance: Largest accepted closure error of ``q0``, [m] and [rad].
+
+    Raises:
+        GraspError: the hands are not at the grasp points at ``q0`` (the message
+            gives the error in metres and radians).
+    """
+
+    def __init__(
+        self,
+        urdfs: Sequence[str | Path],
+        base_placements: Sequence[pin.SE3],
+        hand_frames: Sequence[str],
+        obj: RigidObject,
+        q0,
+        armature: Mapping[str, float] | None = None,
+        gravity: Sequence[float] | None = None,
+        constrained: Sequence[str] = DIRECTIONS,
+        grasp_tolerance: float = 1e-6,
+    ):
+        if len(urdfs) != 2 or len(base_placements) != 2 or len(hand_frames) != 2:
+            raise InvalidInputError("urdfs", len(urdfs), "two arms (urdfs, bases, hand frames)")
+        if not isinstance(obj, RigidObject):
+            raise InvalidInputError("obj", obj, "a RigidObject")
+        bad = [c for c in constrained if c not in DIRECTIONS]
+        if bad or not constrained or len(set(constrained)) != len(constrained):
+            raise InvalidInputError(
+                "constrained", tuple(constrained), f"distinct names out of {DIRECTIONS}"
+            )
+        self.prefixes = ("arm1_", "arm2_")
+        self.urdf = combine_urdfs(urdfs, base_placements, self.prefixes)
+        self.fmodel = FlexibleModel.from_urdf(self.urdf, armature=armature, gravity=gravity)
+        self.object = obj
+        self.constrained_idx = np.array([DIRECTIONS.index(c) for c in constrained], dtype=int)
+        model = self.fmodel.model
+        self.base_placements = tuple(base_placements)
+
+        arms = []
+        for i, (prefix, hand) in enumerate(zip(self.prefixes, hand_frames, strict=True)):
+            name = prefix + hand
+            if not model.existFrame(name):
+                raise InvalidInputError(f"hand_frames[{i}]", hand, "a frame of the arm's URDF")
+            hf = model.getFrameId(name)
+            frame = model.frames[hf]
+            jid = frame.parentJoint
+            # transform_object_to_joint = transform_hand_to_joint * transform_object_to_hand
+            joint_M_obj = frame.placement * obj.grasp_placements[i].inverse()
+            half = pin.Inertia(0.5 * obj.mass, np.zeros(3), 0.5 * obj.inertia)
+            model.appendBodyToJoint(jid, half, joint_M_obj)
+            of = model.addFrame(
+                pin.Frame(f"{prefix}object", jid, hf, joint_M_obj, pin.FrameType.OP_FRAME)
+            )
+            idx_v, idx_q = [], []
+            for j in range(1, model.njoints):
+                if model.names[j].startswith(prefix):
+                    jm = model.joints[j]
+                    idx_v += list(range(jm.idx_v, jm.idx_v + jm.nv))
+                    idx_q += list(range(jm.idx_q, jm.idx_q + jm.nq))
+            idx_v = np.array(idx_v, dtype=int)
+            arms.append(
+                ArmInfo(
+                    prefix=prefix,
+                    hand_frame=hf,
+                    object_frame=of,
+                    hand_joint=jid,
+                    theta_idx_v=np.intersect1d(idx_v, self.fmodel.theta_idx_v),
+                    e_idx_v=np.intersect1d(idx_v, self.fmodel.e_idx_v),
+                    idx_v=idx_v,
+                    idx_q=np.array(idx_q, dtype=int),
+                )
+            )
+        self.arms = tuple(arms)
+        self.q0 = self.fmodel.check_q(q0, "q0").copy()
+        pos_err, rot_err = self.grasp_error(self.q0)
+        tol = check_positive("grasp_tolerance", grasp_tolerance)
+        if pos_err > tol or rot_err > tol:
+            raise GraspError(
+                f"the grasp does not close at q0: hands are {pos_err:.3e} m and "
+                f"{rot_err:.3e} rad from the object's grasp points (tolerance {tol:g})",
+                pos_err,
+                rot_err,
+            )
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def model(self) -> pin.Model:
+        """The combined Pinocchio model (both arms, half the object on each hand)."""
+        return self.fmodel.model
+
+    @property
+    def nq(self) -> int:
+        return self.fmodel.nq
+
+    @property
+    def nv(self) -> int:
+        return self.fmodel.nv
+
+    @property
+    def n_constraints(self) -> int:
+        """Number of constrained directions (rows of A)."""
+        return int(self.constrained_idx.size)
+
+    def grasp_error(self, q) -> tuple[float, float]:
+        """Distance [m] and angle [rad] between each hand and its grasp point (max of both)."""
+        q = self.fmodel.check_q(q)
+        model = self.model
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        pos, rot = 0.0, 0.0
+        for i, arm in enumerate(self.arms):
+            target = self.object.placement * self.object.grasp_placements[i]
+            err = target.inverse() * data.oMf[arm.hand_frame]
+            pos = max(pos, float(np.linalg.norm(err.translation)))
+            rot = max(rot, float(np.linalg.norm(pin.log3(err.rotation))))
+        return pos, rot
+
+    def arm_names(self, i: int) -> list[str]:
+        """Joint names of arm ``i`` (0 or 1), in ``v`` order."""
+        model = self.model
+        return [
+            model.names[j]
+            for j in range(1, model.njoints)
+            if model.names[j].startswith(self.prefixes[i])
+        ]

@@ -1,0 +1,250 @@
+"""Fixed-step time integration of the closed chain with loop-closure stabilisation.
+
+Two integrators:
+
+* :class:`SemiImplicitEuler` (the default for control): a velocity-level step
+  with the stiff terms implicit,
+
+  .. math::
+
+      (M + \\Delta t\\,D)\\,v^+ + A^T \\mu = M v + \\Delta t\\,(L\\tau + L\\Lambda\\dot\\theta_c
+      - Kq - h - g), \\qquad A v^+ = -\\beta\\,c(q)/\\Delta t,
+
+  :math:`q^+ = q \\oplus \\Delta t\\,v^+`, where :math:`D` holds the structural
+  damping and the velocity-servo gains :math:`\\Lambda` of eq. (24), treated
+  implicitly because they are stiff on light joints; springs are symplectic.
+  :math:`\\mu = \\Delta t\\, f_r` is the constraint impulse.
+* :class:`RK4`: classical Runge-Kutta on the acceleration-level dynamics
+  (eqs. 19-22) followed by a projection of :math:`q` onto :math:`c(q) = 0`
+  (Gauss-Newton) and of :math:`v` onto :math:`A v = 0` (mass-weighted), for
+  accuracy and energy studies.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from .constraint import grasp_constraint
+from .cooperative import CooperativeSystem
+from .dynamics import forward_dynamics
+from .exceptions import ConvergenceError, InvalidInputError
+from .kkt import KKTSolver, KKTSystem
+from .state import SystemState
+from .validation import as_finite_vector, check_positive
+
+__all__ = ["RK4", "SemiImplicitEuler", "Trajectory", "project_to_constraint", "simulate"]
+
+
+class Trajectory(NamedTuple):
+    """Time series of a simulation.
+
+    Attributes:
+        t: Times [s], ``(N,)``.
+        q: Configurations, ``(N, nq)``.
+        v: Velocities, ``(N, nv)``.
+        f_r: Internal force at each sample (world-aligned), ``(N, 6)`` [N, N m].
+        closure: Largest closure error at each sample, ``(N,)`` [m or rad].
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    f_r: np.ndarray
+    closure: np.ndarray
+
+    def energy(self, system: CooperativeSystem) -> np.ndarray:
+        """Kinetic + gravity + spring energy at each sample [J]."""
+        state = SystemState(system)
+        out = np.empty(len(self.t))
+        for k in range(len(self.t)):
+            state.update(self.q[k], self.v[k], check=False)
+            out[k] = state.energy()
+        return out
+
+
+class SemiImplicitEuler:
+    """Velocity-level semi-implicit Euler step (see the module docstring).
+
+    Args:
+        system: The cooperative system.
+        dt: Step [s].
+        beta: Loop-closure gain [-], :math:`A v^+ = -\\beta c / \\Delta t`.
+        damping: Include structural damping (implicit).
+        solver: KKT solver to reuse.
+    """
+
+    def __init__(self, system, dt: float, beta: float = 0.2, damping: bool = True, solver=None):
+        self.system = system
+        self.dt = check_positive("dt", dt)
+        self.beta = check_positive("beta", beta, allow_zero=True)
+        fm = system.fmodel
+        self._d_struct = np.zeros(system.nv)
+        if damping:
+            self._d_struct[fm.e_idx_v] = fm.c_e
+        self.solver = solver or KKTSolver()
+        self.last_impulse = np.zeros(system.n_constraints)
+
+    def step(self, state: SystemState, tau=None, servo_gain=None, velocity_command=None):
+        """Advance ``state`` by one step in place.
+
+        Args:
+            state: Current state; updated to the next step.
+            tau: Feed-forward joint torques ``(n_theta,)`` [N m] (default 0).
+            servo_gain: Velocity-servo gains :math:`\\Lambda` ``(n_theta,)``
+                [N m s/rad], applied implicitly (default none).
+            velocity_command: :math:`\\dot\\theta_c` ``(n_theta,)`` [rad/s].
+
+        Returns:
+            The internal force over the step, :math:`\\mu/\\Delta t` (6,) [N, N m].
+        """
+        fm = self.system.fmodel
+        dt = self.dt
+        th = fm.theta_idx_v
+        d = self._d_struct.copy()
+        f = fm.spring_force(state.q, np.zeros(fm.nv)) - state.nle
+        if tau is not None:
+            f[th] += tau
+        if servo_gain is not None:
+            d[th] += servo_gain
+            if velocity_command is not None:
+                f[th] += servo_gain * velocity_command
+        H = state.M + dt * np.diag(d)
+        con = grasp_constraint(state)
+        kkt = KKTSystem(H, -(state.M @ state.v + dt * f), con.A, -self.beta * con.error / dt)
+        sol = self.solver.solve(kkt)
+        v_next = sol.x
+        q_next = pin.integrate(state.model, state.q, v_next * dt)
+        self.last_impulse = sol.multiplier
+        state.update(q_next, v_next, check=False)
+        f_r = np.zeros(6)
+        f_r[self.system.constrained_idx] = sol.multiplier / dt
+        return f_r
+
+
+def project_to_constraint(state: SystemState, tol: float = 1e-12, max_iter: int = 20) -> None:
+    """Project ``state`` onto :math:`c(q) = 0` and :math:`A v = 0` in place.
+
+    Positions by Gauss-Newton with the minimum-norm step
+    :math:`\\delta q = -A^+ c`; velocities by the mass-weighted projection
+    :math:`v \\leftarrow v - M^{-1}A^T(AM^{-1}A^T)^+ A v`.
+
+    Raises:
+        ConvergenceError: the closure error does not fall below ``tol``.
+    """
+    q, v = state.q, state.v
+    for _ in range(max_iter):
+        con = grasp_constraint(state)
+        if np.max(np.abs(con.error), initial=0.0) < tol:
+            break
+        dq = -np.linalg.lstsq(con.A, con.error, rcond=1e-10)[0]
+        q = pin.integrate(state.model, q, dq)
+        state.update(q, v, check=False)
+    else:
+        raise ConvergenceError("projection onto the grasp constraint did not converge")
+    con = grasp_constraint(state)
+    M_inv_At = np.linalg.solve(state.M, con.A.T)
+    G = con.A @ M_inv_At
+    v = v - M_inv_At @ (np.linalg.pinv(G, rcond=1e-10, hermitian=True) @ (con.A @ v))
+    state.update(q, v, check=False)
+
+
+class RK4:
+    """Classical Runge-Kutta step on eqs. (19)-(22) with projection.
+
+    Args:
+        system: The cooperative system.
+        dt: Step [s].
+        damping: Include structural damping.
+        solver: KKT solver to reuse.
+    """
+
+    def __init__(self, system, dt: float, damping: bool = True, solver=None):
+        self.system = system
+        self.dt = check_positive("dt", dt)
+        self.damping = damping
+        self.solver = solver or KKTSolver()
+        self._stage = SystemState(system)
+
+    def step(self, state: SystemState, tau=None):
+        """Advance ``state`` by one step in place; returns :math:`f_r` at the start."""
+        system, dt = self.system, self.dt
+        tau = np.zeros(system.fmodel.n_theta) if tau is None else tau
+        model = system.model
+        q0, v0 = state.q, state.v
+        fd = forward_dynamics(state, tau, self.solver, self.damping)
+        k1v, k1a = v0, fd.ddq
+        st = self._stage
+        ks = []
+        kv, ka = k1v, k1a
+        for c in (0.5, 0.5, 1.0):
+            vs = v0 + c * dt * ka
+            st.update(pin.integrate(model, q0, c * dt * kv), vs, check=False)
+            kv, ka = vs, forward_dynamics(st, tau, self.solver, self.damping).ddq
+            ks.append((kv, ka))
+        (k2v, k2a), (k3v, k3a), (k4v, k4a) = ks
+        dq = dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        dv = dt / 6.0 * (k1a + 2 * k2a + 2 * k3a + k4a)
+        state.update(pin.integrate(model, q0, dq), v0 + dv, check=False)
+        project_to_constraint(state)
+        return fd.f_r
+
+
+def simulate(
+    system: CooperativeSystem,
+    duration: float,
+    dt: float,
+    q0=None,
+    v0=None,
+    torque: Callable[[float, SystemState], np.ndarray] | None = None,
+    method: str = "semi-implicit",
+    damping: bool = True,
+    record_every: int = 1,
+) -> Trajectory:
+    """Integrate the closed chain with a fixed step.
+
+    Args:
+        system: The cooperative system.
+        duration: Simulated time [s].
+        dt: Fixed step [s].
+        q0: Initial configuration (default ``system.q0``).
+        v0: Initial velocity (default zero) [rad/s, m/s].
+        torque: ``torque(t, state) -> tau`` joint torques [N m] (default zero).
+        method: ``"semi-implicit"`` or ``"rk4"``.
+        damping: Include structural damping.
+        record_every: Keep one sample every this many steps.
+    """
+    duration = check_positive("duration", duration)
+    dt = check_positive("dt", dt)
+    if method not in ("semi-implicit", "rk4"):
+        raise InvalidInputError("method", method, "'semi-implicit' or 'rk4'")
+    n_steps = round(duration / dt)
+    state = SystemState(system, system.q0 if q0 is None else q0, v0)
+    integ = (
+        SemiImplicitEuler(system, dt, damping=damping)
+        if method == "semi-implicit"
+        else RK4(system, dt, damping=damping)
+    )
+    n_theta = system.fmodel.n_theta
+    ts, qs, vs, frs, cls = [], [], [], [], []
+    f_r = np.zeros(6)
+    for k in range(n_steps + 1):
+        t = k * dt
+        if k % record_every == 0:
+            ts.append(t)
+            qs.append(state.q.copy())
+            vs.append(state.v.copy())
+            frs.append(f_r.copy())
+            cls.append(float(np.max(np.abs(state.closure_error()))))
+        if k == n_steps:
+            break
+        tau = (
+            np.zeros(n_theta)
+            if torque is None
+            else as_finite_vector("torque", torque(t, state), n_theta)
+        )
+        f_r = integ.step(state, tau)
+    return Trajectory(np.array(ts), np.array(qs), np.array(vs), np.array(frs), np.array(cls))

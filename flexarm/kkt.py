@@ -1,0 +1,165 @@
+"""Build, then solve: equality-constrained KKT systems with ProxSuite.
+
+A :class:`KKTSystem` is the quadratic programme
+
+.. math::
+
+    \\min_x \\tfrac12 x^T H x + g^T x \\quad\\text{s.t.}\\quad A x = b,
+    \\qquad
+    \\begin{bmatrix} H & A^T \\\\ A & 0 \\end{bmatrix}
+    \\begin{bmatrix} x \\\\ \\lambda \\end{bmatrix} =
+    \\begin{bmatrix} -g \\\\ b \\end{bmatrix}
+
+(ProxSuite's sign convention for the multiplier :math:`\\lambda`). For forward
+dynamics :math:`H = M`, :math:`g = -(L\\tau - h - Kq - g)`, :math:`A` the grasp
+constraint and :math:`\\lambda = f_r` (eqs. 20-22).
+
+**Rank-deficient constraints.** :math:`A` may have dependent rows (a planar arm
+with prismatic deflections cannot rotate its hand about in-plane axes, so a 6D
+weld has zero rows). Once the loop drifts, :math:`b` leaves the range of
+:math:`A` and ProxSuite reports the equality system infeasible.
+:class:`KKTSolver` therefore reduces the rows with a rank-revealing
+eigendecomposition :math:`A A^T = U \\Sigma^2 U^T`: it solves with
+:math:`A_r = U_r^T A`, :math:`b_r = U_r^T b` and returns the minimum-norm
+multiplier :math:`\\lambda = U_r \\lambda_r`. The part of :math:`b` outside the
+range of :math:`A` is reported in ``KKTSolution.inconsistency``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import proxsuite
+
+from .exceptions import InvalidInputError, SolverError
+
+__all__ = ["KKTSolution", "KKTSolver", "KKTSystem"]
+
+
+class KKTSystem(NamedTuple):
+    """An equality-constrained QP (see the module docstring).
+
+    Attributes:
+        H: Hessian ``(n, n)``, symmetric positive definite.
+        g: Linear term ``(n,)``.
+        A: Constraint matrix ``(m, n)``.
+        b: Constraint right-hand side ``(m,)``.
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+
+    def matrix(self) -> np.ndarray:
+        """The full KKT matrix :math:`[[H, A^T], [A, 0]]`."""
+        m = self.A.shape[0]
+        return np.block([[self.H, self.A.T], [self.A, np.zeros((m, m))]])
+
+    def rhs(self) -> np.ndarray:
+        """The KKT right-hand side :math:`[-g; b]`."""
+        return np.concatenate([-self.g, self.b])
+
+
+class KKTSolution(NamedTuple):
+    """Solution of a :class:`KKTSystem`.
+
+    Attributes:
+        x: Primal solution ``(n,)``.
+        multiplier: Minimum-norm multiplier :math:`\\lambda` ``(m,)``.
+        rank: Numerical rank of ``A``.
+        primal_residual: :math:`\\|A x - b\\|_\\infty` over all rows.
+        dual_residual: :math:`\\|H x + g + A^T\\lambda\\|_\\infty`.
+        inconsistency: Norm of the part of ``b`` outside the range of ``A``.
+        iterations: ProxSuite iterations.
+    """
+
+    x: np.ndarray
+    multiplier: np.ndarray
+    rank: int
+    primal_residual: float
+    dual_residual: float
+    inconsistency: float
+    iterations: int
+
+
+class KKTSolver:
+    """Solves :class:`KKTSystem` with ProxSuite's dense backend, warm-started.
+
+    Args:
+        eps_abs: ProxSuite absolute tolerance (its default 1e-3 is far too
+            loose for dynamics; flexarm uses 1e-10).
+        rank_tol: Singular values of ``A`` below ``rank_tol * max(1, sigma_max)``
+            count as zero.
+        max_iter: ProxSuite iteration limit.
+    """
+
+    def __init__(self, eps_abs: float = 1e-10, rank_tol: float = 1e-7, max_iter: int = 1000):
+        self.eps_abs = float(eps_abs)
+        self.rank_tol = float(rank_tol)
+        self.max_iter = int(max_iter)
+        self._qps: dict[tuple[int, int], proxsuite.proxqp.dense.QP] = {}
+
+    def _qp(self, n: int, m: int):
+        qp = self._qps.get((n, m))
+        if qp is None:
+            qp = proxsuite.proxqp.dense.QP(n, m, 0)
+            qp.settings.eps_abs = self.eps_abs
+            qp.settings.eps_rel = 0.0
+            qp.settings.max_iter = self.max_iter
+            qp.settings.verbose = False
+            qp.settings.initial_guess = (
+                proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            )
+            self._qps[(n, m)] = qp
+            return qp, True
+        return qp, False
+
+    def solve(self, kkt: KKTSystem) -> KKTSolution:
+        """Solve one KKT system.
+
+        Raises:
+            InvalidInputError: inconsistent shapes or non-finite entries.
+            SolverError: ProxSuite did not reach the tolerance.
+        """
+        H, g, A, b = kkt
+        n = H.shape[0]
+        if H.shape != (n, n) or g.shape != (n,) or A.ndim != 2 or A.shape[1] != n:
+            raise InvalidInputError(
+                "kkt", tuple(x.shape for x in kkt), "H (n,n), g (n,), A (m,n), b (m,)"
+            )
+        if b.shape != (A.shape[0],):
+            raise InvalidInputError("kkt.b", b.shape, f"shape ({A.shape[0]},)")
+        if not (
+            np.isfinite(H).all()
+            and np.isfinite(g).all()
+            and np.isfinite(A).all()
+            and np.isfinite(b).all()
+        ):
+            raise InvalidInputError("kkt", "non-finite entries", "finite H, g, A, b")
+        # Rank-revealing reduction of the constraint rows.
+        s2, Uf = np.linalg.eigh(A @ A.T)
+        tol = (self.rank_tol * max(1.0, float(np.sqrt(max(s2[-1], 0.0))))) ** 2
+        keep = s2 > tol
+        Ur = Uf[:, keep]
+        r = int(keep.sum())
+        Ar = Ur.T @ A
+        br = Ur.T @ b
+        qp, fresh = self._qp(n, r)
+        if fresh:
+            qp.init(H, g, Ar, br, None, None, None)
+        else:
+            qp.update(H, g, Ar, br, None, None, None)
+        qp.solve()
+        res = qp.results
+        if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+            raise SolverError(
+                f"ProxSuite returned {res.info.status} after {res.info.iter} iterations"
+            )
+        x = res.x.copy()
+        lam = Ur @ res.y
+        primal = float(np.max(np.abs(A @ x - b))) if A.size else 0.0
+        dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
+        inconsistency = float(np.linalg.norm(b - Ur @ br))
+        return KKTSolution(x, lam, r, primal, dual, inconsistency, int(res.info.iter))
