@@ -202,17 +202,30 @@ class FlexibleModel:
 
     def spring_force(self, q, v) -> np.ndarray:
         """Generalised spring and damping force :math:`-K(e-e_0) - C\\dot e` [N]."""
+        q = self.check_q(q)
+        v = self.check_v(v)
         tau = np.zeros(self.nv)
-        tau[self.e_idx_v] = (
-            -self.K[self.e_idx_v, self.e_idx_v] * (q[self.e_idx_q] - self.e_rest)
-            - self.C[self.e_idx_v, self.e_idx_v] * v[self.e_idx_v]
-        )
+        tau[self.e_idx_v] = -self.k_e * (q[self.e_idx_q] - self.e_rest) - self.c_e * v[self.e_idx_v]
         return tau
+
+    @property
+    def k_e(self) -> np.ndarray:
+        """Spring stiffnesses in ``e_idx_v`` order [N/m]."""
+        return self._k_e
+
+    @property
+    def c_e(self) -> np.ndarray:
+        """Damping coefficients in ``e_idx_v`` order [N s/m]."""
+        return self._c_e
+
+    def __post_init__(self):
+        object.__setattr__(self, "_k_e", np.array([s.stiffness for s in self.springs]))
+        object.__setattr__(self, "_c_e", np.array([s.damping for s in self.springs]))
 
     def spring_energy(self, q) -> float:
         """Potential energy of the springs :math:`\\tfrac12 e^T K e` [J]."""
-        e = q[self.e_idx_q] - self.e_rest
-        return 0.5 * float(e @ (self.K[self.e_idx_v, self.e_idx_v] * e))
+        e = self.check_q(q)[self.e_idx_q] - self.e_rest
+        return 0.5 * float(e @ (self.k_e * e))
 
     def check_q(self, q, name: str = "q") -> np.ndarray:
         """Validate a configuration vector (shape ``(nq,)``, finite)."""
