@@ -1,0 +1,282 @@
+"""Symmetric hybrid position/force control (paper eqs. 26-30; Uchiyama & Dauchez).
+
+Task vectors (eq. 26), with the duality-consistent workspace vectors of
+:mod:`flexarm.workspace`:
+
+.. math::
+
+    h = [{}^0f_a;\\; {}^af_r], \\qquad z = [{}^0p_a;\\; {}^ap_r]
+
+i.e. the external part in the world frame :math:`\\Sigma_0` and the internal part
+in the object frame :math:`\\Sigma_a` (rotated by :math:`R_a^T`). The joint
+velocity command is (eqs. 27-29)
+
+.. math::
+
+    \\dot\\theta_c = \\underbrace{J_{D\\theta}^{+} S K_{zp} (z_d - z)}_{\\dot\\theta_z}
+    + \\underbrace{\\Lambda^{-1} J_{D\\theta}^T (I - S)\\,[K_{hp}(h_d - h) + K_i\\,\\xi]}_{\\dot\\theta_h},
+    \\qquad \\xi_{k+1} = \\xi_k + T_s (I - S)(h_d - h)
+
+with :math:`J_{D\\theta} = H U^T \\mathrm{diag}(J_{b1\\theta}, J_{b2\\theta})` (eq. 30).
+Orientation errors are rotation vectors (:math:`\\log(R_d R_a^T)`), so
+:math:`B_a = I`.
+
+**Laws.** ``law="paper"`` is eq. (29) exactly (:math:`K_i = 0`). At rest the
+servo (eq. 24) needs a velocity error to hold a torque, so in each
+force-controlled direction :math:`h = K_{hp}/(1 + K_{hp})\\,h_d`: with
+:math:`K_{hp} = 0.4` only 29 % of the target. ``law="integral"`` adds the
+integral term :math:`K_i\\xi`, which removes that steady-state error; the sampled
+force loop has a pole at :math:`z = -K_{hp}` and integral action is stable for
+:math:`K_i < 2(1 - K_{hp})/T_s` (80 1/s for the paper's values; flexarm's ADAM
+default 16 1/s leaves a wide margin). The integral runs only in the task
+directions the joints can act on (non-zero rows of :math:`J_{D\\theta}` at
+construction), so uncontrollable directions (e.g. out-of-plane internal forces
+of a planar pair) cannot wind up.
+
+**Singularity.** :math:`J_{D\\theta}^{+}` is the pseudo-inverse truncated to the
+rank :math:`J_{D\\theta}` has at construction. If its smallest retained singular
+value falls below ``singular_threshold`` times the largest, :meth:`update`
+raises :class:`~flexarm.exceptions.SingularityError`, unless ``damping`` > 0, in
+which case the damped least-squares inverse
+:math:`J^T(JJ^T + \\lambda^2 I)^{-1}` is used.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from flexarm.cooperative import CooperativeSystem
+from flexarm.exceptions import InvalidInputError, SingularityError
+from flexarm.state import SystemState
+from flexarm.validation import as_finite_vector, check_positive
+from flexarm.workspace import U_MATRIX, hand_to_stick, task_forces, workspace_position
+
+from .base import Controller
+
+__all__ = ["ControlOutput", "SymmetricHybridController", "TaskMeasurement"]
+
+LAWS = ("paper", "integral")
+
+
+class TaskMeasurement(NamedTuple):
+    """Task-space quantities at one sample.
+
+    Attributes:
+        z: :math:`[{}^0p_a; {}^ap_r]`, ``(12,)`` [m, rad].
+        h: :math:`[{}^0f_a; {}^af_r]`, ``(12,)`` [N, N m].
+        rotation_object_to_world: :math:`R_a`.
+    """
+
+    z: np.ndarray
+    h: np.ndarray
+    rotation_object_to_world: np.ndarray
+
+
+class ControlOutput(NamedTuple):
+    """Result of one controller update.
+
+    Attributes:
+        velocity_command: :math:`\\dot\\theta_c` [rad/s], ``(n_theta,)``.
+        position_part: :math:`\\dot\\theta_z` [rad/s].
+        force_part: :math:`\\dot\\theta_h` [rad/s].
+        measurement: The task-space measurement used.
+        z_error: :math:`z_d - z` (rotation-vector errors) [m, rad].
+        h_error: :math:`h_d - h` [N, N m].
+    """
+
+    velocity_command: np.ndarray
+    position_part: np.ndarray
+    force_part: np.ndarray
+    measurement: TaskMeasurement
+    z_error: np.ndarray
+    h_error: np.ndarray
+
+
+def _diag12(name: str, value, allow_zero=True) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(12, float(arr))
+    elif arr.shape == (12, 12):
+        if np.any(arr != np.diag(np.diag(arr))):
+            raise InvalidInputError(name, arr, "a diagonal 12x12 matrix")
+        arr = np.diag(arr).copy()
+    if arr.shape != (12,):
+        raise InvalidInputError(
+            name, value, "a scalar, a (12,) vector or a diagonal (12, 12) matrix"
+        )
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise InvalidInputError(name, arr, "finite non-negative gains")
+    return arr
+
+
+def _selection(value) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape == (12, 12):
+        if np.any(arr != np.diag(np.diag(arr))):
+            raise InvalidInputError("selection", arr, "a diagonal 0/1 matrix")
+        arr = np.diag(arr).copy()
+    if arr.shape != (12,) or not np.all((arr == 0.0) | (arr == 1.0)):
+        raise InvalidInputError("selection", value, "a 0/1 diagonal (12 entries)")
+    return arr
+
+
+class SymmetricHybridController(Controller):
+    """Symmetric hybrid position/force controller for any cooperative system.
+
+    Args:
+        system: The cooperative system.
+        servo_gain: :math:`\\Lambda` per joint ``(n_theta,)`` [N m s/rad].
+        selection: Diagonal of :math:`S` (1 = position-controlled, 0 =
+            force-controlled), 12 entries ordered as :math:`z`.
+        K_zp: Position gain [1/s] (scalar, 12-vector or diagonal matrix).
+        K_hp: Force gain [-] (same forms).
+        control_period: Sample time :math:`T_s` [s].
+        law: ``"paper"`` (eq. 29) or ``"integral"``.
+        K_i: Integral gain [1/s] of the ``"integral"`` law.
+        velocity_feedforward: Add :math:`J_{D\\theta}^{+} S\\dot z_d` (not in the paper).
+        singular_threshold: Relative singular-value threshold of :math:`J_{D\\theta}`.
+        damping: Damped least-squares factor :math:`\\lambda`; 0 raises on singularity.
+    """
+
+    def __init__(
+        self,
+        system: CooperativeSystem,
+        servo_gain,
+        selection,
+        K_zp,
+        K_hp,
+        control_period: float,
+        law: str = "paper",
+        K_i=0.0,
+        velocity_feedforward: bool = False,
+        singular_threshold: float = 1e-3,
+        damping: float = 0.0,
+    ):
+        self.system = system
+        n = system.fmodel.n_theta
+        gain = as_finite_vector("servo_gain", servo_gain, n)
+        if np.any(gain <= 0):
+            raise InvalidInputError("servo_gain", gain, "positive gains [N m s/rad]")
+        self.servo_gain = gain
+        self.selection = _selection(selection)
+        self.K_zp = _diag12("K_zp", K_zp)
+        self.K_hp = _diag12("K_hp", K_hp)
+        if law not in LAWS:
+            raise InvalidInputError("law", law, f"one of {LAWS}")
+        self.law = law
+        self.K_i = _diag12("K_i", K_i) if law == "integral" else np.zeros(12)
+        self.control_period = check_positive("control_period", control_period)
+        self.velocity_feedforward = bool(velocity_feedforward)
+        self.singular_threshold = check_positive("singular_threshold", singular_threshold)
+        self.damping = check_positive("damping", damping, allow_zero=True)
+        self._theta = system.fmodel.theta_idx_v
+        state = SystemState(system)
+        J = self.task_jacobian(state)
+        sv = np.linalg.svd(J, compute_uv=False)
+        self.rank = int(np.sum(sv > 1e-9 * max(sv[0], 1.0)))
+        row_norm = np.linalg.norm(J, axis=1)
+        self.controllable = row_norm > 1e-9 * max(row_norm.max(), 1.0)
+        self._xi = np.zeros(12)
+
+    def reset(self) -> None:
+        self._xi[:] = 0.0
+
+    @property
+    def integral_state(self) -> np.ndarray:
+        """:math:`\\xi`, the integrated force error [N s, N m s]."""
+        return self._xi.copy()
+
+    # ------------------------------------------------------------------ pieces
+    def task_jacobian(self, state: SystemState) -> np.ndarray:
+        """:math:`J_{D\\theta} = H U^T \\mathrm{diag}(J_{b1\\theta}, J_{b2\\theta})` (eq. 30), ``(12, n_theta)``."""
+        Jb = np.vstack([state.J_object[0][:, self._theta], state.J_object[1][:, self._theta]])
+        J = U_MATRIX.T @ Jb
+        Ra = workspace_position(state).rotation_absolute
+        J[6:9] = Ra.T @ J[6:9]
+        J[9:12] = Ra.T @ J[9:12]
+        return J
+
+    def measure(self, state: SystemState, hand_wrenches) -> TaskMeasurement:
+        """Task vectors :math:`z` and :math:`h` from the state and the wrist sensors.
+
+        Args:
+            state: The sampled state.
+            hand_wrenches: Wrench each hand exerts on the object, world-aligned at the
+                hand frame, ``(2, 6)`` [N, N m].
+        """
+        f_h = np.asarray(hand_wrenches, dtype=float)
+        if f_h.shape != (2, 6) or not np.all(np.isfinite(f_h)):
+            raise InvalidInputError("hand_wrenches", f_h, "a finite (2, 6) array [N, N m]")
+        f_b = [
+            hand_to_stick(
+                f_h[i],
+                state.transform_object_to_world[i].translation
+                - state.transform_hand_to_world[i].translation,
+            )
+            for i in range(2)
+        ]
+        h = task_forces(f_b[0], f_b[1])
+        wp = workspace_position(state)
+        Ra = wp.rotation_absolute
+        z = wp.z.copy()
+        for sl in (slice(6, 9), slice(9, 12)):
+            h[sl] = Ra.T @ h[sl]
+            z[sl] = Ra.T @ z[sl]
+        return TaskMeasurement(z, h, Ra)
+
+    def _pinv(self, J: np.ndarray) -> np.ndarray:
+        U, s, Vt = np.linalg.svd(J, full_matrices=False)
+        r = self.rank
+        if self.damping > 0:
+            return (Vt.T * (s / (s * s + self.damping**2))) @ U.T
+        if s[r - 1] < self.singular_threshold * s[0]:
+            raise SingularityError(
+                f"J_Dtheta is singular: sigma_{r} / sigma_1 = {s[r - 1] / s[0]:.2e} "
+                f"< {self.singular_threshold:g} (set damping > 0 for a damped inverse)"
+            )
+        return (Vt[:r].T / s[:r]) @ U[:, :r].T
+
+    # ------------------------------------------------------------------ update
+    def update(
+        self,
+        state: SystemState,
+        hand_wrenches,
+        t: float = 0.0,
+        z_desired=None,
+        h_desired=None,
+        z_desired_velocity=None,
+    ) -> ControlOutput:
+        """One control sample: eqs. (27)-(29).
+
+        Args:
+            state: The sampled state.
+            hand_wrenches: Wrist-sensor wrenches ``(2, 6)`` [N, N m].
+            t: Sample time [s] (unused by this controller; kept for the interface).
+            z_desired: :math:`z_d` ``(12,)`` [m, rad]; orientation parts are rotation vectors.
+            h_desired: :math:`h_d` ``(12,)`` [N, N m].
+            z_desired_velocity: :math:`\\dot z_d` ``(12,)``, for the optional feed-forward.
+        """
+        z_d = as_finite_vector("z_desired", z_desired, 12)
+        h_d = as_finite_vector("h_desired", h_desired, 12)
+        meas = self.measure(state, hand_wrenches)
+        J = self.task_jacobian(state)
+        ez = z_d - meas.z
+        ez[3:6] = pin.log3(pin.exp3(z_d[3:6]) @ meas.rotation_object_to_world.T)
+        eh = h_d - meas.h
+        S = self.selection
+        J_pinv = self._pinv(J)
+        task_rate = S * self.K_zp * ez
+        if self.velocity_feedforward and z_desired_velocity is not None:
+            task_rate = task_rate + S * as_finite_vector(
+                "z_desired_velocity", z_desired_velocity, 12
+            )
+        theta_z = J_pinv @ task_rate
+        force = (1.0 - S) * self.K_hp * eh
+        if self.law == "integral":
+            self._xi += self.control_period * (1.0 - S) * self.controllable * eh
+            force = force + (1.0 - S) * self.K_i * self._xi
+        theta_h = (J.T @ force) / self.servo_gain
+        return ControlOutput(theta_z + theta_h, theta_z, theta_h, meas, ez, eh)

@@ -1,0 +1,67 @@
+"""Figures: the paper's Fig. 8 layout."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["FIG8_PANELS", "plot_fig8"]
+
+#: (column, label, reference index or None) of the ten panels, in the paper's order.
+FIG8_PANELS = (
+    ("x_a", "(a) $^0x_a$ [m]", None),
+    ("F_rx", "(b) $^aF_{rx}$ [N]", 1),
+    ("y_a", "(c) $^0y_a$ [m]", 0),
+    ("F_ry", "(d) $^aF_{ry}$ [N]", None),
+    ("gamma_a", r"(e) $^0\gamma_a$ [rad]", None),
+    ("N_rz", "(f) $^aN_{rz}$ [N m]", 2),
+    ("delta_y13", r"(g) $\delta_{y13}$ [m]", None),
+    ("delta_y15", r"(h) $\delta_{y15}$ [m]", None),
+    ("delta_y23", r"(i) $\delta_{y23}$ [m]", None),
+    ("delta_y25", r"(j) $\delta_{y25}$ [m]", None),
+)
+
+
+def plot_fig8(results: dict, path: str | Path | None = None):
+    """Ten panels like the paper's Fig. 8; all runs overlaid, references dashed.
+
+    Args:
+        results: ``{label: ExperimentResult}``.
+        path: PNG file to write (optional).
+
+    Returns:
+        The matplotlib figure.
+    """
+    import matplotlib
+
+    if path is not None:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(5, 2, figsize=(11, 13), sharex=True)
+    for ax, (col, label, ref) in zip(axes.flat, FIG8_PANELS, strict=True):
+        for i, (name, r) in enumerate(results.items()):
+            ax.plot(r.t, r.column(col), color=f"C{i}", lw=1.2, label=name)
+        first = next(iter(results.values()))
+        if ref is not None:
+            ax.plot(first.t, first.references[:, ref], "k--", lw=1.0, label="reference")
+        elif col in ("x_a", "gamma_a", "F_ry"):
+            ax.plot(
+                first.t,
+                np.full_like(first.t, first.column(col)[0] if col != "F_ry" else 0.0),
+                "k--",
+                lw=1.0,
+                label="reference",
+            )
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(loc="best", fontsize=8)
+    fig.suptitle("ADAM pair, section-6 experiment (flexarm lumped model)")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+    return fig

@@ -1,0 +1,317 @@
+"""The paper's section-6 experiment as a scenario, and ``flexarm reproduce``.
+
+The object moves forward along the object frame's y axis (world ``+x`` for the
+ADAM pair) by a quintic of ``motion_distance`` over ``motion_duration``,
+starting at ``t = 0``, then holds until ``duration``. From ``t = 0`` the arms
+squeeze it with the desired internal force :math:`{}^aF_{rx}` and moment
+:math:`{}^aN_{rz}` (a step); the other internal components are 0.
+Position-controlled directions: the object's absolute pose (:math:`S = I_6`
+on :math:`z_a`); force-controlled: the internal force/moment.
+
+Reported coordinates (CSV, figure) are in the object's initial frame
+:math:`\\Sigma_{a}(0)` placed at the world origin: ``x_a`` along the squeeze line
+(from hand 1 to hand 2), ``y_a`` forward, ``gamma_a`` the yaw about z;
+``F_rx, F_ry, N_rz`` are the internal force/moment in the object frame, read
+from the simulated wrist sensors at the control samples.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from flexarm.adam.params import PARAMS
+from flexarm.cooperative import CooperativeSystem
+from flexarm.dynamics import forward_dynamics
+from flexarm.exceptions import InvalidInputError
+from flexarm.integrator import SemiImplicitEuler
+from flexarm.kkt import KKTSolver
+from flexarm.state import SystemState
+from flexarm.statics import closed_chain_equilibrium
+from flexarm.validation import check_positive
+from flexarm.workspace import workspace_position
+
+from .hybrid import SymmetricHybridController
+from .servo import VelocityServo
+from .trajectory import QuinticTrajectory
+
+__all__ = [
+    "CSV_COLUMNS",
+    "Experiment",
+    "ExperimentResult",
+    "check_workspace",
+    "reproduce",
+    "run_experiment",
+    "write_csv",
+]
+
+#: Columns of the CSV files written by :func:`write_csv`.
+CSV_COLUMNS = (
+    "t", "x_a", "y_a", "gamma_a", "F_rx", "F_ry", "N_rz",
+    "delta_y13", "delta_z13", "delta_y15", "delta_z15",
+    "delta_y23", "delta_z23", "delta_y25", "delta_z25",
+)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """Parameters of the section-6 experiment (defaults: :mod:`flexarm.adam.params`).
+
+    Attributes:
+        K_zp: Position gain [1/s].
+        K_hp: Force gain [-].
+        K_i: Integral gain of the ``"integral"`` law [1/s].
+        control_period: Controller sample time [s].
+        physics_step: Integration step [s]; ``control_period`` must be a multiple.
+        duration: Simulated time [s].
+        motion_distance: Forward travel of the object [m].
+        motion_duration: Time of the quintic [s].
+        internal_force: Desired :math:`{}^aF_{rx}` [N].
+        internal_moment: Desired :math:`{}^aN_{rz}` [N m].
+        baumgarte_beta: Loop-closure gain of the integrator [-].
+        selection: Diagonal of S (1 position, 0 force); default absolute pose
+            position-controlled, internal force/moment force-controlled.
+    """
+
+    K_zp: float = PARAMS.value("K_zp")
+    K_hp: float = PARAMS.value("K_hp")
+    K_i: float = PARAMS.value("K_i")
+    control_period: float = PARAMS.value("control_period")
+    physics_step: float = PARAMS.value("physics_step")
+    duration: float = PARAMS.value("scenario_duration")
+    motion_distance: float = PARAMS.value("motion_distance")
+    motion_duration: float = PARAMS.value("motion_duration")
+    internal_force: float = PARAMS.value("desired_internal_force")
+    internal_moment: float = PARAMS.value("desired_internal_moment")
+    baumgarte_beta: float = PARAMS.value("baumgarte_beta")
+    selection: tuple = field(default=(1.0,) * 6 + (0.0,) * 6)
+
+    def steps_per_sample(self) -> int:
+        """Physics steps per control sample (validated integer)."""
+        check_positive("physics_step", self.physics_step)
+        check_positive("control_period", self.control_period)
+        ratio = self.control_period / self.physics_step
+        n = round(ratio)
+        if n < 1 or abs(ratio - n) > 1e-9 * ratio:
+            raise InvalidInputError(
+                "control_period",
+                self.control_period,
+                f"a whole multiple of physics_step = {self.physics_step} s",
+            )
+        return n
+
+
+class ExperimentResult(NamedTuple):
+    """Time series of one run, sampled at the control instants.
+
+    Attributes:
+        law: Control law used.
+        t: Sample times [s].
+        z: Task position vectors ``(N, 12)`` (world / object frame) [m, rad].
+        h: Task force vectors ``(N, 12)`` [N, N m].
+        f_r_solver: Internal force from the closed-chain solve, object frame ``(N, 6)``.
+        deflections: Deflections ``(N, n_e)`` in ``e_idx_v`` order [m].
+        report: Columns of :data:`CSV_COLUMNS` ``(N, 15)``.
+        closure: Largest closure error over each period [m or rad], ``(N,)``.
+        references: Desired ``y_a`` [m], ``F_rx`` [N], ``N_rz`` [N m] per sample ``(N, 3)``.
+        command: Velocity commands ``(N, n_theta)`` [rad/s].
+    """
+
+    law: str
+    t: np.ndarray
+    z: np.ndarray
+    h: np.ndarray
+    f_r_solver: np.ndarray
+    deflections: np.ndarray
+    report: np.ndarray
+    closure: np.ndarray
+    references: np.ndarray
+    command: np.ndarray
+
+    def column(self, name: str) -> np.ndarray:
+        """One CSV column by name."""
+        return self.report[:, CSV_COLUMNS.index(name)]
+
+
+def check_workspace(system: CooperativeSystem, trajectory: QuinticTrajectory, q) -> None:
+    """Raise if the hands would leave their arms' reach along ``trajectory``.
+
+    The reach of an arm is the sum of the distances between successive joint
+    origins from its base to its hand at ``q``; the hands are carried rigidly
+    with the object. Raises :class:`InvalidInputError` naming the trajectory.
+    """
+    model = system.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    state = SystemState(system, q)
+    p_obj = workspace_position(state).z[:3]
+    for i, arm in enumerate(system.arms):
+        chain = []
+        j = arm.hand_joint
+        while j > 0:
+            chain.append(data.oMi[j].translation)
+            j = model.parents[j]
+        hand = data.oMf[arm.hand_frame].translation
+        pts = [hand, *chain]
+        reach = sum(np.linalg.norm(a - b) for a, b in itertools.pairwise(pts))
+        base = chain[-1]
+        offset = hand - p_obj
+        for p in trajectory.samples():
+            dist = np.linalg.norm(p + offset - base)
+            if dist > reach * (1 - 1e-6):
+                raise InvalidInputError(
+                    "trajectory",
+                    p.tolist(),
+                    f"object positions keeping hand {i + 1} within its reach ({reach:.3f} m)",
+                    f"hand would be {dist:.3f} m from its base",
+                )
+
+
+def run_experiment(
+    system: CooperativeSystem | None = None,
+    law: str = "paper",
+    experiment: Experiment | None = None,
+    servo: VelocityServo | None = None,
+    progress: bool = False,
+) -> ExperimentResult:
+    """Run the section-6 experiment.
+
+    Args:
+        system: The cooperative system (default: the ADAM pair).
+        law: ``"paper"`` or ``"integral"`` (see :mod:`flexarm.control.hybrid`).
+        experiment: Scenario parameters.
+        servo: Velocity servos (default: ADAM's); their armature must match the
+            system's ``model.armature``.
+        progress: Show a tqdm progress bar.
+    """
+    if system is None:
+        from flexarm.adam.system import adam_system
+
+        system = adam_system()
+    exp = experiment or Experiment()
+    n_sub = exp.steps_per_sample()
+    servo = servo or VelocityServo.adam()
+    gain = servo.gain
+    fm = system.fmodel
+    if gain.shape != (fm.n_theta,):
+        raise InvalidInputError("servo", gain.shape, f"{fm.n_theta} joints")
+    ctrl = SymmetricHybridController(
+        system, gain, exp.selection, exp.K_zp, exp.K_hp, exp.control_period, law=law, K_i=exp.K_i
+    )
+    q0 = closed_chain_equilibrium(system).q
+    state = SystemState(system, q0)
+    wp0 = workspace_position(state)
+    R0 = wp0.rotation_absolute
+    p0 = wp0.z[:3]
+    rotvec0 = wp0.z[3:6]
+    traj = QuinticTrajectory(p0, p0 + exp.motion_distance * R0[:, 1], 0.0, exp.motion_duration)
+    check_workspace(system, traj, q0)
+    integ = SemiImplicitEuler(system, exp.physics_step, beta=exp.baumgarte_beta)
+    solver = KKTSolver()
+    n_samples = round(exp.duration / exp.control_period) + 1
+    h_d = np.zeros(12)
+    h_d[6] = exp.internal_force
+    h_d[11] = exp.internal_moment
+    command = np.zeros(fm.n_theta)
+    th = fm.theta_idx_v
+    rows = {k: [] for k in ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd")}
+    iterator = range(n_samples)
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(iterator, desc=f"reproduce [{law}]", unit="sample")
+    closure = 0.0
+    for k in iterator:
+        t = k * exp.control_period
+        # Wrist sensors: the closed-chain solve at the sample, servo torque held since the last one.
+        tau = gain * (command - state.v[th])
+        fd = forward_dynamics(state, tau, solver)
+        z_d = np.zeros(12)
+        z_d[:3] = traj.position(t)
+        z_d[3:6] = rotvec0
+        zdot_d = np.zeros(12)
+        zdot_d[:3] = traj.velocity(t)
+        out = ctrl.update(state, fd.f_h, t, z_d, h_d, zdot_d)
+        meas = out.measurement
+        Ra = meas.rotation_object_to_world
+        p_rep = R0.T @ meas.z[:3]
+        gamma = pin.log3(R0.T @ Ra)[2]
+        e = fm.deflections(state.q)
+        rows["t"].append(t)
+        rows["z"].append(meas.z)
+        rows["h"].append(meas.h)
+        rows["fr"].append(np.concatenate([Ra.T @ fd.f_r[:3], Ra.T @ fd.f_r[3:]]))
+        rows["e"].append(e)
+        rows["rep"].append([t, p_rep[0], p_rep[1], gamma, meas.h[6], meas.h[7], meas.h[11], *e])
+        rows["cl"].append(closure)
+        rows["ref"].append([(R0.T @ z_d[:3])[1], h_d[6], h_d[11]])
+        rows["cmd"].append(out.velocity_command)
+        if k == n_samples - 1:
+            break
+        command = out.velocity_command
+        closure = 0.0
+        for _ in range(n_sub):
+            integ.step(state, servo_gain=gain, velocity_command=command)
+            closure = max(closure, float(np.max(np.abs(state.closure_error()))))
+    report = np.array(rows["rep"])
+    return ExperimentResult(
+        law,
+        np.array(rows["t"]),
+        np.array(rows["z"]),
+        np.array(rows["h"]),
+        np.array(rows["fr"]),
+        np.array(rows["e"]),
+        report,
+        np.array(rows["cl"]),
+        np.array(rows["ref"]),
+        np.array(rows["cmd"]),
+    )
+
+
+def write_csv(result: ExperimentResult, path: str | Path) -> None:
+    """Write the :data:`CSV_COLUMNS` of a run (SI units) to ``path``."""
+    if result.report.shape[1] != len(CSV_COLUMNS):
+        raise InvalidInputError(
+            "result", result.report.shape, f"{len(CSV_COLUMNS)} columns (an ADAM-like pair)"
+        )
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for row in result.report:
+            w.writerow([repr(float(x)) for x in row])
+
+
+def reproduce(out_dir: str | Path = "results", progress: bool = True, experiment=None) -> dict:
+    """``flexarm reproduce``: both laws on ADAM, two CSV files and Fig. 8.
+
+    Returns:
+        The two :class:`ExperimentResult` by law name.
+    """
+    from flexarm.adam.system import adam_system
+
+    from .plotting import plot_fig8
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    system = adam_system()
+    results = {}
+    for law in ("paper", "integral"):
+        results[law] = run_experiment(system, law, experiment, progress=progress)
+        write_csv(results[law], out / f"{law}.csv")
+    plot_fig8(results, out / "fig8.png")
+    if progress:
+        for law, r in results.items():
+            last = r.t >= r.t[-1] - 1.0
+            print(
+                f"{law:9s} last second: F_rx = {r.column('F_rx')[last].mean():7.3f} N, "
+                f"N_rz = {r.column('N_rz')[last].mean():6.4f} N m, "
+                f"y_a = {r.column('y_a')[-1]:.4f} m"
+            )
+        print(f"wrote {out / 'paper.csv'}, {out / 'integral.csv'}, {out / 'fig8.png'}")
+    return results
