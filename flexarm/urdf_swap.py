@@ -58,9 +58,10 @@ def load_rigid_urdf(urdf: str | Path) -> yourdfpy.URDF:
     """
     text = _read_text(urdf)
     try:
-        etree.fromstring(text.encode())
+        root = etree.fromstring(text.encode())
     except etree.XMLSyntaxError as exc:
         raise URDFError(f"{_label(urdf)} is not well-formed XML: {exc}") from exc
+    _check_structure(root, _label(urdf))
     try:
         import io
 
@@ -317,6 +318,23 @@ def read_flexarm_element(xml: str) -> tuple[list[FlexibleLinkSpec], list[SpringR
         except (KeyError, ValueError) as exc:
             raise URDFError(f"malformed <{FLEXARM_TAG}> element: {exc!r}") from exc
     return specs, records
+
+
+def _check_structure(root, label: str) -> None:
+    """Name the offending element before yourdfpy fails with an opaque error."""
+    if root.tag != "robot":
+        raise URDFError(f"{label} is not a URDF: root element is <{root.tag}>, expected <robot>")
+    for tag in ("link", "joint"):
+        for el in root.findall(tag):
+            if not el.get("name"):
+                raise URDFError(f"{label}: a <{tag}> element has no name attribute")
+    for joint in root.findall("joint"):
+        for end in ("parent", "child"):
+            el = joint.find(end)
+            if el is None or not el.get("link"):
+                raise URDFError(
+                    f"{label}: joint {joint.get('name')!r} lacks a <{end} link=...> element"
+                )
 
 
 def _read_text(urdf: str | Path) -> str:

@@ -1,0 +1,96 @@
+"""Installation: ``flexarm.control`` imports, no top-level ``control``, the CLI has --help."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import sysconfig
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _clean_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env.pop("PYTHONPATH", None)
+    return env
+
+
+def _run(args, cwd) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        args, cwd=cwd, env=_clean_env(), capture_output=True, text=True, timeout=120
+    )
+
+
+def _flexarm_command() -> list[str]:
+    scripts = Path(sysconfig.get_path("scripts"))
+    for candidate in (scripts / "flexarm", Path(sys.executable).parent / "flexarm"):
+        if candidate.is_file():
+            return [str(candidate)]
+    found = shutil.which("flexarm")
+    if found is None:  # pragma: no cover
+        pytest.fail("the flexarm console script is not installed")
+    return [found]
+
+
+PROBE = """
+import importlib.util, json, sys
+import flexarm.control
+spec = importlib.util.find_spec("control")
+where = None if spec is None else (spec.origin or str(spec.submodule_search_locations))
+print(json.dumps({"control_file": flexarm.control.__file__, "top_level_control": where}))
+"""
+
+
+@pytest.fixture(scope="module")
+def probe(tmp_path_factory) -> dict:
+    cwd = tmp_path_factory.mktemp("elsewhere")
+    proc = _run([sys.executable, "-c", PROBE], cwd)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_flexarm_control_imports_from_anywhere(probe):
+    assert Path(probe["control_file"]).name == "__init__.py"
+
+
+def test_no_top_level_control_from_this_project(probe):
+    """`import control` must never find this repository's control/ folder."""
+    origin = probe["top_level_control"]
+    if origin is None:
+        return
+    assert str(REPO.resolve()) not in str(Path(origin).resolve()), origin
+
+
+def test_distribution_top_level_is_only_flexarm():
+    from importlib.metadata import distribution
+
+    dist = distribution("flexarm")
+    top = (dist.read_text("top_level.txt") or "").split()
+    assert "control" not in top
+    scripts = {ep.name: ep.value for ep in dist.entry_points if ep.group == "console_scripts"}
+    assert scripts.get("flexarm") == "flexarm.cli:main"
+
+
+def test_flexarm_help(tmp_path):
+    proc = _run([*_flexarm_command(), "--help"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "make-flexible" in proc.stdout
+
+
+def test_make_flexible_help(tmp_path):
+    proc = _run([*_flexarm_command(), "make-flexible", "--help"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    for flag in ("--spec", "-o", "--output", "urdf"):
+        assert flag in proc.stdout
+
+
+def test_make_flexible_without_spec_fails(tmp_path):
+    proc = _run([*_flexarm_command(), "make-flexible", "in.urdf"], tmp_path)
+    assert proc.returncode != 0
+    assert "--spec" in proc.stderr
