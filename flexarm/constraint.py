@@ -46,6 +46,9 @@ class GraspConstraint(NamedTuple):
 def grasp_constraint(state: SystemState) -> GraspConstraint:
     """Constraint matrix, drift term and closure error of the grasp (eqs. 17-19)."""
     sel = state.system.constrained_idx
-    A = (state.J_object[0] - state.J_object[1])[sel]
-    drift = (state.bias_object[0] - state.bias_object[1])[sel]
-    return GraspConstraint(A, drift, state.closure_error()[sel], A @ state.v)
+    A = state.J_object[0] - state.J_object[1]
+    drift = state.bias_object[0] - state.bias_object[1]
+    error = state.closure_error()
+    if sel.size != 6:
+        A, drift, error = A[sel], drift[sel], error[sel]
+    return GraspConstraint(A, drift, error, A @ state.v)

@@ -43,7 +43,8 @@ class ForwardDynamics(NamedTuple):
         ddq: Generalised accelerations :math:`\\ddot q` [rad/s^2, m/s^2].
         f_r: Internal force/moment on the object, eq. (5), at the object
             frame, ``(6,)`` [N, N m]; zero in unconstrained or dependent directions.
-        f_a: Net external wrench on the object, :math:`f_{b1} + f_{b2}` [N, N m].
+        f_a: Net external wrench on the object, :math:`f_{b1} + f_{b2}` [N, N m]
+            (``None`` if not requested, as for the following two).
         f_b: Wrench each hand exerts on the object, at :math:`O_{bi}`, ``(2, 6)``.
         f_h: The same wrenches at the hand frames (the wrist sensors), ``(2, 6)``.
         residual: :math:`\\|A\\ddot q + \\dot A\\dot q\\|_\\infty` [m/s^2, rad/s^2].
@@ -61,17 +62,34 @@ class ForwardDynamics(NamedTuple):
     kkt: KKTSolution
 
 
-def generalized_force(state: SystemState, tau, damping: bool = True) -> np.ndarray:
-    """:math:`L\\tau - Kq - C\\dot e - (h + g)` for joint torques ``tau`` [N m]."""
+def generalized_force(state: SystemState, tau, damping: bool = True, check: bool = True):
+    """:math:`L\\tau - K(e - e_0) - C\\dot e - (h + g)` for joint torques ``tau`` [N m].
+
+    Args:
+        state: The state.
+        tau: Joint torques ``(n_theta,)`` [N m].
+        damping: Include the structural damping :math:`C\\dot e`.
+        check: Validate ``tau`` (shape, finiteness).
+    """
     fm = state.system.fmodel
-    tau = as_finite_vector("tau", tau, fm.n_theta)
-    f = fm.spring_force(state.q, state.v if damping else np.zeros(fm.nv)) - state.nle
+    if check:
+        tau = as_finite_vector("tau", tau, fm.n_theta)
+    e_v = fm.e_idx_v
+    f = -state.nle
+    spring = -fm.k_e * (state.q[fm.e_idx_q] - fm.e_rest)
+    if damping:
+        spring -= fm.c_e * state.v[e_v]
+    f[e_v] += spring
     f[fm.theta_idx_v] += tau
     return f
 
 
 def build_forward_dynamics_kkt(
-    state: SystemState, tau, damping: bool = True, baumgarte: tuple[float, float] = (0.0, 0.0)
+    state: SystemState,
+    tau,
+    damping: bool = True,
+    baumgarte: tuple[float, float] = (0.0, 0.0),
+    check: bool = True,
 ) -> KKTSystem:
     """The KKT system of eqs. (21)-(19) at ``state``.
 
@@ -87,7 +105,7 @@ def build_forward_dynamics_kkt(
     alpha, beta = baumgarte
     if alpha or beta:
         b = b - alpha * con.velocity_error - beta * con.error
-    return KKTSystem(state.M, -generalized_force(state, tau, damping), con.A, b)
+    return KKTSystem(state.M, -generalized_force(state, tau, damping, check), con.A, b)
 
 
 def hand_wrenches(state: SystemState, accelerations, f_r_full) -> tuple:
@@ -139,6 +157,8 @@ def forward_dynamics(
     solver: KKTSolver | None = None,
     damping: bool = True,
     baumgarte: tuple[float, float] = (0.0, 0.0),
+    wrenches: bool = True,
+    check: bool = True,
 ) -> ForwardDynamics:
     """Accelerations and object forces of the closed chain (eqs. 20-22).
 
@@ -148,16 +168,24 @@ def forward_dynamics(
         solver: A :class:`KKTSolver` to reuse (warm start); a new one if ``None``.
         damping: Include structural damping.
         baumgarte: Constraint stabilisation gains (see :func:`build_forward_dynamics_kkt`).
+        wrenches: Compute the object wrenches ``f_a``, ``f_b``, ``f_h`` (else ``None``).
+        check: Validate ``tau``.
     """
     solver = solver or KKTSolver()
-    kkt = build_forward_dynamics_kkt(state, tau, damping, baumgarte)
-    sol = solver.solve(kkt)
+    kkt = build_forward_dynamics_kkt(state, tau, damping, baumgarte, check)
+    sol = solver.solve(kkt, check=False)
     sel = state.system.constrained_idx
     f_r = np.zeros(6)
     f_r[sel] = sol.multiplier
-    acc = state.J_object @ sol.x + state.bias_object
-    f_b, f_h, f_a = hand_wrenches(state, acc, f_r)
-    residual = float(np.max(np.abs(kkt.A @ sol.x + grasp_drift(state)))) if sel.size else 0.0
+    if wrenches:
+        acc = state.J_object @ sol.x + state.bias_object
+        f_b, f_h, f_a = hand_wrenches(state, acc, f_r)
+    else:
+        f_b = f_h = f_a = None
+    if baumgarte == (0.0, 0.0):
+        residual = sol.primal_residual
+    else:
+        residual = float(np.max(np.abs(kkt.A @ sol.x + grasp_drift(state)))) if sel.size else 0.0
     return ForwardDynamics(sol.x, f_r, f_a, f_b, f_h, residual, sol.rank, sol)
 
 

@@ -85,8 +85,9 @@ class SemiImplicitEuler:
         self._d_struct = np.zeros(system.nv)
         if damping:
             self._d_struct[fm.e_idx_v] = fm.c_e
-        self.solver = solver or KKTSolver()
+        self.solver = solver or KKTSolver(compute_dual_residual=False)
         self.last_impulse = np.zeros(system.n_constraints)
+        self._diag = np.diag_indices(system.nv)
 
     def step(self, state: SystemState, tau=None, servo_gain=None, velocity_command=None):
         """Advance ``state`` by one step in place.
@@ -105,17 +106,19 @@ class SemiImplicitEuler:
         dt = self.dt
         th = fm.theta_idx_v
         d = self._d_struct.copy()
-        f = fm.spring_force(state.q, np.zeros(fm.nv)) - state.nle
+        f = -state.nle
+        f[fm.e_idx_v] -= fm.k_e * (state.q[fm.e_idx_q] - fm.e_rest)
         if tau is not None:
             f[th] += tau
         if servo_gain is not None:
             d[th] += servo_gain
             if velocity_command is not None:
                 f[th] += servo_gain * velocity_command
-        H = state.M + dt * np.diag(d)
+        H = state.M.copy()
+        H[self._diag] += dt * d
         con = grasp_constraint(state)
-        kkt = KKTSystem(H, -(state.M @ state.v + dt * f), con.A, -self.beta * con.error / dt)
-        sol = self.solver.solve(kkt)
+        kkt = KKTSystem(H, -(state.M @ state.v + dt * f), con.A, (-self.beta / dt) * con.error)
+        sol = self.solver.solve(kkt, check=False)
         v_next = sol.x
         q_next = pin.integrate(state.model, state.q, v_next * dt)
         self.last_impulse = sol.multiplier
@@ -175,7 +178,7 @@ class RK4:
         tau = np.zeros(system.fmodel.n_theta) if tau is None else tau
         model = system.model
         q0, v0 = state.q, state.v
-        fd = forward_dynamics(state, tau, self.solver, self.damping)
+        fd = forward_dynamics(state, tau, self.solver, self.damping, wrenches=False, check=False)
         k1v, k1a = v0, fd.ddq
         st = self._stage
         ks = []
@@ -183,7 +186,12 @@ class RK4:
         for c in (0.5, 0.5, 1.0):
             vs = v0 + c * dt * ka
             st.update(pin.integrate(model, q0, c * dt * kv), vs, check=False)
-            kv, ka = vs, forward_dynamics(st, tau, self.solver, self.damping).ddq
+            kv, ka = (
+                vs,
+                forward_dynamics(
+                    st, tau, self.solver, self.damping, wrenches=False, check=False
+                ).ddq,
+            )
             ks.append((kv, ka))
         (k2v, k2a), (k3v, k3a), (k4v, k4a) = ks
         dq = dt / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)

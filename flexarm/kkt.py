@@ -18,10 +18,12 @@ constraint and :math:`\\lambda = f_r` (eqs. 20-22).
 with prismatic deflections cannot rotate its hand about in-plane axes, so a 6D
 weld has zero rows). Once the loop drifts, :math:`b` leaves the range of
 :math:`A` and ProxSuite reports the equality system infeasible.
-:class:`KKTSolver` therefore reduces the rows with a rank-revealing
-eigendecomposition :math:`A A^T = U \\Sigma^2 U^T`: it solves with
-:math:`A_r = U_r^T A`, :math:`b_r = U_r^T b` and returns the minimum-norm
-multiplier :math:`\\lambda = U_r \\lambda_r`. The part of :math:`b` outside the
+:class:`KKTSolver` therefore reduces the rows first: numerically zero rows are
+dropped (their multiplier is 0), the remaining rows are checked with a pivoted
+(rank-revealing) Cholesky factorisation of :math:`A A^T`, and if they are still
+dependent the rows are replaced by the range basis of the eigendecomposition
+:math:`A A^T = U \\Sigma^2 U^T`: :math:`A_r = U_r^T A`, :math:`b_r = U_r^T b`,
+with the minimum-norm multiplier :math:`\\lambda = U_r \\lambda_r`. The part of :math:`b` outside the
 range of :math:`A` is reported in ``KKTSolution.inconsistency``.
 """
 
@@ -31,8 +33,13 @@ from typing import NamedTuple
 
 import numpy as np
 import proxsuite
+import scipy.linalg.lapack
 
 from .exceptions import InvalidInputError, SolverError
+
+_dsyevd = scipy.linalg.lapack.dsyevd
+_dpstrf = scipy.linalg.lapack.dpstrf
+_SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
 __all__ = ["KKTSolution", "KKTSolver", "KKTSystem"]
 
@@ -93,9 +100,18 @@ class KKTSolver:
         rank_tol: Singular values of ``A`` below ``rank_tol * max(1, sigma_max)``
             count as zero.
         max_iter: ProxSuite iteration limit.
+        compute_dual_residual: Fill ``KKTSolution.dual_residual`` (costs a few
+            microseconds per solve; the integrators turn it off).
     """
 
-    def __init__(self, eps_abs: float = 1e-10, rank_tol: float = 1e-7, max_iter: int = 1000):
+    def __init__(
+        self,
+        eps_abs: float = 1e-10,
+        rank_tol: float = 1e-7,
+        max_iter: int = 1000,
+        compute_dual_residual: bool = True,
+    ):
+        self.compute_dual_residual = bool(compute_dual_residual)
         self.eps_abs = float(eps_abs)
         self.rank_tol = float(rank_tol)
         self.max_iter = int(max_iter)
@@ -116,8 +132,13 @@ class KKTSolver:
             return qp, True
         return qp, False
 
-    def solve(self, kkt: KKTSystem) -> KKTSolution:
+    def solve(self, kkt: KKTSystem, check: bool = True) -> KKTSolution:
         """Solve one KKT system.
+
+        Args:
+            kkt: The system.
+            check: Validate shapes and finiteness (inner loops that built the
+                system themselves pass ``False``).
 
         Raises:
             InvalidInputError: inconsistent shapes or non-finite entries.
@@ -125,9 +146,69 @@ class KKTSolver:
         """
         H, g, A, b = kkt
         n = H.shape[0]
+        if check:
+            self._check(H, g, A, b)
+        m = A.shape[0]
+        # Rank-revealing reduction of the constraint rows: drop (numerically) zero
+        # rows, check the rest with a pivoted Cholesky of A A^T, and only if that
+        # finds a dependency fall back to the eigendecomposition of A A^T.
+        Ur, Ar, br, rows = None, A, b, None
+        r = m
+        if m:
+            rn = np.einsum("ij,ij->i", A, A)
+            tol2 = self.rank_tol**2 * max(1.0, float(rn.max()))
+            nz = rn > tol2
+            if not nz.all():
+                rows = np.flatnonzero(nz)
+                Ar, br = A[rows], b[rows]
+            r = Ar.shape[0]
+            if r > 1:
+                _, _, rank, _ = _dpstrf(Ar @ Ar.T, tol=tol2)
+                if rank < r:
+                    s2, Uf, _ = _dsyevd(A @ A.T)
+                    keep = s2 > tol2
+                    Ur = Uf[:, keep]
+                    rows = None
+                    Ar, br = Ur.T @ A, Ur.T @ b
+                    r = Ar.shape[0]
+        qp, fresh = self._qp(n, r)
+        if fresh:
+            qp.init(H, g, Ar, br, None, None, None)
+        else:
+            qp.update(H, g, Ar, br, None, None, None, update_preconditioner=False)
+        qp.solve()
+        res = qp.results
+        if res.info.status != _SOLVED:
+            raise SolverError(
+                f"ProxSuite returned {res.info.status} after {res.info.iter} iterations"
+            )
+        x = res.x.copy()
+        if Ur is not None:
+            lam = Ur @ res.y
+        elif rows is not None:
+            lam = np.zeros(m)
+            lam[rows] = res.y
+        else:
+            lam = res.y.copy()
+        primal = float(np.max(np.abs(A @ x - b))) if m else 0.0
+        if self.compute_dual_residual:
+            dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
+        else:
+            dual = float("nan")
+        if Ur is not None:
+            inconsistency = float(np.linalg.norm(b - Ur @ br))
+        elif rows is not None:
+            inconsistency = float(np.linalg.norm(np.delete(b, rows)))
+        else:
+            inconsistency = 0.0
+        return KKTSolution(x, lam, r, primal, dual, inconsistency, int(res.info.iter))
+
+    @staticmethod
+    def _check(H, g, A, b) -> None:
+        n = H.shape[0] if H.ndim == 2 else -1
         if H.shape != (n, n) or g.shape != (n,) or A.ndim != 2 or A.shape[1] != n:
             raise InvalidInputError(
-                "kkt", tuple(x.shape for x in kkt), "H (n,n), g (n,), A (m,n), b (m,)"
+                "kkt", (H.shape, g.shape, A.shape, b.shape), "H (n,n), g (n,), A (m,n), b (m,)"
             )
         if b.shape != (A.shape[0],):
             raise InvalidInputError("kkt.b", b.shape, f"shape ({A.shape[0]},)")
@@ -138,28 +219,3 @@ class KKTSolver:
             and np.isfinite(b).all()
         ):
             raise InvalidInputError("kkt", "non-finite entries", "finite H, g, A, b")
-        # Rank-revealing reduction of the constraint rows.
-        s2, Uf = np.linalg.eigh(A @ A.T)
-        tol = (self.rank_tol * max(1.0, float(np.sqrt(max(s2[-1], 0.0))))) ** 2
-        keep = s2 > tol
-        Ur = Uf[:, keep]
-        r = int(keep.sum())
-        Ar = Ur.T @ A
-        br = Ur.T @ b
-        qp, fresh = self._qp(n, r)
-        if fresh:
-            qp.init(H, g, Ar, br, None, None, None)
-        else:
-            qp.update(H, g, Ar, br, None, None, None)
-        qp.solve()
-        res = qp.results
-        if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-            raise SolverError(
-                f"ProxSuite returned {res.info.status} after {res.info.iter} iterations"
-            )
-        x = res.x.copy()
-        lam = Ur @ res.y
-        primal = float(np.max(np.abs(A @ x - b))) if A.size else 0.0
-        dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
-        inconsistency = float(np.linalg.norm(b - Ur @ br))
-        return KKTSolution(x, lam, r, primal, dual, inconsistency, int(res.info.iter))

@@ -29,24 +29,27 @@ class SystemState:
         nle: Coriolis, centrifugal and gravity terms :math:`h + g` [N, N m].
         J_object: The two object-frame Jacobians :math:`J_{bi}`, world-aligned
             at the object frame, ``(2, 6, nv)``.
-        J_hand: The two hand-frame Jacobians :math:`J_{hi}`, ``(2, 6, nv)``.
+        J_hand: The two hand-frame Jacobians :math:`J_{hi}`, ``(2, 6, nv)``
+            (computed on first use after an update).
         bias_object: :math:`\\dot J_{bi}\\dot q`, classical accelerations of the
             object frames at zero :math:`\\ddot q`, ``(2, 6)`` [m/s^2, rad/s^2].
         transform_object_to_world: Poses of the two object frames.
-        transform_hand_to_world: Poses of the two hand frames.
+        transform_hand_to_world: Poses of the two hand frames (on first use).
     """
 
     def __init__(self, system: CooperativeSystem, q=None, v=None):
         self.system = system
         self.model = system.model
         self.data = self.model.createData()
-        self._frames = [(a.object_frame, a.hand_frame) for a in system.arms]
+        self._object_frames = [a.object_frame for a in system.arms]
+        self._hand_frames = [a.hand_frame for a in system.arms]
         self._lower = np.tril_indices(system.nv, -1)
+        self._e_idx_q = system.fmodel.e_idx_q
         self.J_object = np.zeros((2, 6, system.nv))
-        self.J_hand = np.zeros((2, 6, system.nv))
         self.bias_object = np.zeros((2, 6))
         self.transform_object_to_world = [pin.SE3.Identity(), pin.SE3.Identity()]
-        self.transform_hand_to_world = [pin.SE3.Identity(), pin.SE3.Identity()]
+        self._hand = None
+        self._closure = None
         self.update(system.q0 if q is None else q, np.zeros(system.nv) if v is None else v)
 
     def update(self, q, v, check: bool = True) -> None:
@@ -71,12 +74,30 @@ class SystemState:
         M[self._lower] = M.T[self._lower]
         self.M = M
         self.nle = data.nle.copy()
-        for i, (of, hf) in enumerate(self._frames):
+        for i, of in enumerate(self._object_frames):
             self.J_object[i] = pin.getFrameJacobian(model, data, of, _LWA)
-            self.J_hand[i] = pin.getFrameJacobian(model, data, hf, _LWA)
             self.bias_object[i] = pin.getFrameClassicalAcceleration(model, data, of, _LWA).vector
             self.transform_object_to_world[i] = pin.updateFramePlacement(model, data, of).copy()
-            self.transform_hand_to_world[i] = pin.updateFramePlacement(model, data, hf).copy()
+        self._hand = None
+        self._closure = None
+
+    def _hand_terms(self):
+        if self._hand is None:
+            model, data = self.model, self.data
+            J = np.array([pin.getFrameJacobian(model, data, f, _LWA) for f in self._hand_frames])
+            T = [pin.updateFramePlacement(model, data, f).copy() for f in self._hand_frames]
+            self._hand = (J, T)
+        return self._hand
+
+    @property
+    def J_hand(self) -> np.ndarray:
+        """The two hand-frame Jacobians :math:`J_{hi}`, world-aligned, ``(2, 6, nv)``."""
+        return self._hand_terms()[0]
+
+    @property
+    def transform_hand_to_world(self) -> list:
+        """Poses of the two hand (grasp) frames."""
+        return self._hand_terms()[1]
 
     # ------------------------------------------------------------ derived terms
     def object_twists(self) -> np.ndarray:
@@ -92,10 +113,12 @@ class SystemState:
 
         [m, rad]; its time derivative is :math:`(J_{b1} - J_{b2})\\dot q` near closure.
         """
-        T1, T2 = self.transform_object_to_world
-        return np.concatenate(
-            [T1.translation - T2.translation, pin.log3(T1.rotation @ T2.rotation.T)]
-        )
+        if self._closure is None:
+            T1, T2 = self.transform_object_to_world
+            self._closure = np.concatenate(
+                [T1.translation - T2.translation, pin.log3(T1.rotation @ T2.rotation.T)]
+            )
+        return self._closure
 
     def spring_force(self) -> np.ndarray:
         """Generalised spring and structural damping force [N]."""
