@@ -30,7 +30,7 @@ import numpy as np
 import pinocchio as pin
 from lxml import etree
 
-from .exceptions import GraspError, InvalidInputError, URDFError
+from .exceptions import GraspError, InvalidInputError, SingularityError, URDFError
 from .model import FlexibleModel
 from .urdf_swap import FLEXARM_TAG, _read_text
 from .validation import as_finite_matrix, check_positive
@@ -207,10 +207,15 @@ class CooperativeSystem:
         constrained: Directions of the grasp constraint, a subset of
             :data:`DIRECTIONS` (default: all six, a rigid weld).
         grasp_tolerance: Largest accepted closure error of ``q0``, [m] and [rad].
+        singular_threshold: ``q0`` is rejected as singular when, for either arm,
+            the smallest of the singular values of its joint Jacobian
+            :math:`J_{bi\\theta}` that are non-zero at a generic configuration
+            falls below this fraction of the largest.
 
     Raises:
         GraspError: the hands are not at the grasp points at ``q0`` (the message
             gives the error in metres and radians).
+        SingularityError: an arm is at a singular posture at ``q0``.
     """
 
     def __init__(
@@ -224,6 +229,7 @@ class CooperativeSystem:
         gravity: Sequence[float] | None = None,
         constrained: Sequence[str] = DIRECTIONS,
         grasp_tolerance: float = 1e-6,
+        singular_threshold: float = 1e-3,
     ):
         if len(urdfs) != 2 or len(base_placements) != 2 or len(hand_frames) != 2:
             raise InvalidInputError("urdfs", len(urdfs), "two arms (urdfs, bases, hand frames)")
@@ -287,6 +293,34 @@ class CooperativeSystem:
                 pos_err,
                 rot_err,
             )
+        self._check_singularity(check_positive("singular_threshold", singular_threshold))
+
+    def _arm_jacobian_singular_values(self, q) -> list[np.ndarray]:
+        model = self.model
+        data = model.createData()
+        pin.computeJointJacobians(model, data, q)
+        out = []
+        for arm in self.arms:
+            J = pin.getFrameJacobian(model, data, arm.object_frame, pin.LOCAL_WORLD_ALIGNED)
+            out.append(np.linalg.svd(J[:, arm.theta_idx_v], compute_uv=False))
+        return out
+
+    def _check_singularity(self, threshold: float) -> None:
+        # The generic rank comes from a random configuration (Pinocchio's own
+        # seeded generator is not used: a fixed seed keeps construction repeatable).
+        rng = np.random.default_rng(0)
+        q_generic = self.q0.copy()
+        q_generic[self.fmodel.theta_idx_v] += rng.uniform(-1.0, 1.0, self.fmodel.n_theta)
+        generic = self._arm_jacobian_singular_values(q_generic)
+        at_q0 = self._arm_jacobian_singular_values(self.q0)
+        for i, (sg, s0) in enumerate(zip(generic, at_q0, strict=True)):
+            rank = int(np.sum(sg > 1e-9 * max(sg[0], 1e-12)))
+            ratio = s0[rank - 1] / s0[0] if s0[0] > 0 else 0.0
+            if ratio < threshold:
+                raise SingularityError(
+                    f"arm {i + 1} is singular at q0: sigma_{rank}/sigma_1 of its joint "
+                    f"Jacobian is {ratio:.2e} (threshold {threshold:g})"
+                )
 
     # ------------------------------------------------------------------ queries
     @property
