@@ -309,8 +309,9 @@ class CooperativeSystem:
         # The generic rank comes from a random configuration (Pinocchio's own
         # seeded generator is not used: a fixed seed keeps construction repeatable).
         rng = np.random.default_rng(0)
-        q_generic = self.q0.copy()
-        q_generic[self.fmodel.theta_idx_v] += rng.uniform(-1.0, 1.0, self.fmodel.n_theta)
+        dv = np.zeros(self.nv)
+        dv[self.fmodel.theta_idx_v] = rng.uniform(-1.0, 1.0, self.fmodel.n_theta)
+        q_generic = pin.integrate(self.model, self.q0, dv)
         generic = self._arm_jacobian_singular_values(q_generic)
         at_q0 = self._arm_jacobian_singular_values(self.q0)
         for i, (sg, s0) in enumerate(zip(generic, at_q0, strict=True)):
