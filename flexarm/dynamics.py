@@ -48,6 +48,8 @@ class ForwardDynamics(NamedTuple):
         f_b: Wrench each hand exerts on the object, at :math:`O_{bi}`, ``(2, 6)``.
         f_h: The same wrenches at the hand frames (the wrist sensors), ``(2, 6)``.
         residual: :math:`\\|A\\ddot q + \\dot A\\dot q\\|_\\infty` [m/s^2, rad/s^2].
+            With Baumgarte gains it still measures eq. (19), so it then holds the
+            stabilisation term by design.
         rank: Numerical rank of :math:`A`.
         kkt: The solver's raw solution.
     """

@@ -29,6 +29,7 @@ range of :math:`A` is reported in ``KKTSolution.inconsistency``.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -159,8 +160,8 @@ class KKTSolver:
             tol2 = self.rank_tol**2 * max(1.0, float(rn.max()))
             nz = rn > tol2
             if not nz.all():
-                rows = np.flatnonzero(nz)
-                Ar, br = A[rows], b[rows]
+                rows = nz
+                Ar, br = A[nz], b[nz]
             r = Ar.shape[0]
             if r > 1:
                 _, _, rank, _ = _dpstrf(Ar @ Ar.T, tol=tol2)
@@ -198,7 +199,8 @@ class KKTSolver:
         if Ur is not None:
             inconsistency = float(np.linalg.norm(b - Ur @ br))
         elif rows is not None:
-            inconsistency = float(np.linalg.norm(np.delete(b, rows)))
+            dropped = b[~rows]
+            inconsistency = math.sqrt(float(dropped @ dropped))
         else:
             inconsistency = 0.0
         return KKTSolution(x, lam, r, primal, dual, inconsistency, int(res.info.iter))
