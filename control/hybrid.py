@@ -167,7 +167,9 @@ class SymmetricHybridController(Controller):
         if law not in LAWS:
             raise InvalidInputError("law", law, f"one of {LAWS}")
         self.law = law
-        self.K_i = _diag12("K_i", K_i) if law == "integral" else np.zeros(12)
+        # Validated for both laws (a bad K_i is a bad input even where it is unused).
+        K_i = _diag12("K_i", K_i)
+        self.K_i = K_i if law == "integral" else np.zeros(12)
         self.control_period = check_positive("control_period", control_period)
         self.velocity_feedforward = bool(velocity_feedforward)
         self.singular_threshold = check_positive("singular_threshold", singular_threshold)

@@ -1,0 +1,106 @@
+"""Speed of the section-6 scenario against a bare Pinocchio closed-chain loop.
+
+Both are measured in the same run, on the same machine, at the same 1 ms step
+for the same number of steps:
+
+* **scenario**: :func:`flexarm.control.run_experiment` (paper law) on the ADAM
+  default: the hybrid controller at 15 ms, the closed-chain KKT solve for the
+  wrist sensors at each sample, and the semi-implicit Euler step with the
+  velocity servos at 1 ms.
+* **bare loop**: the equivalent free-flyer model of
+  :class:`flexarm.reference.FreeFlyerReference` (the object a free-flyer body
+  welded to both hands by ``pin.RigidConstraintModel``), stepped by
+  ``pin.constraintDynamics`` with zero joint torques plus the spring forces,
+  semi-explicit Euler ``v += dt a; q = pin.integrate(model, q, v dt)``.
+
+Prints both wall times (best of ``--repeat``), the scenario's real-time factor
+(simulated seconds per wall second, target >= 10) and the ratio
+scenario / bare loop (target <= 3). Run with ``python benchmarks/bench_scenario.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import pinocchio as pin
+from flexarm.control import Experiment, run_experiment
+
+from flexarm.adam.system import adam_system
+from flexarm.reference import FreeFlyerReference
+from flexarm.statics import closed_chain_equilibrium
+
+
+def bare_loop(ref: FreeFlyerReference, q_arm, n_steps: int, dt: float) -> tuple[float, float]:
+    """``n_steps`` of constraintDynamics + integrate; returns (wall time [s], closure drift [m])."""
+    model, data = ref.model, ref.data
+    q, v = ref.configuration(q_arm, np.zeros(ref.n_arm_v))
+    nq, nv = ref.n_arm_q, ref.n_arm_v
+    zeros_theta = np.zeros(ref.fmodel.n_theta)
+    pin.initConstraintDynamics(model, data, ref.constraint_models, ref.constraint_datas)
+    start = time.perf_counter()
+    for _ in range(n_steps):
+        tau = ref.tau(q[:nq], v[:nv], zeros_theta)
+        a = pin.constraintDynamics(
+            model, data, q, v, tau, ref.constraint_models, ref.constraint_datas, ref.prox
+        )
+        v = v + dt * a
+        q = pin.integrate(model, q, v * dt)
+    wall = time.perf_counter() - start
+    if not np.all(np.isfinite(q)):
+        return wall, float("nan")
+    pin.framesForwardKinematics(model, data, q)
+    drift = 0.0
+    for cm in ref.constraint_models:
+        T1 = data.oMi[cm.joint1_id] * cm.joint1_placement
+        T2 = data.oMi[cm.joint2_id] * cm.joint2_placement
+        drift = max(drift, float(np.linalg.norm(T1.translation - T2.translation)))
+    return wall, drift
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="repetitions (best is kept)")
+    args = parser.parse_args(argv)
+
+    system = adam_system()
+    exp = Experiment()
+    n_steps = round(exp.duration / exp.physics_step)
+    ref = FreeFlyerReference(system)
+    q_arm = closed_chain_equilibrium(system).q
+
+    run_experiment(system, "paper", Experiment(duration=0.15))  # warm-up (imports, caches)
+    bare_loop(ref, q_arm, 100, exp.physics_step)
+
+    t_scen, t_bare = [], []
+    drift = float("nan")
+    for _ in range(max(1, args.repeat)):
+        t0 = time.perf_counter()
+        run_experiment(system, "paper", exp)
+        t_scen.append(time.perf_counter() - t0)
+        wall, drift = bare_loop(ref, q_arm, n_steps, exp.physics_step)
+        t_bare.append(wall)
+    best_s, best_b = min(t_scen), min(t_bare)
+    rtf = exp.duration / best_s
+    ratio = best_s / best_b
+    print(
+        f"ADAM pair, {exp.duration:g} s simulated, {n_steps} steps of "
+        f"{exp.physics_step * 1e3:g} ms (best of {len(t_scen)})"
+    )
+    print(f"  scenario (run_experiment, paper law): {best_s:8.3f} s wall")
+    print(f"  bare loop (constraintDynamics + integrate, free-flyer object): {best_b:8.3f} s wall")
+    print(f"    bare loop closure drift after {exp.duration:g} s: {drift:.2e} m")
+    print(
+        f"  scenario real-time factor: {rtf:6.1f} simulated s / wall s "
+        f"(target >= 10: {'ok' if rtf >= 10 else 'MISSED'})"
+    )
+    print(
+        f"  scenario / bare loop:      {ratio:6.2f}x "
+        f"(target <= 3: {'ok' if ratio <= 3 else 'MISSED'})"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
