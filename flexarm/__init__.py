@@ -1,5 +1,8 @@
 """flexarm: rigid-flexible multibody robots on Pinocchio."""
 
+# First: pick ProxSuite's bit-reproducible build before anything imports it.
+from . import _proxsuite  # noqa: F401, I001
+
 from .exceptions import (
     ConvergenceError,
     FlexarmError,

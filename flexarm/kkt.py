@@ -33,9 +33,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-import proxsuite
 import scipy.linalg.lapack
 
+from ._proxsuite import proxsuite
 from .exceptions import InvalidInputError, SolverError
 
 _dsyevd = scipy.linalg.lapack.dsyevd

@@ -219,17 +219,14 @@ def two_csv_runs(pair, tmp_path_factory):
     return exp, paths
 
 
-#: ProxSuite 0.8.0's dense solve (flexarm.kkt.KKTSolver) is not bitwise reproducible
-#: across QP objects: the same KKT system gives x differing by ~1e-17 from one QP
-#: object to the next, which grows to ~1e-12 in the CSV after 0.5 s. A direct LAPACK
-#: solve of the same KKT systems makes the runs bitwise identical.
-PROXSUITE_NOT_BITWISE = pytest.mark.xfail(
-    reason="KKTSolver (ProxSuite 0.8 dense) is not bitwise reproducible; fix in flexarm/kkt.py",
-    strict=False,
-)
+def test_the_bit_reproducible_proxsuite_build_is_loaded():
+    """flexarm loads ProxSuite's portable build; its vectorised builds differ by
+    ~1e-17 from one QP object to the next (see flexarm/_proxsuite.py)."""
+    import flexarm._proxsuite as px
+
+    assert px.REPRODUCIBLE
 
 
-@PROXSUITE_NOT_BITWISE
 def test_two_runs_write_identical_csv_files(two_csv_runs):
     _, (a, b) = two_csv_runs
     assert a.read_bytes() == b.read_bytes()
@@ -293,14 +290,14 @@ def test_reproduce_command_writes_the_three_files(reproduced):
     assert len(png) > 50_000
 
 
-def test_reproduce_files_hold_the_in_process_runs(reproduced, paper, integral):
-    """The command's numbers are run_experiment's (up to the solver's last-bit noise)."""
+def test_reproduce_files_hold_the_in_process_runs(reproduced, paper, integral, tmp_path):
+    """The command's files are byte for byte those of run_experiment in this process."""
     _, out = reproduced
     for law, r in (("paper", paper), ("integral", integral)):
         data = np.loadtxt(out / f"{law}.csv", delimiter=",", skiprows=1)
         assert data.shape == r.report.shape
-        # ProxSuite solves to eps_abs = 1e-10; over 6 s its last-bit noise reaches ~1e-8.
-        np.testing.assert_allclose(data, r.report, rtol=1e-7, atol=1e-6)
+        write_csv(r, tmp_path / f"{law}.csv")
+        assert (tmp_path / f"{law}.csv").read_bytes() == (out / f"{law}.csv").read_bytes()
     data = np.loadtxt(out / "paper.csv", delimiter=",", skiprows=1)
     ratio = EXP.K_hp / (1.0 + EXP.K_hp)
     last = data[:, 0] >= data[-1, 0] - 1.0
