@@ -85,7 +85,7 @@ class SemiImplicitEuler:
         self._d_struct = np.zeros(system.nv)
         if damping:
             self._d_struct[fm.e_idx_v] = fm.c_e
-        self.solver = solver or KKTSolver(compute_dual_residual=False)
+        self.solver = solver or KKTSolver(residuals=False)
         self.last_impulse = np.zeros(system.n_constraints)
         self._diag = np.diag_indices(system.nv)
 

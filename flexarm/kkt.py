@@ -101,8 +101,8 @@ class KKTSolver:
         rank_tol: Singular values of ``A`` below ``rank_tol * max(1, sigma_max)``
             count as zero.
         max_iter: ProxSuite iteration limit.
-        compute_dual_residual: Fill ``KKTSolution.dual_residual`` (costs a few
-            microseconds per solve; the integrators turn it off).
+        residuals: Fill the residual fields of :class:`KKTSolution` (a few
+            microseconds per solve; the integrators turn them off and get NaN).
     """
 
     def __init__(
@@ -110,9 +110,9 @@ class KKTSolver:
         eps_abs: float = 1e-10,
         rank_tol: float = 1e-7,
         max_iter: int = 1000,
-        compute_dual_residual: bool = True,
+        residuals: bool = True,
     ):
-        self.compute_dual_residual = bool(compute_dual_residual)
+        self.residuals = bool(residuals)
         self.eps_abs = float(eps_abs)
         self.rank_tol = float(rank_tol)
         self.max_iter = int(max_iter)
@@ -191,11 +191,11 @@ class KKTSolver:
             lam[rows] = res.y
         else:
             lam = res.y.copy()
+        if not self.residuals:
+            nan = float("nan")
+            return KKTSolution(x, lam, r, nan, nan, nan, int(res.info.iter))
         primal = float(np.max(np.abs(A @ x - b))) if m else 0.0
-        if self.compute_dual_residual:
-            dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
-        else:
-            dual = float("nan")
+        dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
         if Ur is not None:
             inconsistency = float(np.linalg.norm(b - Ur @ br))
         elif rows is not None:
