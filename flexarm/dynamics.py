@@ -23,7 +23,6 @@ from .constraint import grasp_constraint
 from .kkt import KKTSolution, KKTSolver, KKTSystem
 from .state import SystemState
 from .validation import as_finite_vector
-from .workspace import stick_to_hand
 
 __all__ = [
     "ForwardDynamics",
@@ -102,12 +101,18 @@ def build_forward_dynamics_kkt(
         baumgarte: Gains :math:`(\\alpha, \\beta)` [1/s, 1/s^2] of the stabilised
             constraint :math:`A\\ddot q = -\\dot A\\dot q - \\alpha A\\dot q - \\beta c`.
     """
-    con = grasp_constraint(state)
-    b = -con.drift
     alpha, beta = baumgarte
     if alpha or beta:
-        b = b - alpha * con.velocity_error - beta * con.error
-    return KKTSystem(state.M, -generalized_force(state, tau, damping, check), con.A, b)
+        con = grasp_constraint(state)
+        A = con.A
+        b = -con.drift - alpha * con.velocity_error - beta * con.error
+    else:
+        sel = state.system.constrained_idx
+        A = state.J_object[0] - state.J_object[1]
+        b = state.bias_object[1] - state.bias_object[0]
+        if sel.size != 6:
+            A, b = A[sel], b[sel]
+    return KKTSystem(state.M, -generalized_force(state, tau, damping, check), A, b)
 
 
 def hand_wrenches(state: SystemState, accelerations, f_r_full) -> tuple:
@@ -130,26 +135,22 @@ def hand_wrenches(state: SystemState, accelerations, f_r_full) -> tuple:
         ``(f_b, f_h, f_a)``: ``(2, 6)``, ``(2, 6)`` and ``(6,)`` [N, N m].
     """
     obj = state.system.object
+    m_half = 0.5 * obj.mass
+    I_half = 0.5 * obj.inertia
     g0 = state.model.gravity.linear
     twists = state.object_twists()
     f_b = np.empty((2, 6))
     f_h = np.empty((2, 6))
     for i, sign in enumerate((1.0, -1.0)):
         R = state.transform_object_to_world[i].rotation
-        Iw = R @ obj.inertia @ R.T
+        Iw = R @ I_half @ R.T
         w = twists[i, 3:]
-        half = 0.5 * np.concatenate(
-            [
-                obj.mass * (accelerations[i, :3] - g0),
-                Iw @ accelerations[i, 3:] + pin.skew(w) @ (Iw @ w),
-            ]
-        )
-        f_b[i] = half + sign * f_r_full
-        stick = (
-            state.transform_object_to_world[i].translation
-            - state.transform_hand_to_world[i].translation
-        )
-        f_h[i] = stick_to_hand(f_b[i], stick)
+        f_b[i, :3] = m_half * (accelerations[i, :3] - g0) + sign * f_r_full[:3]
+        f_b[i, 3:] = Iw @ accelerations[i, 3:] + pin.skew(w) @ (Iw @ w) + sign * f_r_full[3:]
+        # Virtual stick l_hi from the hand to O_bi: fixed in the object frame.
+        stick = R @ obj.grasp_placements[i].translation
+        f_h[i, :3] = f_b[i, :3]
+        f_h[i, 3:] = f_b[i, 3:] - pin.skew(stick) @ f_b[i, :3]
     return f_b, f_h, f_b[0] + f_b[1]
 
 
