@@ -25,9 +25,9 @@ import time
 
 import numpy as np
 import pinocchio as pin
-from flexarm.control import Experiment, run_experiment
 
 from flexarm.adam.system import adam_system
+from flexarm.control import Experiment, run_experiment
 from flexarm.reference import FreeFlyerReference
 from flexarm.statics import closed_chain_equilibrium
 

@@ -33,13 +33,20 @@ def plot_fig8(results: dict, path: str | Path | None = None):
     Returns:
         The matplotlib figure.
     """
-    import matplotlib
-
     if path is not None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+        # No pyplot: writing a file must not switch the user's interactive backend.
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
 
-    fig, axes = plt.subplots(5, 2, figsize=(11, 13), sharex=True)
+        fig = Figure(figsize=(11, 13))
+        FigureCanvasAgg(fig)
+        axes = fig.subplots(5, 2, sharex=True)
+    else:
+        import matplotlib.pyplot as plt
+
+        fig, axes = plt.subplots(5, 2, figsize=(11, 13), sharex=True)
+    #: Smallest y span of a panel, so that 1e-16 noise is not blown up to full height.
+    min_span = {"x_a": 2e-3, "y_a": 2e-3, "gamma_a": 2e-2, "F_ry": 0.2}
     for ax, (col, label, ref) in zip(axes.flat, FIG8_PANELS, strict=True):
         for i, (name, r) in enumerate(results.items()):
             ax.plot(r.t, r.column(col), color=f"C{i}", lw=1.2, label=name)
@@ -56,6 +63,10 @@ def plot_fig8(results: dict, path: str | Path | None = None):
             )
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+        if col in min_span:
+            lo, hi = ax.get_ylim()
+            mid, half = 0.5 * (lo + hi), max(0.5 * (hi - lo), 0.5 * min_span[col])
+            ax.set_ylim(mid - half, mid + half)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     axes[0, 0].legend(loc="best", fontsize=8)
@@ -63,5 +74,4 @@ def plot_fig8(results: dict, path: str | Path | None = None):
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=110)
-        plt.close(fig)
     return fig

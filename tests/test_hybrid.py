@@ -14,17 +14,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg
+
+from flexarm import FlexarmError, InvalidInputError, SingularityError
+from flexarm.adam.params import PARAMS
+from flexarm.adam.system import adam_system
+from flexarm.constraint import grasp_constraint
 from flexarm.control import (
     Experiment,
     QuinticTrajectory,
     SymmetricHybridController,
     VelocityServo,
 )
-
-from flexarm import FlexarmError, InvalidInputError, SingularityError
-from flexarm.adam.params import PARAMS
-from flexarm.adam.system import adam_system
-from flexarm.constraint import grasp_constraint
 from flexarm.dynamics import forward_dynamics, generalized_force, hand_wrenches
 from flexarm.reference import FreeFlyerReference
 from flexarm.state import SystemState

@@ -20,11 +20,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from flexarm.control import CSV_COLUMNS, Experiment, run_experiment, write_csv
-from flexarm.control.plotting import FIG8_PANELS, plot_fig8
 
 from flexarm import FlexarmError, InvalidInputError
 from flexarm.adam.system import adam_system
+from flexarm.control import CSV_COLUMNS, Experiment, run_experiment, write_csv
+from flexarm.control.plotting import FIG8_PANELS, plot_fig8
 
 EXP = Experiment()
 HEADER = (

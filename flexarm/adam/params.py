@@ -80,8 +80,9 @@ class AdamParams:
         "N m/V",
         "assumed, because the paper tuned K_sp to its experiment without giving it; "
         "chosen so that Lambda = G_r^2 K_sp K_sv = [40, 20, 3] N m s/rad, the "
-        "feasibility study's well-damped velocity loops (poles near -51, -91, -92 1/s, "
-        "well above K_zp = 4 1/s)",
+        "feasibility study's gains (a quarter is unstable at 15 ms, five times locks "
+        "the motors); with this model the joint velocity loops of one arm (rigid, "
+        "unconstrained) have poles at -29, -51, -73 1/s, at least 7 x K_zp = 4 1/s",
     )
     joint_limit: Param = _p(math.pi, "rad", "assumed, because the paper gives no joint limits")
     joint_effort: Param = _p(50.0, "N m", "assumed, because the paper gives no torque limits")
