@@ -25,26 +25,17 @@ __all__ = ["FlexibleModel", "Spring"]
 
 
 @dataclass(frozen=True)
-class Spring:
+class Spring(SpringRecord):
     """A lumped spring of the model, located in Pinocchio's vectors.
 
+    The fields of :class:`~flexarm.urdf_swap.SpringRecord` (joint, link, axis,
+    stiffness [N/m], damping [N s/m], rest [m]) plus:
+
     Attributes:
-        joint: Name of its passive prismatic joint.
-        link: The flexible link it belongs to.
-        axis: Local deflection axis.
-        stiffness: Stiffness :math:`k = 3EI/l^3` [N/m].
-        damping: Structural damping coefficient [N s/m].
-        rest: Rest deflection [m].
         idx_q: Index of the deflection in ``q``.
         idx_v: Index of the deflection rate in ``v``.
     """
 
-    joint: str
-    link: str
-    axis: str
-    stiffness: float
-    damping: float
-    rest: float
     idx_q: int
     idx_v: int
 

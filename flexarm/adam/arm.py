@@ -108,26 +108,17 @@ def adam_rigid_urdf(params: AdamParams = PARAMS) -> str:
 def adam_arm_specs(params: AdamParams = PARAMS) -> list[FlexibleLinkSpec]:
     """The two flexible links of one ADAM arm (Table 1)."""
     p = params
-    zeta = p.value("damping_ratio")
     return [
         FlexibleLinkSpec(
-            link="link3",
-            length=p.value("link3_elastic_length"),
-            EI_y=p.value("link3_EI"),
-            EI_z=p.value("link3_EI"),
-            GJ=p.value("link3_GJ"),
-            mass=p.value("link3_mass"),
-            damping_ratio=zeta,
-        ),
-        FlexibleLinkSpec(
-            link="link5",
-            length=p.value("link5_elastic_length"),
-            EI_y=p.value("link5_EI"),
-            EI_z=p.value("link5_EI"),
-            GJ=p.value("link5_GJ"),
-            mass=p.value("link5_mass"),
-            damping_ratio=zeta,
-        ),
+            link=link,
+            length=p.value(f"{link}_elastic_length"),
+            EI_y=p.value(f"{link}_EI"),
+            EI_z=p.value(f"{link}_EI"),
+            GJ=p.value(f"{link}_GJ"),
+            mass=p.value(f"{link}_mass"),
+            damping_ratio=p.value("damping_ratio"),
+        )
+        for link in ("link3", "link5")
     ]
 
 
