@@ -226,6 +226,16 @@ class ProjectedDynamics(NamedTuple):
     A: np.ndarray
     drift: np.ndarray
 
+    @property
+    def constrained_mass_matrix(self) -> np.ndarray:
+        """:math:`\\eta M = M - A^T\\Lambda_c A`, symmetric positive semi-definite.
+
+        It equals :math:`M` on admissible velocities (:math:`A\\dot q = 0`) and
+        vanishes on the constrained directions :math:`M^{-1}A^T`; it is the mass
+        matrix of the closed chain in joint space, for linear models and modes.
+        """
+        return self.M - self.A.T @ self.constraint_inertia @ self.A
+
     def acceleration(self, generalized_force) -> np.ndarray:
         """:math:`\\ddot q = M^{-1}(\\eta f - A^T\\Lambda_c\\dot A\\dot q)`."""
         rhs = self.eta @ generalized_force - self.A.T @ (self.constraint_inertia @ self.drift)

@@ -70,6 +70,8 @@ def load_rigid_urdf(urdf: str | Path) -> yourdfpy.URDF:
             build_scene_graph=False,
             load_meshes=False,
             load_collision_meshes=False,
+            # Mesh paths are copied as written; nothing is resolved or loaded here.
+            filename_handler=yourdfpy.filename_handler_null,
         )
     except Exception as exc:  # yourdfpy raises assorted errors on bad files
         raise URDFError(f"{_label(urdf)} is not a valid URDF: {exc}") from exc
@@ -227,7 +229,12 @@ def make_flexible(
             )
         link_rows.append((spec, tip_mass))
 
-    text = yourdfpy.URDF(robot=robot, build_scene_graph=False, load_meshes=False)
+    text = yourdfpy.URDF(
+        robot=robot,
+        build_scene_graph=False,
+        load_meshes=False,
+        filename_handler=yourdfpy.filename_handler_null,
+    )
     xml = text.write_xml_string()
     root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
     root.append(_flexarm_element(link_rows, records))

@@ -374,3 +374,22 @@ def test_forward_dynamics_at_singular_posture():
     np.testing.assert_allclose(
         fd.f_r[ADAM_DETERMINED], f_r_ref[ADAM_DETERMINED], atol=1e-6 * np.max(np.abs(f_r_ref))
     )
+
+
+def test_constrained_mass_matrix_is_eta_m_and_keeps_admissible_kinetic_energy(case):
+    """eta M = M - A^T Lc A: symmetric, equal to eta @ M, kills M^-1 A^T, keeps v^T M v on A v = 0."""
+    _, system, _, states, _ = case
+    state = SystemState(system)
+    rng = np.random.default_rng(11)
+    for q, v, _ in states[:5]:
+        state.update(q, v)
+        pd = projected_dynamics(state)
+        Mc = pd.constrained_mass_matrix
+        scale = np.max(np.abs(state.M))
+        np.testing.assert_allclose(Mc, Mc.T, atol=1e-10 * scale)
+        np.testing.assert_allclose(Mc, pd.eta @ state.M, atol=1e-9 * scale)
+        np.testing.assert_allclose(Mc @ (pd.M_inv @ pd.A.T), 0.0, atol=1e-9 * scale)
+        null = np.linalg.svd(pd.A)[2][np.linalg.matrix_rank(pd.A) :].T
+        w = null @ rng.normal(size=null.shape[1])
+        np.testing.assert_allclose(w @ Mc @ w, w @ state.M @ w, rtol=1e-9)
+        assert np.linalg.eigvalsh(Mc)[0] > -1e-9 * scale

@@ -304,3 +304,23 @@ def test_reproduce_files_hold_the_in_process_runs(reproduced, paper, integral, t
     np.testing.assert_allclose(
         data[last, CSV_COLUMNS.index("F_rx")], ratio * EXP.internal_force, rtol=0.03
     )
+
+
+# ------------------------------------------------- any pair, not only ADAM
+def test_the_same_controller_squeezes_a_spatial_ur5_pair(ur5_pair):
+    """run_experiment on two flexible UR5s (12 joints, full-rank 6D weld), integral law:
+    the internal force/moment reach (10 N, 0.5 N m) and the other four internal
+    components stay at zero."""
+    from flexarm.control import VelocityServo
+
+    n = ur5_pair.fmodel.n_theta
+    # Lambda = G_r^2 K_sp K_sv = 100^2 * 0.2 * 0.02 = 40 N m s/rad per joint.
+    servo = VelocityServo(np.full(n, 100.0), np.full(n, 0.2), np.full(n, 0.02), np.full(n, 1e-5))
+    exp = dataclasses.replace(EXP, duration=4.0)
+    r = run_experiment(ur5_pair, "integral", exp, servo=servo)
+    last = r.t >= r.t[-1] - 0.5
+    h_r = r.h[last, 6:12].mean(axis=0)
+    np.testing.assert_allclose(h_r[[0, 5]], [exp.internal_force, exp.internal_moment], rtol=0.05)
+    np.testing.assert_allclose(h_r[1:5], 0.0, atol=0.05)
+    assert r.closure.max() < 1e-6
+    assert np.all(np.isfinite(r.report))
