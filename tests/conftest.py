@@ -6,6 +6,9 @@ test files use them); everything else is module-scoped in its own file.
 
 from __future__ import annotations
 
+import shutil
+import sys
+import sysconfig
 from pathlib import Path
 
 import numpy as np
@@ -106,3 +109,16 @@ def adam() -> CooperativeSystem:
 def ur5_pair() -> CooperativeSystem:
     """Two flexible UR5s holding a box: a spatial pair whose 6D weld has full rank."""
     return build_ur5_pair()
+
+
+@pytest.fixture(scope="session")
+def flexarm_command() -> list[str]:
+    """The installed ``flexarm`` console script, as an argv prefix."""
+    scripts = Path(sysconfig.get_path("scripts"))
+    for candidate in (scripts / "flexarm", Path(sys.executable).parent / "flexarm"):
+        if candidate.is_file():
+            return [str(candidate)]
+    found = shutil.which("flexarm")
+    if found is None:  # pragma: no cover
+        pytest.fail("the flexarm console script is not installed")
+    return [found]

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import math
 import re
-import shutil
 import subprocess
-import sys
-import sysconfig
 from pathlib import Path
 
 import numpy as np
@@ -45,17 +42,6 @@ TABLE1 = {
 }
 K3 = 3 * 288.1 / 0.359**3
 K5 = 3 * 100.8 / 0.394**3
-
-
-def _flexarm_command() -> list[str]:
-    scripts = Path(sysconfig.get_path("scripts"))
-    for candidate in (scripts / "flexarm", Path(sys.executable).parent / "flexarm"):
-        if candidate.is_file():
-            return [str(candidate)]
-    found = shutil.which("flexarm")
-    if found is None:  # pragma: no cover
-        pytest.fail("the flexarm console script is not installed")
-    return [found]
 
 
 # ------------------------------------------------------------ shipped files
@@ -161,11 +147,11 @@ def test_armature_is_gear_ratio_squared_times_rotor_inertia():
 
 # ----------------------------------------------------------------- the CLI
 @pytest.fixture(scope="module")
-def cli_output(tmp_path_factory) -> Path:
+def cli_output(tmp_path_factory, flexarm_command) -> Path:
     out = tmp_path_factory.mktemp("cli") / "adam_flex.urdf"
     proc = subprocess.run(
         [
-            *_flexarm_command(),
+            *flexarm_command,
             "make-flexible",
             "urdf/adam_arm.urdf",
             "--spec",

@@ -4,10 +4,8 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import subprocess
 import sys
-import sysconfig
 from pathlib import Path
 
 import pytest
@@ -25,17 +23,6 @@ def _run(args, cwd) -> subprocess.CompletedProcess:
     return subprocess.run(
         args, cwd=cwd, env=_clean_env(), capture_output=True, text=True, timeout=120
     )
-
-
-def _flexarm_command() -> list[str]:
-    scripts = Path(sysconfig.get_path("scripts"))
-    for candidate in (scripts / "flexarm", Path(sys.executable).parent / "flexarm"):
-        if candidate.is_file():
-            return [str(candidate)]
-    found = shutil.which("flexarm")
-    if found is None:  # pragma: no cover
-        pytest.fail("the flexarm console script is not installed")
-    return [found]
 
 
 PROBE = """
@@ -77,20 +64,20 @@ def test_distribution_top_level_is_only_flexarm():
     assert scripts.get("flexarm") == "flexarm.cli:main"
 
 
-def test_flexarm_help(tmp_path):
-    proc = _run([*_flexarm_command(), "--help"], tmp_path)
+def test_flexarm_help(tmp_path, flexarm_command):
+    proc = _run([*flexarm_command, "--help"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "make-flexible" in proc.stdout
 
 
-def test_make_flexible_help(tmp_path):
-    proc = _run([*_flexarm_command(), "make-flexible", "--help"], tmp_path)
+def test_make_flexible_help(tmp_path, flexarm_command):
+    proc = _run([*flexarm_command, "make-flexible", "--help"], tmp_path)
     assert proc.returncode == 0, proc.stderr
     for flag in ("--spec", "-o", "--output", "urdf"):
         assert flag in proc.stdout
 
 
-def test_make_flexible_without_spec_fails(tmp_path):
-    proc = _run([*_flexarm_command(), "make-flexible", "in.urdf"], tmp_path)
+def test_make_flexible_without_spec_fails(tmp_path, flexarm_command):
+    proc = _run([*flexarm_command, "make-flexible", "in.urdf"], tmp_path)
     assert proc.returncode != 0
     assert "--spec" in proc.stderr
