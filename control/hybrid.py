@@ -192,11 +192,18 @@ class SymmetricHybridController(Controller):
         return self._xi.copy()
 
     # ------------------------------------------------------------------ pieces
-    def task_jacobian(self, state: SystemState) -> np.ndarray:
-        """:math:`J_{D\\theta} = H U^T \\mathrm{diag}(J_{b1\\theta}, J_{b2\\theta})` (eq. 30), ``(12, n_theta)``."""
+    def task_jacobian(self, state: SystemState, rotation_object_to_world=None) -> np.ndarray:
+        """:math:`J_{D\\theta} = H U^T \\mathrm{diag}(J_{b1\\theta}, J_{b2\\theta})` (eq. 30), ``(12, n_theta)``.
+
+        Args:
+            state: The state.
+            rotation_object_to_world: :math:`R_a` if already known (else computed).
+        """
         Jb = np.vstack([state.J_object[0][:, self._theta], state.J_object[1][:, self._theta]])
         J = U_MATRIX.T @ Jb
-        Ra = workspace_position(state).rotation_absolute
+        Ra = rotation_object_to_world
+        if Ra is None:
+            Ra = workspace_position(state).rotation_absolute
         J[6:9] = Ra.T @ J[6:9]
         J[9:12] = Ra.T @ J[9:12]
         return J
@@ -264,7 +271,7 @@ class SymmetricHybridController(Controller):
         z_d = as_finite_vector("z_desired", z_desired, 12)
         h_d = as_finite_vector("h_desired", h_desired, 12)
         meas = self.measure(state, hand_wrenches)
-        J = self.task_jacobian(state)
+        J = self.task_jacobian(state, meas.rotation_object_to_world)
         ez = z_d - meas.z
         ez[3:6] = pin.log3(pin.exp3(z_d[3:6]) @ meas.rotation_object_to_world.T)
         eh = h_d - meas.h
