@@ -40,6 +40,7 @@ __all__ = [
     "ArmInfo",
     "CooperativeSystem",
     "RigidObject",
+    "box_between_hands",
     "combine_urdfs",
 ]
 
@@ -189,6 +190,35 @@ def combine_urdfs(
             merged.extend(list(b))
             robot.remove(b)
     return etree.tostring(robot, pretty_print=True).decode()
+
+
+def box_between_hands(
+    model: pin.Model, q, hand_frames: Sequence[str], mass: float, size
+) -> RigidObject:
+    """A box held by the two hands at ``q``, its frame midway between them.
+
+    The object frame's x axis points from hand 1 to hand 2 (so
+    :math:`{}^aF_{rx} > 0` squeezes the box), its z axis is the world z made
+    orthogonal to x; the grasp placements are the hands' poses at ``q``.
+
+    Args:
+        model: A model holding both arms (e.g. ``FlexibleModel.from_urdf(combine_urdfs(...)).model``).
+        q: Its configuration [rad, m].
+        hand_frames: The two (prefixed) hand frame names.
+        mass: Box mass [kg].
+        size: Box dimensions [m].
+    """
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    h1, h2 = (data.oMf[model.getFrameId(name)] for name in hand_frames)
+    x_axis = h2.translation - h1.translation
+    x_axis /= np.linalg.norm(x_axis)
+    z_axis = np.array([0.0, 0.0, 1.0]) - x_axis[2] * x_axis
+    z_axis /= np.linalg.norm(z_axis)
+    R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
+    placement = pin.SE3(R, 0.5 * (h1.translation + h2.translation))
+    grasps = (placement.inverse() * h1, placement.inverse() * h2)
+    return RigidObject.box(mass, size, placement, grasps)
 
 
 class CooperativeSystem:

@@ -17,7 +17,7 @@ import pytest
 
 from flexarm import FlexibleLinkSpec, make_flexible
 from flexarm.adam.system import adam_system
-from flexarm.cooperative import CooperativeSystem, RigidObject, combine_urdfs
+from flexarm.cooperative import CooperativeSystem, box_between_hands, combine_urdfs
 from flexarm.model import FlexibleModel
 
 #: The six actuated joints of the UR5, in chain order.
@@ -75,19 +75,8 @@ def build_ur5_pair() -> CooperativeSystem:
     for prefix in ("arm1_", "arm2_"):
         for name, angle in zip(UR5_JOINTS, UR5_POSTURE, strict=True):
             q0[model.joints[model.getJointId(prefix + name)].idx_q] = angle
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, q0)
-    h1 = data.oMf[model.getFrameId("arm1_" + UR5_GRASP_FRAME)]
-    h2 = data.oMf[model.getFrameId("arm2_" + UR5_GRASP_FRAME)]
-    x_axis = h2.translation - h1.translation
-    x_axis /= np.linalg.norm(x_axis)
-    z_axis = np.array([0.0, 0.0, 1.0])
-    z_axis = z_axis - (z_axis @ x_axis) * x_axis
-    z_axis /= np.linalg.norm(z_axis)
-    R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
-    placement = pin.SE3(R, 0.5 * (h1.translation + h2.translation))
-    grasps = (placement.inverse() * h1, placement.inverse() * h2)
-    obj = RigidObject.box(2.0, (0.2, 0.1, 0.1), placement, grasps)
+    names = ("arm1_" + UR5_GRASP_FRAME, "arm2_" + UR5_GRASP_FRAME)
+    obj = box_between_hands(model, q0, names, 2.0, (0.2, 0.1, 0.1))
     armature = {p + n: 0.1 for p in ("arm1_", "arm2_") for n in UR5_JOINTS}
     return CooperativeSystem(
         [urdf, urdf],
