@@ -52,7 +52,13 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError, SingularityError
 from flexarm.state import SystemState
 from flexarm.validation import as_finite_vector, check_positive
-from flexarm.workspace import U_MATRIX, hand_to_stick, task_forces, workspace_position
+from flexarm.workspace import (
+    U_MATRIX,
+    hand_to_stick,
+    task_forces,
+    virtual_sticks,
+    workspace_position,
+)
 
 from .base import Controller
 
@@ -219,14 +225,8 @@ class SymmetricHybridController(Controller):
         f_h = np.asarray(hand_wrenches, dtype=float)
         if f_h.shape != (2, 6) or not np.all(np.isfinite(f_h)):
             raise InvalidInputError("hand_wrenches", f_h, "a finite (2, 6) array [N, N m]")
-        f_b = [
-            hand_to_stick(
-                f_h[i],
-                state.transform_object_to_world[i].translation
-                - state.transform_hand_to_world[i].translation,
-            )
-            for i in range(2)
-        ]
+        sticks = virtual_sticks(state)
+        f_b = [hand_to_stick(f_h[i], sticks[i]) for i in range(2)]
         h = task_forces(f_b[0], f_b[1])
         wp = workspace_position(state)
         Ra = wp.rotation_absolute

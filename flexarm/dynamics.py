@@ -23,6 +23,7 @@ from .constraint import grasp_constraint
 from .kkt import KKTSolution, KKTSolver, KKTSystem
 from .state import SystemState
 from .validation import as_finite_vector
+from .workspace import stick_to_hand, virtual_sticks
 
 __all__ = [
     "ForwardDynamics",
@@ -139,6 +140,7 @@ def hand_wrenches(state: SystemState, accelerations, f_r_full) -> tuple:
     I_half = 0.5 * obj.inertia
     g0 = state.model.gravity.linear
     twists = state.object_twists()
+    sticks = virtual_sticks(state)
     f_b = np.empty((2, 6))
     f_h = np.empty((2, 6))
     for i, sign in enumerate((1.0, -1.0)):
@@ -147,10 +149,7 @@ def hand_wrenches(state: SystemState, accelerations, f_r_full) -> tuple:
         w = twists[i, 3:]
         f_b[i, :3] = m_half * (accelerations[i, :3] - g0) + sign * f_r_full[:3]
         f_b[i, 3:] = Iw @ accelerations[i, 3:] + pin.skew(w) @ (Iw @ w) + sign * f_r_full[3:]
-        # Virtual stick l_hi from the hand to O_bi: fixed in the object frame.
-        stick = R @ obj.grasp_placements[i].translation
-        f_h[i, :3] = f_b[i, :3]
-        f_h[i, 3:] = f_b[i, 3:] - pin.skew(stick) @ f_b[i, :3]
+        f_h[i] = stick_to_hand(f_b[i], sticks[i])
     return f_b, f_h, f_b[0] + f_b[1]
 
 

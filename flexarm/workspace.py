@@ -48,6 +48,7 @@ __all__ = [
     "stick_to_hand",
     "task_forces",
     "task_velocity",
+    "virtual_sticks",
     "workspace_position",
 ]
 
@@ -89,6 +90,19 @@ def hand_to_stick(f_hand, stick) -> np.ndarray:
 def stick_to_hand(f_stick, stick) -> np.ndarray:
     """Inverse of :func:`hand_to_stick`, :math:`f_h = D_h^{-1} f_b`."""
     return np.concatenate([f_stick[:3], f_stick[3:] + pin.skew(stick) @ f_stick[:3]])
+
+
+def virtual_sticks(state: SystemState) -> tuple[np.ndarray, np.ndarray]:
+    """The virtual sticks :math:`l_{hi}` from each hand to :math:`O_{bi}`, world frame [m].
+
+    The object frame is rigidly attached to the hand, so
+    :math:`l_{hi} = -R_{bi}\\,{}^a p_{gi}`, with :math:`{}^a p_{gi}` the grasp
+    point of hand *i* in the object frame.
+    """
+    grasps = state.system.object.grasp_placements
+    return tuple(
+        -(state.transform_object_to_world[i].rotation @ grasps[i].translation) for i in range(2)
+    )
 
 
 def task_forces(f_b1, f_b2) -> np.ndarray:

@@ -22,6 +22,7 @@ from flexarm.workspace import (
     stick_to_hand,
     task_forces,
     task_velocity,
+    virtual_sticks,
     workspace_position,
 )
 
@@ -170,3 +171,12 @@ def test_workspace_position_values(system):
     np.testing.assert_allclose(w.rotation_absolute, T.rotation, atol=1e-9)
     np.testing.assert_allclose(w.z[3:6], pin.log3(T.rotation), atol=1e-9)
     np.testing.assert_allclose(w.z[6:], 0.0, atol=1e-9)
+
+
+def test_virtual_sticks_run_from_hand_to_object_frame(system):
+    """virtual_sticks (from the grasp placements) equals p_b - p_h from the frame poses."""
+    state = SystemState(system)
+    for q, v in _states(system, 5, closed=False):
+        state.update(q, v)
+        for i, stick in enumerate(virtual_sticks(state)):
+            np.testing.assert_allclose(stick, _stick(state, i), atol=1e-12)
