@@ -84,12 +84,16 @@ def stick_matrix(stick) -> np.ndarray:
 
 def hand_to_stick(f_hand, stick) -> np.ndarray:
     """Move a wrench from the hand to the stick tip, :math:`f_b = D_h f_h` (eq. 1)."""
-    return np.concatenate([f_hand[:3], f_hand[3:] - pin.skew(stick) @ f_hand[:3]])
+    f_stick = np.array(f_hand, dtype=float)
+    f_stick[3:] -= pin.skew(stick) @ f_stick[:3]
+    return f_stick
 
 
 def stick_to_hand(f_stick, stick) -> np.ndarray:
     """Inverse of :func:`hand_to_stick`, :math:`f_h = D_h^{-1} f_b`."""
-    return np.concatenate([f_stick[:3], f_stick[3:] + pin.skew(stick) @ f_stick[:3]])
+    f_hand = np.array(f_stick, dtype=float)
+    f_hand[3:] += pin.skew(stick) @ f_hand[:3]
+    return f_hand
 
 
 def virtual_sticks(state: SystemState) -> tuple[np.ndarray, np.ndarray]:
