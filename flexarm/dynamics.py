@@ -78,10 +78,7 @@ def generalized_force(state: SystemState, tau, damping: bool = True, check: bool
         tau = as_finite_vector("tau", tau, fm.n_theta)
     e_v = fm.e_idx_v
     f = -state.nle
-    spring = -fm.k_e * (state.q[fm.e_idx_q] - fm.e_rest)
-    if damping:
-        spring -= fm.c_e * state.v[e_v]
-    f[e_v] += spring
+    f[e_v] += fm.elastic_force(state.q[fm.e_idx_q] - fm.e_rest, state.v[e_v] if damping else None)
     f[fm.theta_idx_v] += tau
     return f
 

@@ -13,6 +13,7 @@ from typing import Any
 __all__ = [
     "ConvergenceError",
     "FlexarmError",
+    "FlexarmWarning",
     "GraspError",
     "InvalidInputError",
     "InvalidSpecError",
@@ -24,6 +25,10 @@ __all__ = [
 
 class FlexarmError(Exception):
     """Root of every exception raised by flexarm."""
+
+
+class FlexarmWarning(UserWarning):
+    """A suspicious but usable input (for example a diameter that does not match EI)."""
 
 
 class InvalidInputError(FlexarmError, ValueError):

@@ -13,7 +13,14 @@ Two integrators:
   :math:`q^+ = q \\oplus \\Delta t\\,v^+`, where :math:`D` holds the structural
   damping and the velocity-servo gains :math:`\\Lambda` of eq. (24), treated
   implicitly because they are stiff on light joints; springs are symplectic.
-  :math:`\\mu = \\Delta t\\, f_r` is the constraint impulse.
+  :math:`\\mu = \\Delta t\\, f_r` is the constraint impulse. Springs too stiff
+  for the step (the finer link models: a ``precise`` link's torsion modes
+  reach kilohertz) are made implicit too, :math:`\\Delta t^2 K` joining
+  :math:`M + \\Delta t D` (backward Euler on :math:`Ke`, unconditionally
+  stable; it adds a numerical damping ratio of about :math:`\\omega\\Delta t/2`
+  to a mode of frequency :math:`\\omega`). By default this happens only when
+  :math:`\\omega_{max}\\Delta t > 1`, half the explicit limit, so the paper
+  model's steps stay exactly as they were.
 * :class:`RK4`: classical Runge-Kutta on the acceleration-level dynamics
   (eqs. 19-22) followed by a projection of :math:`q` onto :math:`c(q) = 0`
   (Gauss-Newton) and of :math:`v` onto :math:`A v = 0` (mass-weighted), for
@@ -36,7 +43,56 @@ from .kkt import KKTSolver, KKTSystem
 from .state import SystemState
 from .validation import as_finite_vector, check_positive
 
-__all__ = ["RK4", "SemiImplicitEuler", "Trajectory", "project_to_constraint", "simulate"]
+__all__ = [
+    "RK4",
+    "SemiImplicitEuler",
+    "Trajectory",
+    "highest_spring_frequency",
+    "project_to_constraint",
+    "simulate",
+]
+
+#: Explicit stability limits :math:`\\omega_{max}\\Delta t` of the two schemes
+#: (symplectic Euler: 2; classical RK4 on the imaginary axis: :math:`2\\sqrt2`).
+_STABILITY_LIMIT = {"semi-implicit": 2.0, "rk4": 2.0 * np.sqrt(2.0)}
+
+
+def highest_spring_frequency(system: CooperativeSystem, q=None) -> float:
+    """Highest natural frequency of the springs with the joints free [rad/s].
+
+    The generalised eigenvalues of :math:`K_{ee}` against the deflections'
+    Schur complement of the mass matrix,
+    :math:`M_{ee} - M_{e\\theta}M_{\\theta\\theta}^{-1}M_{\\theta e}` (the
+    inertia a deflection sees when the joints move freely; the grasp
+    constraint can only lower the top frequency), at ``q`` (default ``q0``).
+    """
+    fm = system.fmodel
+    if fm.n_e == 0:
+        return 0.0
+    model = system.model
+    data = model.createData()
+    M = pin.crba(model, data, system.q0 if q is None else fm.check_q(q))
+    M = np.triu(M) + np.triu(M, 1).T
+    e, th = fm.e_idx_v, fm.theta_idx_v
+    M_ee = M[np.ix_(e, e)]
+    if th.size:
+        M_ee = M_ee - M[np.ix_(e, th)] @ np.linalg.solve(M[np.ix_(th, th)], M[np.ix_(th, e)])
+    import scipy.linalg
+
+    w2 = scipy.linalg.eigh(fm.K_ee, 0.5 * (M_ee + M_ee.T), eigvals_only=True)
+    return float(np.sqrt(max(w2[-1], 0.0)))
+
+
+def _check_step(system, dt: float, method: str, omega_max: float) -> None:
+    limit = _STABILITY_LIMIT[method]
+    if omega_max * dt > limit:
+        raise InvalidInputError(
+            "dt",
+            dt,
+            f"at most {limit / omega_max:.3g} s, the largest stable step of {method} for "
+            f"the stiffest spring mode ({omega_max / (2 * np.pi):.4g} Hz)",
+            "use a smaller step" + (", or implicit_springs=True" if method != "rk4" else ""),
+        )
 
 
 class Trajectory(NamedTuple):
@@ -75,16 +131,46 @@ class SemiImplicitEuler:
         beta: Loop-closure gain [-], :math:`A v^+ = -\\beta c / \\Delta t`.
         damping: Include structural damping (implicit).
         solver: KKT solver to reuse.
+        implicit_springs: Treat the springs implicitly (adds :math:`\\Delta t^2 K`
+            to the step matrix). ``None`` (default): only when the stiffest
+            spring mode has :math:`\\omega_{max}\\Delta t > 1`. ``False`` with a
+            step beyond the explicit limit :math:`2/\\omega_{max}` is refused.
+
+    Raises:
+        InvalidInputError: ``implicit_springs=False`` and ``dt`` above the largest
+            stable step (the message gives it).
     """
 
-    def __init__(self, system, dt: float, beta: float = 0.2, damping: bool = True, solver=None):
+    def __init__(
+        self,
+        system,
+        dt: float,
+        beta: float = 0.2,
+        damping: bool = True,
+        solver=None,
+        implicit_springs: bool | None = None,
+    ):
         self.system = system
         self.dt = check_positive("dt", dt)
         self.beta = check_positive("beta", beta, allow_zero=True)
         fm = system.fmodel
+        self.omega_max = highest_spring_frequency(system)
+        if implicit_springs is None:
+            implicit_springs = self.omega_max * self.dt > 1.0
+        elif not implicit_springs:
+            _check_step(system, self.dt, "semi-implicit", self.omega_max)
+        self.implicit_springs = bool(implicit_springs)
         self._d_struct = np.zeros(system.nv)
+        extra = np.zeros((system.nv, system.nv))
+        e = np.ix_(fm.e_idx_v, fm.e_idx_v)
         if damping:
-            self._d_struct[fm.e_idx_v] = fm.c_e
+            if fm.coupled:
+                extra[e] += self.dt * fm.C_ee
+            else:
+                self._d_struct[fm.e_idx_v] = fm.c_e
+        if self.implicit_springs:
+            extra[e] += self.dt**2 * fm.K_ee
+        self._H_extra = extra if np.any(extra) else None
         self.solver = solver or KKTSolver(residuals=False)
         self.last_impulse = np.zeros(system.n_constraints)
         self._diag = np.diag_indices(system.nv)
@@ -107,7 +193,7 @@ class SemiImplicitEuler:
         th = fm.theta_idx_v
         d = self._d_struct.copy()
         f = -state.nle
-        f[fm.e_idx_v] -= fm.k_e * (state.q[fm.e_idx_q] - fm.e_rest)
+        f[fm.e_idx_v] += fm.elastic_force(state.q[fm.e_idx_q] - fm.e_rest)
         if tau is not None:
             f[th] += tau
         if servo_gain is not None:
@@ -116,6 +202,8 @@ class SemiImplicitEuler:
                 f[th] += servo_gain * velocity_command
         H = state.M.copy()
         H[self._diag] += dt * d
+        if self._H_extra is not None:
+            H += self._H_extra
         con = grasp_constraint(state)
         kkt = KKTSystem(H, -(state.M @ state.v + dt * f), con.A, (-self.beta / dt) * con.error)
         sol = self.solver.solve(kkt, check=False)
@@ -163,11 +251,16 @@ class RK4:
         dt: Step [s].
         damping: Include structural damping.
         solver: KKT solver to reuse.
+
+    Raises:
+        InvalidInputError: ``dt`` above RK4's stability limit
+            :math:`2\\sqrt2/\\omega_{max}` for the stiffest spring mode.
     """
 
     def __init__(self, system, dt: float, damping: bool = True, solver=None):
         self.system = system
         self.dt = check_positive("dt", dt)
+        _check_step(system, self.dt, "rk4", highest_spring_frequency(system))
         self.damping = damping
         self.solver = solver or KKTSolver()
         self._stage = SystemState(system)

@@ -89,6 +89,7 @@ def static_equilibrium(
     data = model.createData()
     e_idx = fmodel.e_idx_v
     k_ee = np.diag(fmodel.K)[e_idx]
+    K_ee = fmodel.K_ee if fmodel.coupled else None
     if fmodel.n_e == 0:
         raise InvalidInputError("fmodel", "rigid model", "a model with at least one spring")
     gen = np.zeros(model.nv)
@@ -98,7 +99,10 @@ def static_equilibrium(
             pin.computeJointJacobians(model, data, q)
             J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             gen -= J.T @ w
-        e_new = fmodel.e_rest - gen[e_idx] / k_ee
+        if K_ee is None:
+            e_new = fmodel.e_rest - gen[e_idx] / k_ee
+        else:
+            e_new = fmodel.e_rest - np.linalg.solve(K_ee, gen[e_idx])
         step = np.max(np.abs(e_new - q[fmodel.e_idx_q]))
         q[fmodel.e_idx_q] = e_new
         if not np.all(np.isfinite(e_new)):

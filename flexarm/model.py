@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from .exceptions import InvalidInputError, URDFError
 from .spec import FlexibleLinkSpec
-from .urdf_swap import SpringRecord, _read_text, read_flexarm_element
+from .urdf_swap import CouplingRecord, SpringRecord, _read_text, read_flexarm_element
 from .validation import as_finite_vector
 
 __all__ = ["FlexibleModel", "Spring"]
@@ -29,7 +29,8 @@ class Spring(SpringRecord):
     """A lumped spring of the model, located in Pinocchio's vectors.
 
     The fields of :class:`~flexarm.urdf_swap.SpringRecord` (joint, link, axis,
-    stiffness [N/m], damping [N s/m], rest [m]) plus:
+    stiffness [N/m] or [N m/rad], damping [N s/m] or [N m s/rad], rest [m] or
+    [rad]) plus:
 
     Attributes:
         idx_q: Index of the deflection in ``q``.
@@ -38,6 +39,20 @@ class Spring(SpringRecord):
 
     idx_q: int
     idx_v: int
+
+
+def _passive_joints(model: pin.Model, link: str) -> set[str] | None:
+    """Names of the joints between a flexible link and its tip (``None``: unknown)."""
+    tip = f"{link}_tip"
+    if not link or not model.existBodyName(tip) or not model.existBodyName(link):
+        return None
+    root = model.frames[model.getBodyId(link)].parentJoint
+    j = model.frames[model.getBodyId(tip)].parentJoint
+    out = set()
+    while j > root:
+        out.add(model.names[j])
+        j = model.parents[j]
+    return out if j == root else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,8 +71,9 @@ class FlexibleModel:
         theta_idx_v: Indices in ``v`` of the actuated joints :math:`\\theta`.
         e_idx_v: Indices in ``v`` of the deflections :math:`e`.
         e_idx_q: Indices in ``q`` of the deflections.
-        K: Stiffness matrix, ``(nv, nv)``, non-zero on the deflection block [N/m].
-        C: Structural damping matrix, ``(nv, nv)`` [N s/m].
+        K: Stiffness matrix, ``(nv, nv)``, non-zero on the deflection block
+            [N/m, N m/rad]; diagonal except for coupled link models (``beam2``).
+        C: Structural damping matrix, ``(nv, nv)`` [N s/m, N m s/rad].
         L: Actuation matrix ``(nv, n_theta)``: :math:`\\dot\\theta = L^T \\dot q`.
         urdf: The URDF text the model was built from.
     """
@@ -98,7 +114,7 @@ class FlexibleModel:
                 a one-degree-of-freedom prismatic joint.
         """
         text = _read_text(urdf)
-        specs, records = read_flexarm_element(text)
+        specs, records, couplings = read_flexarm_element(text)
         try:
             model = pin.buildModelFromXML(text)
         except Exception as exc:
@@ -115,17 +131,34 @@ class FlexibleModel:
                     raise InvalidInputError(f"armature[{name!r}]", value, "a finite value >= 0")
                 j = model.joints[jid]
                 model.armature[j.idx_v : j.idx_v + j.nv] = val
-        return cls._build(model, specs, records, text)
+        return cls._build(model, specs, records, text, couplings)
 
     @classmethod
-    def _build(cls, model, specs, records: Sequence[SpringRecord], text: str) -> FlexibleModel:
+    def _build(
+        cls,
+        model,
+        specs,
+        records: Sequence[SpringRecord],
+        text: str,
+        couplings: Sequence[CouplingRecord] = (),
+    ) -> FlexibleModel:
         springs = []
         for r in records:
             if not model.existJointName(r.joint):
                 raise URDFError(f"spring joint {r.joint!r} is not a joint of the model")
             j = model.joints[model.getJointId(r.joint)]
-            if j.nv != 1 or j.nq != 1 or not j.shortname().startswith("JointModelP"):
-                raise URDFError(f"spring joint {r.joint!r} must be prismatic, is {j.shortname()}")
+            kind = j.shortname()
+            passive = _passive_joints(model, r.link)
+            if (
+                j.nv != 1
+                or j.nq != 1
+                or not kind.startswith(("JointModelP", "JointModelR"))
+                or (passive is not None and r.joint not in passive)
+            ):
+                raise URDFError(
+                    f"spring joint {r.joint!r} must be a passive prismatic or revolute joint "
+                    f"between link {r.link!r} and {r.link}_tip, is {kind}"
+                )
             springs.append(
                 Spring(r.joint, r.link, r.axis, r.stiffness, r.damping, r.rest, j.idx_q, j.idx_v)
             )
@@ -138,6 +171,14 @@ class FlexibleModel:
         for s in springs:
             K[s.idx_v, s.idx_v] = s.stiffness
             C[s.idx_v, s.idx_v] = s.damping
+        by_joint = {s.joint: s for s in springs}
+        for c in couplings:
+            missing = [j for j in c.joints if j not in by_joint]
+            if missing:
+                raise URDFError(f"coupling joint {missing[0]!r} is not a spring joint")
+            a, b = (by_joint[j].idx_v for j in c.joints)
+            K[a, b] = K[b, a] = c.stiffness
+            C[a, b] = C[b, a] = c.damping
         L = np.zeros((model.nv, theta.size))
         L[theta, np.arange(theta.size)] = 1.0
         return cls(
@@ -196,12 +237,29 @@ class FlexibleModel:
         q = self.check_q(q)
         v = self.check_v(v)
         tau = np.zeros(self.nv)
-        tau[self.e_idx_v] = -self.k_e * (q[self.e_idx_q] - self.e_rest) - self.c_e * v[self.e_idx_v]
+        tau[self.e_idx_v] = self.elastic_force(q[self.e_idx_q] - self.e_rest, v[self.e_idx_v])
         return tau
+
+    def elastic_force(self, e, e_dot=None) -> np.ndarray:
+        """:math:`-K_{ee} e - C_{ee}\\dot e` on the deflections (unchecked, hot path).
+
+        Args:
+            e: Deflections from rest, ``e_idx_v`` order [m, rad].
+            e_dot: Their rates [m/s, rad/s]; ``None`` leaves damping out.
+        """
+        if self.coupled:
+            f = -(self._K_ee @ e)
+            if e_dot is not None:
+                f -= self._C_ee @ e_dot
+            return f
+        f = -self._k_e * e
+        if e_dot is not None:
+            f -= self._c_e * e_dot
+        return f
 
     @property
     def k_e(self) -> np.ndarray:
-        """Spring stiffnesses in ``e_idx_v`` order [N/m]."""
+        """Diagonal spring stiffnesses in ``e_idx_v`` order [N/m, N m/rad] (see :attr:`K_ee`)."""
         return self._k_e
 
     @property
@@ -209,13 +267,37 @@ class FlexibleModel:
         """Damping coefficients in ``e_idx_v`` order [N s/m]."""
         return self._c_e
 
+    @property
+    def K_ee(self) -> np.ndarray:
+        """Stiffness on the deflections, ``(n_e, n_e)`` [N/m, N m/rad]."""
+        return self._K_ee
+
+    @property
+    def C_ee(self) -> np.ndarray:
+        """Structural damping on the deflections, ``(n_e, n_e)``."""
+        return self._C_ee
+
+    @property
+    def coupled(self) -> bool:
+        """Whether the stiffness or damping matrix has off-diagonal entries."""
+        return self._coupled
+
     def __post_init__(self):
-        object.__setattr__(self, "_k_e", np.array([s.stiffness for s in self.springs]))
-        object.__setattr__(self, "_c_e", np.array([s.damping for s in self.springs]))
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        set_("_k_e", np.array([s.stiffness for s in self.springs]))
+        set_("_c_e", np.array([s.damping for s in self.springs]))
+        e = self.e_idx_v
+        K_ee, C_ee = self.K[np.ix_(e, e)], self.C[np.ix_(e, e)]
+        set_("_K_ee", K_ee)
+        set_("_C_ee", C_ee)
+        off = ~np.eye(e.size, dtype=bool)
+        set_("_coupled", bool(np.any(K_ee[off] != 0.0) or np.any(C_ee[off] != 0.0)))
 
     def spring_energy(self, q) -> float:
         """Potential energy of the springs :math:`\\tfrac12 e^T K e` [J]."""
         e = self.check_q(q)[self.e_idx_q] - self.e_rest
+        if self._coupled:
+            return 0.5 * float(e @ (self._K_ee @ e))
         return 0.5 * float(e @ (self.k_e * e))
 
     def check_q(self, q, name: str = "q") -> np.ndarray:

@@ -12,17 +12,27 @@ passive prismatic joint with the cantilever stiffness
 Torsion (``GJ``) is recorded for reference models but is not a degree of freedom
 of the lumped model: the paper's ``e`` vector holds only the two bending
 deflections of each link.
+
+Beyond the paper, a link may choose a finer **link model** (``model``, see
+:mod:`flexarm.links`): ``"paper"`` (the default, above), ``"beam"`` (two
+coordinates, cantilever-consistent tip slope), ``"beam2"`` (four coordinates,
+deflection and slope per plane) or ``"precise"`` (``segments`` rigid segments
+joined by bending and twisting revolute springs). The beam models use the rod
+data: ``diameter`` [m] with ``density`` [kg/m^3], or ``mass_per_length``
+[kg/m]; the rod's own mass :math:`\\rho A l` is then distributed along the
+link and the rest of ``mass`` is a point mass at the elastic tip.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from .exceptions import InvalidSpecError
+from .exceptions import FlexarmWarning, InvalidSpecError
 from .validation import check_positive
 
 try:  # Python >= 3.11
@@ -30,9 +40,27 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["FlexibleLinkSpec", "load_specs", "specs_from_dicts"]
+__all__ = [
+    "DEFAULT_DENSITY",
+    "LINK_MODELS",
+    "STEEL_YOUNGS_MODULUS",
+    "FlexibleLinkSpec",
+    "load_specs",
+    "specs_from_dicts",
+]
 
 _AXES = ("x", "y", "z")
+
+#: The link models (see :mod:`flexarm.links`).
+LINK_MODELS = ("paper", "beam", "beam2", "precise")
+
+#: Rod density when only a diameter is given [kg/m^3]: steel. An assumption
+#: (ADAM's links are SUP-6 spring steel, Table 1, whose density is that of steel).
+DEFAULT_DENSITY = 7850.0
+
+#: Young's modulus of steel [Pa], only used to warn when a diameter and an EI
+#: disagree by more than 10x (a likely unit slip).
+STEEL_YOUNGS_MODULUS = 206e9
 
 
 @dataclass(frozen=True)
@@ -52,11 +80,21 @@ class FlexibleLinkSpec:
             moves the whole link mass there (the paper's model). Must not exceed
             the link's URDF mass; the remainder stays on the rigid root.
         axes: The two local axes (of the link frame) along which the tip deflects,
-            in joint order. Default ``("y", "z")`` as in the paper.
+            in joint order. ``None`` (default) takes the two coordinate axes
+            perpendicular to the link's direction (the line from the link frame
+            to the split point): ``("y", "z")`` for a link along x, as in the paper.
         damping_ratio: Structural damping ratio of each deflection [-]; the
             damping coefficient is :math:`c = 2\\zeta\\sqrt{k m}` [N s/m].
         tip: Position of the tip of the elastic part in the link frame [m].
             ``None`` takes the origin of the link's child joint.
+        model: Link model, one of :data:`LINK_MODELS` (default ``"paper"``).
+        segments: Number of rigid segments of the ``"precise"`` model (an
+            integer >= 1, default 10); ignored by the other models.
+        diameter: Diameter of the (round, solid) elastic rod [m], optional.
+        density: Density of the rod [kg/m^3]; default :data:`DEFAULT_DENSITY`
+            when ``diameter`` is given.
+        mass_per_length: Mass of the rod per length [kg/m]; overrides
+            ``density`` (``diameter`` then only sets the rotary inertia).
     """
 
     link: str
@@ -65,9 +103,14 @@ class FlexibleLinkSpec:
     EI_z: float | None = None
     GJ: float | None = None
     mass: float | None = None
-    axes: tuple[str, str] = ("y", "z")
+    axes: tuple[str, str] | None = None
     damping_ratio: float = 0.0
     tip: tuple[float, float, float] | None = None
+    model: str = "paper"
+    segments: int = 10
+    diameter: float | None = None
+    density: float | None = None
+    mass_per_length: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.link, str) or not self.link:
@@ -85,10 +128,20 @@ class FlexibleLinkSpec:
             "damping_ratio",
             check_positive("damping_ratio", self.damping_ratio, InvalidSpecError, allow_zero=True),
         )
-        axes = tuple(self.axes) if not isinstance(self.axes, str) else tuple(self.axes.split())
-        if len(axes) != 2 or any(a not in _AXES for a in axes) or axes[0] == axes[1]:
-            raise InvalidSpecError("axes", self.axes, "two different axes out of 'x', 'y', 'z'")
-        set_("axes", axes)
+        if self.axes is not None:
+            axes = self.axes
+            if isinstance(axes, str):
+                axes = axes.split()
+            try:
+                axes = tuple(axes)
+            except TypeError as exc:
+                raise InvalidSpecError(
+                    "axes", self.axes, "two different axes out of 'x', 'y', 'z'"
+                ) from exc
+            if len(axes) != 2 or any(a not in _AXES for a in axes) or axes[0] == axes[1]:
+                raise InvalidSpecError("axes", self.axes, "two different axes out of 'x', 'y', 'z'")
+            set_("axes", axes)
+        self._check_rod(set_)
         if self.tip is not None:
             try:
                 tip = tuple(float(t) for t in self.tip)
@@ -97,6 +150,77 @@ class FlexibleLinkSpec:
             if len(tip) != 3 or not all(math.isfinite(t) for t in tip):
                 raise InvalidSpecError("tip", self.tip, "three finite coordinates [m]")
             set_("tip", tip)
+
+    def _check_rod(self, set_) -> None:
+        if self.model not in LINK_MODELS:
+            raise InvalidSpecError("model", self.model, f"one of {', '.join(LINK_MODELS)}")
+        seg = self.segments
+        if isinstance(seg, bool) or not isinstance(seg, int | float) or seg != int(seg) or seg < 1:
+            raise InvalidSpecError("segments", seg, "an integer >= 1")
+        set_("segments", int(seg))
+        for name in ("diameter", "density", "mass_per_length"):
+            if getattr(self, name) is not None:
+                set_(name, check_positive(name, getattr(self, name), InvalidSpecError))
+        if self.density is not None and self.diameter is None:
+            raise InvalidSpecError("density", self.density, "a diameter to go with it [m]")
+        if self.mass is not None and self.rod_mass > self.mass * (1.0 + 1e-12):
+            raise InvalidSpecError(
+                "mass",
+                self.mass,
+                f"at least the rod's own mass {self.rod_mass:.6g} kg [kg]",
+                f"link {self.link!r}: the rod is heavier than the link",
+            )
+        if self.model == "precise" and self.diameter is None:
+            raise InvalidSpecError(
+                "diameter", None, "a rod diameter [m] for the 'precise' model (rotary inertia)"
+            )
+        if self.model == "beam2" and self.rod_mass_per_length == 0.0:
+            raise InvalidSpecError(
+                "mass_per_length",
+                None,
+                "rod data (diameter or mass_per_length) for the 'beam2' model (slope inertia)",
+            )
+        if self.diameter is not None:
+            ei = STEEL_YOUNGS_MODULUS * math.pi * self.diameter**4 / 64.0
+            for name in ("EI_y", "EI_z"):
+                ratio = getattr(self, name) / ei
+                if not 0.1 <= ratio <= 10.0:
+                    warnings.warn(
+                        f"link {self.link!r}: {name} = {getattr(self, name):g} N m^2 is "
+                        f"{ratio:.3g} x the EI of a steel rod of diameter {self.diameter:g} m "
+                        f"({ei:.4g} N m^2); check the units",
+                        FlexarmWarning,
+                        stacklevel=4,
+                    )
+
+    @property
+    def section_area(self) -> float:
+        """Cross-section area of the rod :math:`\\pi d^2/4` [m^2] (0 without a diameter)."""
+        return 0.0 if self.diameter is None else math.pi * self.diameter**2 / 4.0
+
+    @property
+    def rod_mass_per_length(self) -> float:
+        """Rod mass per length :math:`\\rho A` [kg/m] (0 without rod data: a massless spring)."""
+        if self.mass_per_length is not None:
+            return self.mass_per_length
+        if self.diameter is None:
+            return 0.0
+        rho = DEFAULT_DENSITY if self.density is None else self.density
+        return rho * self.section_area
+
+    @property
+    def rod_mass(self) -> float:
+        """Mass of the elastic rod :math:`\\rho A l` [kg]."""
+        return self.rod_mass_per_length * self.length
+
+    @property
+    def torsional_stiffness(self) -> float:
+        """``GJ`` [N m^2]; without it, :math:`EI/(1+\\nu)` with :math:`\\nu = 0.3`.
+
+        For a round solid section :math:`J = 2I` and :math:`G = E/(2(1+\\nu))`, so
+        :math:`GJ = EI/(1+\\nu)`; Poisson's ratio 0.3 (steel) is an assumption.
+        """
+        return self.GJ if self.GJ is not None else min(self.EI_y, self.EI_z) / 1.3
 
     @property
     def stiffness(self) -> tuple[float, float]:
@@ -143,10 +267,13 @@ def specs_from_dicts(entries: Iterable[Mapping[str, Any]], source: str = "spec")
     return specs
 
 
-def load_specs(path: str | Path) -> list:
+def load_specs(path: str | Path, model: str | None = None, segments: int | None = None) -> list:
     """Read flexible-link specifications from a TOML file.
 
-    The file holds one ``[[link]]`` table per flexible link::
+    The file holds optional top-level ``model`` and ``segments`` keys (defaults
+    for every link) and one ``[[link]]`` table per flexible link::
+
+        model = "beam"      # optional: paper (default), beam, beam2, precise
 
         [[link]]
         link = "link3"      # URDF link name
@@ -154,6 +281,12 @@ def load_specs(path: str | Path) -> list:
         EI = 288.1          # bending stiffness [N m^2] (or EI_y / EI_z)
         GJ = 224.32         # torsional stiffness [N m^2], optional
         mass = 0.7          # lumped tip mass [kg], optional
+        diameter = 0.013    # rod diameter [m], optional (beam models)
+
+    Args:
+        path: The TOML file.
+        model: If given, overrides every link's model (the ``--model`` option).
+        segments: If given, overrides every link's ``segments``.
 
     Raises:
         InvalidSpecError: unreadable file, unknown top-level key or field, or a
@@ -166,10 +299,15 @@ def load_specs(path: str | Path) -> list:
         raise InvalidSpecError("spec file", str(path), "a readable TOML file", str(exc)) from exc
     except tomllib.TOMLDecodeError as exc:
         raise InvalidSpecError("spec file", str(path), "valid TOML", str(exc)) from exc
-    unknown = sorted(set(data) - {"link"})
+    unknown = sorted(set(data) - {"link", "model", "segments"})
     if unknown:
-        raise InvalidSpecError(unknown[0], data[unknown[0]], "only [[link]] tables at top level")
+        raise InvalidSpecError(
+            unknown[0], data[unknown[0]], "only model, segments and [[link]] tables at top level"
+        )
     links = data.get("link", [])
     if not isinstance(links, list) or not links:
         raise InvalidSpecError("link", links, "one or more [[link]] tables")
-    return specs_from_dicts(links, source="link")
+    defaults = {k: data[k] for k in ("model", "segments") if k in data}
+    overrides = {k: v for k, v in (("model", model), ("segments", segments)) if v is not None}
+    entries = [{**defaults, **e, **overrides} if isinstance(e, Mapping) else e for e in links]
+    return specs_from_dicts(entries, source="link")

@@ -73,7 +73,7 @@ def closed_chain_equilibrium(
             tau = state.nle[th] + con.A[:, th].T @ lam
             return ClosedChainEquilibrium(q, lam, tau, it)
         m = lam.size
-        Jac = np.block([[np.diag(fm.k_e), A_e.T], [A_e, np.zeros((m, m))]])
+        Jac = np.block([[fm.K_ee, A_e.T], [A_e, np.zeros((m, m))]])
         step = np.linalg.lstsq(Jac, -np.concatenate([r1, r2]), rcond=1e-12)[0]
         dq = np.zeros(fm.nv)
         dq[e_v] = step[:n_e]

@@ -16,20 +16,26 @@ back. yourdfpy drops elements it does not know when it writes a file, so the
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yourdfpy
 from lxml import etree
 
 from .exceptions import InvalidSpecError, URDFError
-from .spec import FlexibleLinkSpec
+from .links.bodies import Body
+from .links.chains import build_chain, link_geometry
+from .spec import LINK_MODELS, FlexibleLinkSpec
 
 __all__ = [
     "FLEXARM_TAG",
+    "CouplingRecord",
+    "FlexarmElement",
     "SpringRecord",
     "load_rigid_urdf",
     "make_flexible",
@@ -38,6 +44,8 @@ __all__ = [
 
 FLEXARM_TAG = "flexarm"
 _AXIS_VECTORS = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+#: Smallest accepted angle between a deflection axis and the link direction [deg].
+MIN_AXIS_ANGLE_DEG = 10.0
 
 
 def spring_joint_name(link: str, axis: str) -> str:
@@ -91,12 +99,15 @@ class SpringRecord:
     """One spring as written in the ``<flexarm>`` element.
 
     Attributes:
-        joint: Name of the passive prismatic joint.
+        joint: Name of the passive joint (prismatic, or revolute in the finer
+            link models).
         link: Name of the flexible link it belongs to.
-        axis: Local axis of the deflection (``"x"``, ``"y"`` or ``"z"``).
-        stiffness: Spring stiffness [N/m].
-        damping: Structural damping coefficient [N s/m].
-        rest: Rest deflection [m].
+        axis: What the spring measures: the local deflection axis (``"x"``,
+            ``"y"`` or ``"z"``; ``paper`` and ``beam``), ``"slope_<axis>"``
+            (``beam2``), ``"bend_<axis>"`` or ``"twist"`` (``precise``).
+        stiffness: Spring stiffness [N/m] or [N m/rad].
+        damping: Structural damping coefficient [N s/m] or [N m s/rad].
+        rest: Rest position [m] or [rad].
     """
 
     joint: str
@@ -107,10 +118,51 @@ class SpringRecord:
     rest: float
 
 
+@dataclass(frozen=True)
+class CouplingRecord:
+    """An off-diagonal entry of the stiffness and damping matrices (symmetric).
+
+    Attributes:
+        joints: The two spring joints it couples.
+        stiffness: :math:`K_{ab} = K_{ba}` [N/rad or N m/m, mixed units].
+        damping: :math:`C_{ab} = C_{ba}`.
+    """
+
+    joints: tuple[str, str]
+    stiffness: float
+    damping: float
+
+
+def _resolve_axes(spec: FlexibleLinkSpec, tip: np.ndarray) -> tuple[str, str]:
+    """The spec's deflection axes, defaulted and checked against the link direction."""
+    dist = float(np.linalg.norm(tip))
+    if spec.axes is None:
+        if dist < 1e-12:
+            return ("y", "z")
+        along = int(np.argmax(np.abs(tip)))
+        return tuple(a for i, a in enumerate(("x", "y", "z")) if i != along)
+    if dist >= 1e-12:
+        d = tip / dist
+        for a in spec.axes:
+            angle = math.degrees(math.acos(min(1.0, abs(float(np.dot(_AXIS_VECTORS[a], d))))))
+            if angle < MIN_AXIS_ANGLE_DEG:
+                raise InvalidSpecError(
+                    "axes",
+                    spec.axes,
+                    f"deflection axes at least {MIN_AXIS_ANGLE_DEG:g} deg from the direction "
+                    f"of link {spec.link!r}",
+                    f"axis {a!r} is {angle:.1f} deg from it, an axial spring; the default "
+                    "takes the two axes perpendicular to the link",
+                )
+    return spec.axes
+
+
 def make_flexible(
     urdf: str | Path,
     specs: Sequence[FlexibleLinkSpec],
     output: str | Path | None = None,
+    model: str | None = None,
+    segments: int | None = None,
 ) -> str:
     """Write the flexible version of a rigid-arm URDF.
 
@@ -119,6 +171,9 @@ def make_flexible(
         specs: One specification per flexible link.
         output: If given, the flexible URDF is written there (only after every
             check has passed: on error nothing is written).
+        model: If given, the link model of every link (one of
+            :data:`~flexarm.spec.LINK_MODELS`), overriding the specs' own.
+        segments: If given, the ``precise`` model's segment count for every link.
 
     Returns:
         The flexible URDF as XML text.
@@ -132,6 +187,11 @@ def make_flexible(
     for i, s in enumerate(specs):
         if not isinstance(s, FlexibleLinkSpec):
             raise InvalidSpecError(f"specs[{i}]", s, "a FlexibleLinkSpec")
+    if model is not None and model not in LINK_MODELS:
+        raise InvalidSpecError("model", model, f"one of {', '.join(LINK_MODELS)}")
+    overrides = {k: v for k, v in (("model", model), ("segments", segments)) if v is not None}
+    if overrides:
+        specs = [dataclasses.replace(s, **overrides) for s in specs]
     if not specs:
         raise InvalidSpecError("specs", specs, "at least one flexible link")
     names = [s.link for s in specs]
@@ -143,6 +203,7 @@ def make_flexible(
     links = {link.name: link for link in robot.links}
     existing = set(links) | {j.name for j in robot.joints}
     records: list[SpringRecord] = []
+    couplings: list[CouplingRecord] = []
     link_rows = []
 
     for spec in specs:
@@ -170,17 +231,40 @@ def make_flexible(
             raise InvalidSpecError(
                 "mass", tip_mass, f"at most the URDF mass of {spec.link!r}, {link_mass} kg"
             )
-        new_names = [spring_joint_name(spec.link, a) for a in spec.axes]
-        new_names += [f"{n}_link" for n in new_names[:1]] + [tip_link_name(spec.link)]
-        clash = sorted(set(new_names) & existing)
-        if clash:
-            raise InvalidSpecError("link", spec.link, "no name clash", f"{clash[0]} exists")
-        existing |= set(new_names)
-
         child_origin = np.eye(4) if child.origin is None else np.asarray(child.origin, float)
         tip = np.asarray(spec.tip if spec.tip is not None else child_origin[:3, 3], float)
         T_tip = np.eye(4)
         T_tip[:3, 3] = tip
+        axes = _resolve_axes(spec, tip)
+        if axes != spec.axes:
+            spec = dataclasses.replace(spec, axes=axes)
+        if spec.model != "paper":
+            _check_rod_mass(spec, tip_mass)
+            geom = link_geometry(spec, tip, axes, _AXIS_VECTORS)
+            chain = build_chain(spec, geom, tip_mass)
+            new_names = [ld.name for ld in chain.links] + [jd.name for jd in chain.joints]
+            _check_clash(spec, new_names, existing)
+            existing |= set(new_names)
+            _keep_rest_on_root(link, link_mass, tip_mass, chain.root_body)
+            robot.links += [_urdf_link(ld) for ld in chain.links]
+            robot.joints += [_urdf_joint(jd, spec.length) for jd in chain.joints]
+            child.parent = chain.tip_link
+            child.origin = np.linalg.solve(T_tip, child_origin)
+            for sd in chain.springs:
+                records.append(
+                    SpringRecord(sd.joint, spec.link, sd.axis, sd.stiffness, sd.damping, 0.0)
+                )
+            couplings += [
+                CouplingRecord((c.joint_a, c.joint_b), c.stiffness, c.damping)
+                for c in chain.couplings
+            ]
+            link_rows.append((spec, tip_mass))
+            continue
+
+        new_names = [spring_joint_name(spec.link, a) for a in spec.axes]
+        new_names += [f"{n}_link" for n in new_names[:1]] + [tip_link_name(spec.link)]
+        _check_clash(spec, new_names, existing)
+        existing |= set(new_names)
 
         # Redistribute the mass: the rigid root keeps what is not lumped.
         rest_mass = link_mass - tip_mass
@@ -237,7 +321,7 @@ def make_flexible(
     )
     xml = text.write_xml_string()
     root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
-    root.append(_flexarm_element(link_rows, records))
+    root.append(_flexarm_element(link_rows, records, couplings))
     etree.indent(root, space="  ")
     out = etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="utf-8").decode()
     if output is not None:
@@ -245,7 +329,72 @@ def make_flexible(
     return out
 
 
-def _flexarm_element(link_rows, records) -> etree._Element:
+def _check_clash(spec, new_names, existing) -> None:
+    clash = sorted(set(new_names) & existing)
+    if clash:
+        raise InvalidSpecError("link", spec.link, "no name clash", f"{clash[0]} exists")
+
+
+def _check_rod_mass(spec: FlexibleLinkSpec, elastic_mass: float) -> None:
+    if spec.rod_mass > elastic_mass * (1.0 + 1e-12):
+        raise InvalidSpecError(
+            "mass",
+            elastic_mass,
+            f"at least the rod's own mass {spec.rod_mass:.6g} kg [kg]",
+            f"link {spec.link!r}: the rod is heavier than the link",
+        )
+
+
+def _keep_rest_on_root(link, link_mass: float, elastic_mass: float, rod_share: Body | None):
+    """The root keeps what is not elastic (scaled as in the paper model) plus the rod share."""
+    rest = None
+    rest_mass = link_mass - elastic_mass
+    if rest_mass > 1e-12 * max(link_mass, 1.0):
+        T = (
+            np.asarray(link.inertial.origin, float)
+            if link.inertial.origin is not None
+            else np.eye(4)
+        )
+        inertia = np.asarray(link.inertial.inertia, float) * (rest_mass / link_mass)
+        rest = Body(rest_mass, T[:3, 3].copy(), T[:3, :3] @ inertia @ T[:3, :3].T)
+    body = rest
+    if rod_share is not None and rod_share.mass > 0.0:
+        body = rod_share if body is None else body + rod_share
+    link.inertial = None if body is None else _urdf_inertial(body)
+
+
+def _urdf_inertial(body: Body):
+    T = np.eye(4)
+    T[:3, 3] = body.com
+    return yourdfpy.Inertial(
+        origin=T, mass=body.mass, inertia=0.5 * (body.inertia + body.inertia.T)
+    )
+
+
+def _urdf_link(ld):
+    if ld.body is None or ld.body.mass <= 0.0:
+        return yourdfpy.Link(name=ld.name)
+    return yourdfpy.Link(name=ld.name, inertial=_urdf_inertial(ld.body))
+
+
+def _urdf_joint(jd, length: float):
+    if jd.type == "fixed":
+        return yourdfpy.Joint(
+            name=jd.name, type="fixed", parent=jd.parent, child=jd.child, origin=jd.origin
+        )
+    bound = length if jd.type == "prismatic" else 0.5 * math.pi
+    return yourdfpy.Joint(
+        name=jd.name,
+        type=jd.type,
+        parent=jd.parent,
+        child=jd.child,
+        origin=jd.origin,
+        axis=np.asarray(jd.axis, float),
+        limit=yourdfpy.Limit(effort=1e6, velocity=1e3, lower=-bound, upper=bound),
+    )
+
+
+def _flexarm_element(link_rows, records, couplings=()) -> etree._Element:
     el = etree.Element(FLEXARM_TAG, version="1")
     el.append(etree.Comment(" Lumped-parameter springs written by flexarm; SI units. "))
     for spec, tip_mass in link_rows:
@@ -262,6 +411,13 @@ def _flexarm_element(link_rows, records) -> etree._Element:
             attrs["GJ"] = repr(spec.GJ)
         if spec.tip is not None:
             attrs["tip"] = " ".join(repr(t) for t in spec.tip)
+        if spec.model != "paper":  # the paper model's element stays as it always was
+            attrs["model"] = spec.model
+            if spec.model == "precise":
+                attrs["segments"] = str(spec.segments)
+            for key in ("diameter", "density", "mass_per_length"):
+                if getattr(spec, key) is not None:
+                    attrs[key] = repr(getattr(spec, key))
         etree.SubElement(el, "flexible_link", attrs)
     for r in records:
         etree.SubElement(
@@ -274,15 +430,38 @@ def _flexarm_element(link_rows, records) -> etree._Element:
             damping=repr(r.damping),
             rest=repr(r.rest),
         )
+    for c in couplings:
+        etree.SubElement(
+            el,
+            "coupling",
+            joints=" ".join(c.joints),
+            stiffness=repr(c.stiffness),
+            damping=repr(c.damping),
+        )
     return el
 
 
-def read_flexarm_element(xml: str) -> tuple[list[FlexibleLinkSpec], list[SpringRecord]]:
+class FlexarmElement(NamedTuple):
+    """The contents of a ``<flexarm>`` element.
+
+    Attributes:
+        links: The flexible-link specifications.
+        springs: The spring records.
+        couplings: The off-diagonal stiffness entries.
+    """
+
+    links: list
+    springs: list
+    couplings: list
+
+
+def read_flexarm_element(xml: str) -> FlexarmElement:
     """Read the ``<flexarm>`` element of a flexible URDF.
 
     Returns:
-        The flexible-link specifications and the spring records. Both lists are
-        empty for a URDF without a ``<flexarm>`` element (a rigid arm).
+        The flexible-link specifications, the spring records and the stiffness
+        couplings. All are empty for a URDF without a ``<flexarm>`` element (a
+        rigid arm).
 
     Raises:
         URDFError: malformed XML or a malformed ``<flexarm>`` element.
@@ -291,7 +470,7 @@ def read_flexarm_element(xml: str) -> tuple[list[FlexibleLinkSpec], list[SpringR
         root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
     except etree.XMLSyntaxError as exc:
         raise URDFError(f"not well-formed XML: {exc}") from exc
-    specs, records = [], []
+    specs, records, couplings = [], [], []
     for el in root.findall(FLEXARM_TAG):
         try:
             for fl in el.findall("flexible_link"):
@@ -309,6 +488,13 @@ def read_flexarm_element(xml: str) -> tuple[list[FlexibleLinkSpec], list[SpringR
                     kwargs["GJ"] = float(a["GJ"])
                 if "tip" in a:
                     kwargs["tip"] = tuple(float(t) for t in a["tip"].split())
+                if "model" in a:
+                    kwargs["model"] = a["model"]
+                if "segments" in a:
+                    kwargs["segments"] = int(a["segments"])
+                for key in ("diameter", "density", "mass_per_length"):
+                    if key in a:
+                        kwargs[key] = float(a[key])
                 specs.append(FlexibleLinkSpec(**kwargs))
             for sp in el.findall("spring"):
                 a = sp.attrib
@@ -322,9 +508,18 @@ def read_flexarm_element(xml: str) -> tuple[list[FlexibleLinkSpec], list[SpringR
                         float(a.get("rest", 0.0)),
                     )
                 )
+            for cp in el.findall("coupling"):
+                joints = tuple(cp.attrib["joints"].split())
+                if len(joints) != 2:
+                    raise ValueError(f"coupling needs two joints, has {joints}")
+                couplings.append(
+                    CouplingRecord(
+                        joints, float(cp.attrib["stiffness"]), float(cp.attrib.get("damping", 0.0))
+                    )
+                )
         except (KeyError, ValueError) as exc:
             raise URDFError(f"malformed <{FLEXARM_TAG}> element: {exc!r}") from exc
-    return specs, records
+    return FlexarmElement(specs, records, couplings)
 
 
 def _check_structure(root, label: str) -> None:

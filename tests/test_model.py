@@ -250,7 +250,7 @@ def test_spring_record_for_a_missing_joint(flex_xml):
     assert "link5_flex_w" in str(info.value)
 
 
-def test_spring_record_on_a_revolute_joint(flex_xml):
+def test_spring_record_on_an_actuated_joint(flex_xml):
     bad = flex_xml.replace('joint="link5_flex_z"', 'joint="joint4"')
     with pytest.raises(URDFError) as info:
         FlexibleModel.from_urdf(bad)

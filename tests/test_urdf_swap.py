@@ -253,6 +253,13 @@ def test_lumped_mass_sits_at_the_tip_and_the_rest_stays_on_the_root(case):
         assert masses[spec.link] >= _tip_mass(case.tree, spec)
 
 
+def _axes(case, spec):
+    """The deflection axes the URDF holds (a spec's ``None`` resolves to the default)."""
+    (written,) = [s for s in case.fm.links if s.link == spec.link]
+    assert spec.axes in (None, written.axes)
+    return written.axes
+
+
 def test_springs_translate_the_tip_along_the_link_axes(case):
     """Unit deflection of each spring moves its tip by R_link @ axis (rigid FK)."""
     rng = np.random.default_rng(11)
@@ -267,7 +274,7 @@ def test_springs_translate_the_tip_along_the_link_axes(case):
         p0 = fd.oMf[tip_frame].translation.copy()
         R = rd.oMf[_body_frame(r, spec.link)].rotation
         springs = [s for s in case.fm.springs if s.link == spec.link]
-        assert [s.axis for s in springs] == list(spec.axes)
+        assert [s.axis for s in springs] == list(_axes(case, spec))
         for s in springs:
             q = q0.copy()
             q[s.idx_q] = 1e-3
@@ -281,7 +288,8 @@ def test_springs_translate_the_tip_along_the_link_axes(case):
 def test_spring_stiffness_is_3EI_over_l3(case):
     for spec in case.specs:
         springs = [s for s in case.fm.springs if s.link == spec.link]
-        ei = {spec.axes[0]: spec.EI_y, spec.axes[1]: spec.EI_z}
+        axes = _axes(case, spec)
+        ei = {axes[0]: spec.EI_y, axes[1]: spec.EI_z}
         for s in springs:
             k = 3.0 * ei[s.axis] / spec.length**3
             np.testing.assert_allclose(s.stiffness, k, rtol=1e-12)
@@ -378,7 +386,7 @@ def test_flexarm_element_round_trip(written):
     for back, spec in zip(fm.links, specs, strict=True):
         assert back.length == spec.length
         assert back.EI_y == spec.EI_y and back.EI_z == spec.EI_z
-        assert back.axes == spec.axes and back.damping_ratio == spec.damping_ratio
+        assert spec.axes in (None, back.axes) and back.damping_ratio == spec.damping_ratio
         assert back.GJ == spec.GJ and back.tip == spec.tip
         assert back.mass == _tip_mass(tree, spec)
     expected_k, expected_c = [], []
@@ -394,7 +402,8 @@ def test_flexarm_element_round_trip(written):
     assert not K_offdiag.any()
     np.testing.assert_array_equal(fm.e_rest, np.zeros(4))
     # The same data straight from the XML of the file.
-    specs_back, records = read_flexarm_element(out.read_text())
+    specs_back, records, couplings = read_flexarm_element(out.read_text())
+    assert couplings == []
     assert [r.stiffness for r in records] == [s.stiffness for s in fm.springs]
     assert specs_back == list(fm.links)
 

@@ -105,26 +105,48 @@ def adam_rigid_urdf(params: AdamParams = PARAMS) -> str:
     )
 
 
-def adam_arm_specs(params: AdamParams = PARAMS) -> list[FlexibleLinkSpec]:
-    """The two flexible links of one ADAM arm (Table 1)."""
+def adam_arm_specs(
+    params: AdamParams = PARAMS, model: str = "paper", segments: int = 10
+) -> list[FlexibleLinkSpec]:
+    """The two flexible links of one ADAM arm (Table 1).
+
+    Args:
+        params: The ADAM parameters.
+        model: Link model (:data:`flexarm.spec.LINK_MODELS`). The finer models
+            also get the rods' diameters (Table 1) and density (assumed steel).
+        segments: Segments per link of the ``precise`` model.
+    """
     p = params
-    return [
-        FlexibleLinkSpec(
-            link=link,
-            length=p.value(f"{link}_elastic_length"),
-            EI_y=p.value(f"{link}_EI"),
-            EI_z=p.value(f"{link}_EI"),
-            GJ=p.value(f"{link}_GJ"),
-            mass=p.value(f"{link}_mass"),
-            damping_ratio=p.value("damping_ratio"),
+    rod = {}
+    specs = []
+    for link in ("link3", "link5"):
+        if model != "paper":  # the paper model's URDF stays exactly as it was
+            rod = {
+                "diameter": p.value(f"{link}_diameter"),
+                "density": p.value("rod_density"),
+                "model": model,
+                "segments": segments,
+            }
+        specs.append(
+            FlexibleLinkSpec(
+                link=link,
+                length=p.value(f"{link}_elastic_length"),
+                EI_y=p.value(f"{link}_EI"),
+                EI_z=p.value(f"{link}_EI"),
+                GJ=p.value(f"{link}_GJ"),
+                mass=p.value(f"{link}_mass"),
+                damping_ratio=p.value("damping_ratio"),
+                **rod,
+            )
         )
-        for link in ("link3", "link5")
-    ]
+    return specs
 
 
-def adam_flexible_urdf(params: AdamParams = PARAMS) -> str:
-    """The flexible ADAM arm URDF (what ``urdf/adam_arm_flex.urdf`` holds)."""
-    return make_flexible(adam_rigid_urdf(params), adam_arm_specs(params))
+def adam_flexible_urdf(
+    params: AdamParams = PARAMS, model: str = "paper", segments: int = 10
+) -> str:
+    """The flexible ADAM arm URDF (``model="paper"``: what ``urdf/adam_arm_flex.urdf`` holds)."""
+    return make_flexible(adam_rigid_urdf(params), adam_arm_specs(params, model, segments))
 
 
 def adam_arm_armature(params: AdamParams = PARAMS, prefix: str = "") -> dict[str, float]:
@@ -135,9 +157,18 @@ def adam_arm_armature(params: AdamParams = PARAMS, prefix: str = "") -> dict[str
     return {prefix + n: float(g**2 * j) for n, g, j in zip(names, gr, jm, strict=True)}
 
 
-def adam_arm_model(params: AdamParams = PARAMS, flexible: bool = True) -> FlexibleModel:
-    """One ADAM arm as a :class:`FlexibleModel`, with motor armature and gravity."""
-    urdf = adam_flexible_urdf(params) if flexible else adam_rigid_urdf(params)
+def adam_arm_model(
+    params: AdamParams = PARAMS, flexible: bool = True, model: str = "paper", segments: int = 10
+) -> FlexibleModel:
+    """One ADAM arm as a :class:`FlexibleModel`, with motor armature and gravity.
+
+    Args:
+        params: The ADAM parameters.
+        flexible: ``False`` gives the rigid arm.
+        model: Link model of links 3 and 5.
+        segments: Segments per link of the ``precise`` model.
+    """
+    urdf = adam_flexible_urdf(params, model, segments) if flexible else adam_rigid_urdf(params)
     return FlexibleModel.from_urdf(
         urdf, armature=adam_arm_armature(params), gravity=params.value("gravity")
     )

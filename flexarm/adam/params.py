@@ -49,6 +49,22 @@ class AdamParams:
     link5_EI: Param = _p(100.8, "N m^2", "Table 1")
     link5_GJ: Param = _p(78.54, "N m^2", "Table 1")
     link5_mass: Param = _p(0.5, "kg", "Table 1; lumped at the link tip as in Fig. 5")
+    # --- rods of the finer link models (flexarm.links) ------------------------------
+    rod_density: Param = _p(
+        7850.0,
+        "kg/m^3",
+        "assumed, because the paper gives the material (SUP-6 spring steel, Table 1) but "
+        "not its density; steel. With Table 1's diameters the rods weigh 0.374 kg (link 3) "
+        "and 0.243 kg (link 5)",
+    )
+    rod_tip_mass_rule: Param = _p(
+        "Table 1 mass minus rod mass",
+        "-",
+        "assumed, because Table 1 gives one mass per link: in the beam and precise models "
+        "the rod carries its own mass rho*A*l and the rest of Table 1's mass is a point "
+        "mass at the elastic tip (0.326 kg at link 3, 0.257 kg at link 5); the paper "
+        "model lumps all of Table 1's mass at the tip (Fig. 5)",
+    )
     # --- hand -------------------------------------------------------------------
     hand_length: Param = _p(
         0.1, "m", "assumed, because the paper gives no hand geometry (foundation issue)"

@@ -31,16 +31,22 @@ def adam_configuration(model: pin.Model, params: AdamParams = PARAMS) -> np.ndar
 
 
 def adam_system(
-    params: AdamParams = PARAMS, constrained: Sequence[str] = DIRECTIONS
+    params: AdamParams = PARAMS,
+    constrained: Sequence[str] = DIRECTIONS,
+    model: str = "paper",
+    segments: int = 10,
 ) -> CooperativeSystem:
     """Two ADAM arms side by side holding the box of the parameter file.
+
+    ``model`` and ``segments`` choose the link model of links 3 and 5
+    (:mod:`flexarm.links`); the default is the paper's lumped model.
 
     The object frame :math:`\\Sigma_a` sits at the box centre, midway between the
     hands, with its x axis from hand 1 (the ``+y`` arm) towards hand 2 and z up,
     so :math:`{}^aF_{rx} > 0` squeezes the box; its y axis then points forward
     (world ``+x``), the direction of the paper's motion.
     """
-    urdf = adam_flexible_urdf(params)
+    urdf = adam_flexible_urdf(params, model, segments)
     bases = [pin.SE3(np.eye(3), np.asarray(p, float)) for p in params.value("base_positions")]
     armature = {**adam_arm_armature(params, "arm1_"), **adam_arm_armature(params, "arm2_")}
 
