@@ -243,12 +243,14 @@ def run_experiment(
         p_rep = R0.T @ meas.z[:3]
         gamma = pin.log3(R0.T @ Ra)[2]
         e = fm.deflections(state.q)
+        # The paper's columns: tip deflections, measured alike for every link model.
+        tip = fm.tip_deflections(state.q)
         rows["t"].append(t)
         rows["z"].append(meas.z)
         rows["h"].append(meas.h)
         rows["fr"].append(np.concatenate([Ra.T @ fd.f_r[:3], Ra.T @ fd.f_r[3:]]))
         rows["e"].append(e)
-        rows["rep"].append([t, p_rep[0], p_rep[1], gamma, meas.h[6], meas.h[7], meas.h[11], *e])
+        rows["rep"].append([t, p_rep[0], p_rep[1], gamma, meas.h[6], meas.h[7], meas.h[11], *tip])
         rows["cl"].append(closure)
         rows["ref"].append([(R0.T @ z_d[:3])[1], h_d[6], h_d[11]])
         rows["cmd"].append(out.velocity_command)
@@ -287,8 +289,21 @@ def write_csv(result: ExperimentResult, path: str | Path) -> None:
             w.writerow([repr(float(x)) for x in row])
 
 
-def reproduce(out_dir: str | Path = "results", progress: bool = True, experiment=None) -> dict:
+def reproduce(
+    out_dir: str | Path = "results",
+    progress: bool = True,
+    experiment=None,
+    model: str = "paper",
+    segments: int = 10,
+) -> dict:
     """``flexarm reproduce``: both laws on ADAM, two CSV files and Fig. 8.
+
+    Args:
+        out_dir: Output folder.
+        progress: Progress bars and a summary.
+        experiment: Scenario parameters (default :class:`Experiment`).
+        model: Link model of ADAM's links 3 and 5 (:mod:`flexarm.links`).
+        segments: Segments per link of the ``precise`` model.
 
     Returns:
         The two :class:`ExperimentResult` by law name.
@@ -299,7 +314,7 @@ def reproduce(out_dir: str | Path = "results", progress: bool = True, experiment
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    system = adam_system()
+    system = adam_system(model=model, segments=segments)
     results = {}
     for law in ("paper", "integral"):
         results[law] = run_experiment(system, law, experiment, progress=progress)

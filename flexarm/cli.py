@@ -17,9 +17,16 @@ def _cmd_make_flexible(args) -> int:
     from .spec import load_specs
     from .urdf_swap import make_flexible
 
-    specs = load_specs(args.spec)
+    specs = load_specs(args.spec, model=args.model, segments=args.segments)
     make_flexible(args.urdf, specs, output=args.output)
-    print(f"wrote {args.output} ({len(specs)} flexible links, {2 * len(specs)} springs)")
+    from .model import FlexibleModel
+
+    fm = FlexibleModel.from_urdf(args.output)
+    models = sorted({s.model for s in fm.links})
+    print(
+        f"wrote {args.output} ({len(specs)} flexible links, {fm.n_e} springs, "
+        f"model {', '.join(models)})"
+    )
     return 0
 
 
@@ -45,8 +52,29 @@ def _cmd_info(args) -> int:
 def _cmd_reproduce(args) -> int:
     from .control.scenario import reproduce
 
-    reproduce(out_dir=Path(args.out), progress=not args.quiet)
+    reproduce(
+        out_dir=Path(args.out), progress=not args.quiet, model=args.model, segments=args.segments
+    )
     return 0
+
+
+def _add_model_options(p, default_model) -> None:
+    from .spec import LINK_MODELS
+
+    p.add_argument(
+        "--model",
+        choices=LINK_MODELS,
+        default=default_model,
+        help="link model: paper (Fig. 5 lumped springs), beam (cantilever-consistent pivot), "
+        "beam2 (deflection and slope per plane), precise (segmented reference)"
+        + ("" if default_model is None else f" (default: {default_model})"),
+    )
+    p.add_argument(
+        "--segments",
+        type=int,
+        default=None if default_model is None else 10,
+        help="segments per link of the precise model (default: 10)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -63,6 +91,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("urdf", help="rigid-arm URDF")
     p.add_argument("--spec", required=True, help="TOML file with one [[link]] table per link")
     p.add_argument("-o", "--output", required=True, help="flexible URDF to write")
+    _add_model_options(p, None)
     p.set_defaults(func=_cmd_make_flexible)
 
     p = sub.add_parser("info", help="print the ADAM arm's springs, sag and frequencies")
@@ -74,6 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_model_options(p, "paper")
     p.set_defaults(func=_cmd_reproduce)
     return parser
 

@@ -147,6 +147,8 @@ def _prefix_urdf(root: etree._Element, prefix: str) -> list[etree._Element]:
                 for key in ("joint", "link"):
                     if sub.get(key):
                         sub.set(key, prefix + sub.get(key))
+            if sub.tag == "coupling" and sub.get("joints"):
+                sub.set("joints", " ".join(prefix + j for j in sub.get("joints").split()))
         if el.tag in ("link", "joint", "material", FLEXARM_TAG):
             out.append(el)
     return out

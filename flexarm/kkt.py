@@ -33,6 +33,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+import scipy.linalg
 import scipy.linalg.lapack
 
 from ._proxsuite import proxsuite
@@ -42,7 +43,10 @@ _dsyevd = scipy.linalg.lapack.dsyevd
 _dpstrf = scipy.linalg.lapack.dpstrf
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
-__all__ = ["KKTSolution", "KKTSolver", "KKTSystem"]
+__all__ = ["WHITEN_CONDITION", "KKTSolution", "KKTSolver", "KKTSystem"]
+
+#: Condition number of ``H`` above which :class:`KKTSolver` whitens by default.
+WHITEN_CONDITION = 1e5
 
 
 class KKTSystem(NamedTuple):
@@ -103,6 +107,14 @@ class KKTSolver:
         max_iter: ProxSuite iteration limit.
         residuals: Fill the residual fields of :class:`KKTSolution` (a few
             microseconds per solve; the integrators turn them off and get NaN).
+        whiten: Solve in whitened coordinates :math:`y = L^T x` (:math:`H = LL^T`),
+            so that ProxSuite sees :math:`H = I`. ``None`` (default) decides on
+            the first solve of each size: whiten when the condition number of
+            :math:`H` exceeds :data:`WHITEN_CONDITION`. The segmented ``precise``
+            link model needs it (its relative twists have inertias near
+            1e-7 kg m^2 beside arms of kilograms, and ProxSuite then stops with
+            DUAL_INFEASIBLE or at a residual far from the solution); the other
+            models never reach the threshold and are solved exactly as before.
     """
 
     def __init__(
@@ -111,8 +123,11 @@ class KKTSolver:
         rank_tol: float = 1e-7,
         max_iter: int = 1000,
         residuals: bool = True,
+        whiten: bool | None = None,
     ):
         self.residuals = bool(residuals)
+        self.whiten = whiten
+        self._whiten_by_size: dict[int, bool] = {}
         self.eps_abs = float(eps_abs)
         self.rank_tol = float(rank_tol)
         self.max_iter = int(max_iter)
@@ -172,11 +187,25 @@ class KKTSolver:
                     rows = None
                     Ar, br = Ur.T @ A, Ur.T @ b
                     r = Ar.shape[0]
+        whiten = self._whiten_by_size.get(n) if self.whiten is None else self.whiten
+        if whiten is None:
+            w = np.linalg.eigvalsh(H)
+            whiten = bool(w[0] <= 0.0 or w[-1] > WHITEN_CONDITION * w[0])
+            self._whiten_by_size[n] = whiten
+        Hq, gq, Aq = H, g, Ar
+        if whiten:
+            try:
+                Lc = np.linalg.cholesky(H)
+            except np.linalg.LinAlgError as exc:
+                raise SolverError("H is not positive definite (Cholesky failed)") from exc
+            Hq = np.eye(n)
+            gq = scipy.linalg.solve_triangular(Lc, g, lower=True)
+            Aq = scipy.linalg.solve_triangular(Lc, Ar.T, lower=True).T if r else Ar
         qp, fresh = self._qp(n, r)
         if fresh:
-            qp.init(H, g, Ar, br, None, None, None)
+            qp.init(Hq, gq, Aq, br, None, None, None)
         else:
-            qp.update(H, g, Ar, br, None, None, None, update_preconditioner=False)
+            qp.update(Hq, gq, Aq, br, None, None, None, update_preconditioner=False)
         qp.solve()
         res = qp.results
         if res.info.status != _SOLVED:
@@ -184,6 +213,8 @@ class KKTSolver:
                 f"ProxSuite returned {res.info.status} after {res.info.iter} iterations"
             )
         x = res.x.copy()
+        if whiten:
+            x = scipy.linalg.solve_triangular(Lc.T, x, lower=False)
         if Ur is not None:
             lam = Ur @ res.y
         elif rows is not None:

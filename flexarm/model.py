@@ -284,6 +284,8 @@ class FlexibleModel:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
+        set_("_tips", None)
+        set_("_tip_data", None)
         set_("_k_e", np.array([s.stiffness for s in self.springs]))
         set_("_c_e", np.array([s.damping for s in self.springs]))
         e = self.e_idx_v
@@ -292,6 +294,56 @@ class FlexibleModel:
         set_("_C_ee", C_ee)
         off = ~np.eye(e.size, dtype=bool)
         set_("_coupled", bool(np.any(K_ee[off] != 0.0) or np.any(C_ee[off] != 0.0)))
+
+    def tip_deflections(self, q) -> np.ndarray:
+        """Deflection of each flexible link's elastic tip, ``(2 * n_links,)`` [m].
+
+        For every link of :attr:`links` (in order), the displacement of its tip
+        frame ``<link>_tip`` from its undeformed place, in the frame of the
+        link's rigid root, along the link's two bending axes. This is measured
+        the same way for every link model; for the ``paper`` model it is exactly
+        the two prismatic deflections.
+        """
+        q = self.check_q(q)
+        if self._tips is None:
+            self._init_tips()
+        out = np.empty(2 * len(self.links))
+        data = None
+        for i, (kind, a, b) in enumerate(self._tips):
+            if kind == "q":
+                out[2 * i : 2 * i + 2] = q[a] - b
+                continue
+            if data is None:
+                data = self._tip_data
+                if data is None or len(data.oMf) != self.model.nframes:
+                    # (Re)made here: frames may be added to the model after loading.
+                    data = self.model.createData()
+                    object.__setattr__(self, "_tip_data", data)
+                pin.framesForwardKinematics(self.model, data, q)
+            root_id, tip_id, p0, axes = a, b[0], b[1], b[2]
+            rel = data.oMf[root_id].actInv(data.oMf[tip_id])
+            out[2 * i : 2 * i + 2] = axes @ (rel.translation - p0)
+        return out
+
+    def _init_tips(self) -> None:
+        tips = []
+        model = self.model
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, self.neutral())
+        unit = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
+        for spec in self.links:
+            own = [s for s in self.springs if s.link == spec.link]
+            if spec.model == "paper":
+                tips.append(
+                    ("q", np.array([s.idx_q for s in own]), np.array([s.rest for s in own]))
+                )
+                continue
+            root_id = self.frame_id(spec.link)
+            tip_id = self.frame_id(f"{spec.link}_tip")
+            p0 = data.oMf[root_id].actInv(data.oMf[tip_id]).translation.copy()
+            axes = np.array([unit[a] for a in spec.axes])
+            tips.append(("fk", root_id, (tip_id, p0, axes)))
+        object.__setattr__(self, "_tips", tips)
 
     def spring_energy(self, q) -> float:
         """Potential energy of the springs :math:`\\tfrac12 e^T K e` [J]."""

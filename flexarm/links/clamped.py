@@ -1,0 +1,150 @@
+"""A single flexible link clamped at the root of its elastic part.
+
+:func:`clamped_link_model` builds the rod of a :class:`~flexarm.spec.FlexibleLinkSpec`
+alone (horizontal, along world x, clamped at its root, tip mass included) in any
+link model; :func:`clamped_link_response` measures on it what
+:mod:`flexarm.links.beam_theory` gives in closed form: the first bending
+frequency, the tip deflection under a tip force, the tip twist under a tip
+torque and the sag under gravity. ``flexarm validate`` and the tests compare
+the two.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from ..mechanics import locked_joint_modes, static_equilibrium
+from ..model import FlexibleModel
+from ..spec import FlexibleLinkSpec
+from ..urdf_swap import make_flexible
+from .beam_theory import cantilever_first_frequency, gravity_sag, tip_deflection, tip_twist
+
+__all__ = [
+    "ClampedLinkResponse",
+    "clamped_link_model",
+    "clamped_link_reference",
+    "clamped_link_response",
+]
+
+
+class ClampedLinkResponse(NamedTuple):
+    """What one clamped link does.
+
+    Attributes:
+        frequency: First bending frequency [Hz].
+        tip_deflection: Tip deflection along the first bending axis under ``force`` [m].
+        tip_twist: Tip twist under ``torque`` [rad] (0 for models without torsion).
+        sag: Tip sag under gravity [m].
+        force: The tip force [N].
+        torque: The tip torque [N m].
+    """
+
+    frequency: float
+    tip_deflection: float
+    tip_twist: float
+    sag: float
+    force: float
+    torque: float
+
+
+def _urdf(spec: FlexibleLinkSpec, mass: float) -> str:
+    l = spec.length
+    return f"""<?xml version="1.0"?>
+<robot name="clamped_{spec.link}">
+  <link name="clamp"/>
+  <joint name="clamp_joint" type="fixed">
+    <parent link="clamp"/><child link="{spec.link}"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+  </joint>
+  <link name="{spec.link}">
+    <inertial><origin xyz="{l!r} 0 0" rpy="0 0 0"/><mass value="{mass!r}"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+  </link>
+  <joint name="end_joint" type="fixed">
+    <parent link="{spec.link}"/><child link="end"/>
+    <origin xyz="{l!r} 0 0" rpy="0 0 0"/>
+  </joint>
+  <link name="end"/>
+</robot>
+"""
+
+
+def clamped_link_model(
+    spec: FlexibleLinkSpec, model: str | None = None, segments: int | None = None
+) -> FlexibleModel:
+    """The elastic part of ``spec`` alone, along x, clamped at its root.
+
+    The whole of ``spec.mass`` is the elastic part's (rod plus tip point mass);
+    the bending axes are y and z, gravity is :math:`-9.81\\,e_z` [m/s^2].
+
+    Args:
+        spec: The link (its ``tip`` is ignored: the elastic part is the link).
+        model: Link model (default: the spec's).
+        segments: Segments of the ``precise`` model (default: the spec's).
+    """
+    if spec.mass is None:
+        raise dataclasses.FrozenInstanceError  # pragma: no cover - specs used here carry a mass
+    over = {"tip": None, "axes": ("y", "z")}
+    if model is not None:
+        over["model"] = model
+    if segments is not None:
+        over["segments"] = segments
+    spec = dataclasses.replace(spec, **over)
+    return FlexibleModel.from_urdf(make_flexible(_urdf(spec, spec.mass), [spec]))
+
+
+def clamped_link_response(
+    fm: FlexibleModel, force: float = 10.0, torque: float = 1.0
+) -> ClampedLinkResponse:
+    """Measure a :func:`clamped_link_model`: frequency, tip deflection, twist and sag.
+
+    Args:
+        fm: A clamped link model.
+        force: Tip force along the first bending axis (y) [N].
+        torque: Tip torque about the link axis (x) [N m].
+    """
+    (spec,) = fm.links
+    tip = fm.frame_id(f"{spec.link}_tip")
+    q0 = fm.neutral()
+    data = fm.model.createData()
+    pin.framesForwardKinematics(fm.model, data, q0)
+    p0 = data.oMf[tip].translation.copy()
+
+    def tip_pose(q):
+        pin.framesForwardKinematics(fm.model, data, q)
+        return data.oMf[tip]
+
+    w = np.array([0.0, force, 0.0, 0.0, 0.0, 0.0])
+    q = static_equilibrium(fm, q0, f"{spec.link}_tip", w, gravity=False).q
+    deflection = float(tip_pose(q).translation[1] - p0[1])
+    w = np.array([0.0, 0.0, 0.0, torque, 0.0, 0.0])
+    q = static_equilibrium(fm, q0, f"{spec.link}_tip", w, gravity=False).q
+    twist = float(pin.log3(tip_pose(q).rotation)[0])
+    q = static_equilibrium(fm, q0).q
+    sag = float(p0[2] - tip_pose(q).translation[2])
+    freq = float(locked_joint_modes(fm, q0).frequencies[0])
+    return ClampedLinkResponse(freq, deflection, twist, sag, float(force), float(torque))
+
+
+def clamped_link_reference(
+    spec: FlexibleLinkSpec, force: float = 10.0, torque: float = 1.0, g: float = 9.81
+) -> ClampedLinkResponse:
+    """The closed forms of :mod:`flexarm.links.beam_theory` for the same link.
+
+    The rod carries :math:`\\rho A` per length; the rest of ``spec.mass`` is
+    the tip point mass. Deflection and frequency use ``EI_y``.
+    """
+    rho_a = spec.rod_mass_per_length
+    m_tip = spec.mass - spec.rod_mass
+    return ClampedLinkResponse(
+        cantilever_first_frequency(spec.EI_y, rho_a, spec.length, m_tip),
+        tip_deflection(force, spec.EI_y, spec.length),
+        tip_twist(torque, spec.torsional_stiffness, spec.length),
+        gravity_sag(spec.EI_z, rho_a, spec.length, m_tip, g),
+        float(force),
+        float(torque),
+    )
