@@ -192,6 +192,7 @@ class FlexibleLinkSpec:
                         FlexarmWarning,
                         stacklevel=4,
                     )
+                    break
 
     @property
     def section_area(self) -> float:

@@ -276,3 +276,71 @@ def test_entry_that_is_not_a_table():
     with pytest.raises(InvalidSpecError) as info:
         specs_from_dicts([42])
     _assert_names(info.value, "spec[0]", "42")
+
+
+# ------------------------------------------------------- rod data, link models
+def test_rod_mass_from_diameter_and_steel_density():
+    """Table 1's 13 mm rod of 0.359 m, steel: rho pi d^2 / 4 l."""
+    spec = _spec(diameter=0.013, model="beam")
+    assert spec.rod_mass == pytest.approx(7850.0 * math.pi * 0.013**2 / 4 * 0.359, rel=1e-14)
+    assert _spec(mass_per_length=0.8).rod_mass == pytest.approx(0.8 * 0.359)
+    assert _spec().rod_mass == 0.0  # no rod data: the paper's massless spring
+
+
+def test_torsional_stiffness_default_for_a_round_section():
+    """Without GJ: EI / (1 + nu), nu = 0.3 (J = 2I, G = E / 2(1 + nu))."""
+    assert _spec(GJ=None).torsional_stiffness == pytest.approx(288.1 / 1.3)
+    assert _spec().torsional_stiffness == 224.32
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field", "shown"),
+    [
+        ({"segments": 0}, "segments", "0"),
+        ({"segments": 2.5}, "segments", "2.5"),
+        ({"segments": True}, "segments", "True"),
+        ({"segments": "4"}, "segments", "'4'"),
+        ({"density": 0.0, "diameter": 0.01}, "density", "0.0"),
+        ({"diameter": -0.01}, "diameter", "-0.01"),
+        ({"mass_per_length": 0.0}, "mass_per_length", "0.0"),
+        ({"density": 7850.0}, "density", "7850.0"),
+        ({"mass_per_length": 5.0}, "mass", "0.7"),
+        ({"model": "timoshenko"}, "model", "'timoshenko'"),
+        ({"model": "precise"}, "diameter", "None"),
+        ({"model": "beam2"}, "mass_per_length", "None"),
+    ],
+)
+def test_bad_rod_and_model_fields(overrides, field, shown):
+    with pytest.raises(InvalidSpecError) as info:
+        _spec(**overrides)
+    _assert_names(info.value, field, shown)
+
+
+def test_a_diameter_far_from_ei_warns():
+    from flexarm.exceptions import FlexarmWarning
+
+    with pytest.warns(FlexarmWarning, match="EI_y"):
+        _spec(diameter=0.05, mass=None)  # steel EI 6.3e4 N m^2, 220 x Table 1's
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _spec(diameter=0.013)  # Table 1: steel EI within 1 % of 288.1
+
+
+def test_spec_file_model_defaults_and_overrides(tmp_path):
+    path = tmp_path / "spec.toml"
+    path.write_text(
+        'model = "precise"\nsegments = 4\n'
+        '[[link]]\nlink = "a"\nlength = 0.3\nEI = 10.0\ndiameter = 0.005\nmass = 0.5\n'
+        '[[link]]\nlink = "b"\nlength = 0.3\nEI = 10.0\ndiameter = 0.005\nmass = 0.5\n'
+        'model = "beam"\n'
+    )
+    a, b = load_specs(path)
+    assert (a.model, a.segments, b.model) == ("precise", 4, "beam")
+    a, b = load_specs(path, model="beam2", segments=7)
+    assert (a.model, b.model, a.segments, b.segments) == ("beam2", "beam2", 7, 7)
+    path.write_text('modle = "beam"\n[[link]]\nlink = "a"\nlength = 0.3\nEI = 10.0\n')
+    with pytest.raises(InvalidSpecError) as info:
+        load_specs(path)
+    assert "modle" in str(info.value)
