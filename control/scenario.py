@@ -43,6 +43,7 @@ from .trajectory import QuinticTrajectory
 
 __all__ = [
     "CSV_COLUMNS",
+    "PLANTS",
     "Experiment",
     "ExperimentResult",
     "check_workspace",
@@ -50,6 +51,9 @@ __all__ = [
     "run_experiment",
     "write_csv",
 ]
+
+#: Plants :func:`run_experiment` can run on.
+PLANTS = ("nonlinear", "linear")
 
 #: Columns of the CSV files written by :func:`write_csv`.
 CSV_COLUMNS = (
@@ -179,6 +183,7 @@ def run_experiment(
     experiment: Experiment | None = None,
     servo: VelocityServo | None = None,
     progress: bool = False,
+    plant: str = "nonlinear",
 ) -> ExperimentResult:
     """Run the section-6 experiment.
 
@@ -189,12 +194,20 @@ def run_experiment(
         servo: Velocity servos (default: ADAM's); their armature must match the
             system's ``model.armature``.
         progress: Show a tqdm progress bar.
+        plant: ``"nonlinear"`` (closed-chain dynamics, semi-implicit Euler) or
+            ``"linear"`` (the ZOH model of eq. 34, :mod:`flexarm.control.linear_plant`).
     """
+    if plant not in PLANTS:
+        raise InvalidInputError("plant", plant, f"one of {PLANTS}")
     if system is None:
         from flexarm.adam.system import adam_system
 
         system = adam_system()
     exp = experiment or Experiment()
+    if plant == "linear":
+        from .linear_plant import run_linear_experiment
+
+        return run_linear_experiment(system, law, exp, servo)
     n_sub = exp.steps_per_sample()
     servo = servo or VelocityServo.adam()
     gain = servo.gain
@@ -295,6 +308,7 @@ def reproduce(
     experiment=None,
     model: str = "paper",
     segments: int = 10,
+    plant: str = "nonlinear",
 ) -> dict:
     """``flexarm reproduce``: both laws on ADAM, two CSV files and Fig. 8.
 
@@ -304,6 +318,7 @@ def reproduce(
         experiment: Scenario parameters (default :class:`Experiment`).
         model: Link model of ADAM's links 3 and 5 (:mod:`flexarm.links`).
         segments: Segments per link of the ``precise`` model.
+        plant: ``"nonlinear"`` or ``"linear"`` (both laws on the ZOH plant, same files).
 
     Returns:
         The two :class:`ExperimentResult` by law name.
@@ -317,7 +332,7 @@ def reproduce(
     system = adam_system(model=model, segments=segments)
     results = {}
     for law in ("paper", "integral"):
-        results[law] = run_experiment(system, law, experiment, progress=progress)
+        results[law] = run_experiment(system, law, experiment, progress=progress, plant=plant)
         write_csv(results[law], out / f"{law}.csv")
     plot_fig8(results, out / "fig8.png")
     if progress:
