@@ -1,4 +1,5 @@
-"""Command-line interface: ``flexarm make-flexible``, ``flexarm info``, ``flexarm reproduce``."""
+"""Command-line interface: ``flexarm make-flexible``, ``flexarm info``, ``flexarm reproduce``,
+``flexarm modes``."""
 
 from __future__ import annotations
 
@@ -53,8 +54,49 @@ def _cmd_reproduce(args) -> int:
     from .control.scenario import reproduce
 
     reproduce(
-        out_dir=Path(args.out), progress=not args.quiet, model=args.model, segments=args.segments
+        out_dir=Path(args.out),
+        progress=not args.quiet,
+        model=args.model,
+        segments=args.segments,
+        plant=args.plant,
     )
+    return 0
+
+
+def _cmd_modes(args) -> int:
+    import json
+
+    from .adam.system import adam_system
+    from .control.linear_loop import modal_analysis
+
+    analysis = modal_analysis(adam_system(model=args.model, segments=args.segments))
+    titles = {
+        "locked": "joints locked",
+        "servo": "servo loop closed, controller off",
+        "loop": "sampled loop with the hybrid controller (paper law, 15 ms)",
+    }
+    print(f"ADAM pair at rest, link model {args.model!r}: natural frequencies [Hz]")
+    for table in (analysis.locked, analysis.servo, analysis.loop):
+        print(f"\n{titles[table.case]}")
+        head = f"  {'mode':>4s}  {'f [Hz]':>12s}  {'zeta':>10s}  kind"
+        print(head + ("        |z|" if table.magnitudes is not None else ""))
+        for i, (f, zeta, kind) in enumerate(
+            zip(table.frequencies, table.damping_ratios, table.kinds, strict=True)
+        ):
+            line = f"  {i + 1:4d}  {f:12.6g}  {zeta:10.5f}  {kind:11s}"
+            if table.magnitudes is not None:
+                line += f"  {table.magnitudes[i]:.6f}"
+            print(line)
+    print(f"\nsampled loop spectral radius: {analysis.loop_spectral_radius:.6f}")
+    if args.json:
+        data = {
+            "system": "adam",
+            "model": args.model,
+            "segments": args.segments,
+            **analysis.to_dict(),
+        }
+        Path(args.json).write_text(json.dumps(data, indent=2) + "\n")
+        print(f"wrote {args.json}")
     return 0
 
 
@@ -104,7 +146,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_model_options(p, "paper")
+    p.add_argument(
+        "--plant",
+        choices=("nonlinear", "linear"),
+        default="nonlinear",
+        help="closed-chain dynamics (default) or the linear ZOH model of eq. 34",
+    )
     p.set_defaults(func=_cmd_reproduce)
+
+    p = sub.add_parser(
+        "modes",
+        help="print the ADAM pair's modal table at rest (locked / servo / sampled loop)",
+    )
+    _add_model_options(p, "paper")
+    p.add_argument("--json", metavar="FILE", help="also write the table as JSON")
+    p.set_defaults(func=_cmd_modes)
     return parser
 
 

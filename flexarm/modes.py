@@ -36,10 +36,20 @@ import scipy.linalg
 from .linearize import Linearization, _constraint_matrix, _rank
 from .validation import check_positive
 
-__all__ = ["ModalTable", "continuous_modes", "discrete_modes", "locked_modes", "servo_modes"]
+__all__ = [
+    "DEADBEAT_TOL",
+    "RIGID_TOL",
+    "ModalTable",
+    "continuous_modes",
+    "discrete_modes",
+    "locked_modes",
+    "servo_modes",
+]
 
 #: Eigenvalues with ``|s|`` below this are rigid (zero) modes [1/s].
 RIGID_TOL = 1e-6
+#: Discrete eigenvalues with ``|z|`` below this are deadbeat (left out of tables).
+DEADBEAT_TOL = 1e-8
 
 
 class ModalTable(NamedTuple):
@@ -122,6 +132,7 @@ def continuous_modes(case: str, eigenvalues, shapes, magnitudes=None) -> ModalTa
         if mag[i] < RIGID_TOL:
             kinds.append("rigid")
             zeta[i] = 0.0
+            mag[i] = 0.0
         else:
             kinds.append("oscillatory" if abs(si.imag) > 1e-9 * mag[i] else "real")
             zeta[i] = -si.real / mag[i]
@@ -131,6 +142,9 @@ def continuous_modes(case: str, eigenvalues, shapes, magnitudes=None) -> ModalTa
 def discrete_modes(case: str, eigenvalues, shapes, sample_time: float) -> ModalTable:
     """Modes of a discrete system: :math:`s = \\ln z / T` (principal branch).
 
+    Deadbeat eigenvalues (:math:`|z| <` :data:`DEADBEAT_TOL`, e.g. held-command
+    directions no sensor sees) have no finite frequency and are left out.
+
     Args:
         case: Case name.
         eigenvalues: Discrete eigenvalues :math:`z`.
@@ -139,10 +153,9 @@ def discrete_modes(case: str, eigenvalues, shapes, sample_time: float) -> ModalT
     """
     T = check_positive("sample_time", sample_time)
     z = np.asarray(eigenvalues, dtype=complex)
-    with np.errstate(divide="ignore"):
-        s = np.where(np.abs(z) > 1e-300, np.log(np.where(z == 0, 1.0, z)) / T, -np.inf)
-    s = np.where(np.isfinite(s), s, -1e300)
-    return continuous_modes(case, s, shapes, magnitudes=np.abs(z))
+    keep = np.abs(z) >= DEADBEAT_TOL
+    z = z[keep]
+    return continuous_modes(case, np.log(z) / T, np.asarray(shapes)[:, keep], magnitudes=np.abs(z))
 
 
 def locked_modes(lin: Linearization, system) -> ModalTable:
