@@ -1,0 +1,216 @@
+"""Linearisation of the closed chain with the velocity servo (eqs. 31-32).
+
+Checked against central finite differences of the *nonlinear* forward dynamics
+(:func:`flexarm.dynamics.forward_dynamics`, the ProxSuite KKT path) on the
+manifold (``pin.integrate``), on the ADAM pair (planar, rank-4 weld) and on a
+pair of flexible UR5s (spatial, full-rank weld, gravity on the joints).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from flexarm import InvalidInputError, SingularityError
+from flexarm.control.servo import VelocityServo
+from flexarm.dynamics import forward_dynamics
+from flexarm.kkt import KKTSolver
+from flexarm.linearize import (
+    OperatingPoint,
+    linearize,
+    minimal_coordinates,
+    rest_operating_point,
+)
+from flexarm.state import SystemState
+from flexarm.workspace import workspace_position
+
+H = 1e-5
+
+
+def ur5_gain(system):
+    return np.full(system.fmodel.n_theta, 15.0)
+
+
+@pytest.fixture(scope="module")
+def adam_squeezed(adam):
+    """ADAM at rest squeezing the box with 10 N and 0.5 N m (geometric terms present)."""
+    gain = VelocityServo.adam().gain
+    point = rest_operating_point(adam, gain, internal_force=[10.0, 0, 0, 0, 0, 0.5])
+    return adam, point, linearize(adam, point)
+
+
+@pytest.fixture(scope="module")
+def ur5_rest(ur5_pair):
+    point = rest_operating_point(ur5_pair, ur5_gain(ur5_pair))
+    return ur5_pair, point, linearize(ur5_pair, point)
+
+
+def fd_jacobians(system, point):
+    """Central differences of ddq(q0 + dq, v, u0 + du) of the nonlinear dynamics."""
+    fm = system.fmodel
+    nv, th = system.nv, fm.theta_idx_v
+    state = SystemState(system, point.q)
+    solver = KKTSolver(eps_abs=1e-14)
+    gain, u0 = point.servo_gain, point.velocity_command
+
+    def ddq(dq, v, du):
+        state.update(pin.integrate(system.model, point.q, dq), v)
+        return forward_dynamics(state, gain * (u0 + du - v[th]), solver).ddq
+
+    z, zu = np.zeros(nv), np.zeros(fm.n_theta)
+    A_vq = np.empty((nv, nv))
+    A_vv = np.empty((nv, nv))
+    B = np.empty((nv, fm.n_theta))
+    for j in range(nv):
+        e = np.zeros(nv)
+        e[j] = H
+        A_vq[:, j] = (ddq(e, z, zu) - ddq(-e, z, zu)) / (2 * H)
+        A_vv[:, j] = (ddq(z, e, zu) - ddq(z, -e, zu)) / (2 * H)
+    for j in range(fm.n_theta):
+        e = np.zeros(fm.n_theta)
+        e[j] = H
+        B[:, j] = (ddq(z, z, e) - ddq(z, z, -e)) / (2 * H)
+    return A_vq, A_vv, B
+
+
+def assert_close_not_tiny(actual, desired, rtol=1e-5, tiny=1e-6):
+    """Relative ``rtol`` on the entries above ``tiny`` times the largest one."""
+    scale = np.max(np.abs(desired))
+    big = np.abs(desired) > tiny * scale
+    assert big.sum() > 0
+    np.testing.assert_allclose(actual[big], desired[big], rtol=rtol)
+    np.testing.assert_allclose(actual[~big], desired[~big], atol=10 * tiny * scale)
+
+
+@pytest.mark.parametrize("case", ["adam_squeezed", "ur5_rest"])
+def test_matches_finite_differences_of_nonlinear_dynamics(case, request):
+    system, point, lin = request.getfixturevalue(case)
+    nv = system.nv
+    A_vq, A_vv, B = fd_jacobians(system, point)
+    assert_close_not_tiny(lin.full.A[:nv, nv:], A_vq)
+    assert_close_not_tiny(lin.full.A[:nv, :nv], A_vv)
+    assert_close_not_tiny(lin.full.B[:nv], B)
+    np.testing.assert_array_equal(lin.full.A[nv:, :nv], np.eye(nv))
+
+
+def test_geometric_stiffness_matters(adam_squeezed, ur5_rest):
+    """The linearised stiffness differs from the bare springs by more than the FD tolerance.
+
+    (Gravity and the 10 N squeeze stiffen the rigid-body directions, where the
+    springs give nothing; without these terms the FD test above would fail.)
+    """
+    for system, _, lin in (adam_squeezed, ur5_rest):
+        N = lin.coordinates.basis
+        bare = N.T @ system.fmodel.K @ N
+        assert np.max(np.abs(lin.minimal.K - bare)) > 1e-4 * np.max(np.abs(bare))
+
+
+@pytest.mark.parametrize("case", ["adam_squeezed", "ur5_rest"])
+def test_minimal_form_removes_only_the_spurious_zero_modes(case, request):
+    """Redundant spectrum = minimal spectrum + 2 rank(A) zeros."""
+    system, _, lin = request.getfixturevalue(case)
+    r = lin.coordinates.rank
+    full = np.linalg.eigvals(lin.full.A)
+    minimal = np.linalg.eigvals(lin.minimal.A)
+    assert minimal.size == full.size - 2 * r
+    scale = np.max(np.abs(full))
+    n_zero_full = int(np.sum(np.abs(full) < 1e-7 * scale))
+    n_zero_min = int(np.sum(np.abs(minimal) < 1e-7 * scale))
+    assert n_zero_full - n_zero_min == 2 * r
+    key = lambda s: (round(s.real, 4), round(s.imag, 4))  # noqa: E731
+    nonzero_full = sorted((s for s in full if abs(s) >= 1e-7 * scale), key=key)
+    nonzero_min = sorted((s for s in minimal if abs(s) >= 1e-7 * scale), key=key)
+    np.testing.assert_allclose(nonzero_min, nonzero_full, rtol=1e-7)
+    # The projection onto the null space: xi'' = N^T ddq along admissible motions.
+    N = lin.coordinates.basis
+    nv, n = system.nv, N.shape[1]
+    np.testing.assert_allclose(
+        lin.minimal.A[:n, n:], N.T @ lin.full.A[:nv, nv:] @ N, atol=1e-8 * scale
+    )
+
+
+def test_operating_point_is_at_rest_with_the_desired_internal_force(adam_squeezed):
+    system, point, _ = adam_squeezed
+    state = SystemState(system, point.q)
+    fd = forward_dynamics(state, point.servo_gain * point.velocity_command)
+    assert np.max(np.abs(fd.ddq)) < 1e-8
+    assert np.max(np.abs(state.closure_error())) < 1e-10
+    Ra = workspace_position(state).rotation_absolute
+    f_obj = np.concatenate([Ra.T @ fd.f_r[:3], Ra.T @ fd.f_r[3:]])
+    np.testing.assert_allclose(f_obj[[0, 5]], [10.0, 0.5], atol=1e-8)
+
+
+def test_internal_force_output_matches_nonlinear_solve(ur5_rest):
+    system, point, lin = ur5_rest
+    rng = np.random.default_rng(3)
+    nv = system.nv
+    N = lin.coordinates.basis
+    dq = N @ rng.standard_normal(N.shape[1]) * 1e-6
+    dv = N @ rng.standard_normal(N.shape[1]) * 1e-6
+    du = rng.standard_normal(system.fmodel.n_theta) * 1e-6
+    state = SystemState(system, pin.integrate(system.model, point.q, dq), dv)
+    th = system.fmodel.theta_idx_v
+    tau = point.servo_gain * (point.velocity_command + du - dv[th])
+    f_r = forward_dynamics(state, tau).f_r[system.constrained_idx]
+    x = np.concatenate([dv, dq])
+    predicted = point.f_r + lin.f_r_state @ x + lin.f_r_input @ du
+    change = np.max(np.abs(f_r - point.f_r))
+    assert change > 1e-5
+    np.testing.assert_allclose(predicted, f_r, atol=1e-3 * change)
+    assert nv == N.shape[0]
+
+
+# ------------------------------------------------------------------ bad input
+def test_off_manifold_point_says_by_how_much(adam):
+    gain = VelocityServo.adam().gain
+    point = rest_operating_point(adam, gain)
+    q = point.q.copy()
+    q[adam.fmodel.theta_idx_v[0]] += 1e-3
+    with pytest.raises(InvalidInputError, match=r"point\.q.*closure error \d\.\d+e-0[34]"):
+        linearize(adam, point._replace(q=q))
+
+
+def test_point_not_at_rest(adam):
+    gain = VelocityServo.adam().gain
+    point = rest_operating_point(adam, gain)
+    bad = point._replace(velocity_command=point.velocity_command + 0.1)
+    with pytest.raises(InvalidInputError, match="rest state"):
+        linearize(adam, bad)
+
+
+def test_rank_change_has_no_minimal_coordinates(adam):
+    """Both arms stretched along x: neither can translate its hand along x, rank 4 -> 3."""
+    q = adam.fmodel.neutral()
+    with pytest.raises(SingularityError, match=re.escape("rank 3") + ".*generic one"):
+        minimal_coordinates(adam, q)
+    assert minimal_coordinates(adam, adam.q0).rank == 4
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"servo_gain": [1.0, 2.0]}, "servo_gain"),
+        ({"servo_gain": [0.0] * 6}, "servo_gain"),
+        ({"internal_force": [np.nan] * 6}, "internal_force"),
+    ],
+)
+def test_bad_operating_point_inputs(adam, kwargs, field):
+    args = {"servo_gain": VelocityServo.adam().gain, **kwargs}
+    with pytest.raises(InvalidInputError, match=field):
+        rest_operating_point(adam, **args)
+
+
+def test_bad_linearize_inputs(adam):
+    gain = VelocityServo.adam().gain
+    point = rest_operating_point(adam, gain)
+    with pytest.raises(InvalidInputError, match="point"):
+        linearize(adam, tuple(point))
+    with pytest.raises(InvalidInputError, match="system"):
+        linearize("adam", point)
+    with pytest.raises(InvalidInputError, match="fd_step"):
+        linearize(adam, point, fd_step=0.0)
+    with pytest.raises(InvalidInputError, match=r"point\.q"):
+        linearize(adam, OperatingPoint(point.q[:3], *point[1:]))

@@ -1,0 +1,251 @@
+"""Modal analysis of the closed chain: locked joints, servo only, sampled loop.
+
+Independent formulation, built here: the object as a free-flyer
+(:class:`flexarm.reference.FreeFlyerReference`'s model), its two welds as the
+difference of the LOCAL Jacobians of the hand frame and of the object's grasp
+frame, and a generalised eigenproblem on the null space of those weld Jacobians
+(:func:`scipy.linalg.null_space`). No part of :mod:`flexarm.linearize` or
+:mod:`flexarm.modes` is used for it.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import scipy.linalg
+
+from flexarm import FlexibleLinkSpec, make_flexible
+from flexarm.adam.arm import adam_arm_armature
+from flexarm.adam.params import PARAMS
+from flexarm.adam.system import adam_configuration
+from flexarm.cli import main
+from flexarm.control.linear_loop import (
+    _controller,
+    k_hp_stability_limit,
+    modal_analysis,
+    sampled_loop,
+)
+from flexarm.control.linear_plant import LinearPlant
+from flexarm.control.mode_plot import chain_points, mode_scale, plot_mode_shapes
+from flexarm.control.scenario import Experiment, run_experiment
+from flexarm.control.servo import VelocityServo
+from flexarm.cooperative import CooperativeSystem, box_between_hands, combine_urdfs
+from flexarm.exceptions import InvalidInputError
+from flexarm.linearize import linearize, rest_operating_point
+from flexarm.model import FlexibleModel
+from flexarm.modes import locked_modes, servo_modes
+from flexarm.reference import FreeFlyerReference
+
+GAIN = VelocityServo.adam().gain
+
+
+def free_flyer_reduced(system, q, keep_theta: bool, servo_gain=None):
+    """Mass, damping and spring stiffness on the null space of the free-flyer welds."""
+    ref = FreeFlyerReference(system)
+    model, data = ref.model, ref.model.createData()
+    qf, _ = ref.configuration(q, np.zeros(system.nv))
+    M = pin.crba(model, data, qf)
+    M = np.triu(M) + np.triu(M, 1).T
+    pin.computeJointJacobians(model, data, qf)
+    rows = []
+    for cm in ref.constraint_models:
+        J1 = cm.joint1_placement.inverse().action @ pin.getJointJacobian(
+            model, data, cm.joint1_id, pin.LOCAL
+        )
+        J2 = cm.joint2_placement.inverse().action @ pin.getJointJacobian(
+            model, data, cm.joint2_id, pin.LOCAL
+        )
+        rows.append(J1 - J2)
+    J = np.vstack(rows)
+    fm = system.fmodel
+    n_arm = system.nv
+    K = np.zeros((model.nv, model.nv))
+    D = np.zeros((model.nv, model.nv))
+    K[:n_arm, :n_arm] = fm.K
+    if servo_gain is not None:
+        D[:n_arm, :n_arm] = fm.C + fm.L @ np.diag(servo_gain) @ fm.L.T
+    obj = np.arange(n_arm, model.nv)
+    keep = (
+        np.concatenate([np.arange(n_arm), obj]) if keep_theta else np.concatenate([fm.e_idx_v, obj])
+    )
+    N = scipy.linalg.null_space(J[:, keep], rcond=1e-9)
+    sub = np.ix_(keep, keep)
+    return N.T @ M[sub] @ N, N.T @ D[sub] @ N, N.T @ K[sub] @ N
+
+
+@pytest.fixture(scope="module")
+def adam_lin(adam):
+    point = rest_operating_point(adam, GAIN)
+    return adam, linearize(adam, point)
+
+
+@pytest.fixture(scope="module")
+def ur5_lin(ur5_pair):
+    point = rest_operating_point(ur5_pair, np.full(ur5_pair.fmodel.n_theta, 15.0))
+    return ur5_pair, linearize(ur5_pair, point)
+
+
+@pytest.mark.parametrize("case", ["adam_lin", "ur5_lin"])
+def test_locked_modes_match_free_flyer_formulation(case, request):
+    system, lin = request.getfixturevalue(case)
+    M, _, K = free_flyer_reduced(system, lin.point.q, keep_theta=False)
+    w2 = scipy.linalg.eigh(K, M, eigvals_only=True)
+    expected = np.sqrt(w2) / (2 * np.pi)
+    table = locked_modes(lin, system)
+    assert table.frequencies.size == expected.size > 0
+    np.testing.assert_allclose(table.frequencies, expected, rtol=1e-6)
+    assert all(k == "oscillatory" for k in table.kinds)
+
+
+def test_servo_modes_match_free_flyer_quadratic_eigenproblem(adam_lin):
+    """Servo on, controller off: (M s^2 + D s + K) phi = 0 on the free-flyer null space.
+
+    At ADAM's rest state the joints carry no gravity torque and the internal force
+    is zero, so springs and servo damping are the whole linear model.
+    """
+    system, lin = adam_lin
+    M, D, K = free_flyer_reduced(system, lin.point.q, keep_theta=True, servo_gain=GAIN)
+    n = M.shape[0]
+    Minv = np.linalg.inv(M)
+    companion = np.block([[-Minv @ D, -Minv @ K], [np.eye(n), np.zeros((n, n))]])
+    s_ref = np.linalg.eigvals(companion)
+    table = servo_modes(lin)
+    ref_table = [s for s in s_ref if s.imag >= -1e-9 and abs(s) > 1e-6]
+    ours = [s for s, k in zip(table.eigenvalues, table.kinds, strict=True) if k != "rigid"]
+    key = lambda s: (round(abs(s), 6), s.imag)  # noqa: E731
+    np.testing.assert_allclose(sorted(ours, key=key), sorted(ref_table, key=key), rtol=1e-6)
+    n_rigid = sum(k == "rigid" for k in table.kinds)
+    assert n_rigid == int(np.sum(np.abs(s_ref) < 1e-6)) == 3  # planar pose of the object
+
+
+@pytest.fixture(scope="module")
+def one_station_pair():
+    """ADAM arms with only link 3 flexible and a planar grasp (x, y, rz constrained).
+
+    With the joints locked, each hand can move only out of the plane, on its
+    link-3 z spring: one clamped station per arm.
+    """
+    spec = FlexibleLinkSpec("link3", 0.359, 288.1, GJ=224.32, mass=0.7, damping_ratio=0.02)
+    urdf = make_flexible("urdf/adam_arm.urdf", [spec])
+    bases = [pin.SE3(np.eye(3), np.asarray(p, float)) for p in PARAMS.value("base_positions")]
+    probe = FlexibleModel.from_urdf(combine_urdfs([urdf, urdf], bases)).model
+    q = adam_configuration(probe, PARAMS)
+    obj = box_between_hands(
+        probe, q, ("arm1_grasp", "arm2_grasp"), PARAMS.value("object_mass"), (0.1, 0.2, 0.1)
+    )
+    armature = {**adam_arm_armature(PARAMS, "arm1_"), **adam_arm_armature(PARAMS, "arm2_")}
+    return CooperativeSystem(
+        [urdf, urdf],
+        bases,
+        ("grasp", "grasp"),
+        obj,
+        q,
+        armature=armature,
+        gravity=PARAMS.value("gravity"),
+        constrained=("x", "y", "rz"),
+    )
+
+
+def test_single_clamped_station_is_sqrt_k_over_m(one_station_pair):
+    system = one_station_pair
+    lin = linearize(system, rest_operating_point(system, GAIN))
+    table = locked_modes(lin, system)
+    model = system.model
+    data = model.createData()
+    pin.computeSubtreeMasses(model, data)
+    expected = []
+    for s in system.fmodel.springs:
+        if s.axis == "z":  # the z spring of each arm
+            m = data.mass[model.getJointId(s.joint)]
+            expected.append(np.sqrt(s.stiffness / m) / (2 * np.pi))
+    assert len(expected) == 2
+    np.testing.assert_allclose(table.frequencies, sorted(expected), rtol=1e-9)
+
+
+# ------------------------------------------------------------------ sampled loop
+@pytest.fixture(scope="module")
+def adam_plant(adam_lin):
+    system, lin = adam_lin
+    return LinearPlant(system, lin, PARAMS.value("control_period"))
+
+
+@pytest.mark.parametrize("law", ["paper", "integral"])
+def test_sampled_loop_with_paper_gains_is_stable(adam_plant, law):
+    loop = sampled_loop(adam_plant, _controller(adam_plant.system, GAIN, None, law))
+    z = np.linalg.eigvals(loop.Phi)
+    assert np.all(np.abs(z) < 1)
+    # The force loop's sampled pole at z = -K_hp (the servo needs a velocity error).
+    assert np.min(np.abs(z + PARAMS.value("K_hp"))) < 1e-6 or law == "integral"
+
+
+def force_growth(system, K_hp):
+    """Late / early amplitude of the sample-to-sample change of the internal forces."""
+    exp = Experiment(
+        K_hp=K_hp, duration=1.0, motion_distance=0.0, internal_force=0.1, internal_moment=0.01
+    )
+    r = run_experiment(system, "paper", exp)
+    f = np.column_stack([r.column(c) for c in ("F_rx", "F_ry", "N_rz")])
+    d = np.max(np.abs(np.diff(f, axis=0)), axis=1)
+    return d[-10:].max() / d[5:15].max()
+
+
+def test_k_hp_limit_agrees_with_nonlinear_divergence(adam, adam_plant):
+    limit = k_hp_stability_limit(adam_plant, GAIN, tol=1e-3)
+    assert 0.5 < limit < 2.0
+    assert force_growth(adam, 0.9 * limit) < 1.0  # the nonlinear run settles
+    assert force_growth(adam, 1.1 * limit) > 1.0  # ... and diverges 10 % above the linear limit
+
+
+def test_stability_limit_bracket_error(adam_plant):
+    from flexarm.exceptions import ConvergenceError
+
+    with pytest.raises(ConvergenceError, match="bracket"):
+        k_hp_stability_limit(adam_plant, GAIN, bracket=(0.1, 0.5))
+
+
+# ------------------------------------------------------------------ outputs
+def test_cli_modes_json_matches_function(tmp_path, capsys):
+    out = tmp_path / "modes.json"
+    assert main(["modes", "--json", str(out)]) == 0
+    stdout = capsys.readouterr().out
+    data = json.loads(out.read_text())
+    ref = modal_analysis()
+    for case in ("locked", "servo", "loop"):
+        got = [m["frequency_hz"] for m in data[case]["modes"]]
+        np.testing.assert_allclose(got, getattr(ref, case).frequencies, rtol=1e-9)
+    # The printed table carries >= 4 significant digits of the first locked frequency.
+    f1 = ref.locked.frequencies[0]
+    assert f"{f1:.4g}"[:5] in stdout
+    assert "joints locked" in stdout and "sampled loop" in stdout
+
+
+def test_cli_modes_rejects_unknown_model(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["modes", "--model", "nonsense"])
+    assert exc.value.code != 0 and "--model" in capsys.readouterr().err
+
+
+def test_mode_shape_geometry_is_first_order_in_the_shape(adam_lin):
+    system, lin = adam_lin
+    table = locked_modes(lin, system)
+    shape = np.real(table.shapes[:, 0])
+    alpha = mode_scale(system, lin.point.q, shape, 1e-4)
+    rest = chain_points(system, lin.point.q)
+    moved = chain_points(system, pin.integrate(system.model, lin.point.q, alpha * shape))
+    largest = max(np.max(np.linalg.norm(b - a, axis=1)) for a, b in zip(rest, moved, strict=True))
+    np.testing.assert_allclose(largest, 1e-4, rtol=1e-3)
+
+
+def test_mode_shape_figure(adam_lin, tmp_path):
+    system, lin = adam_lin
+    table = servo_modes(lin)
+    path = tmp_path / "modes.png"
+    fig = plot_mode_shapes(system, lin.point.q, table, n_modes=3, path=path)
+    assert path.stat().st_size > 10_000
+    assert len(fig.axes) == 6
+    assert "Hz" in fig.axes[0].get_title()
+    with pytest.raises(InvalidInputError, match="n_modes"):
+        plot_mode_shapes(system, lin.point.q, table, n_modes=0)
