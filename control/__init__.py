@@ -7,6 +7,15 @@ python-control).
 
 from .base import Controller
 from .hybrid import ControlOutput, SymmetricHybridController, TaskMeasurement
+from .linear_loop import (
+    ModalAnalysis,
+    SampledLoop,
+    k_hp_stability_limit,
+    modal_analysis,
+    sampled_loop,
+)
+from .linear_plant import LinearPlant
+from .mode_plot import plot_mode_shapes
 from .scenario import (
     CSV_COLUMNS,
     Experiment,
@@ -24,11 +33,18 @@ __all__ = [
     "Controller",
     "Experiment",
     "ExperimentResult",
+    "LinearPlant",
+    "ModalAnalysis",
     "QuinticTrajectory",
+    "SampledLoop",
     "SymmetricHybridController",
     "TaskMeasurement",
     "VelocityServo",
+    "k_hp_stability_limit",
+    "modal_analysis",
+    "plot_mode_shapes",
     "reproduce",
     "run_experiment",
+    "sampled_loop",
     "write_csv",
 ]

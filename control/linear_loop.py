@@ -43,6 +43,7 @@ from .linear_plant import LinearPlant
 __all__ = [
     "ModalAnalysis",
     "SampledLoop",
+    "experiment_controller",
     "k_hp_stability_limit",
     "modal_analysis",
     "sampled_loop",
@@ -148,13 +149,24 @@ def sampled_loop(
     return SampledLoop(cl, T, nx, nu, ni, plant.linearization.coordinates.basis)
 
 
-def _controller(system, gain, experiment, law, K_hp=None):
+def experiment_controller(
+    system: CooperativeSystem, servo_gain, experiment=None, law: str = "paper", K_hp=None
+) -> SymmetricHybridController:
+    r"""The hybrid controller with the gains and sample time of an experiment.
+
+    Args:
+        system: The cooperative system.
+        servo_gain: :math:`\Lambda` [N m s/rad].
+        experiment: :class:`~flexarm.control.scenario.Experiment` (default: the paper's).
+        law: ``"paper"`` or ``"integral"``.
+        K_hp: Force gain [-] replacing the experiment's (for root loci).
+    """
     from .scenario import Experiment
 
     exp = experiment or Experiment()
     return SymmetricHybridController(
         system,
-        gain,
+        servo_gain,
         exp.selection,
         exp.K_zp,
         exp.K_hp if K_hp is None else K_hp,
@@ -191,7 +203,7 @@ def k_hp_stability_limit(
     lo, hi = (float(b) for b in bracket)
 
     def radius(k):
-        ctrl = _controller(plant.system, servo_gain, experiment, law, K_hp=k)
+        ctrl = experiment_controller(plant.system, servo_gain, experiment, law, K_hp=k)
         return sampled_loop(plant, ctrl).spectral_radius
 
     if not radius(lo) < 1.0 < radius(hi):
@@ -260,7 +272,7 @@ def modal_analysis(
     point = rest_operating_point(system, gain, q)
     lin = linearize(system, point)
     plant = LinearPlant(system, lin, exp.control_period)
-    loop = sampled_loop(plant, _controller(system, gain, exp, law))
+    loop = sampled_loop(plant, experiment_controller(system, gain, exp, law))
     return ModalAnalysis(
         lin, locked_modes(lin, system), servo_modes(lin), loop.modes(), loop.spectral_radius
     )

@@ -23,7 +23,7 @@ from flexarm.adam.params import PARAMS
 from flexarm.adam.system import adam_configuration
 from flexarm.cli import main
 from flexarm.control.linear_loop import (
-    _controller,
+    experiment_controller,
     k_hp_stability_limit,
     modal_analysis,
     sampled_loop,
@@ -174,7 +174,7 @@ def adam_plant(adam_lin):
 
 @pytest.mark.parametrize("law", ["paper", "integral"])
 def test_sampled_loop_with_paper_gains_is_stable(adam_plant, law):
-    loop = sampled_loop(adam_plant, _controller(adam_plant.system, GAIN, None, law))
+    loop = sampled_loop(adam_plant, experiment_controller(adam_plant.system, GAIN, None, law))
     z = np.linalg.eigvals(loop.Phi)
     assert np.all(np.abs(z) < 1)
     # The force loop's sampled pole at z = -K_hp (the servo needs a velocity error).
