@@ -160,7 +160,8 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
         rows["h"].append(meas.h)
         rows["fr"].append(np.concatenate([Ra.T @ f_r[:3], Ra.T @ f_r[3:]]))
         rows["e"].append(e)
-        rows["rep"].append([t, p_rep[0], p_rep[1], gamma, meas.h[6], meas.h[7], meas.h[11], *e])
+        tip = fm.tip_deflections(q)  # the report columns, as on the nonlinear plant
+        rows["rep"].append([t, p_rep[0], p_rep[1], gamma, meas.h[6], meas.h[7], meas.h[11], *tip])
         rows["cl"].append(float(np.max(np.abs(state.closure_error()))))
         rows["ref"].append([(R0.T @ z_d[:3])[1], h_d[6], h_d[11]])
         rows["cmd"].append(out.velocity_command)

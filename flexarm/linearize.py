@@ -63,6 +63,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg
 
 from .constraint import grasp_constraint
 from .cooperative import CooperativeSystem
@@ -273,10 +274,14 @@ def rest_operating_point(
 
     Without ``internal_force``: the joint angles of ``q`` are held and the
     deflections and internal force follow (:func:`~flexarm.statics.closed_chain_equilibrium`).
-    With it: the joints are free too and a Gauss-Newton iteration (minimum-norm
-    steps from ``q``, finite-difference Jacobian) solves the deflection rows of
-    eq. (21) at rest and the closure :math:`c(q) = 0` with
-    :math:`f_r = \\mathrm{diag}(R_a, R_a)\\,{}^af_{r,d}`. Either way
+    With it: starting from that joint-held state, the joints are free too and a
+    Newton iteration (finite-difference Jacobian) solves the deflection rows of
+    eq. (21) at rest and the closure :math:`c(q) = 0` for :math:`(\\theta, e, f_r)`,
+    with :math:`f_r` as close as the equilibrium allows to
+    :math:`f_{r,d} = \\mathrm{diag}(R_a, R_a)\\,{}^af_{r,d}` (minimum-norm steps in the
+    null space of the equilibrium equations). Components the joints cannot
+    change at rest (e.g. the out-of-plane internal forces of a planar pair, which
+    its statics fixes) keep their equilibrium values. Either way
     :math:`\\tau_0 = g_\\theta + A_\\theta^T f_r` and
     :math:`\\dot\\theta_{c0} = \\tau_0/\\Lambda` (eq. 24 at rest).
 
@@ -285,7 +290,7 @@ def rest_operating_point(
         servo_gain: :math:`\\Lambda` per joint [N m s/rad].
         q: Starting posture (default ``system.q0``) [rad, m].
         internal_force: Desired :math:`{}^af_r` in the object frame ``(6,)`` [N, N m];
-            components in directions the grasp does not determine are ignored.
+            met in the directions the joints can squeeze (see above).
         tol: Tolerance on the residual [N] and closure [m].
         max_iter: Iteration limit.
         fd_step: Finite-difference step of the Jacobian [rad, m].
@@ -302,31 +307,49 @@ def rest_operating_point(
     f_obj = as_finite_vector("internal_force", internal_force, 6)
     from .workspace import workspace_position
 
+    # Start from the joint-held statics, then let the joints move too.
+    q = closed_chain_equilibrium(system, q, tol=tol, max_iter=max_iter).q
     state = SystemState(system, q)
     Ra = workspace_position(state).rotation_absolute
     f_r = np.concatenate([Ra @ f_obj[:3], Ra @ f_obj[3:]])[system.constrained_idx]
     free = np.concatenate([fm.theta_idx_v, fm.e_idx_v])
     zeros = np.zeros(fm.nv)
     model = system.model
+    f_d, f_r = f_r, closed_chain_equilibrium(system, q, tol=tol, max_iter=max_iter).f_r
+    n_e, m, n_f = fm.n_e, f_r.size, free.size
     for _ in range(max_iter):
+        state.update(q, zeros, check=False)
         r = _rest_residual(system, state, f_r)
-        if np.max(np.abs(r)) < tol:
-            break
-        Jac = np.empty((r.size, free.size))
+        A_e = grasp_constraint(state).A[:, fm.e_idx_v]
+        J = np.zeros((r.size, n_f + m))
+        J[:n_e, n_f:] = A_e.T
         for j, idx in enumerate(free):
             dq = np.zeros(fm.nv)
             dq[idx] = fd_step
             state.update(pin.integrate(model, q, dq), zeros, check=False)
             rp = _rest_residual(system, state, f_r)
             state.update(pin.integrate(model, q, -dq), zeros, check=False)
-            Jac[:, j] = (rp - _rest_residual(system, state, f_r)) / (2 * fd_step)
-        step = np.linalg.lstsq(Jac, -r, rcond=1e-12)[0]
+            J[:, j] = (rp - _rest_residual(system, state, f_r)) / (2 * fd_step)
+        # Newton step on the equilibrium; in its null space, f_r as close to f_d as it can be.
+        step = np.linalg.lstsq(J, -r, rcond=1e-12)[0]
+        norms = np.linalg.norm(J, axis=0)  # the columns differ by 1e5: scale them
+        scale = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
+        Z = scale[:, None] * scipy.linalg.null_space(J * scale, rcond=1e-10)
+        if Z.shape[1]:
+            w = np.linalg.lstsq(Z[n_f:], f_d - f_r - step[n_f:], rcond=1e-10)[0]
+            step = step + Z @ w
+        if np.max(np.abs(r)) < tol and np.max(np.abs(step[n_f:])) < tol:
+            break
         dq = np.zeros(fm.nv)
-        dq[free] = step
+        dq[free] = step[:n_f]
         q = pin.integrate(model, q, dq)
-        state.update(q, zeros, check=False)
+        f_r = f_r + step[n_f:]
     else:
-        raise ConvergenceError(f"rest operating point did not converge in {max_iter} iterations")
+        raise ConvergenceError(
+            f"rest operating point did not converge in {max_iter} iterations "
+            f"(residual {np.max(np.abs(r)):.3e})"
+        )
+    state.update(q, zeros, check=False)
     con = grasp_constraint(state)
     tau0 = (state.nle + con.A.T @ f_r)[fm.theta_idx_v]
     return OperatingPoint(q.copy(), tau0 / gain, tau0, f_r, gain)

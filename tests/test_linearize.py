@@ -15,6 +15,7 @@ import pinocchio as pin
 import pytest
 
 from flexarm import InvalidInputError, SingularityError
+from flexarm.adam.system import adam_system
 from flexarm.control.servo import VelocityServo
 from flexarm.dynamics import forward_dynamics
 from flexarm.kkt import KKTSolver
@@ -40,6 +41,15 @@ def adam_squeezed(adam):
     gain = VelocityServo.adam().gain
     point = rest_operating_point(adam, gain, internal_force=[10.0, 0, 0, 0, 0, 0.5])
     return adam, point, linearize(adam, point)
+
+
+@pytest.fixture(scope="module")
+def beam2_squeezed():
+    """ADAM with the coupled ``beam2`` link model (revolute and coupled springs)."""
+    system = adam_system(model="beam2")
+    gain = VelocityServo.adam().gain
+    point = rest_operating_point(system, gain, internal_force=[10.0, 0, 0, 0, 0, 0.5])
+    return system, point, linearize(system, point)
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +95,7 @@ def assert_close_not_tiny(actual, desired, rtol=1e-5, tiny=1e-6):
     np.testing.assert_allclose(actual[~big], desired[~big], atol=10 * tiny * scale)
 
 
-@pytest.mark.parametrize("case", ["adam_squeezed", "ur5_rest"])
+@pytest.mark.parametrize("case", ["adam_squeezed", "ur5_rest", "beam2_squeezed"])
 def test_matches_finite_differences_of_nonlinear_dynamics(case, request):
     system, point, lin = request.getfixturevalue(case)
     nv = system.nv
