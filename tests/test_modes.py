@@ -20,7 +20,7 @@ import scipy.linalg
 from flexarm import FlexibleLinkSpec, make_flexible
 from flexarm.adam.arm import adam_arm_armature
 from flexarm.adam.params import PARAMS
-from flexarm.adam.system import adam_configuration
+from flexarm.adam.system import adam_configuration, adam_system
 from flexarm.cli import main
 from flexarm.control.linear_loop import (
     experiment_controller,
@@ -181,22 +181,23 @@ def test_sampled_loop_with_paper_gains_is_stable(adam_plant, law):
     assert np.min(np.abs(z + PARAMS.value("K_hp"))) < 1e-6 or law == "integral"
 
 
-def force_growth(system, K_hp):
+def force_growth(system, K_hp, law):
     """Late / early amplitude of the sample-to-sample change of the internal forces."""
     exp = Experiment(
         K_hp=K_hp, duration=1.0, motion_distance=0.0, internal_force=0.1, internal_moment=0.01
     )
-    r = run_experiment(system, "paper", exp)
+    r = run_experiment(system, law, exp)
     f = np.column_stack([r.column(c) for c in ("F_rx", "F_ry", "N_rz")])
     d = np.max(np.abs(np.diff(f, axis=0)), axis=1)
     return d[-10:].max() / d[5:15].max()
 
 
-def test_k_hp_limit_agrees_with_nonlinear_divergence(adam, adam_plant):
-    limit = k_hp_stability_limit(adam_plant, GAIN, tol=1e-3)
+@pytest.mark.parametrize("law", ["paper", "integral"])
+def test_k_hp_limit_agrees_with_nonlinear_divergence(adam, adam_plant, law):
+    limit = k_hp_stability_limit(adam_plant, GAIN, law=law, tol=1e-3)
     assert 0.5 < limit < 2.0
-    assert force_growth(adam, 0.9 * limit) < 1.0  # the nonlinear run settles
-    assert force_growth(adam, 1.1 * limit) > 1.0  # ... and diverges 10 % above the linear limit
+    assert force_growth(adam, 0.9 * limit, law) < 1.0  # the nonlinear run settles
+    assert force_growth(adam, 1.1 * limit, law) > 1.0  # ... and diverges 10 % above
 
 
 def test_stability_limit_bracket_error(adam_plant):
@@ -207,12 +208,14 @@ def test_stability_limit_bracket_error(adam_plant):
 
 
 # ------------------------------------------------------------------ outputs
-def test_cli_modes_json_matches_function(tmp_path, capsys):
+@pytest.mark.parametrize("model", ["paper", "beam"])
+def test_cli_modes_json_matches_function(tmp_path, capsys, model):
     out = tmp_path / "modes.json"
-    assert main(["modes", "--json", str(out)]) == 0
+    assert main(["modes", "--model", model, "--json", str(out)]) == 0
     stdout = capsys.readouterr().out
     data = json.loads(out.read_text())
-    ref = modal_analysis()
+    assert data["model"] == model
+    ref = modal_analysis(adam_system(model=model))
     for case in ("locked", "servo", "loop"):
         got = [m["frequency_hz"] for m in data[case]["modes"]]
         np.testing.assert_allclose(got, getattr(ref, case).frequencies, rtol=1e-9)
