@@ -1,5 +1,5 @@
-"""Command-line interface: ``flexarm make-flexible``, ``flexarm info``, ``flexarm reproduce``,
-``flexarm modes``."""
+"""Command-line interface of flexarm: ``make-flexible``, ``info``, ``reproduce``, ``modes``,
+``validate`` (``flexarm --help`` lists them)."""
 
 from __future__ import annotations
 
@@ -100,6 +100,15 @@ def _cmd_modes(args) -> int:
     return 0
 
 
+def _cmd_validate(args) -> int:
+    from .control.scenario import Experiment
+    from .control.validate import validate
+
+    experiment = Experiment(duration=1.5) if args.quick else None
+    validate(out_dir=Path(args.out), experiment=experiment)
+    return 0
+
+
 def _add_model_options(p, default_model) -> None:
     from .spec import LINK_MODELS
 
@@ -161,6 +170,19 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_options(p, "paper")
     p.add_argument("--json", metavar="FILE", help="also write the table as JSON")
     p.set_defaults(func=_cmd_modes)
+
+    p = sub.add_parser(
+        "validate",
+        help="compare the link models (paper, beam, beam2, precise) with beam theory",
+        description="Single clamped links against Euler-Bernoulli closed forms, the ADAM "
+        "arm's locked-joint frequencies and the section-6 experiment against the precise "
+        "model with 20 segments. Prints the table, writes validate.csv and validate.png.",
+    )
+    p.add_argument("--out", default="validation", help="output folder (default: validation)")
+    p.add_argument(
+        "--quick", action="store_true", help="run the experiment for 1.5 s instead of 6 s"
+    )
+    p.set_defaults(func=_cmd_validate)
     return parser
 
 

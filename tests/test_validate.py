@@ -1,0 +1,72 @@
+"""``flexarm validate``: the table's checks, its files and its command."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+
+import numpy as np
+import pytest
+
+from flexarm.control.scenario import Experiment
+from flexarm.control.validate import (
+    ValidationRow,
+    arm_rows,
+    experiment_rows,
+    single_link_rows,
+    write_validation,
+)
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return arm_rows()
+
+
+def _err(rows, case, quantity, model):
+    (r,) = [r for r in rows if (r.case, r.quantity, r.model) == (case, quantity, model)]
+    return r.error
+
+
+@pytest.mark.parametrize("case", ["straight", "posture"])
+def test_beam_models_beat_paper_on_the_arms_first_frequency(arm, case):
+    """Against precise (N = 20), joints locked, at both postures."""
+    paper = abs(_err(arm, case, "f1", "paper"))
+    for model in ("beam", "beam2"):
+        assert abs(_err(arm, case, "f1", model)) < paper, model
+
+
+def test_precise_arm_frequencies_converge(arm):
+    for case in ("straight", "posture"):
+        for k in range(1, 5):
+            e5, e10 = (abs(_err(arm, case, f"f{k}", f"precise{n}")) for n in (5, 10))
+            assert e10 < e5
+            assert _err(arm, case, f"f{k}", "precise20") == 0.0
+
+
+def test_table_has_every_error_and_its_files(tmp_path, arm):
+    links = single_link_rows(models=(("paper", 10), ("precise", 10)))
+    exp = experiment_rows(
+        models=(("paper", 10), ("beam", 10)), experiment=Experiment(duration=0.15)
+    )
+    rows = links + arm + exp
+    assert all(isinstance(r, ValidationRow) for r in rows)
+    # Every error is value / reference - 1, as stored.
+    for r in rows:
+        if r.reference != 0.0:
+            assert r.error == pytest.approx(r.value / r.reference - 1.0, rel=1e-12, abs=1e-15)
+    csv_path, png_path = write_validation(rows, tmp_path)
+    with open(csv_path) as fh:
+        back = list(csv.DictReader(fh))
+    assert len(back) == len(rows)
+    assert {b["section"] for b in back} == {"link", "arm", "experiment"}
+    np.testing.assert_allclose([float(b["error"]) for b in back], [r.error for r in rows])
+    assert png_path.stat().st_size > 10_000
+    quantities = {r.quantity for r in exp}
+    assert {"F_rx last 1 s", "cost per step"} <= quantities
+    assert sum(q.startswith("peak") for q in quantities) == 8
+
+
+def test_cli_help_lists_validate(flexarm_command):
+    out = subprocess.run([*flexarm_command, "validate", "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "--quick" in out.stdout and "precise" in out.stdout
