@@ -35,17 +35,30 @@ def _cmd_info(args) -> int:
     from .adam import PARAMS, adam_arm_model
     from .mechanics import locked_joint_modes, static_equilibrium
 
-    fm = adam_arm_model()
+    fm = adam_arm_model(model=args.model, segments=args.segments)
     q = fm.neutral()
     q[fm.theta_idx_v] = PARAMS.value("posture_arm1")
-    print("ADAM arm (joints 2, 4, 6; links 3 and 5 flexible)")
-    for s in fm.springs:
-        print(f"  spring {s.joint:14s} k = {s.stiffness:10.1f} N/m   c = {s.damping:6.3f} N s/m")
+    model = "" if args.model == "paper" else f", {args.model} model"
+    print(f"ADAM arm (joints 2, 4, 6; links 3 and 5 flexible{model})")
+    shown = fm.springs if fm.n_e <= 8 else fm.springs[:3]
+    for s in shown:
+        revolute = (
+            fm.model.joints[fm.model.getJointId(s.joint)].shortname().startswith("JointModelR")
+        )
+        k_unit, c_unit = ("N m/rad", "N m s/rad") if revolute else ("N/m", "N s/m")
+        print(
+            f"  spring {s.joint:14s} k = {s.stiffness:10.1f} {k_unit}   "
+            f"c = {s.damping:6.3f} {c_unit}"
+        )
+    if len(shown) < fm.n_e:
+        print(f"  ... {fm.n_e} springs in all")
     eq = static_equilibrium(fm, q)
-    print("  gravity sag at the posture [mm]:", np.array2string(1e3 * eq.deflections, precision=3))
+    sag = fm.tip_deflections(eq.q)
+    print("  gravity sag at the posture [mm]:", np.array2string(1e3 * sag, precision=3))
     modes = locked_joint_modes(fm, eq.q)
     print(
-        "  locked-joint natural frequencies [Hz]:", np.array2string(modes.frequencies, precision=2)
+        "  locked-joint natural frequencies [Hz]:",
+        np.array2string(modes.frequencies[:8], precision=2),
     )
     return 0
 
@@ -146,6 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_make_flexible)
 
     p = sub.add_parser("info", help="print the ADAM arm's springs, sag and frequencies")
+    _add_model_options(p, "paper")
     p.set_defaults(func=_cmd_info)
 
     p = sub.add_parser(
