@@ -31,6 +31,7 @@ import pinocchio as pin
 from lxml import etree
 
 from .exceptions import GraspError, InvalidInputError, SingularityError, URDFError
+from .joint_dynamics import DEFAULT_FRICTION_BAND
 from .model import FlexibleModel
 from .urdf_swap import FLEXARM_TAG, _read_text
 from .validation import as_finite_matrix, check_positive
@@ -243,6 +244,9 @@ class CooperativeSystem:
             the smallest of the singular values of its joint Jacobian
             :math:`J_{bi\\theta}` that are non-zero at a generic configuration
             falls below this fraction of the largest.
+        joint_dynamics: Apply the URDFs' joint damping and Coulomb friction
+            (:mod:`flexarm.joint_dynamics`; on by default when they give any).
+        friction_band: Coulomb regularisation band [rad/s or m/s].
 
     Raises:
         GraspError: the hands are not at the grasp points at ``q0`` (the message
@@ -262,6 +266,8 @@ class CooperativeSystem:
         constrained: Sequence[str] = DIRECTIONS,
         grasp_tolerance: float = 1e-6,
         singular_threshold: float = 1e-3,
+        joint_dynamics: bool = True,
+        friction_band: float = DEFAULT_FRICTION_BAND,
     ):
         if len(urdfs) != 2 or len(base_placements) != 2 or len(hand_frames) != 2:
             raise InvalidInputError("urdfs", len(urdfs), "two arms (urdfs, bases, hand frames)")
@@ -274,7 +280,13 @@ class CooperativeSystem:
             )
         self.prefixes = ("arm1_", "arm2_")
         self.urdf = combine_urdfs(urdfs, base_placements, self.prefixes)
-        self.fmodel = FlexibleModel.from_urdf(self.urdf, armature=armature, gravity=gravity)
+        self.fmodel = FlexibleModel.from_urdf(
+            self.urdf,
+            armature=armature,
+            gravity=gravity,
+            joint_dynamics=joint_dynamics,
+            friction_band=friction_band,
+        )
         self.object = obj
         self.constrained_idx = np.array([DIRECTIONS.index(c) for c in constrained], dtype=int)
         model = self.fmodel.model

@@ -65,7 +65,10 @@ class ForwardDynamics(NamedTuple):
 
 
 def generalized_force(state: SystemState, tau, damping: bool = True, check: bool = True):
-    """:math:`L\\tau - K(e - e_0) - C\\dot e - (h + g)` for joint torques ``tau`` [N m].
+    """:math:`L(\\tau + \\tau_f) - K(e - e_0) - C\\dot e - (h + g)` for joint torques ``tau`` [N m].
+
+    :math:`\\tau_f` is the URDF joint friction of :mod:`flexarm.joint_dynamics`
+    (when the model has any).
 
     Args:
         state: The state.
@@ -80,6 +83,8 @@ def generalized_force(state: SystemState, tau, damping: bool = True, check: bool
     f = -state.nle
     f[e_v] += fm.elastic_force(state.q[fm.e_idx_q] - fm.e_rest, state.v[e_v] if damping else None)
     f[fm.theta_idx_v] += tau
+    if fm.joint_dynamics is not None:  # URDF joint damping and friction (joint_dynamics.py)
+        f[fm.theta_idx_v] += fm.joint_dynamics.torque(state.v[fm.theta_idx_v])
     return f
 
 

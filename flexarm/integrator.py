@@ -13,7 +13,10 @@ Two integrators:
   :math:`q^+ = q \\oplus \\Delta t\\,v^+`, where :math:`D` holds the structural
   damping and the velocity-servo gains :math:`\\Lambda` of eq. (24), treated
   implicitly because they are stiff on light joints; springs are symplectic.
-  :math:`\\mu = \\Delta t\\, f_r` is the constraint impulse. Springs too stiff
+  :math:`\\mu = \\Delta t\\, f_r` is the constraint impulse. URDF joint
+  damping and Coulomb friction (:mod:`flexarm.joint_dynamics`) join
+  :math:`D` linearised about :math:`v` (the friction slope
+  :math:`c + F_c/v_b\\,\\mathrm{sech}^2`), so a narrow friction band is stable. Springs too stiff
   for the step (the finer link models: a ``precise`` link's torsion modes
   reach kilohertz) are made implicit too, :math:`\\Delta t^2 K` joining
   :math:`M + \\Delta t D` (backward Euler on :math:`Ke`, unconditionally
@@ -200,6 +203,12 @@ class SemiImplicitEuler:
             d[th] += servo_gain
             if velocity_command is not None:
                 f[th] += servo_gain * velocity_command
+        jd = fm.joint_dynamics
+        if jd is not None:  # URDF joint friction, linearised about v: implicit like the servo
+            v_th = state.v[th]
+            lin = jd.linearization(v_th)
+            d[th] += lin.slope
+            f[th] += lin.torque + lin.slope * v_th
         H = state.M.copy()
         H[self._diag] += dt * d
         if self._H_extra is not None:

@@ -9,6 +9,7 @@ generalised coordinates :math:`q = [\\theta; e]` (eq. 8) into joint angles
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +18,12 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import InvalidInputError, URDFError
+from .joint_dynamics import (
+    DEFAULT_FRICTION_BAND,
+    JointDynamics,
+    check_dynamics_elements,
+    read_joint_dynamics,
+)
 from .spec import FlexibleLinkSpec
 from .urdf_swap import CouplingRecord, SpringRecord, _read_text, read_flexarm_element
 from .validation import as_finite_vector
@@ -76,6 +83,9 @@ class FlexibleModel:
         C: Structural damping matrix, ``(nv, nv)`` [N s/m, N m s/rad].
         L: Actuation matrix ``(nv, n_theta)``: :math:`\\dot\\theta = L^T \\dot q`.
         urdf: The URDF text the model was built from.
+        joint_dynamics: Damping and Coulomb friction of the actuated joints from
+            the URDF's ``<dynamics>`` (:mod:`flexarm.joint_dynamics`); ``None``
+            when the URDF gives none or it was turned off.
     """
 
     model: pin.Model
@@ -89,6 +99,7 @@ class FlexibleModel:
     L: np.ndarray
     e_rest: np.ndarray
     urdf: str = field(repr=False)
+    joint_dynamics: JointDynamics | None = None
 
     @classmethod
     def from_urdf(
@@ -96,6 +107,8 @@ class FlexibleModel:
         urdf: str | Path,
         armature: Mapping[str, float] | None = None,
         gravity: Sequence[float] | None = None,
+        joint_dynamics: bool = True,
+        friction_band: float = DEFAULT_FRICTION_BAND,
     ) -> FlexibleModel:
         """Load a flexible URDF (path or XML text).
 
@@ -108,13 +121,18 @@ class FlexibleModel:
                 ``model.armature``.
             gravity: Gravity vector in the world frame [m/s^2]; default
                 ``(0, 0, -9.81)``.
+            joint_dynamics: Apply the actuated joints' ``<dynamics damping
+                friction>`` (checked either way).
+            friction_band: Coulomb regularisation band :math:`v_b` [rad/s or m/s].
 
         Raises:
-            URDFError: malformed URDF, or a spring joint that is missing or not
-                a one-degree-of-freedom prismatic joint.
+            URDFError: malformed URDF, a spring joint that is missing or not
+                a one-degree-of-freedom prismatic joint, or a negative joint
+                damping or friction.
         """
         text = _read_text(urdf)
         specs, records, couplings = read_flexarm_element(text)
+        check_dynamics_elements(text)
         try:
             model = pin.buildModelFromXML(text)
         except Exception as exc:
@@ -131,7 +149,11 @@ class FlexibleModel:
                     raise InvalidInputError(f"armature[{name!r}]", value, "a finite value >= 0")
                 j = model.joints[jid]
                 model.armature[j.idx_v : j.idx_v + j.nv] = val
-        return cls._build(model, specs, records, text, couplings)
+        fm = cls._build(model, specs, records, text, couplings)
+        jd = read_joint_dynamics(model, fm.theta_idx_v, friction_band)
+        if joint_dynamics and jd.active:
+            fm = dataclasses.replace(fm, joint_dynamics=jd)
+        return fm
 
     @classmethod
     def _build(
