@@ -33,6 +33,12 @@ directions the joints can act on (non-zero rows of :math:`J_{D\\theta}` at
 construction), so uncontrollable directions (e.g. out-of-plane internal forces
 of a planar pair) cannot wind up.
 
+**Redundant arms.** An arm with more joints than the rank of its
+:math:`J_{bi\\theta}` gets the null-space posture task of
+:mod:`flexarm.control.posture`,
+:math:`\\dot\\theta_c \\mathrel{+}= (I - J^{+}J)K_n(\\theta_n - \\theta)`; it does not
+move the task coordinates, and on non-redundant arms it computes nothing.
+
 **Singularity.** :math:`J_{D\\theta}^{+}` is the pseudo-inverse truncated to the
 rank :math:`J_{D\\theta}` has at construction. If its smallest retained singular
 value falls below ``singular_threshold`` times the largest, :meth:`update`
@@ -61,6 +67,7 @@ from flexarm.workspace import (
 )
 
 from .base import Controller
+from .posture import posture_task
 
 __all__ = ["ControlOutput", "SymmetricHybridController", "TaskMeasurement"]
 
@@ -91,6 +98,8 @@ class ControlOutput(NamedTuple):
         measurement: The task-space measurement used.
         z_error: :math:`z_d - z` (rotation-vector errors) [m, rad].
         h_error: :math:`h_d - h` [N, N m].
+        posture_part: The null-space posture rate of :mod:`flexarm.control.posture`
+            [rad/s] (``None`` when the task is off; it is in ``velocity_command``).
     """
 
     velocity_command: np.ndarray
@@ -99,6 +108,7 @@ class ControlOutput(NamedTuple):
     measurement: TaskMeasurement
     z_error: np.ndarray
     h_error: np.ndarray
+    posture_part: np.ndarray | None = None
 
 
 def _diag12(name: str, value, allow_zero=True) -> np.ndarray:
@@ -145,6 +155,11 @@ class SymmetricHybridController(Controller):
         velocity_feedforward: Add :math:`J_{D\\theta}^{+} S\\dot z_d` (not in the paper).
         singular_threshold: Relative singular-value threshold of :math:`J_{D\\theta}`.
         damping: Damped least-squares factor :math:`\\lambda`; 0 raises on singularity.
+        posture_gain: Null-space posture gain :math:`K_n` [1/s] (scalar or per
+            joint); ``None``: 10 1/s on redundant arms, 0 elsewhere; 0 turns it off
+            (:mod:`flexarm.control.posture`).
+        nominal_posture: :math:`\\theta_n` ``(n_theta,)`` [rad]; default: the
+            joint angles of ``system.q0`` (the grasp configuration).
     """
 
     def __init__(
@@ -160,6 +175,8 @@ class SymmetricHybridController(Controller):
         velocity_feedforward: bool = False,
         singular_threshold: float = 1e-3,
         damping: float = 0.0,
+        posture_gain=None,
+        nominal_posture=None,
     ):
         self.system = system
         n = system.fmodel.n_theta
@@ -188,6 +205,8 @@ class SymmetricHybridController(Controller):
         row_norm = np.linalg.norm(J, axis=1)
         self.controllable = row_norm > 1e-9 * max(row_norm.max(), 1.0)
         self._xi = np.zeros(12)
+        task = posture_task(system, self.control_period, posture_gain, nominal_posture)
+        self.posture = task if task.active else None
 
     def reset(self) -> None:
         self._xi[:] = 0.0
@@ -288,4 +307,7 @@ class SymmetricHybridController(Controller):
             self._xi += self.control_period * (1.0 - S) * self.controllable * eh
             force = force + (1.0 - S) * self.K_i * self._xi
         theta_h = (J.T @ force) / self.servo_gain
-        return ControlOutput(theta_z + theta_h, theta_z, theta_h, meas, ez, eh)
+        if self.posture is None:
+            return ControlOutput(theta_z + theta_h, theta_z, theta_h, meas, ez, eh)
+        theta_n = self.posture.rate(state)
+        return ControlOutput(theta_z + theta_h + theta_n, theta_z, theta_h, meas, ez, eh, theta_n)

@@ -109,7 +109,8 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
     stepped once per control period. ``closure`` is the closure error of the
     reconstructed posture (second order in the motion).
     """
-    from .scenario import Experiment, ExperimentResult, check_workspace
+    from .posture import joint_angles
+    from .scenario import Experiment, ExperimentResult, _theta_names, check_workspace
 
     exp = experiment or Experiment()
     servo = servo or VelocityServo.adam()
@@ -118,7 +119,15 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
     if gain.shape != (fm.n_theta,):
         raise InvalidInputError("servo", gain.shape, f"{fm.n_theta} joints")
     ctrl = SymmetricHybridController(
-        system, gain, exp.selection, exp.K_zp, exp.K_hp, exp.control_period, law=law, K_i=exp.K_i
+        system,
+        gain,
+        exp.selection,
+        exp.K_zp,
+        exp.K_hp,
+        exp.control_period,
+        law=law,
+        K_i=exp.K_i,
+        posture_gain=exp.posture_gain,
     )
     point = rest_operating_point(system, gain)
     plant = LinearPlant(system, linearize(system, point), exp.control_period)
@@ -136,7 +145,7 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
     h_d[11] = exp.internal_moment
     command = np.zeros(fm.n_theta)
     sel = system.constrained_idx
-    rows = {k: [] for k in ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd")}
+    rows = {k: [] for k in ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd", "th", "thd")}
     for k in range(n_samples):
         t = k * exp.control_period
         q, v = plant.configuration()
@@ -165,6 +174,8 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
         rows["cl"].append(float(np.max(np.abs(state.closure_error()))))
         rows["ref"].append([(R0.T @ z_d[:3])[1], h_d[6], h_d[11]])
         rows["cmd"].append(out.velocity_command)
+        rows["th"].append(joint_angles(system, q))
+        rows["thd"].append(v[fm.theta_idx_v])
         if k == n_samples - 1:
             break
         command = out.velocity_command
@@ -180,4 +191,7 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
         np.array(rows["cl"]),
         np.array(rows["ref"]),
         np.array(rows["cmd"]),
+        np.array(rows["th"]),
+        np.array(rows["thd"]),
+        _theta_names(system),
     )

@@ -38,6 +38,7 @@ from flexarm.validation import check_positive
 from flexarm.workspace import workspace_position
 
 from .hybrid import SymmetricHybridController
+from .posture import joint_angles
 from .servo import VelocityServo
 from .trajectory import QuinticTrajectory
 
@@ -47,6 +48,7 @@ __all__ = [
     "Experiment",
     "ExperimentResult",
     "check_workspace",
+    "joint_columns",
     "reproduce",
     "run_experiment",
     "write_csv",
@@ -81,6 +83,8 @@ class Experiment:
         baumgarte_beta: Loop-closure gain of the integrator [-].
         selection: Diagonal of S (1 position, 0 force); default absolute pose
             position-controlled, internal force/moment force-controlled.
+        posture_gain: Null-space posture gain :math:`K_n` [1/s] of redundant arms
+            (:mod:`flexarm.control.posture`); ``None``: its default, 0: off.
     """
 
     K_zp: float = PARAMS.value("K_zp")
@@ -95,6 +99,7 @@ class Experiment:
     internal_moment: float = PARAMS.value("desired_internal_moment")
     baumgarte_beta: float = PARAMS.value("baumgarte_beta")
     selection: tuple = field(default=(1.0,) * 6 + (0.0,) * 6)
+    posture_gain: float | None = None
 
     def steps_per_sample(self) -> int:
         """Physics steps per control sample (validated integer)."""
@@ -124,7 +129,10 @@ class ExperimentResult(NamedTuple):
         report: Columns of :data:`CSV_COLUMNS` ``(N, 15)``.
         closure: Largest closure error over each period [m or rad], ``(N,)``.
         references: Desired ``y_a`` [m], ``F_rx`` [N], ``N_rz`` [N m] per sample ``(N, 3)``.
-        command: Velocity commands ``(N, n_theta)`` [rad/s].
+        command: Velocity commands :math:`\\dot\\theta_c` ``(N, n_theta)`` [rad/s].
+        theta: Joint angles :math:`\\theta` ``(N, n_theta)`` [rad] (``theta_idx_v`` order).
+        theta_dot: Joint velocities :math:`\\dot\\theta` ``(N, n_theta)`` [rad/s].
+        joint_names: Names of the actuated joints, in that order.
     """
 
     law: str
@@ -137,6 +145,9 @@ class ExperimentResult(NamedTuple):
     closure: np.ndarray
     references: np.ndarray
     command: np.ndarray
+    theta: np.ndarray | None = None
+    theta_dot: np.ndarray | None = None
+    joint_names: tuple[str, ...] = ()
 
     def column(self, name: str) -> np.ndarray:
         """One CSV column by name."""
@@ -215,7 +226,15 @@ def run_experiment(
     if gain.shape != (fm.n_theta,):
         raise InvalidInputError("servo", gain.shape, f"{fm.n_theta} joints")
     ctrl = SymmetricHybridController(
-        system, gain, exp.selection, exp.K_zp, exp.K_hp, exp.control_period, law=law, K_i=exp.K_i
+        system,
+        gain,
+        exp.selection,
+        exp.K_zp,
+        exp.K_hp,
+        exp.control_period,
+        law=law,
+        K_i=exp.K_i,
+        posture_gain=exp.posture_gain,
     )
     q0 = closed_chain_equilibrium(system).q
     state = SystemState(system, q0)
@@ -233,7 +252,7 @@ def run_experiment(
     h_d[11] = exp.internal_moment
     command = np.zeros(fm.n_theta)
     th = fm.theta_idx_v
-    rows = {k: [] for k in ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd")}
+    rows = {k: [] for k in ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd", "th", "thd")}
     iterator = range(n_samples)
     if progress:
         from tqdm import tqdm
@@ -267,6 +286,8 @@ def run_experiment(
         rows["cl"].append(closure)
         rows["ref"].append([(R0.T @ z_d[:3])[1], h_d[6], h_d[11]])
         rows["cmd"].append(out.velocity_command)
+        rows["th"].append(joint_angles(system, state.q))
+        rows["thd"].append(state.v[th])
         if k == n_samples - 1:
             break
         command = out.velocity_command
@@ -286,19 +307,57 @@ def run_experiment(
         np.array(rows["cl"]),
         np.array(rows["ref"]),
         np.array(rows["cmd"]),
+        np.array(rows["th"]),
+        np.array(rows["thd"]),
+        _theta_names(system),
     )
 
 
-def write_csv(result: ExperimentResult, path: str | Path) -> None:
-    """Write the :data:`CSV_COLUMNS` of a run (SI units) to ``path``."""
+def _theta_names(system: CooperativeSystem) -> tuple[str, ...]:
+    model = system.model
+    names = {}
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        for k in range(jm.idx_v, jm.idx_v + jm.nv):
+            names[k] = model.names[j]
+    return tuple(names[int(k)] for k in system.fmodel.theta_idx_v)
+
+
+def joint_columns(result: ExperimentResult) -> tuple[str, ...]:
+    """Names of the optional joint columns of :func:`write_csv` (``joints=True``).
+
+    ``theta_<joint>`` [rad], ``theta_dot_<joint>`` [rad/s] and
+    ``theta_dot_c_<joint>`` (the velocity command) [rad/s], in that order,
+    each over the actuated joints in ``theta_idx_v`` order.
+    """
+    names = result.joint_names or tuple(f"{k + 1}" for k in range(result.command.shape[1]))
+    return tuple(f"{kind}_{n}" for kind in ("theta", "theta_dot", "theta_dot_c") for n in names)
+
+
+def write_csv(result: ExperimentResult, path: str | Path, joints: bool = False) -> None:
+    """Write the :data:`CSV_COLUMNS` of a run (SI units) to ``path``.
+
+    Args:
+        result: The run.
+        path: The CSV file.
+        joints: Append the joint trajectories, :func:`joint_columns` (θ, θ̇ and
+            the command per actuated joint). The default columns are unchanged.
+    """
     if result.report.shape[1] != len(CSV_COLUMNS):
         raise InvalidInputError(
             "result", result.report.shape, f"{len(CSV_COLUMNS)} columns (an ADAM-like pair)"
         )
+    header = CSV_COLUMNS
+    table = result.report
+    if joints:
+        if result.theta is None or result.theta_dot is None:
+            raise InvalidInputError("result", "no theta", "a result with joint trajectories")
+        header = CSV_COLUMNS + joint_columns(result)
+        table = np.hstack([result.report, result.theta, result.theta_dot, result.command])
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(CSV_COLUMNS)
-        for row in result.report:
+        w.writerow(header)
+        for row in table:
             w.writerow([repr(float(x)) for x in row])
 
 
@@ -309,6 +368,7 @@ def reproduce(
     model: str = "paper",
     segments: int = 10,
     plant: str = "nonlinear",
+    joints: bool = False,
 ) -> dict:
     """``flexarm reproduce``: both laws on ADAM, two CSV files and Fig. 8.
 
@@ -319,6 +379,8 @@ def reproduce(
         model: Link model of ADAM's links 3 and 5 (:mod:`flexarm.links`).
         segments: Segments per link of the ``precise`` model.
         plant: ``"nonlinear"`` or ``"linear"`` (both laws on the ZOH plant, same files).
+        joints: Add the joint trajectory columns to the CSV files
+            (:func:`joint_columns`) and write ``joints.png``.
 
     Returns:
         The two :class:`ExperimentResult` by law name.
@@ -333,8 +395,12 @@ def reproduce(
     results = {}
     for law in ("paper", "integral"):
         results[law] = run_experiment(system, law, experiment, progress=progress, plant=plant)
-        write_csv(results[law], out / f"{law}.csv")
+        write_csv(results[law], out / f"{law}.csv", joints=joints)
     plot_fig8(results, out / "fig8.png")
+    if joints:
+        from .joint_plot import plot_joints
+
+        plot_joints(results, out / "joints.png")
     if progress:
         for law, r in results.items():
             last = r.t >= r.t[-1] - 1.0

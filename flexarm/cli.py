@@ -72,6 +72,7 @@ def _cmd_reproduce(args) -> int:
         model=args.model,
         segments=args.segments,
         plant=args.plant,
+        joints=args.joints,
     )
     return 0
 
@@ -168,6 +169,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="results", help="output folder (default: results)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--joints",
+        action="store_true",
+        help="add joint angle, velocity and command columns to the CSV files and write "
+        "joints.png (the default columns are unchanged)",
+    )
     _add_model_options(p, "paper")
     p.add_argument(
         "--plant",
