@@ -33,6 +33,7 @@ from lxml import etree
 from .exceptions import GraspError, InvalidInputError, SingularityError, URDFError
 from .joint_dynamics import DEFAULT_FRICTION_BAND
 from .model import FlexibleModel
+from .urdf_passthrough import MODELLED_ELEMENTS, rename_references
 from .urdf_swap import FLEXARM_TAG, _read_text
 from .validation import as_finite_matrix, check_positive
 
@@ -127,10 +128,23 @@ class ArmInfo:
 
 
 def _prefix_urdf(root: etree._Element, prefix: str) -> list[etree._Element]:
-    """Prefix every link, joint, material and flexarm name of a robot element."""
+    """Prefix every link, joint, material and flexarm name of a robot element.
+
+    Other top-level elements (``<transmission>``, ``<gazebo>``, ...) are kept
+    with their references to the arm's links and joints prefixed
+    (:func:`flexarm.urdf_passthrough.rename_references`).
+    """
     out = []
+    renames = {
+        el.get("name"): prefix + el.get("name")
+        for el in root
+        if el.tag in ("link", "joint") and el.get("name")
+    }
     for el in root:
         if not isinstance(el.tag, str):
+            continue
+        if el.tag not in MODELLED_ELEMENTS:
+            out.append(rename_references(el, renames))
             continue
         el = etree.fromstring(etree.tostring(el))
         if el.tag in ("link", "joint", "material"):

@@ -10,7 +10,9 @@ The spring data (stiffness, damping, rest position and which joints are passive)
 is written into the URDF inside a ``<flexarm>`` element, so the file alone
 describes the flexible arm; :func:`flexarm.model.FlexibleModel.from_urdf` reads it
 back. yourdfpy drops elements it does not know when it writes a file, so the
-``<flexarm>`` element is added with lxml after yourdfpy has written the robot.
+``<flexarm>`` element is added with lxml after yourdfpy has written the robot,
+and what yourdfpy dropped from the input (``<transmission>``, ``<gazebo>``,
+``<mimic>``, ...) is put back by :mod:`flexarm.urdf_passthrough`.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from .exceptions import InvalidSpecError, URDFError
 from .links.bodies import Body
 from .links.chains import build_chain, link_geometry
 from .spec import LINK_MODELS, FlexibleLinkSpec
+from .urdf_passthrough import carry_through
 
 __all__ = [
     "FLEXARM_TAG",
@@ -321,7 +324,14 @@ def make_flexible(
     )
     xml = text.write_xml_string()
     root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
-    root.append(_flexarm_element(link_rows, records, couplings))
+    # What yourdfpy dropped (transmissions, gazebo, mimic, ...) goes back in (the split renames
+    # nothing, see urdf_passthrough); an input's own <flexarm> springs join the new element.
+    source = etree.fromstring(_read_text(urdf).encode())
+    carry_through(source, root)
+    element = _flexarm_element(link_rows, records, couplings)
+    for old in source.findall(FLEXARM_TAG):
+        element.extend(copy.deepcopy(c) for c in old if isinstance(c.tag, str))
+    root.append(element)
     etree.indent(root, space="  ")
     out = etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="utf-8").decode()
     if output is not None:
