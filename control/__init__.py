@@ -16,6 +16,7 @@ from .linear_loop import (
 )
 from .linear_plant import LinearPlant
 from .mode_plot import plot_mode_shapes
+from .posture import PostureTask, posture_task
 from .scenario import (
     CSV_COLUMNS,
     Experiment,
@@ -35,6 +36,7 @@ __all__ = [
     "ExperimentResult",
     "LinearPlant",
     "ModalAnalysis",
+    "PostureTask",
     "QuinticTrajectory",
     "SampledLoop",
     "SymmetricHybridController",
@@ -43,6 +45,7 @@ __all__ = [
     "k_hp_stability_limit",
     "modal_analysis",
     "plot_mode_shapes",
+    "posture_task",
     "reproduce",
     "run_experiment",
     "sampled_loop",

@@ -94,9 +94,12 @@ class FreeFlyerReference:
         return np.concatenate([q, q_obj]), np.concatenate([v, v_local])
 
     def tau(self, q, v, tau_theta, damping: bool = True) -> np.ndarray:
-        """Generalised force on the free-flyer model (joints, springs, object 0)."""
+        """Generalised force on the free-flyer model (joints, joint friction, springs, object 0)."""
         f = self.fmodel.spring_force(q, v if damping else np.zeros(self.n_arm_v))
         f[self.fmodel.theta_idx_v] += tau_theta
+        jd = self.system.fmodel.joint_dynamics  # URDF joint friction, as the system has it
+        if jd is not None:
+            f[self.fmodel.theta_idx_v] += jd.torque(np.asarray(v)[self.fmodel.theta_idx_v])
         return np.concatenate([f, np.zeros(6)])
 
     def forward_dynamics(self, q, v, tau_theta, damping: bool = True) -> ReferenceDynamics:

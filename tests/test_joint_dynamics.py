@@ -168,3 +168,21 @@ def test_bad_band_is_refused():
     model = FlexibleModel.from_urdf(pendulum_urdf(0.1, 0.1)).model
     with pytest.raises(InvalidInputError, match="friction_band"):
         read_joint_dynamics(model, [0], velocity_band=0.0)
+
+
+def test_forward_dynamics_matches_the_free_flyer_reference():
+    """Damping and friction in ``forward_dynamics`` = ``pin.constraintDynamics`` with them."""
+    from flexarm.reference import FreeFlyerReference
+
+    system = pendulum_pair(0.3, 0.2, 0.3, friction_band=0.05)
+    ref = FreeFlyerReference(system)
+    for v in (0.01, -0.2, 0.6):
+        state = SystemState(system, system.q0, np.array([v, v]))
+        fd = forward_dynamics(state, np.array([0.1, -0.05]))
+        out = ref.forward_dynamics(system.q0, state.v, np.array([0.1, -0.05]))
+        np.testing.assert_allclose(fd.ddq, out.ddq, rtol=1e-7, atol=1e-9)
+        # And the friction torque is the documented law.
+        jd = system.fmodel.joint_dynamics
+        np.testing.assert_allclose(
+            jd.torque(state.v), -0.3 * state.v - 0.2 * np.tanh(state.v / 0.05), rtol=1e-14
+        )
