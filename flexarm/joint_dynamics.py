@@ -17,7 +17,9 @@ inside the band. The integrators apply :math:`\\tau_f` in the generalised
 force (:func:`flexarm.dynamics.generalized_force`, so ``forward_dynamics`` and
 ``RK4``); :class:`flexarm.integrator.SemiImplicitEuler` treats it implicitly,
 linearised about the current velocity (:meth:`JointDynamics.linearization`),
-so a narrow band does not limit the step.
+so a narrow band does not limit the step. ``RK4`` treats it explicitly: its
+step must resolve the band's rate :math:`F_c/(v_b I)` (``I`` the joint's
+inertia), which its stable-step check does not include.
 
 Only actuated joints (:math:`\\theta`) get joint dynamics; the passive spring
 joints have their own structural damping. Pinocchio reads ``<dynamics>`` into

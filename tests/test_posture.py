@@ -62,8 +62,8 @@ def panda_flexible_urdf() -> str:
     return make_flexible(etree.tostring(root).decode(), specs)
 
 
-@pytest.fixture(scope="module")
-def panda_pair() -> CooperativeSystem:
+def build_panda_pair() -> CooperativeSystem:
+    """Two flexible Pandas at :data:`PANDA_POSTURE` holding a 1 kg box (hands facing)."""
     urdf = panda_flexible_urdf()
     probe = FlexibleModel.from_urdf(combine_urdfs([urdf, urdf], PANDA_BASES))
     q0 = probe.neutral()
@@ -76,6 +76,11 @@ def panda_pair() -> CooperativeSystem:
     return CooperativeSystem(
         [urdf, urdf], PANDA_BASES, ("panda_hand_tcp",) * 2, obj, q0, armature=armature
     )
+
+
+@pytest.fixture(scope="module")
+def panda_pair() -> CooperativeSystem:
+    return build_panda_pair()
 
 
 @pytest.fixture(scope="module")
