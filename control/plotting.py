@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FIG8_PANELS", "plot_fig8"]
+__all__ = ["FIG8_PANELS", "SLIP_PANELS", "plot_fig8"]
 
 #: (column, label, reference index or None) of the ten panels, in the paper's order.
 FIG8_PANELS = (
@@ -22,9 +22,18 @@ FIG8_PANELS = (
     ("delta_y25", r"(j) $\delta_{y25}$ [m]", None),
 )
 
+#: (columns, label) of the two extra panels of a compliant grasp (both hands each).
+SLIP_PANELS = (
+    (("slip_1", "slip_2"), "(k) slip at hands 1, 2 [m]"),
+    (("F_n1", "F_n2"), "(l) normal force $F_{n1}, F_{n2}$ [N]"),
+)
+
 
 def plot_fig8(results: dict, path: str | Path | None = None):
     """Ten panels like the paper's Fig. 8; all runs overlaid, references dashed.
+
+    Runs of the compliant grasp (:mod:`flexarm.control.compliant`) add a row
+    with :data:`SLIP_PANELS` (hand 2 dotted).
 
     Args:
         results: ``{label: ExperimentResult}``.
@@ -33,21 +42,32 @@ def plot_fig8(results: dict, path: str | Path | None = None):
     Returns:
         The matplotlib figure.
     """
+    compliant = any(hasattr(r, "contact") for r in results.values())
+    n_rows, size = (6, (11, 15.5)) if compliant else (5, (11, 13))
     if path is not None:
         # No pyplot: writing a file must not switch the user's interactive backend.
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        fig = Figure(figsize=(11, 13))
+        fig = Figure(figsize=size)
         FigureCanvasAgg(fig)
-        axes = fig.subplots(5, 2, sharex=True)
+        axes = fig.subplots(n_rows, 2, sharex=True)
     else:
         import matplotlib.pyplot as plt
 
-        fig, axes = plt.subplots(5, 2, figsize=(11, 13), sharex=True)
+        fig, axes = plt.subplots(n_rows, 2, figsize=size, sharex=True)
     #: Smallest y span of a panel, so that 1e-16 noise is not blown up to full height.
     min_span = {"x_a": 2e-3, "y_a": 2e-3, "gamma_a": 2e-2, "F_ry": 0.2}
-    for ax, (col, label, ref) in zip(axes.flat, FIG8_PANELS, strict=True):
+    for ax, (cols, label) in zip(
+        axes.flat[len(FIG8_PANELS) :], SLIP_PANELS if compliant else (), strict=False
+    ):
+        for i, (name, r) in enumerate(results.items()):
+            if hasattr(r, "contact"):
+                for col, style in zip(cols, ("-", ":"), strict=True):
+                    ax.plot(r.t, r.column(col), style, color=f"C{i}", lw=1.2, label=name)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax, (col, label, ref) in zip(axes.flat, FIG8_PANELS, strict=False):
         for i, (name, r) in enumerate(results.items()):
             ax.plot(r.t, r.column(col), color=f"C{i}", lw=1.2, label=name)
         first = next(iter(results.values()))

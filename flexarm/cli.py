@@ -66,12 +66,30 @@ def _cmd_info(args) -> int:
 def _cmd_reproduce(args) -> int:
     from .control.scenario import reproduce
 
+    contact = None
+    if args.grasp == "compliant":
+        from .contact import ContactParameters
+
+        given = {}
+        if args.mu is not None:
+            given["friction_coefficient"] = args.mu
+        if args.contact_stiffness is not None:
+            given["normal_stiffness"] = args.contact_stiffness
+        contact = ContactParameters(**given)
+    elif args.mu is not None or args.contact_stiffness is not None:
+        from .exceptions import InvalidInputError
+
+        raise InvalidInputError("--grasp", args.grasp, "'compliant' with --mu/--contact-stiffness")
     reproduce(
         out_dir=Path(args.out),
         progress=not args.quiet,
         model=args.model,
         segments=args.segments,
         plant=args.plant,
+        grasp=args.grasp,
+        contact=contact,
+        internal_force=args.internal_force,
+        internal_moment=args.internal_moment,
     )
     return 0
 
@@ -175,6 +193,22 @@ def build_parser() -> argparse.ArgumentParser:
         default="nonlinear",
         help="closed-chain dynamics (default) or the linear ZOH model of eq. 34",
     )
+    p.add_argument(
+        "--grasp",
+        choices=("rigid", "compliant"),
+        default="rigid",
+        help="rigid: the hands welded to the box (default); compliant: the box a free body "
+        "held by friction (contact stiffness, Coulomb friction; adds slip columns)",
+    )
+    p.add_argument("--mu", type=float, default=None, help="friction coefficient (default 0.2)")
+    p.add_argument(
+        "--contact-stiffness",
+        type=float,
+        default=None,
+        help="contact stiffness, normal and tangential [N/m] (default 1e4)",
+    )
+    p.add_argument("--internal-force", type=float, default=None, help="desired F_rx [N] (10)")
+    p.add_argument("--internal-moment", type=float, default=None, help="desired N_rz [N m] (0.5)")
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser(

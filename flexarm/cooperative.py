@@ -37,6 +37,7 @@ from .validation import as_finite_matrix, check_positive
 
 __all__ = [
     "DIRECTIONS",
+    "GRASPS",
     "ArmInfo",
     "CooperativeSystem",
     "RigidObject",
@@ -46,6 +47,10 @@ __all__ = [
 
 #: Names of the six constraint directions (world-aligned, at the object frame).
 DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
+
+#: Grasp models: ``"rigid"`` (the KKT weld of eqs. 15-22) or ``"compliant"``
+#: (a free object held by contact patches with friction, :mod:`flexarm.contact`).
+GRASPS = ("rigid", "compliant")
 
 
 @dataclass(frozen=True, eq=False)
@@ -243,6 +248,14 @@ class CooperativeSystem:
             the smallest of the singular values of its joint Jacobian
             :math:`J_{bi\\theta}` that are non-zero at a generic configuration
             falls below this fraction of the largest.
+        grasp: One of :data:`GRASPS`. This model (half the object on each hand,
+            welded) is built either way: it is the rigid plant, and the
+            kinematics the controller sees; ``"compliant"`` marks the system for
+            :class:`flexarm.contact.CompliantSystem`, which the scenario then
+            simulates instead.
+        contact: :class:`flexarm.contact.ContactParameters` of a compliant grasp
+            (default: the paper's, ``ContactParameters()``); must be ``None``
+            for a rigid one.
 
     Raises:
         GraspError: the hands are not at the grasp points at ``q0`` (the message
@@ -262,7 +275,21 @@ class CooperativeSystem:
         constrained: Sequence[str] = DIRECTIONS,
         grasp_tolerance: float = 1e-6,
         singular_threshold: float = 1e-3,
+        grasp: str = "rigid",
+        contact=None,
     ):
+        if grasp not in GRASPS:
+            raise InvalidInputError("grasp", grasp, f"one of {GRASPS}")
+        if grasp == "compliant":
+            from .contact.patch import ContactParameters
+
+            contact = ContactParameters() if contact is None else contact
+            if not isinstance(contact, ContactParameters):
+                raise InvalidInputError("contact", contact, "a ContactParameters")
+        elif contact is not None:
+            raise InvalidInputError("contact", contact, "None for a rigid grasp")
+        self.grasp = grasp
+        self.contact = contact
         if len(urdfs) != 2 or len(base_placements) != 2 or len(hand_frames) != 2:
             raise InvalidInputError("urdfs", len(urdfs), "two arms (urdfs, bases, hand frames)")
         if not isinstance(obj, RigidObject):

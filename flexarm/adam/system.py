@@ -35,6 +35,8 @@ def adam_system(
     constrained: Sequence[str] = DIRECTIONS,
     model: str = "paper",
     segments: int = 10,
+    grasp: str = "rigid",
+    contact=None,
 ) -> CooperativeSystem:
     """Two ADAM arms side by side holding the box of the parameter file.
 
@@ -45,6 +47,9 @@ def adam_system(
     hands, with its x axis from hand 1 (the ``+y`` arm) towards hand 2 and z up,
     so :math:`{}^aF_{rx} > 0` squeezes the box; its y axis then points forward
     (world ``+x``), the direction of the paper's motion.
+
+    ``grasp`` and ``contact`` are passed to :class:`CooperativeSystem`
+    (``grasp="compliant"``: the box held by friction, :mod:`flexarm.contact`).
     """
     urdf = adam_flexible_urdf(params, model, segments)
     bases = [pin.SE3(np.eye(3), np.asarray(p, float)) for p in params.value("base_positions")]
@@ -69,4 +74,6 @@ def adam_system(
         armature=armature,
         gravity=params.value("gravity"),
         constrained=constrained,
+        grasp=grasp,
+        contact=contact,
     )
