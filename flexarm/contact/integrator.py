@@ -159,11 +159,17 @@ class CompliantRK4:
         self._stage = None
 
     def _acc(self, state: CompliantState, tau) -> np.ndarray:
-        f = _arm_force(state, tau, self.damping)
+        f = _arm_force(state, tau(state) if callable(tau) else tau, self.damping)
         return CompliantStep(state.M, f).solve()
 
     def step(self, state: CompliantState, tau=None) -> None:
-        """Advance ``state`` by one step in place (then slide the anchors)."""
+        """Advance ``state`` by one step in place (then slide the anchors).
+
+        Args:
+            state: The state.
+            tau: Joint torques ``(n_theta,)`` [N m], or ``tau(stage_state)``
+                evaluated at every stage (e.g. a joint-space spring).
+        """
         dt, model = self.dt, self.csystem.model
         if self._stage is None:
             self._stage = CompliantState(self.csystem, state.q, state.v, state.anchor)
