@@ -177,7 +177,7 @@ def test_contact_force_is_minus_the_gradient_of_the_patch_energy(adam, rigid_res
 
 
 def test_held_state_carries_the_given_wrenches(adam, rigid_rest):
-    cs, st, f_h = squeezed(adam, rigid_rest, ContactParameters(), 15.0)
+    _, st, f_h = squeezed(adam, rigid_rest, ContactParameters(), 15.0)
     cf = st.contact_forces()
     np.testing.assert_allclose(cf.f_h[:, :3], f_h[:, :3], atol=1e-9)
     np.testing.assert_allclose(cf.normal_force, 15.0, rtol=1e-9)

@@ -160,7 +160,7 @@ def patch_energy(params: ContactParameters, d: np.ndarray, anchor: np.ndarray) -
     s = d - anchor
     if s[0] <= 0.0:
         return 0.0
-    k = params.stiffness_vector.copy()
+    k = np.array(params.stiffness_vector)
     if params.friction_model != "elasto-plastic":
         k[1:4] = 0.0
     return 0.5 * float(k @ (s * s))

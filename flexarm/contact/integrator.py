@@ -2,7 +2,7 @@
 
 No part of the compliant grasp is a constraint (normal, friction, torsion and
 tilt are all patch springs), so a step is an unconstrained linear system,
-built and then solved (a Cholesky factorisation instead of the rigid grasp's
+built and then solved (a dense LU solve instead of the rigid grasp's
 ProxSuite KKT):
 
 .. math::
@@ -25,7 +25,6 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg
 
 from ..exceptions import InvalidInputError, SolverError
 from ..state import SystemState
@@ -48,12 +47,12 @@ class CompliantStep(NamedTuple):
     rhs: np.ndarray
 
     def solve(self) -> np.ndarray:
-        """:math:`v^+` by Cholesky factorisation."""
+        """:math:`v^+` (LAPACK ``gesv``; for these 20x20 systems faster than a
+        Cholesky through SciPy's wrappers)."""
         try:
-            c = scipy.linalg.cho_factor(self.H, check_finite=False)
-            return scipy.linalg.cho_solve(c, self.rhs, check_finite=False)
-        except (np.linalg.LinAlgError, ValueError) as exc:
-            raise SolverError("the step matrix is not positive definite") from exc
+            return np.linalg.solve(self.H, self.rhs)
+        except np.linalg.LinAlgError as exc:
+            raise SolverError("the step matrix is singular") from exc
 
 
 def _slide(state: CompliantState) -> np.ndarray:
@@ -65,7 +64,8 @@ def _slide(state: CompliantState) -> np.ndarray:
         anchor[i], slid[i] = slide_anchor(
             state.csystem.params, state.d[i], state.anchor[i], cf.normal_force[i]
         )
-    state.anchor = anchor
+    if slid.any() or not cf.closed.all():
+        state.anchor = anchor  # (invalidates the cached contact forces)
     return slid
 
 

@@ -103,6 +103,15 @@ class ContactParameters:
         ct = self.normal_damping if self.tangential_damping is None else self.tangential_damping
         set_("tangential_stiffness", check_positive("tangential_stiffness", kt))
         set_("tangential_damping", check_positive("tangential_damping", ct, allow_zero=True))
+        r2 = self.patch_radius**2
+        kn, cn = self.normal_stiffness, self.normal_damping
+        kt, ct = self.tangential_stiffness, self.tangential_damping
+        k = np.array([kn, kt, kt, 0.5 * kt * r2, 0.25 * kn * r2, 0.25 * kn * r2])
+        c = np.array([cn, ct, ct, 0.5 * ct * r2, 0.25 * cn * r2, 0.25 * cn * r2])
+        k.setflags(write=False)
+        c.setflags(write=False)
+        set_("_k", k)
+        set_("_c", c)
 
     # Derived patch properties (uniform disc, see the module docstring).
     @property
@@ -132,17 +141,13 @@ class ContactParameters:
 
     @property
     def stiffness_vector(self) -> np.ndarray:
-        """Stiffness of the six patch components ``(n, t1, t2, phi_n, phi_t1, phi_t2)``."""
-        kn, kt = self.normal_stiffness, self.tangential_stiffness
-        return np.array(
-            [kn, kt, kt, self.torsional_stiffness, self.tilt_stiffness, self.tilt_stiffness]
-        )
+        """Stiffness of the components ``(n, t1, t2, phi_n, phi_t1, phi_t2)`` (read-only)."""
+        return self._k
 
     @property
     def damping_vector(self) -> np.ndarray:
-        """Damping of the six patch components (same order)."""
-        cn, ct = self.normal_damping, self.tangential_damping
-        return np.array([cn, ct, ct, self.torsional_damping, self.tilt_damping, self.tilt_damping])
+        """Damping of the six patch components, same order (read-only)."""
+        return self._c
 
 
 @dataclass(frozen=True, eq=False)

@@ -42,6 +42,13 @@ __all__ = ["CompliantState", "CompliantSystem", "ContactForces"]
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
+def _cross(a, b) -> np.ndarray:
+    """``np.cross`` of two 3-vectors without its axis handling (hot path)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
 class CompliantSystem:
     """Two arms and a free object held by friction (see the module docstring).
 
@@ -164,6 +171,7 @@ class CompliantState:
         self._lower = np.tril_indices(csystem.nv, -1)
         self.d = np.zeros((2, 6))
         self.J_d = np.zeros((2, 6, csystem.nv))
+        self._block = np.zeros((6, 6))
         self._forces = None
         self.set_anchor(np.zeros((2, 6)) if anchor is None else anchor)
         self.update(q, np.zeros(csystem.nv) if v is None else v)
@@ -196,8 +204,12 @@ class CompliantState:
             R_rel = Ro.T @ Rh
             self.d[i, :3] = Ro.T @ r
             self.d[i, 3:] = pin.log3(R_rel)
-            self.J_d[i, :3] = Ro.T @ (Jh[:3] - Jo[:3] + pin.skew(r) @ Jo[3:])
-            self.J_d[i, 3:] = pin.Jlog3(R_rel) @ (Rh.T @ (Jh[3:] - Jo[3:]))
+            J = Jh - Jo
+            J[:3] += pin.skew(r) @ Jo[3:]
+            B = self._block
+            B[:3, :3] = Ro.T
+            B[3:, 3:] = pin.Jlog3(R_rel) @ Rh.T
+            np.matmul(B, J, out=self.J_d[i])
             Tg = pin.updateFramePlacement(model, data, cs.hand_frames[i])
             self._hand_poses.append((Th.translation - Tg.translation, Ro.copy()))
         self.d_dot = self.J_d @ v
@@ -248,7 +260,7 @@ class CompliantState:
             moment = Ro @ pw.wrench[3:]
             # Move from the patch origin (on the hand) to the hand frame origin.
             f_h[i, :3] = force
-            f_h[i, 3:] = moment + np.cross(lever, force)
+            f_h[i, 3:] = moment + _cross(lever, force)
         return ContactForces(W, fn, closed, stick, gen, f_h)
 
     def contact_energy(self) -> float:

@@ -1,0 +1,124 @@
+"""The section-6 experiment with the compliant grasp (flexarm.control.compliant).
+
+Independent references: the rigid KKT weld run on the same schedule (the rigid
+limit), Coulomb's law for the holding squeeze :math:`N^* = m g / (2\\mu)`
+computed here from the object's mass, gravity and μ, and
+:func:`flexarm.control.run_experiment` (the glue's rigid path).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+import pytest
+
+from flexarm.cli import main
+from flexarm.contact import CompliantSystem, ContactParameters
+from flexarm.control import CSV_COLUMNS, Experiment, run_experiment
+from flexarm.control.compliant import COMPLIANT_COLUMNS, run_compliant_experiment
+from flexarm.control.plotting import FIG8_PANELS, SLIP_PANELS, plot_fig8
+
+MU = ContactParameters().friction_coefficient
+
+
+def holding_squeeze(system) -> float:
+    """:math:`N^* = m g / (2\\mu)`: two faces, the weight tangential to both (ADAM)."""
+    g = float(np.linalg.norm(system.model.gravity.linear))
+    return system.object.mass * g / (2.0 * MU)
+
+
+@pytest.fixture(scope="module")
+def coulomb_runs(adam):
+    """The 6 s scenario (integral law) at +20 % and -20 % of the holding squeeze."""
+    cs = CompliantSystem(adam)
+    n_star = holding_squeeze(adam)
+    out = {}
+    for factor in (1.2, 0.8):
+        exp = dataclasses.replace(Experiment(), internal_force=factor * n_star)
+        out[factor] = run_compliant_experiment(adam, "integral", exp, csystem=cs)
+    return out
+
+
+def test_above_the_coulomb_threshold_the_box_holds_without_creep(coulomb_runs):
+    r = coulomb_runs[1.2]
+    assert r.t[-1] == pytest.approx(Experiment().duration)  # the run went to the end
+    slip = np.maximum(r.column("slip_1"), r.column("slip_2"))
+    assert slip.max() < 1e-3
+    assert np.all(r.column("stick_1") == 1.0) and np.all(r.column("stick_2") == 1.0)
+    hold = r.t >= Experiment().motion_duration + 0.5  # no creep while holding still
+    assert np.ptp(slip[hold]) < 1e-6
+    np.testing.assert_allclose(r.column("F_n1")[hold], r.references[hold, 1], rtol=0.02)
+
+
+def test_below_the_coulomb_threshold_the_box_slides_out(coulomb_runs, adam):
+    r = coulomb_runs[0.8]
+    slip = np.maximum(r.column("slip_1"), r.column("slip_2"))
+    assert r.t[-1] < 1.0  # lost long before the end of the run
+    assert np.all(np.diff(slip) > 0.0)  # it slides at once and never stops
+    half_height = 0.5 * adam.object.size[2]
+    assert slip[-1] > half_height  # off the face
+    assert np.all(r.column("stick_1")[1:] == 0.0)
+    # Sliding under Coulomb friction: a = g - 2 mu N / m, so slip = a t^2 / 2.
+    n = r.references[0, 1]
+    g = float(np.linalg.norm(adam.model.gravity.linear))
+    a = g - 2 * MU * n / adam.object.mass
+    early = (r.t > 0.02) & (slip < 0.8 * half_height)
+    np.testing.assert_allclose(slip[early], 0.5 * a * r.t[early] ** 2, rtol=0.1, atol=2e-4)
+
+
+def test_stiff_sticky_contacts_approach_the_rigid_grasp(adam):
+    """k = 1e6 N/m, mu = 5: F_rx and y_a within 2 %, the box's pose within 0.5 mm."""
+    exp = dataclasses.replace(
+        Experiment(), duration=1.0, motion_duration=0.8, motion_distance=0.05, physics_step=2.5e-4
+    )
+    params = ContactParameters(normal_stiffness=1e6, normal_damping=100.0, friction_coefficient=5.0)
+    cs = CompliantSystem(adam, params)
+    soft = run_compliant_experiment(adam, "integral", exp, pre_roll=0.3, csystem=cs)
+    weld = run_compliant_experiment(adam, "integral", exp, pre_roll=0.3, plant="rigid")
+    F_rx = weld.column("F_rx")
+    np.testing.assert_allclose(soft.column("F_rx"), F_rx, atol=0.02 * np.abs(F_rx).max())
+    travel = weld.column("y_a") - weld.column("y_a")[0]
+    np.testing.assert_allclose(
+        soft.column("y_a") - soft.column("y_a")[0], travel, atol=0.02 * np.abs(travel).max()
+    )
+    assert np.abs(travel).max() > 0.9 * exp.motion_distance  # it did move
+    dist = np.linalg.norm(soft.object_position - weld.object_position, axis=1)
+    assert dist.max() < 5e-4
+
+
+def test_the_glue_reproduces_run_experiment_on_the_rigid_plant(adam):
+    exp = dataclasses.replace(Experiment(), duration=0.3)
+    ref = run_experiment(adam, "paper", exp)
+    glue = run_compliant_experiment(adam, "paper", exp, pre_roll=0.0, plant="rigid")
+    np.testing.assert_array_equal(glue.base.report, ref.report)
+
+
+def test_compliant_fig8_adds_the_slip_row(coulomb_runs):
+    fig = plot_fig8({"+20 %": coulomb_runs[1.2], "-20 %": coulomb_runs[0.8]})
+    assert len(fig.axes) == len(FIG8_PANELS) + len(SLIP_PANELS)
+    assert fig.axes[-2].get_ylabel() == SLIP_PANELS[0][1]
+    slip_line = fig.axes[-2].lines[0].get_ydata()
+    np.testing.assert_array_equal(slip_line, coulomb_runs[1.2].column("slip_1"))
+
+
+def test_reproduce_compliant_writes_the_extra_columns(tmp_path):
+    out = tmp_path / "compliant"
+    assert main(["reproduce", "--grasp", "compliant", "--quiet", "--out", str(out)]) == 0
+    for law in ("paper", "integral"):
+        with open(out / f"{law}.csv") as fh:
+            rows = list(csv.reader(fh))
+        assert tuple(rows[0]) == CSV_COLUMNS + COMPLIANT_COLUMNS
+        slip = np.array([float(r[rows[0].index("slip_1")]) for r in rows[1:]])
+        assert slip[-1] > 0.04  # the paper's 10 N (or 29 % of it) cannot hold 0.5 kg at mu 0.2
+    assert (out / "fig8.png").stat().st_size > 0
+
+
+def test_cli_refuses_contact_options_on_a_rigid_grasp(tmp_path, capsys):
+    assert main(["reproduce", "--mu", "0.3", "--out", str(tmp_path)]) == 2
+    assert "--grasp" in capsys.readouterr().err
