@@ -126,7 +126,34 @@ class CompliantEuler:
         H[self._diag] += dt * d
         if self._extra is not None:
             H += self._extra
-        return CompliantStep(H, state.M @ state.v + dt * f)
+        rhs = state.M @ state.v + dt * f
+        if self.csystem.params.friction_model == "regularized":
+            self._implicit_band(state, H, rhs)
+        return CompliantStep(H, rhs)
+
+    def _implicit_band(self, state: CompliantState, H, rhs) -> None:
+        """Inside the band the regularised friction is a viscous damper of
+        :math:`\mu F_n / v_\epsilon` (about 3000 N s/m for ADAM: explicitly
+        unstable at 1 ms on a 0.5 kg box), so it is taken implicitly:
+        :math:`\Delta t\,J_d^T D J_d` joins the step matrix and its explicit
+        part leaves the right-hand side."""
+        p, dt = self.csystem.params, self.dt
+        cf = state.contact_forces()
+        r_eff = p.torsional_radius
+        for i in range(2):
+            if not cf.closed[i]:
+                continue
+            D = np.zeros(6)
+            mu_n = p.friction_coefficient * cf.normal_force[i]
+            u_dot = state.d_dot[i]
+            if np.hypot(u_dot[1], u_dot[2]) < p.velocity_band:
+                D[1:3] = mu_n / p.velocity_band
+            if abs(u_dot[3]) * r_eff < p.velocity_band:
+                D[3] = mu_n * r_eff**2 / p.velocity_band
+            if D.any():
+                J = state.J_d[i]
+                H += dt * (J.T * D) @ J
+                rhs += dt * J.T @ (D * u_dot)
 
     def step(self, state: CompliantState, tau=None, servo_gain=None, velocity_command=None):
         """Advance ``state`` by one step in place.
