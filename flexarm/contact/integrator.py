@@ -132,7 +132,7 @@ class CompliantEuler:
         return CompliantStep(H, rhs)
 
     def _implicit_band(self, state: CompliantState, H, rhs) -> None:
-        """Inside the band the regularised friction is a viscous damper of
+        r"""Inside the band the regularised friction is a viscous damper of
         :math:`\mu F_n / v_\epsilon` (about 3000 N s/m for ADAM: explicitly
         unstable at 1 ms on a 0.5 kg box), so it is taken implicitly:
         :math:`\Delta t\,J_d^T D J_d` joins the step matrix and its explicit
