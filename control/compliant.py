@@ -106,7 +106,7 @@ class CompliantExperimentResult(NamedTuple):
 
 def run_compliant_experiment(
     system: CooperativeSystem | None = None,
-    law: str = "integral",
+    law: str = "paper",
     experiment: Experiment | None = None,
     servo: VelocityServo | None = None,
     pre_roll: float = 1.0,

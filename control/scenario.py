@@ -196,6 +196,10 @@ def run_experiment(
         progress: Show a tqdm progress bar.
         plant: ``"nonlinear"`` (closed-chain dynamics, semi-implicit Euler) or
             ``"linear"`` (the ZOH model of eq. 34, :mod:`flexarm.control.linear_plant`).
+
+    A system built with ``grasp="compliant"`` runs
+    :func:`flexarm.control.compliant.run_compliant_experiment` (defaults) and
+    returns its ``CompliantExperimentResult``.
     """
     if plant not in PLANTS:
         raise InvalidInputError("plant", plant, f"one of {PLANTS}")
@@ -204,6 +208,12 @@ def run_experiment(
 
         system = adam_system()
     exp = experiment or Experiment()
+    if getattr(system, "grasp", "rigid") == "compliant":
+        if plant != "nonlinear":
+            raise InvalidInputError("plant", plant, "'nonlinear' with a compliant grasp")
+        from .compliant import run_compliant_experiment
+
+        return run_compliant_experiment(system, law, exp, servo, progress=progress)
     if plant == "linear":
         from .linear_plant import run_linear_experiment
 
@@ -339,8 +349,6 @@ def reproduce(
 
     from .plotting import plot_fig8
 
-    if grasp == "compliant" and plant != "nonlinear":
-        raise InvalidInputError("plant", plant, "'nonlinear' with a compliant grasp")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if internal_force is not None or internal_moment is not None:
@@ -355,13 +363,12 @@ def reproduce(
     system = adam_system(model=model, segments=segments, grasp=grasp, contact=contact)
     results = {}
     for law in ("paper", "integral"):
+        results[law] = run_experiment(system, law, experiment, progress=progress, plant=plant)
         if grasp == "compliant":
-            from .compliant import run_compliant_experiment, write_compliant_csv
+            from .compliant import write_compliant_csv
 
-            results[law] = run_compliant_experiment(system, law, experiment, progress=progress)
             write_compliant_csv(results[law], out / f"{law}.csv")
             continue
-        results[law] = run_experiment(system, law, experiment, progress=progress, plant=plant)
         write_csv(results[law], out / f"{law}.csv")
     plot_fig8(results, out / "fig8.png")
     if progress:

@@ -122,3 +122,14 @@ def test_reproduce_compliant_writes_the_extra_columns(tmp_path):
 def test_cli_refuses_contact_options_on_a_rigid_grasp(tmp_path, capsys):
     assert main(["reproduce", "--mu", "0.3", "--out", str(tmp_path)]) == 2
     assert "--grasp" in capsys.readouterr().err
+
+
+def test_a_compliant_system_refuses_the_linear_plant():
+    from flexarm import InvalidInputError
+    from flexarm.adam.system import adam_system
+
+    system = adam_system(grasp="compliant")
+    assert system.grasp == "compliant" and system.contact == ContactParameters()
+    with pytest.raises(InvalidInputError) as info:
+        run_experiment(system, "paper", plant="linear")
+    assert info.value.field == "plant"
