@@ -255,7 +255,7 @@ def held_state(csystem: CompliantSystem, rigid_state: SystemState, hand_wrenches
     mu = p.friction_coefficient
     anchor = np.zeros((2, 6))
     for i in range(2):
-        lever, Ro = state._hand_poses[i]
+        lever, Ro = state.offset_hand_to_patch[i], state.rotation_patch_to_world[i]
         force = f_h[i, :3]
         moment = f_h[i, 3:] - np.cross(lever, force)  # at the patch origin
         # Moments the hand cannot produce by rotating (a planar arm's in-plane

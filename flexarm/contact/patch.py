@@ -28,6 +28,10 @@ springs see (:mod:`flexarm.contact.friction`).
   tilting stiffness :math:`k_n r^2/4` about each tangent axis; a disc of
   tangential springs gives the torsional stiffness :math:`k_t r^2/2`; uniform
   pressure gives the torsional friction limit :math:`\\mu F_n \\cdot 2r/3`.
+* The tilting moment is not limited to :math:`F_n r` (the pad is assumed to
+  stay flat on the face, as a rigid pad pressed on a rigid face would while
+  the centre of pressure stays inside it); for ADAM's 0.5 N m internal moment
+  at 10 N the centre of pressure sits exactly at the rim of a 0.05 m pad.
 * The paper's regularised law (``friction_model="regularized"``) is kept for
   comparison, with the band ``velocity_band`` = 0.001 m/s (section 5.5).
 """

@@ -160,7 +160,9 @@ class CompliantState:
     Attributes (after :meth:`update`): ``q``, ``v``, ``M`` (full, symmetric),
     ``nle``, ``d`` (patch displacements ``(2, 6)``), ``J_d`` (``(2, 6, nv)``),
     ``d_dot``, ``on_face`` (``(2,)``: the hand is still on the object's face),
-    ``anchor`` (``(2, 6)``, changed only by the integrators and
+    ``rotation_patch_to_world`` (the object's patch axes, ``(2, 3, 3)``),
+    ``offset_hand_to_patch`` (from the hand frame to the hand's patch origin,
+    world, ``(2, 3)`` [m]), ``anchor`` (``(2, 6)``, changed only by the integrators and
     :meth:`set_anchor`), ``transform_object_to_world``.
     """
 
@@ -172,6 +174,8 @@ class CompliantState:
         self.d = np.zeros((2, 6))
         self.J_d = np.zeros((2, 6, csystem.nv))
         self._block = np.zeros((6, 6))
+        self.offset_hand_to_patch = np.zeros((2, 3))
+        self.rotation_patch_to_world = np.zeros((2, 3, 3))
         self._forces = None
         self.set_anchor(np.zeros((2, 6)) if anchor is None else anchor)
         self.update(q, np.zeros(csystem.nv) if v is None else v)
@@ -193,7 +197,6 @@ class CompliantState:
         self.M = M
         self.nle = data.nle.copy()
         self.transform_object_to_world = data.oMi[cs.object_joint].copy()
-        self._hand_poses = []
         for i in range(2):
             Th = pin.updateFramePlacement(model, data, cs.hand_patch_frames[i])
             To = pin.updateFramePlacement(model, data, cs.object_patch_frames[i])
@@ -211,7 +214,8 @@ class CompliantState:
             B[3:, 3:] = pin.Jlog3(R_rel) @ Rh.T
             np.matmul(B, J, out=self.J_d[i])
             Tg = pin.updateFramePlacement(model, data, cs.hand_frames[i])
-            self._hand_poses.append((Th.translation - Tg.translation, Ro.copy()))
+            self.offset_hand_to_patch[i] = Th.translation - Tg.translation
+            self.rotation_patch_to_world[i] = Ro
         self.d_dot = self.J_d @ v
         self.on_face = np.array([cs.patches[i].on_face(self.d[i]) for i in range(2)])
         self._forces = None
@@ -255,7 +259,7 @@ class CompliantState:
             if not pw.closed:
                 continue
             gen -= self.J_d[i].T @ pw.wrench
-            lever, Ro = self._hand_poses[i]
+            lever, Ro = self.offset_hand_to_patch[i], self.rotation_patch_to_world[i]
             force = Ro @ pw.wrench[:3]
             moment = Ro @ pw.wrench[3:]
             # Move from the patch origin (on the hand) to the hand frame origin.
