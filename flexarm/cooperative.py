@@ -39,6 +39,7 @@ from .validation import as_finite_matrix, check_positive
 
 __all__ = [
     "DIRECTIONS",
+    "GRASPS",
     "ArmInfo",
     "CooperativeSystem",
     "RigidObject",
@@ -48,6 +49,10 @@ __all__ = [
 
 #: Names of the six constraint directions (world-aligned, at the object frame).
 DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
+
+#: Grasp models: ``"rigid"`` (the KKT weld of eqs. 15-22) or ``"compliant"``
+#: (a free object held by contact patches with friction, :mod:`flexarm.contact`).
+GRASPS = ("rigid", "compliant")
 
 
 @dataclass(frozen=True, eq=False)
@@ -261,6 +266,14 @@ class CooperativeSystem:
         joint_dynamics: Apply the URDFs' joint damping and Coulomb friction
             (:mod:`flexarm.joint_dynamics`; on by default when they give any).
         friction_band: Coulomb regularisation band [rad/s or m/s].
+        grasp: One of :data:`GRASPS`. This model (half the object on each hand,
+            welded) is built either way: it is the rigid plant, and the
+            kinematics the controller sees; ``"compliant"`` marks the system for
+            :class:`flexarm.contact.CompliantSystem`, which the scenario then
+            simulates instead.
+        contact: :class:`flexarm.contact.ContactParameters` of a compliant grasp
+            (default: the paper's, ``ContactParameters()``); must be ``None``
+            for a rigid one.
 
     Raises:
         GraspError: the hands are not at the grasp points at ``q0`` (the message
@@ -282,7 +295,21 @@ class CooperativeSystem:
         singular_threshold: float = 1e-3,
         joint_dynamics: bool = True,
         friction_band: float = DEFAULT_FRICTION_BAND,
+        grasp: str = "rigid",
+        contact=None,
     ):
+        if grasp not in GRASPS:
+            raise InvalidInputError("grasp", grasp, f"one of {GRASPS}")
+        if grasp == "compliant":
+            from .contact.patch import ContactParameters
+
+            contact = ContactParameters() if contact is None else contact
+            if not isinstance(contact, ContactParameters):
+                raise InvalidInputError("contact", contact, "a ContactParameters")
+        elif contact is not None:
+            raise InvalidInputError("contact", contact, "None for a rigid grasp")
+        self.grasp = grasp
+        self.contact = contact
         if len(urdfs) != 2 or len(base_placements) != 2 or len(hand_frames) != 2:
             raise InvalidInputError("urdfs", len(urdfs), "two arms (urdfs, bases, hand frames)")
         if not isinstance(obj, RigidObject):
