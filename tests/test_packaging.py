@@ -81,3 +81,23 @@ def test_make_flexible_without_spec_fails(tmp_path, flexarm_command):
     proc = _run([*flexarm_command, "make-flexible", "in.urdf"], tmp_path)
     assert proc.returncode != 0
     assert "--spec" in proc.stderr
+
+
+def test_every_package_folder_is_listed_in_pyproject():
+    """A subpackage missing from pyproject's list would be left out of a wheel."""
+    tomllib = pytest.importorskip("tomllib")
+
+    root = Path(__file__).resolve().parents[1]
+    conf = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(conf["packages"])
+    found = {"flexarm.control"}
+    for init in (root / "flexarm").rglob("__init__.py"):
+        rel = init.parent.relative_to(root).parts
+        found.add(".".join(rel))
+    for init in (root / "control").rglob("__init__.py"):
+        rel = init.parent.relative_to(root / "control").parts
+        found.add(".".join(("flexarm", "control", *rel)))
+    assert found <= listed, sorted(found - listed)
+    for folder in (root / "flexarm").iterdir():
+        if folder.is_dir() and any(folder.glob("*.py")):
+            assert (folder / "__init__.py").exists(), folder

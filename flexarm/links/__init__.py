@@ -1,0 +1,34 @@
+"""Link models of a flexible link: from the paper's lumped springs to a precise beam.
+
+``paper`` is built by :mod:`flexarm.urdf_swap`; ``beam``, ``beam2`` and
+``precise`` by :mod:`flexarm.links.chains`. :mod:`flexarm.links.beam_theory`
+holds the Euler–Bernoulli closed forms they are checked against and
+:mod:`flexarm.links.clamped` one clamped link in any model.
+"""
+
+from .beam_theory import (
+    cantilever_first_frequency,
+    cantilever_first_torsion_frequency,
+    gravity_sag,
+    tip_deflection,
+    tip_slope,
+    tip_twist,
+)
+from .bodies import Body, point_mass, uniform_rod
+from .chains import LinkChain, LinkGeometry, build_chain, link_geometry
+
+__all__ = [
+    "Body",
+    "LinkChain",
+    "LinkGeometry",
+    "build_chain",
+    "cantilever_first_frequency",
+    "cantilever_first_torsion_frequency",
+    "gravity_sag",
+    "link_geometry",
+    "point_mass",
+    "tip_deflection",
+    "tip_slope",
+    "tip_twist",
+    "uniform_rod",
+]
