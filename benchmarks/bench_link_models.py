@@ -139,8 +139,9 @@ def main(argv=None) -> int:
     variants = [Variant(m, n, gain) for m, n in VARIANTS]
     base = variants[0].name
     step = summary(interleaved(variants, "steps", args.steps, args.rounds), base)
-    fd = summary(interleaved(variants, "forward", args.steps, args.rounds), base)
+    # Loop-closure error after the last round of steps (a sanity check of the runs).
     drift = {v.name: float(np.max(np.abs(v.state.closure_error()), initial=0.0)) for v in variants}
+    fd = summary(interleaved(variants, "forward", args.steps, args.rounds), base)
 
     print(
         f"ADAM pair, link models; {args.steps} calls x {args.rounds} interleaved rounds; "
