@@ -149,8 +149,9 @@ def experiment_rows(
     """Section 3: the section-6 experiment (paper law) with each model.
 
     Errors of the peak tip deflections (the eight CSV columns) and of
-    :math:`F_{rx}` over the last second against ``precise`` N = 20; the cost
-    per physics step [s] is reported relative to ``paper``.
+    :math:`F_{rx}` over the last second against the finest ``precise`` model
+    in ``models`` (N = 20 by default; the last model if there is none); the
+    cost per physics step [s] is reported relative to ``paper``.
     """
     from flexarm.adam.system import adam_system
 
@@ -167,7 +168,9 @@ def experiment_rows(
         last = r.t >= r.t[-1] - 1.0
         peaks = np.max(np.abs(r.report[:, 7:]), axis=0)
         measured[(model, n)] = (peaks, float(r.column("F_rx")[last].mean()), wall / steps)
-    ref = measured.get(_REFERENCE, next(iter(measured.values())))
+    precise = [k for k in measured if k[0] == "precise"]
+    ref_key = max(precise, key=lambda k: k[1]) if precise else next(reversed(measured))
+    ref = measured[ref_key]
     base = measured.get(("paper", 10), next(iter(measured.values())))
     rows = []
     for (model, n), (peaks, frx, cost) in measured.items():
@@ -202,7 +205,7 @@ def _plot(rows, path) -> None:
     titles = {
         "link": "single clamped links vs Euler–Bernoulli closed forms",
         "arm": "ADAM arm, joints locked: natural frequencies vs precise (N = 20)",
-        "experiment": "section-6 experiment (paper law) vs precise (N = 20); cost vs paper",
+        "experiment": "section-6 experiment (paper law) vs the finest precise model; cost vs paper",
     }
     for ax, section in zip(axes, sections, strict=True):
         sub = [r for r in rows if r.section == section]
