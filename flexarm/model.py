@@ -18,6 +18,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import InvalidInputError, URDFError
+from .flexarm_element import CouplingRecord, SpringRecord, read_flexarm_element
 from .joint_dynamics import (
     DEFAULT_FRICTION_BAND,
     JointDynamics,
@@ -25,7 +26,7 @@ from .joint_dynamics import (
     read_joint_dynamics,
 )
 from .spec import FlexibleLinkSpec
-from .urdf_swap import CouplingRecord, SpringRecord, _read_text, read_flexarm_element
+from .urdf_swap import _read_text
 from .validation import as_finite_vector
 
 __all__ = ["FlexibleModel", "Spring"]

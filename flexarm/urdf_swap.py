@@ -1,14 +1,16 @@
 """Turn a rigid-arm URDF into a lumped-parameter flexible-arm URDF.
 
 For every :class:`~flexarm.spec.FlexibleLinkSpec` the named link is split at the
-tip of its elastic part. Two passive prismatic joints (along ``axes[0]`` then
-``axes[1]`` of the link frame) are inserted there, the lumped mass is moved to a
-new tip link, and the link's original child joint is re-attached to that tip
-link so that, with zero deflection, every original frame keeps its pose.
+tip of its elastic part. In the paper's model (Fig. 5) two passive prismatic
+joints (along ``axes[0]`` then ``axes[1]`` of the link frame) are inserted
+there and the lumped mass is moved to a new tip link; the finer link models
+insert the chain of :mod:`flexarm.links.chains` instead. The link's original
+child joint is re-attached to the tip link so that, with zero deflection, every
+original frame keeps its pose.
 
 The spring data (stiffness, damping, rest position and which joints are passive)
-is written into the URDF inside a ``<flexarm>`` element, so the file alone
-describes the flexible arm; :func:`flexarm.model.FlexibleModel.from_urdf` reads it
+is written into the URDF inside a ``<flexarm>`` element
+(:mod:`flexarm.flexarm_element`), so the file alone describes the flexible arm; :func:`flexarm.model.FlexibleModel.from_urdf` reads it
 back. yourdfpy drops elements it does not know when it writes a file, so the
 ``<flexarm>`` element is added with lxml after yourdfpy has written the robot,
 and what yourdfpy dropped from the input (``<transmission>``, ``<gazebo>``,
@@ -21,17 +23,23 @@ import copy
 import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 import yourdfpy
 from lxml import etree
 
 from .exceptions import InvalidSpecError, URDFError
-from .links.bodies import Body
+from .flexarm_element import (
+    FLEXARM_TAG,
+    CouplingRecord,
+    FlexarmElement,
+    SpringRecord,
+    flexarm_element,
+    read_flexarm_element,
+)
 from .links.chains import build_chain, link_geometry
+from .links.urdf import check_rod_mass, keep_rest_on_root, urdf_joint, urdf_link
 from .spec import LINK_MODELS, FlexibleLinkSpec
 from .urdf_passthrough import carry_through
 
@@ -45,7 +53,6 @@ __all__ = [
     "read_flexarm_element",
 ]
 
-FLEXARM_TAG = "flexarm"
 _AXIS_VECTORS = {"x": (1.0, 0.0, 0.0), "y": (0.0, 1.0, 0.0), "z": (0.0, 0.0, 1.0)}
 #: Smallest accepted angle between a deflection axis and the link direction [deg].
 MIN_AXIS_ANGLE_DEG = 10.0
@@ -95,45 +102,6 @@ def load_rigid_urdf(urdf: str | Path) -> yourdfpy.URDF:
     if len(set(names)) != len(names):
         raise URDFError(f"{_label(urdf)}: duplicate joint names")
     return robot
-
-
-@dataclass(frozen=True)
-class SpringRecord:
-    """One spring as written in the ``<flexarm>`` element.
-
-    Attributes:
-        joint: Name of the passive joint (prismatic, or revolute in the finer
-            link models).
-        link: Name of the flexible link it belongs to.
-        axis: What the spring measures: the local deflection axis (``"x"``,
-            ``"y"`` or ``"z"``; ``paper`` and ``beam``), ``"slope_<axis>"``
-            (``beam2``), ``"bend_<axis>"`` or ``"twist"`` (``precise``).
-        stiffness: Spring stiffness [N/m] or [N m/rad].
-        damping: Structural damping coefficient [N s/m] or [N m s/rad].
-        rest: Rest position [m] or [rad].
-    """
-
-    joint: str
-    link: str
-    axis: str
-    stiffness: float
-    damping: float
-    rest: float
-
-
-@dataclass(frozen=True)
-class CouplingRecord:
-    """An off-diagonal entry of the stiffness and damping matrices (symmetric).
-
-    Attributes:
-        joints: The two spring joints it couples.
-        stiffness: :math:`K_{ab} = K_{ba}` [N/rad or N m/m, mixed units].
-        damping: :math:`C_{ab} = C_{ba}`.
-    """
-
-    joints: tuple[str, str]
-    stiffness: float
-    damping: float
 
 
 def _resolve_axes(spec: FlexibleLinkSpec, tip: np.ndarray) -> tuple[str, str]:
@@ -242,15 +210,15 @@ def make_flexible(
         if axes != spec.axes:
             spec = dataclasses.replace(spec, axes=axes)
         if spec.model != "paper":
-            _check_rod_mass(spec, tip_mass)
+            check_rod_mass(spec, tip_mass)
             geom = link_geometry(spec, tip, axes, _AXIS_VECTORS)
             chain = build_chain(spec, geom, tip_mass)
             new_names = [ld.name for ld in chain.links] + [jd.name for jd in chain.joints]
             _check_clash(spec, new_names, existing)
             existing |= set(new_names)
-            _keep_rest_on_root(link, link_mass, tip_mass, chain.root_body)
-            robot.links += [_urdf_link(ld) for ld in chain.links]
-            robot.joints += [_urdf_joint(jd, spec.length) for jd in chain.joints]
+            keep_rest_on_root(link, link_mass, tip_mass, chain.root_body)
+            robot.links += [urdf_link(ld) for ld in chain.links]
+            robot.joints += [urdf_joint(jd, spec.length) for jd in chain.joints]
             child.parent = chain.tip_link
             child.origin = np.linalg.solve(T_tip, child_origin)
             for sd in chain.springs:
@@ -328,7 +296,7 @@ def make_flexible(
     # nothing, see urdf_passthrough); an input's own <flexarm> springs join the new element.
     source = etree.fromstring(_read_text(urdf).encode())
     carry_through(source, root)
-    element = _flexarm_element(link_rows, records, couplings)
+    element = flexarm_element(link_rows, records, couplings)
     for old in source.findall(FLEXARM_TAG):
         element.extend(copy.deepcopy(c) for c in old if isinstance(c.tag, str))
     root.append(element)
@@ -343,193 +311,6 @@ def _check_clash(spec, new_names, existing) -> None:
     clash = sorted(set(new_names) & existing)
     if clash:
         raise InvalidSpecError("link", spec.link, "no name clash", f"{clash[0]} exists")
-
-
-def _check_rod_mass(spec: FlexibleLinkSpec, elastic_mass: float) -> None:
-    if spec.rod_mass > elastic_mass * (1.0 + 1e-12):
-        raise InvalidSpecError(
-            "mass",
-            elastic_mass,
-            f"at least the rod's own mass {spec.rod_mass:.6g} kg [kg]",
-            f"link {spec.link!r}: the rod is heavier than the link",
-        )
-
-
-def _keep_rest_on_root(link, link_mass: float, elastic_mass: float, rod_share: Body | None):
-    """The root keeps what is not elastic (scaled as in the paper model) plus the rod share."""
-    rest = None
-    rest_mass = link_mass - elastic_mass
-    if rest_mass > 1e-12 * max(link_mass, 1.0):
-        T = (
-            np.asarray(link.inertial.origin, float)
-            if link.inertial.origin is not None
-            else np.eye(4)
-        )
-        inertia = np.asarray(link.inertial.inertia, float) * (rest_mass / link_mass)
-        rest = Body(rest_mass, T[:3, 3].copy(), T[:3, :3] @ inertia @ T[:3, :3].T)
-    body = rest
-    if rod_share is not None and rod_share.mass > 0.0:
-        body = rod_share if body is None else body + rod_share
-    link.inertial = None if body is None else _urdf_inertial(body)
-
-
-def _urdf_inertial(body: Body):
-    T = np.eye(4)
-    T[:3, 3] = body.com
-    return yourdfpy.Inertial(
-        origin=T, mass=body.mass, inertia=0.5 * (body.inertia + body.inertia.T)
-    )
-
-
-def _urdf_link(ld):
-    if ld.body is None or ld.body.mass <= 0.0:
-        return yourdfpy.Link(name=ld.name)
-    return yourdfpy.Link(name=ld.name, inertial=_urdf_inertial(ld.body))
-
-
-def _urdf_joint(jd, length: float):
-    if jd.type == "fixed":
-        return yourdfpy.Joint(
-            name=jd.name, type="fixed", parent=jd.parent, child=jd.child, origin=jd.origin
-        )
-    bound = length if jd.type == "prismatic" else 0.5 * math.pi
-    return yourdfpy.Joint(
-        name=jd.name,
-        type=jd.type,
-        parent=jd.parent,
-        child=jd.child,
-        origin=jd.origin,
-        axis=np.asarray(jd.axis, float),
-        limit=yourdfpy.Limit(effort=1e6, velocity=1e3, lower=-bound, upper=bound),
-    )
-
-
-def _flexarm_element(link_rows, records, couplings=()) -> etree._Element:
-    el = etree.Element(FLEXARM_TAG, version="1")
-    el.append(etree.Comment(" Lumped-parameter springs written by flexarm; SI units. "))
-    for spec, tip_mass in link_rows:
-        attrs = {
-            "link": spec.link,
-            "length": repr(spec.length),
-            "EI_y": repr(spec.EI_y),
-            "EI_z": repr(spec.EI_z),
-            "mass": repr(tip_mass),
-            "axes": " ".join(spec.axes),
-            "damping_ratio": repr(spec.damping_ratio),
-        }
-        if spec.GJ is not None:
-            attrs["GJ"] = repr(spec.GJ)
-        if spec.tip is not None:
-            attrs["tip"] = " ".join(repr(t) for t in spec.tip)
-        if spec.model != "paper":  # the paper model's element stays as it always was
-            attrs["model"] = spec.model
-            if spec.model == "precise":
-                attrs["segments"] = str(spec.segments)
-            for key in ("diameter", "density", "mass_per_length"):
-                if getattr(spec, key) is not None:
-                    attrs[key] = repr(getattr(spec, key))
-        etree.SubElement(el, "flexible_link", attrs)
-    for r in records:
-        etree.SubElement(
-            el,
-            "spring",
-            joint=r.joint,
-            link=r.link,
-            axis=r.axis,
-            stiffness=repr(r.stiffness),
-            damping=repr(r.damping),
-            rest=repr(r.rest),
-        )
-    for c in couplings:
-        etree.SubElement(
-            el,
-            "coupling",
-            joints=" ".join(c.joints),
-            stiffness=repr(c.stiffness),
-            damping=repr(c.damping),
-        )
-    return el
-
-
-class FlexarmElement(NamedTuple):
-    """The contents of a ``<flexarm>`` element.
-
-    Attributes:
-        links: The flexible-link specifications.
-        springs: The spring records.
-        couplings: The off-diagonal stiffness entries.
-    """
-
-    links: list
-    springs: list
-    couplings: list
-
-
-def read_flexarm_element(xml: str) -> FlexarmElement:
-    """Read the ``<flexarm>`` element of a flexible URDF.
-
-    Returns:
-        The flexible-link specifications, the spring records and the stiffness
-        couplings. All are empty for a URDF without a ``<flexarm>`` element (a
-        rigid arm).
-
-    Raises:
-        URDFError: malformed XML or a malformed ``<flexarm>`` element.
-    """
-    try:
-        root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
-    except etree.XMLSyntaxError as exc:
-        raise URDFError(f"not well-formed XML: {exc}") from exc
-    specs, records, couplings = [], [], []
-    for el in root.findall(FLEXARM_TAG):
-        try:
-            for fl in el.findall("flexible_link"):
-                a = dict(fl.attrib)
-                kwargs = {
-                    "link": a["link"],
-                    "length": float(a["length"]),
-                    "EI_y": float(a["EI_y"]),
-                    "EI_z": float(a["EI_z"]),
-                    "mass": float(a["mass"]),
-                    "axes": tuple(a.get("axes", "y z").split()),
-                    "damping_ratio": float(a.get("damping_ratio", 0.0)),
-                }
-                if "GJ" in a:
-                    kwargs["GJ"] = float(a["GJ"])
-                if "tip" in a:
-                    kwargs["tip"] = tuple(float(t) for t in a["tip"].split())
-                if "model" in a:
-                    kwargs["model"] = a["model"]
-                if "segments" in a:
-                    kwargs["segments"] = int(a["segments"])
-                for key in ("diameter", "density", "mass_per_length"):
-                    if key in a:
-                        kwargs[key] = float(a[key])
-                specs.append(FlexibleLinkSpec(**kwargs))
-            for sp in el.findall("spring"):
-                a = sp.attrib
-                records.append(
-                    SpringRecord(
-                        a["joint"],
-                        a.get("link", ""),
-                        a.get("axis", ""),
-                        float(a["stiffness"]),
-                        float(a.get("damping", 0.0)),
-                        float(a.get("rest", 0.0)),
-                    )
-                )
-            for cp in el.findall("coupling"):
-                joints = tuple(cp.attrib["joints"].split())
-                if len(joints) != 2:
-                    raise ValueError(f"coupling needs two joints, has {joints}")
-                couplings.append(
-                    CouplingRecord(
-                        joints, float(cp.attrib["stiffness"]), float(cp.attrib.get("damping", 0.0))
-                    )
-                )
-        except (KeyError, ValueError) as exc:
-            raise URDFError(f"malformed <{FLEXARM_TAG}> element: {exc!r}") from exc
-    return FlexarmElement(specs, records, couplings)
 
 
 def _check_structure(root, label: str) -> None:

@@ -1,0 +1,210 @@
+"""The ``<flexarm>`` element of a flexible URDF: what Pinocchio does not model.
+
+Pinocchio knows nothing of joint stiffness, so :func:`flexarm.make_flexible`
+writes the springs into the URDF itself, in one ``<flexarm>`` element (added
+with lxml after yourdfpy has written the robot, since yourdfpy drops unknown
+elements)::
+
+    <flexarm version="1">
+      <flexible_link link="link3" length="0.359" EI_y="288.1" ... />
+      <spring joint="link3_flex_y" link="link3" axis="y" stiffness="18680.2" damping="4.57" rest="0.0"/>
+      <coupling joints="link3_flex_y link3_slope_y" stiffness="-..." damping="-..."/>
+    </flexarm>
+
+SI units throughout. :func:`read_flexarm_element` reads it back.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+from lxml import etree
+
+from .exceptions import URDFError
+from .spec import FlexibleLinkSpec
+
+__all__ = [
+    "FLEXARM_TAG",
+    "CouplingRecord",
+    "FlexarmElement",
+    "SpringRecord",
+    "flexarm_element",
+    "read_flexarm_element",
+]
+
+FLEXARM_TAG = "flexarm"
+
+
+@dataclass(frozen=True)
+class SpringRecord:
+    """One spring as written in the ``<flexarm>`` element.
+
+    Attributes:
+        joint: Name of the passive joint (prismatic, or revolute in the finer
+            link models).
+        link: Name of the flexible link it belongs to.
+        axis: What the spring measures: the local deflection axis (``"x"``,
+            ``"y"`` or ``"z"``; ``paper`` and ``beam``), ``"slope_<axis>"``
+            (``beam2``), ``"bend_<axis>"`` or ``"twist"`` (``precise``).
+        stiffness: Spring stiffness [N/m] or [N m/rad].
+        damping: Structural damping coefficient [N s/m] or [N m s/rad].
+        rest: Rest position [m] or [rad].
+    """
+
+    joint: str
+    link: str
+    axis: str
+    stiffness: float
+    damping: float
+    rest: float
+
+
+@dataclass(frozen=True)
+class CouplingRecord:
+    """An off-diagonal entry of the stiffness and damping matrices (symmetric).
+
+    Attributes:
+        joints: The two spring joints it couples.
+        stiffness: :math:`K_{ab} = K_{ba}` [N/rad or N m/m, mixed units].
+        damping: :math:`C_{ab} = C_{ba}`.
+    """
+
+    joints: tuple[str, str]
+    stiffness: float
+    damping: float
+
+
+def flexarm_element(link_rows, records, couplings=()) -> etree._Element:
+    """The ``<flexarm>`` element: flexible links, springs and couplings.
+
+    Args:
+        link_rows: ``(spec, elastic mass [kg])`` per flexible link.
+        records: The :class:`SpringRecord` of every spring.
+        couplings: The :class:`CouplingRecord` of every off-diagonal entry.
+    """
+    el = etree.Element(FLEXARM_TAG, version="1")
+    el.append(etree.Comment(" Lumped-parameter springs written by flexarm; SI units. "))
+    for spec, tip_mass in link_rows:
+        attrs = {
+            "link": spec.link,
+            "length": repr(spec.length),
+            "EI_y": repr(spec.EI_y),
+            "EI_z": repr(spec.EI_z),
+            "mass": repr(tip_mass),
+            "axes": " ".join(spec.axes),
+            "damping_ratio": repr(spec.damping_ratio),
+        }
+        if spec.GJ is not None:
+            attrs["GJ"] = repr(spec.GJ)
+        if spec.tip is not None:
+            attrs["tip"] = " ".join(repr(t) for t in spec.tip)
+        if spec.model != "paper":  # the paper model's element stays as it always was
+            attrs["model"] = spec.model
+            if spec.model == "precise":
+                attrs["segments"] = str(spec.segments)
+            for key in ("diameter", "density", "mass_per_length"):
+                if getattr(spec, key) is not None:
+                    attrs[key] = repr(getattr(spec, key))
+        etree.SubElement(el, "flexible_link", attrs)
+    for r in records:
+        etree.SubElement(
+            el,
+            "spring",
+            joint=r.joint,
+            link=r.link,
+            axis=r.axis,
+            stiffness=repr(r.stiffness),
+            damping=repr(r.damping),
+            rest=repr(r.rest),
+        )
+    for c in couplings:
+        etree.SubElement(
+            el,
+            "coupling",
+            joints=" ".join(c.joints),
+            stiffness=repr(c.stiffness),
+            damping=repr(c.damping),
+        )
+    return el
+
+
+class FlexarmElement(NamedTuple):
+    """The contents of a ``<flexarm>`` element.
+
+    Attributes:
+        links: The flexible-link specifications.
+        springs: The spring records.
+        couplings: The off-diagonal stiffness entries.
+    """
+
+    links: list
+    springs: list
+    couplings: list
+
+
+def read_flexarm_element(xml: str) -> FlexarmElement:
+    """Read the ``<flexarm>`` element of a flexible URDF.
+
+    Returns:
+        The flexible-link specifications, the spring records and the stiffness
+        couplings. All are empty for a URDF without a ``<flexarm>`` element (a
+        rigid arm).
+
+    Raises:
+        URDFError: malformed XML or a malformed ``<flexarm>`` element.
+    """
+    try:
+        root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
+    except etree.XMLSyntaxError as exc:
+        raise URDFError(f"not well-formed XML: {exc}") from exc
+    specs, records, couplings = [], [], []
+    for el in root.findall(FLEXARM_TAG):
+        try:
+            for fl in el.findall("flexible_link"):
+                a = dict(fl.attrib)
+                kwargs = {
+                    "link": a["link"],
+                    "length": float(a["length"]),
+                    "EI_y": float(a["EI_y"]),
+                    "EI_z": float(a["EI_z"]),
+                    "mass": float(a["mass"]),
+                    "axes": tuple(a.get("axes", "y z").split()),
+                    "damping_ratio": float(a.get("damping_ratio", 0.0)),
+                }
+                if "GJ" in a:
+                    kwargs["GJ"] = float(a["GJ"])
+                if "tip" in a:
+                    kwargs["tip"] = tuple(float(t) for t in a["tip"].split())
+                if "model" in a:
+                    kwargs["model"] = a["model"]
+                if "segments" in a:
+                    kwargs["segments"] = int(a["segments"])
+                for key in ("diameter", "density", "mass_per_length"):
+                    if key in a:
+                        kwargs[key] = float(a[key])
+                specs.append(FlexibleLinkSpec(**kwargs))
+            for sp in el.findall("spring"):
+                a = sp.attrib
+                records.append(
+                    SpringRecord(
+                        a["joint"],
+                        a.get("link", ""),
+                        a.get("axis", ""),
+                        float(a["stiffness"]),
+                        float(a.get("damping", 0.0)),
+                        float(a.get("rest", 0.0)),
+                    )
+                )
+            for cp in el.findall("coupling"):
+                joints = tuple(cp.attrib["joints"].split())
+                if len(joints) != 2:
+                    raise ValueError(f"coupling needs two joints, has {joints}")
+                couplings.append(
+                    CouplingRecord(
+                        joints, float(cp.attrib["stiffness"]), float(cp.attrib.get("damping", 0.0))
+                    )
+                )
+        except (KeyError, ValueError) as exc:
+            raise URDFError(f"malformed <{FLEXARM_TAG}> element: {exc!r}") from exc
+    return FlexarmElement(specs, records, couplings)
