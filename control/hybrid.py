@@ -39,6 +39,18 @@ of a planar pair) cannot wind up.
 :math:`\\dot\\theta_c \\mathrel{+}= (I - J^{+}J)K_n(\\theta_n - \\theta)`; it does not
 move the task coordinates, and on non-redundant arms it computes nothing.
 
+**Gravity compensation** (``gravity_compensation=True``, not in the paper;
+off by default): the servo torque becomes
+:math:`\\tau = \\Lambda(\\dot\\theta_c - \\dot\\theta) + g_\\theta(q)`, the gravity
+torque of the arms and of their halves of the object at the measured
+:math:`q` (deflections included), held over the sample like the command. It
+changes only the steady state: without it, holding the weight takes a
+velocity error :math:`\\dot\\theta_c = \\Lambda^{-1}g_\\theta`, which the
+position loop can only produce from a pose error
+:math:`\\approx J\\Lambda^{-1}g_\\theta/K_{zp}` (centimetres on a 3-D arm); with
+it, the servo only supplies what the task laws ask for. ADAM's joints are
+vertical, so :math:`g_\\theta = 0` and the option changes nothing there.
+
 **Singularity.** :math:`J_{D\\theta}^{+}` is the pseudo-inverse truncated to the
 rank :math:`J_{D\\theta}` has at construction. If its smallest retained singular
 value falls below ``singular_threshold`` times the largest, :meth:`update`
@@ -160,6 +172,8 @@ class SymmetricHybridController(Controller):
             (:mod:`flexarm.control.posture`).
         nominal_posture: :math:`\\theta_n` ``(n_theta,)`` [rad]; default: the
             joint angles of ``system.q0`` (the grasp configuration).
+        gravity_compensation: :meth:`feedforward_torque` returns
+            :math:`g_\\theta(q)` (else zeros); see the module docstring.
     """
 
     def __init__(
@@ -177,6 +191,7 @@ class SymmetricHybridController(Controller):
         damping: float = 0.0,
         posture_gain=None,
         nominal_posture=None,
+        gravity_compensation: bool = False,
     ):
         self.system = system
         n = system.fmodel.n_theta
@@ -207,6 +222,8 @@ class SymmetricHybridController(Controller):
         self._xi = np.zeros(12)
         task = posture_task(system, self.control_period, posture_gain, nominal_posture)
         self.posture = task if task.active else None
+        self.gravity_compensation = bool(gravity_compensation)
+        self._gravity_data = system.model.createData()
 
     def reset(self) -> None:
         self._xi[:] = 0.0
@@ -215,6 +232,18 @@ class SymmetricHybridController(Controller):
     def integral_state(self) -> np.ndarray:
         """:math:`\\xi`, the integrated force error [N s, N m s]."""
         return self._xi.copy()
+
+    def feedforward_torque(self, state: SystemState) -> np.ndarray:
+        """Torque added to the servo's: :math:`g_\\theta(q) = L^T g(q)` or zeros, ``(n_theta,)`` [N m].
+
+        :math:`g(q)` is eq. (8)'s gravity term of the tree model (both arms and
+        the object halves), at the measured configuration.
+        """
+        if not self.gravity_compensation:
+            return np.zeros(self._theta.size)
+        model = self.system.model
+        g = pin.computeGeneralizedGravity(model, self._gravity_data, state.q)
+        return g[self._theta].copy()
 
     # ------------------------------------------------------------------ pieces
     def task_jacobian(self, state: SystemState, rotation_object_to_world=None) -> np.ndarray:

@@ -31,6 +31,7 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.dynamics import forward_dynamics
 from flexarm.exceptions import InvalidInputError
 from flexarm.integrator import SemiImplicitEuler
+from flexarm.joints import limit_violations
 from flexarm.kkt import KKTSolver
 from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
@@ -85,6 +86,15 @@ class Experiment:
             position-controlled, internal force/moment force-controlled.
         posture_gain: Null-space posture gain :math:`K_n` [1/s] of redundant arms
             (:mod:`flexarm.control.posture`); ``None``: its default, 0: off.
+        motion_direction: Direction of the motion in the object's initial
+            frame (normalised here); default its y axis, the paper's "motion in y".
+        gravity_compensation: Add :math:`g_\\theta(q)` to the servo torque
+            (:class:`~flexarm.control.hybrid.SymmetricHybridController`); off, as
+            in the paper (ADAM's vertical joints carry no gravity torque).
+
+    ``internal_force`` and ``internal_moment`` are either a number (the paper's
+    :math:`{}^aF_{rx}` and :math:`{}^aN_{rz}`) or three components in the
+    object frame [N], [N m].
     """
 
     K_zp: float = PARAMS.value("K_zp")
@@ -100,6 +110,26 @@ class Experiment:
     baumgarte_beta: float = PARAMS.value("baumgarte_beta")
     selection: tuple = field(default=(1.0,) * 6 + (0.0,) * 6)
     posture_gain: float | None = None
+    motion_direction: tuple = (0.0, 1.0, 0.0)
+    gravity_compensation: bool = False
+
+    def internal_wrench(self) -> np.ndarray:
+        """:math:`[{}^aF_r; {}^aN_r]` desired, ``(6,)`` [N, N m], from the two fields."""
+        out = np.zeros(6)
+        for sl, value, axis, name in (
+            (slice(0, 3), self.internal_force, 0, "internal_force"),
+            (slice(3, 6), self.internal_moment, 2, "internal_moment"),
+        ):
+            arr = np.asarray(value, dtype=float)
+            if arr.shape == ():
+                out[sl.start + axis] = float(arr)
+            elif arr.shape == (3,):
+                out[sl] = arr
+            else:
+                raise InvalidInputError(name, value, "a number or three components")
+            if not np.all(np.isfinite(out[sl])):
+                raise InvalidInputError(name, value, "finite values")
+        return out
 
     def steps_per_sample(self) -> int:
         """Physics steps per control sample (validated integer)."""
@@ -133,6 +163,11 @@ class ExperimentResult(NamedTuple):
         theta: Joint angles :math:`\\theta` ``(N, n_theta)`` [rad] (``theta_idx_v`` order).
         theta_dot: Joint velocities :math:`\\dot\\theta` ``(N, n_theta)`` [rad/s].
         joint_names: Names of the actuated joints, in that order.
+        command: Velocity commands ``(N, n_theta)`` [rad/s].
+        limit_violations: Number of actuated joints outside their URDF limits
+            at each sample ``(N,)`` (:func:`flexarm.joints.limit_violations`).
+        configurations: ``q`` at each sample ``(N, nq)`` (for playback).
+        motion_target: Desired object position at each sample, world ``(N, 3)`` [m].
     """
 
     law: str
@@ -148,6 +183,9 @@ class ExperimentResult(NamedTuple):
     theta: np.ndarray | None = None
     theta_dot: np.ndarray | None = None
     joint_names: tuple[str, ...] = ()
+    limit_violations: np.ndarray | None = None
+    configurations: np.ndarray | None = None
+    motion_target: np.ndarray | None = None
 
     def column(self, name: str) -> np.ndarray:
         """One CSV column by name."""
@@ -211,6 +249,10 @@ def run_experiment(
     A system built with ``grasp="compliant"`` runs
     :func:`flexarm.control.compliant.run_compliant_experiment` (defaults) and
     returns its ``CompliantExperimentResult``.
+
+    Raises:
+        InvalidInputError: servo of the wrong size or whose armature
+            :math:`G_r^2 J_m` differs from the system's.
     """
     if plant not in PLANTS:
         raise InvalidInputError("plant", plant, f"one of {PLANTS}")
@@ -235,6 +277,13 @@ def run_experiment(
     fm = system.fmodel
     if gain.shape != (fm.n_theta,):
         raise InvalidInputError("servo", gain.shape, f"{fm.n_theta} joints")
+    model_armature = system.model.armature[fm.theta_idx_v]
+    if not np.allclose(servo.armature, model_armature, rtol=1e-9, atol=1e-15):
+        raise InvalidInputError(
+            "servo.armature",
+            servo.armature,
+            f"the system's armature G_r^2 J_m {np.array2string(model_armature, precision=6)}",
+        )
     ctrl = SymmetricHybridController(
         system,
         gain,
@@ -245,24 +294,32 @@ def run_experiment(
         law=law,
         K_i=exp.K_i,
         posture_gain=exp.posture_gain,
+        gravity_compensation=exp.gravity_compensation,
     )
+    direction = np.asarray(exp.motion_direction, dtype=float)
+    if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
+        raise InvalidInputError("motion_direction", exp.motion_direction, "a non-zero 3-vector")
+    direction = direction / np.linalg.norm(direction)
     q0 = closed_chain_equilibrium(system).q
     state = SystemState(system, q0)
     wp0 = workspace_position(state)
     R0 = wp0.rotation_absolute
     p0 = wp0.z[:3]
     rotvec0 = wp0.z[3:6]
-    traj = QuinticTrajectory(p0, p0 + exp.motion_distance * R0[:, 1], 0.0, exp.motion_duration)
+    traj = QuinticTrajectory(
+        p0, p0 + exp.motion_distance * (R0 @ direction), 0.0, exp.motion_duration
+    )
     check_workspace(system, traj, q0)
     integ = SemiImplicitEuler(system, exp.physics_step, beta=exp.baumgarte_beta)
     solver = KKTSolver()
     n_samples = round(exp.duration / exp.control_period) + 1
     h_d = np.zeros(12)
-    h_d[6] = exp.internal_force
-    h_d[11] = exp.internal_moment
+    h_d[6:] = exp.internal_wrench()
     command = np.zeros(fm.n_theta)
     th = fm.theta_idx_v
-    rows = {k: [] for k in ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd", "th", "thd")}
+    keys = ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd", "th", "thd", "lim", "q", "p")
+    rows = {k: [] for k in keys}
+    tau_ff = None
     iterator = range(n_samples)
     if progress:
         from tqdm import tqdm
@@ -273,6 +330,9 @@ def run_experiment(
         t = k * exp.control_period
         # Wrist sensors: the closed-chain solve at the sample, servo torque held since the last one.
         tau = gain * (command - state.v[th])
+        if exp.gravity_compensation:
+            tau_ff = ctrl.feedforward_torque(state)
+            tau = tau + tau_ff
         fd = forward_dynamics(state, tau, solver)
         z_d = np.zeros(12)
         z_d[:3] = traj.position(t)
@@ -298,12 +358,15 @@ def run_experiment(
         rows["cmd"].append(out.velocity_command)
         rows["th"].append(joint_angles(system, state.q))
         rows["thd"].append(state.v[th])
+        rows["lim"].append(limit_violations(system.model, state.q, th))
+        rows["q"].append(state.q.copy())
+        rows["p"].append(z_d[:3])
         if k == n_samples - 1:
             break
         command = out.velocity_command
         closure = 0.0
         for _ in range(n_sub):
-            integ.step(state, servo_gain=gain, velocity_command=command)
+            integ.step(state, tau_ff, servo_gain=gain, velocity_command=command)
             closure = max(closure, float(np.max(np.abs(state.closure_error()))))
     report = np.array(rows["rep"])
     return ExperimentResult(
@@ -320,6 +383,9 @@ def run_experiment(
         np.array(rows["th"]),
         np.array(rows["thd"]),
         _theta_names(system),
+        np.array(rows["lim"], dtype=int),
+        np.array(rows["q"]),
+        np.array(rows["p"]),
     )
 
 

@@ -59,11 +59,18 @@ class VelocityServo:
         """Eq. (25): :math:`V_{ref} = G_r K_{sv}\\dot\\theta_c` [V]."""
         return self.gear_ratio * self.K_sv * np.asarray(velocity_command, float)
 
-    def torque(self, velocity_command, joint_velocity) -> np.ndarray:
-        """Eq. (24) evaluated through the motor: :math:`G_r K_{sp}(V_{ref} - K_{sv} G_r\\dot\\theta)` [N m]."""
+    def torque(self, velocity_command, joint_velocity, gravity_torque=None) -> np.ndarray:
+        """Eq. (24) evaluated through the motor: :math:`G_r K_{sp}(V_{ref} - K_{sv} G_r\\dot\\theta)` [N m].
+
+        With ``gravity_torque`` :math:`g_\\theta(q)` [N m] (gravity compensation,
+        not in the paper) the result is :math:`\\Lambda(\\dot\\theta_c - \\dot\\theta) + g_\\theta(q)`.
+        """
         v_ref = self.voltage(velocity_command)
         motor_speed = self.gear_ratio * np.asarray(joint_velocity, float)
-        return self.gear_ratio * self.K_sp * (v_ref - self.K_sv * motor_speed)
+        tau = self.gear_ratio * self.K_sp * (v_ref - self.K_sv * motor_speed)
+        if gravity_torque is not None:
+            tau = tau + as_finite_vector("gravity_torque", gravity_torque, tau.size)
+        return tau
 
     @classmethod
     def adam(cls, n_arms: int = 2, params=None) -> VelocityServo:

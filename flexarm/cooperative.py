@@ -32,6 +32,8 @@ from lxml import etree
 
 from .exceptions import GraspError, InvalidInputError, SingularityError, URDFError
 from .joint_dynamics import DEFAULT_FRICTION_BAND
+from .frames import frame_id
+from .joints import check_configuration
 from .model import FlexibleModel
 from .urdf_passthrough import MODELLED_ELEMENTS, rename_references
 from .urdf_swap import FLEXARM_TAG, _read_text
@@ -232,7 +234,7 @@ def box_between_hands(
     """
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
-    h1, h2 = (data.oMf[model.getFrameId(name)] for name in hand_frames)
+    h1, h2 = (data.oMf[frame_id(model, name, 'hand_frames')] for name in hand_frames)
     x_axis = h2.translation - h1.translation
     x_axis /= np.linalg.norm(x_axis)
     z_axis = np.array([0.0, 0.0, 1.0]) - x_axis[2] * x_axis
@@ -274,6 +276,9 @@ class CooperativeSystem:
         contact: :class:`flexarm.contact.ContactParameters` of a compliant grasp
             (default: the paper's, ``ContactParameters()``); must be ``None``
             for a rigid one.
+        locked: Joints kept rigid, prefixed name to value [rad or m]
+            (:func:`flexarm.joints.lock_joints`); ``q0`` is then a
+            configuration of the reduced model.
 
     Raises:
         GraspError: the hands are not at the grasp points at ``q0`` (the message
@@ -297,6 +302,7 @@ class CooperativeSystem:
         friction_band: float = DEFAULT_FRICTION_BAND,
         grasp: str = "rigid",
         contact=None,
+        locked: Mapping[str, float] | None = None,
     ):
         if grasp not in GRASPS:
             raise InvalidInputError("grasp", grasp, f"one of {GRASPS}")
@@ -321,12 +327,14 @@ class CooperativeSystem:
             )
         self.prefixes = ("arm1_", "arm2_")
         self.urdf = combine_urdfs(urdfs, base_placements, self.prefixes)
+        self.locked = dict(locked or {})
         self.fmodel = FlexibleModel.from_urdf(
             self.urdf,
             armature=armature,
             gravity=gravity,
             joint_dynamics=joint_dynamics,
             friction_band=friction_band,
+            locked=self.locked,
         )
         self.object = obj
         self.constrained_idx = np.array([DIRECTIONS.index(c) for c in constrained], dtype=int)
@@ -335,10 +343,7 @@ class CooperativeSystem:
 
         arms = []
         for i, (prefix, hand) in enumerate(zip(self.prefixes, hand_frames, strict=True)):
-            name = prefix + hand
-            if not model.existFrame(name):
-                raise InvalidInputError(f"hand_frames[{i}]", hand, "a frame of the arm's URDF")
-            hf = model.getFrameId(name)
+            hf = frame_id(model, prefix + hand, f"hand_frames[{i}]")
             frame = model.frames[hf]
             jid = frame.parentJoint
             # transform_object_to_joint = transform_hand_to_joint * transform_object_to_hand
@@ -368,7 +373,7 @@ class CooperativeSystem:
                 )
             )
         self.arms = tuple(arms)
-        self.q0 = self.fmodel.check_q(q0, "q0").copy()
+        self.q0 = check_configuration(model, self.fmodel.check_q(q0, "q0"), "q0").copy()
         pos_err, rot_err = self.grasp_error(self.q0)
         tol = check_positive("grasp_tolerance", grasp_tolerance)
         if pos_err > tol or rot_err > tol:

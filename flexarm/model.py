@@ -25,6 +25,8 @@ from .joint_dynamics import (
     check_dynamics_elements,
     read_joint_dynamics,
 )
+from .frames import frame_id
+from .joints import lock_joints
 from .spec import FlexibleLinkSpec
 from .urdf_swap import _read_text
 from .validation import as_finite_vector
@@ -110,6 +112,7 @@ class FlexibleModel:
         gravity: Sequence[float] | None = None,
         joint_dynamics: bool = True,
         friction_band: float = DEFAULT_FRICTION_BAND,
+        locked: Mapping[str, float] | None = None,
     ) -> FlexibleModel:
         """Load a flexible URDF (path or XML text).
 
@@ -125,6 +128,8 @@ class FlexibleModel:
             joint_dynamics: Apply the actuated joints' ``<dynamics damping
                 friction>`` (checked either way).
             friction_band: Coulomb regularisation band :math:`v_b` [rad/s or m/s].
+            locked: Joints kept rigid, name to value [rad or m]; they are
+                removed with :func:`flexarm.joints.lock_joints`.
 
         Raises:
             URDFError: malformed URDF, a spring joint that is missing or not
@@ -138,6 +143,8 @@ class FlexibleModel:
             model = pin.buildModelFromXML(text)
         except Exception as exc:
             raise URDFError(f"Pinocchio cannot build a model from the URDF: {exc}") from exc
+        if locked:
+            model = lock_joints(model, locked)
         if gravity is not None:
             model.gravity.linear = as_finite_vector("gravity", gravity, 3)
         if armature:
@@ -384,7 +391,9 @@ class FlexibleModel:
         return as_finite_vector(name, v, self.nv)
 
     def frame_id(self, name: str) -> int:
-        """Index of a frame, with a flexarm error for unknown names."""
-        if not self.model.existFrame(name):
-            raise InvalidInputError("frame", name, "a frame name of the model")
-        return self.model.getFrameId(name)
+        """Index of a frame, with a flexarm error for unknown or ambiguous names.
+
+        See :func:`flexarm.frames.frame_id` (a link/joint name clash resolves
+        to the link's body frame).
+        """
+        return frame_id(self.model, name)
