@@ -299,7 +299,7 @@ def _task(data):
     for key, value in d.items():
         if key in ("selection", "motion_direction", "internal_force", "internal_moment"):
             continue
-        if key == "gravity_compensation":
+        if key in ("gravity_compensation", "velocity_feedforward"):
             if not isinstance(value, bool):
                 raise InvalidInputError(f"task.{key}", value, "true or false")
         elif isinstance(value, bool) or not isinstance(value, int | float):

@@ -91,6 +91,8 @@ class Experiment:
         gravity_compensation: Add :math:`g_\\theta(q)` to the servo torque
             (:class:`~flexarm.control.hybrid.SymmetricHybridController`); off, as
             in the paper (ADAM's vertical joints carry no gravity torque).
+        velocity_feedforward: Add the motion's velocity :math:`\\dot z_d` to the
+            position law (not in the paper; off by default).
 
     ``internal_force`` and ``internal_moment`` are either a number (the paper's
     :math:`{}^aF_{rx}` and :math:`{}^aN_{rz}`) or three components in the
@@ -112,6 +114,7 @@ class Experiment:
     posture_gain: float | None = None
     motion_direction: tuple = (0.0, 1.0, 0.0)
     gravity_compensation: bool = False
+    velocity_feedforward: bool = False
 
     def internal_wrench(self) -> np.ndarray:
         """:math:`[{}^aF_r; {}^aN_r]` desired, ``(6,)`` [N, N m], from the two fields."""
@@ -295,6 +298,7 @@ def run_experiment(
         K_i=exp.K_i,
         posture_gain=exp.posture_gain,
         gravity_compensation=exp.gravity_compensation,
+        velocity_feedforward=exp.velocity_feedforward,
     )
     direction = np.asarray(exp.motion_direction, dtype=float)
     if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
