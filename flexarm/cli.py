@@ -1,5 +1,5 @@
 """Command-line interface of flexarm: ``make-flexible``, ``info``, ``reproduce``, ``modes``,
-``validate`` (``flexarm --help`` lists them)."""
+``validate``, ``run``, ``view`` (``flexarm --help`` lists them)."""
 
 from __future__ import annotations
 
@@ -160,6 +160,55 @@ def _add_model_options(p, default_model) -> None:
     )
 
 
+def _cmd_run(args) -> int:
+    from .control.pair import run_pair
+
+    out = run_pair(args.config, args.out, law=args.law, progress=not args.quiet)
+    n_bad = int(out.result.limit_violations.max(initial=0))
+    if n_bad:
+        k = int(out.result.limit_violations.astype(bool).sum())
+        print(
+            f"flexarm: warning: up to {n_bad} joint(s) left their limits, at {k} samples "
+            "(column limit_violations of run.csv)",
+            file=sys.stderr,
+        )
+    print("wrote " + ", ".join(str(p) for p in out.files.values()))
+    return 0
+
+
+def _cmd_view(args) -> int:
+    from .control.viewer import view_run
+
+    view_run(args.run_dir, factor=args.factor, host=args.host, port=args.port, speed=args.speed)
+    return 0
+
+
+def _spec_keys_help() -> str:
+    """The spec file's keys, read from :class:`flexarm.spec.FlexibleLinkSpec` itself."""
+    import dataclasses
+    import inspect
+
+    from .spec import FlexibleLinkSpec
+
+    doc = inspect.getdoc(FlexibleLinkSpec) or ""
+    described = {}
+    current = None
+    for line in doc.split("Attributes:", 1)[-1].splitlines():
+        head = line.strip().split(":", 1)
+        if line.startswith("    ") and not line.startswith("        ") and len(head) == 2:
+            current = head[0].strip()
+            described[current] = head[1].strip()
+        elif current and line.strip():
+            described[current] += " " + line.strip()
+    rows = []
+    for f in dataclasses.fields(FlexibleLinkSpec):
+        default = "required" if f.default is dataclasses.MISSING else f"default {f.default!r}"
+        text = described.get(f.name, "")
+        rows.append(f"  {f.name:14s} ({default}) {text}")
+    rows.append("  EI             shorthand for EI_y = EI_z = EI")
+    return "keys of each [[link]] table of the spec file:\n" + "\n".join(rows)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``flexarm`` command."""
     parser = argparse.ArgumentParser(prog="flexarm", description=__doc__)
@@ -170,6 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="write a flexible URDF from a rigid URDF and a TOML spec",
         description="Split the links named in SPEC at the tip of their elastic part and "
         "insert passive prismatic spring joints; the spring data travels inside the URDF.",
+        epilog=_spec_keys_help() + "\n\nexample: urdf/adam_arm_spec.toml",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("urdf", help="rigid-arm URDF")
     p.add_argument("--spec", required=True, help="TOML file with one [[link]] table per link")
@@ -238,6 +289,34 @@ def build_parser() -> argparse.ArgumentParser:
         "--quick", action="store_true", help="run the experiment for 1.5 s instead of 6 s"
     )
     p.set_defaults(func=_cmd_validate)
+
+    p = sub.add_parser(
+        "run",
+        help="build a pair from a TOML configuration and run its task",
+        description="Build the two flexible arms, the object and the grasp of CONFIG, run the "
+        "task and write run.csv, run.png, the flexible URDFs and a playback for `flexarm view`.",
+        epilog="examples: examples/panda_pair.toml (two flexible Pandas from "
+        "example-robot-data), examples/adam_pair.toml (the paper's ADAM pair; its run.csv is "
+        "`flexarm reproduce`'s paper.csv). The keys are described in flexarm.control.config.",
+    )
+    p.add_argument("config", help="pair configuration (TOML), e.g. examples/panda_pair.toml")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--law", choices=("paper", "integral"), help="override the task's law")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser(
+        "view",
+        help="play a run back in 3-D in the browser (viser)",
+        description="Serve a 3-D view of the pair and the object of RUN_DIR (written by "
+        "`flexarm run`) and play the run back, deflections exaggerated.",
+    )
+    p.add_argument("run_dir", help="folder written by `flexarm run`")
+    p.add_argument("--factor", type=float, default=20.0, help="deflection exaggeration")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed")
+    p.set_defaults(func=_cmd_view)
     return parser
 
 
