@@ -181,7 +181,7 @@ def resolve_path(value, base_dir: Path, field: str) -> Path:
     else:
         path = Path(value)
         if not path.is_absolute():
-            path = base_dir / path
+            path = (base_dir / path).resolve()
     if not path.is_file():
         raise InvalidInputError(field, value, "an existing file", f"not found: {path}")
     return path

@@ -1,0 +1,209 @@
+"""Pairs from configuration files: every shipped example runs and meets its task;
+the ADAM configuration reproduces `flexarm reproduce`; bad files name the bad key;
+gravity compensation; one and three flexible links per arm."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexarm import FlexibleLinkSpec, InvalidInputError
+from flexarm.adam.system import adam_system
+from flexarm.control import run_experiment, write_csv
+from flexarm.control.config import load_config, parse_config
+from flexarm.control.outputs import run_columns
+from flexarm.control.pair import run_pair
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover
+    import tomli as tomllib
+
+REPO = Path(__file__).resolve().parents[1]
+EXAMPLES = sorted((REPO / "examples").glob("*.toml"))
+PANDA = REPO / "examples" / "panda_pair.toml"
+ADAM = REPO / "examples" / "adam_pair.toml"
+
+
+def test_examples_shipped():
+    names = [p.name for p in EXAMPLES]
+    assert "adam_pair.toml" in names
+    assert any("pair" in n and "panda" in n for n in names)
+
+
+@pytest.fixture(scope="module")
+def panda_run():
+    return run_pair(PANDA)
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_example_integral_law_meets_task(path, panda_run):
+    """Integral law: internal force within 5 % of the target over the last second, object
+    within 5 mm of its motion over the whole run (positions from the sampled state)."""
+    out = panda_run if path == PANDA else run_pair(path, law="integral")
+    r, exp = out.result, out.pair.config.experiment
+    target = exp.internal_wrench()
+    last = r.t >= r.t[-1] - 1.0 - 1e-9
+    force = r.h[last, 6:9]
+    np.testing.assert_array_less(
+        np.linalg.norm(force - target[:3], axis=1), 0.05 * np.linalg.norm(target[:3])
+    )
+    if target[3:].any():
+        moment = r.h[last, 9:12]
+        np.testing.assert_array_less(
+            np.linalg.norm(moment - target[3:], axis=1), 0.05 * np.linalg.norm(target[3:])
+        )
+    # The desired path is rebuilt here from the configuration, not read from the result.
+    p0 = r.z[0, :3]
+    from pinocchio import exp3
+
+    direction = exp3(r.z[0, 3:6]) @ np.asarray(exp.motion_direction)
+    tau = np.clip(r.t / exp.motion_duration, 0.0, 1.0)
+    s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    desired = p0 + exp.motion_distance * s[:, None] * direction / np.linalg.norm(direction)
+    err = np.linalg.norm(r.z[:, :3] - desired, axis=1)
+    assert err[-1] < 5e-3
+    if exp.velocity_feedforward:
+        assert err.max() < 5e-3
+    assert r.limit_violations.max() == 0
+
+
+def test_adam_configuration_equals_reproduce(tmp_path):
+    """run.csv of examples/adam_pair.toml is byte for byte reproduce's paper.csv."""
+    run_pair(ADAM, tmp_path / "cfg")
+    write_csv(run_experiment(adam_system(), "paper"), tmp_path / "paper.csv")
+    assert (tmp_path / "cfg" / "run.csv").read_bytes() == (tmp_path / "paper.csv").read_bytes()
+    assert (tmp_path / "cfg" / "run.png").stat().st_size > 0
+
+
+def test_panda_run_writes_files(tmp_path, panda_run):
+    """A written folder: the CSV has the generic columns and the URDFs are the used ones."""
+    out = run_pair(PANDA, tmp_path, duration=0.05)
+    for name in ("run.csv", "run.png", "arm1_flex.urdf", "arm2_flex.urdf", "playback.npz"):
+        assert (tmp_path / name).is_file()
+    with open(tmp_path / "run.csv") as fh:
+        header = next(csv.reader(fh))
+    assert tuple(header) == run_columns(out.pair.system)
+    assert (tmp_path / "arm1_flex.urdf").read_text() == out.pair.flexible_urdfs[0]
+
+
+def test_grasp_closed_from_rough_guess(panda_run):
+    pair = panda_run.pair
+    assert pair.grasp.iterations > 0
+    pos, rot = pair.system.grasp_error(pair.system.q0)
+    assert pos < 1e-9 and rot < 1e-9
+
+
+def _panda_data():
+    return tomllib.loads(PANDA.read_text())
+
+
+@pytest.mark.parametrize(
+    ("where", "key", "expected"),
+    [
+        (lambda d: d, "colour", "colour"),
+        (lambda d: d["arm"][1], "hnad", "arm[1].hnad"),
+        (lambda d: d["task"], "K_zpp", "task.K_zpp"),
+        (lambda d: d["object"], "density", "object.density"),
+    ],
+)
+def test_unknown_key_named(where, key, expected):
+    data = _panda_data()
+    where(data)[key] = 1.0
+    with pytest.raises(InvalidInputError) as err:
+        parse_config(data, PANDA.parent)
+    assert err.value.field == expected
+
+
+@pytest.mark.parametrize(
+    ("where", "key", "expected"),
+    [
+        (lambda d: d["arm"][0], "hand", "arm[0].hand"),
+        (lambda d: d["task"], "K_hp", "task.K_hp"),
+        (lambda d: d["object"], "mass", "object.mass"),
+        (lambda d: d, "servo", "servo"),
+        (lambda d: d["servo"], "K_sv", "servo.K_sv"),
+    ],
+)
+def test_missing_value_named(where, key, expected):
+    data = _panda_data()
+    del where(data)[key]
+    with pytest.raises(InvalidInputError) as err:
+        parse_config(data, PANDA.parent)
+    assert err.value.field == expected
+
+
+def test_paths_relative_to_file(tmp_path):
+    """The ADAM file's ../urdf paths resolve from the file, not from the working directory."""
+    cfg = load_config(ADAM)
+    assert cfg.arms[0].urdf == (REPO / "urdf" / "adam_arm.urdf").resolve()
+    moved = tmp_path / "adam.toml"
+    moved.write_text(ADAM.read_text())
+    with pytest.raises(InvalidInputError) as err:
+        load_config(moved)
+    assert err.value.field == "arm[0].urdf"
+
+
+def test_gravity_compensation_holds_pose():
+    """Object held still under gravity: below 1 mm with compensation, centimetres without."""
+    errors = {}
+    for on in (True, False):
+        out = run_pair(PANDA, motion_distance=0.0, duration=1.5, gravity_compensation=on)
+        r = out.result
+        # The target is the initial pose (the closed-chain equilibrium at q0).
+        errors[on] = float(np.linalg.norm(r.z[-1, :3] - r.motion_target[-1]))
+    assert errors[True] < 1e-3
+    assert errors[False] > 5e-3
+
+
+def _panda_links(n: int):
+    specs = [
+        FlexibleLinkSpec("panda_link2", 0.316, 1000.0, mass=0.6, axes=("x", "z")),
+        FlexibleLinkSpec("panda_link4", 0.39, 1000.0, mass=2.0, axes=("x", "z")),
+        FlexibleLinkSpec("panda_link6", 0.088, 30.0, mass=1.0, axes=("y", "z")),
+    ]
+    return tuple(specs[1:2] if n == 1 else specs)
+
+
+@pytest.mark.parametrize("n_links", [1, 3])
+def test_one_and_three_flexible_links_per_arm(tmp_path, n_links):
+    cfg = load_config(PANDA)
+    arms = tuple(dataclasses.replace(a, links=_panda_links(n_links)) for a in cfg.arms)
+    cfg = dataclasses.replace(cfg, arms=arms)
+    out = run_pair(cfg, tmp_path, duration=0.2)
+    assert out.pair.system.fmodel.n_e == 2 * 2 * n_links
+    with open(tmp_path / "run.csv") as fh:
+        rows = list(csv.reader(fh))
+    deltas = [c for c in rows[0] if c.startswith("delta_")]
+    assert len(deltas) == 4 * n_links
+    assert len(rows) == 1 + out.result.t.size
+    np.testing.assert_allclose(
+        np.array(rows[1:], float)[:, 13 : 13 + 4 * n_links], out.result.deflections, rtol=1e-15
+    )
+
+
+def test_run_cli(tmp_path, flexarm_command):
+    cfg = tmp_path / "short_pair.toml"
+    cfg.write_text(PANDA.read_text().replace("duration = 2.0", "duration = 0.05"))
+    done = subprocess.run(
+        [*flexarm_command, "run", str(cfg), "--out", str(tmp_path / "out"), "--quiet"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "out" / "run.csv").is_file()
+
+
+def test_run_cli_names_bad_key(tmp_path, capsys):
+    from flexarm.cli import main
+
+    bad = tmp_path / "bad_pair.toml"
+    bad.write_text(PANDA.read_text().replace("K_zp = ", "K_zq = "))
+    assert main(["run", str(bad), "--out", str(tmp_path / "bad")]) == 2
+    assert "task.K_zq" in capsys.readouterr().err
