@@ -64,10 +64,10 @@ except ModuleNotFoundError:  # pragma: no cover
 
 __all__ = [
     "ARM_KEYS",
+    "TASK_KEYS",
     "ArmConfig",
     "ObjectConfig",
     "PairConfig",
-    "TASK_KEYS",
     "load_config",
     "parse_config",
     "resolve_path",

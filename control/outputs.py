@@ -31,7 +31,14 @@ from flexarm.exceptions import InvalidInputError
 
 from .scenario import ExperimentResult
 
-__all__ = ["POSE_COLUMNS", "WRENCH_COLUMNS", "plot_run", "run_columns", "run_table", "write_run_csv"]
+__all__ = [
+    "POSE_COLUMNS",
+    "WRENCH_COLUMNS",
+    "plot_run",
+    "run_columns",
+    "run_table",
+    "write_run_csv",
+]
 
 POSE_COLUMNS = ("x", "y", "z", "roll", "pitch", "yaw")
 WRENCH_COLUMNS = ("F_rx", "F_ry", "F_rz", "N_rx", "N_ry", "N_rz")
@@ -147,7 +154,7 @@ def plot_run(
         ax.legend(loc="best", fontsize=7)
     for link, idx in groups:
         ax = next(flat)
-        for i, (run, tab) in enumerate(tables.items()):
+        for i, tab in enumerate(tables.values()):
             for c, k in enumerate(idx):
                 name = system.fmodel.springs[k].joint
                 ax.plot(

@@ -18,7 +18,6 @@ from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from flexarm.cooperative import CooperativeSystem, RigidObject, box_between_hands, combine_urdfs
 from flexarm.exceptions import InvalidInputError
@@ -97,12 +96,20 @@ def build_pair(config: PairConfig | str | Path) -> Pair:
         for arm in config.arms
     )
     bases = [arm.base for arm in config.arms]
-    locked = {p + n: v for p, arm in zip(PREFIXES, config.arms) for n, v in arm.locked.items()}
+    locked = {
+        p + n: v
+        for p, arm in zip(PREFIXES, config.arms, strict=True)
+        for n, v in arm.locked.items()
+    }
     probe = FlexibleModel.from_urdf(combine_urdfs(urdfs, bases), locked=locked)
     model = probe.model
-    guess = {p + n: v for p, arm in zip(PREFIXES, config.arms) for n, v in arm.q_guess.items()}
+    guess = {
+        p + n: v
+        for p, arm in zip(PREFIXES, config.arms, strict=True)
+        for n, v in arm.q_guess.items()
+    }
     q_guess = set_joint_values(model, probe.neutral(), guess, "q_guess")
-    hands = [p + arm.hand for p, arm in zip(PREFIXES, config.arms)]
+    hands = [p + arm.hand for p, arm in zip(PREFIXES, config.arms, strict=True)]
     ob = config.object
     if ob.placement is None:
         obj = box_between_hands(model, q_guess, hands, ob.mass, ob.size)

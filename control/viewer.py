@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import threading
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -89,6 +90,7 @@ def view_run(
         speed: Playback speed (1 = real time).
         block: Serve until interrupted (Ctrl-C); else return the running viewer.
     """
+    import viser
     from pinocchio.visualize import ViserVisualizer
 
     factor = check_positive("factor", factor)
@@ -97,7 +99,11 @@ def view_run(
     data, urdf = _load(run_dir)
     package_dirs = [str(p) for p in data["package_dirs"]]
     model = pin.buildModelFromXML(urdf)
-    visual = pin.buildGeomFromUrdfString(model, urdf, pin.GeometryType.VISUAL, package_dirs)
+    with warnings.catch_warnings():  # pinocchio warns that package_dirs are given twice
+        warnings.simplefilter("ignore", UserWarning)
+        visual = pin.buildGeomFromUrdfString(
+            model, urdf, pin.GeometryType.VISUAL, package_dirs=package_dirs
+        )
     locked = dict(zip(data["locked_names"].tolist(), data["locked_values"].tolist(), strict=True))
     if locked:
         q_ref = set_joint_values(model, pin.neutral(model), locked, "locked")
@@ -108,8 +114,9 @@ def view_run(
         raise InvalidInputError("playback.q", qs.shape, f"(N, {model.nq}) configurations")
     e_idx_q, e_rest, t = data["e_idx_q"], data["e_rest"], data["t"]
     viz = ViserVisualizer(model, visual, visual)
-    viz.initViewer(host=host, port=int(port), loadModel=True)
-    server = viz.viewer
+    # The server is made here: pinocchio 4.1 passes the port under viser 0.x's name.
+    server = viser.ViserServer(host=host, port=int(port), verbose=False)
+    viz.initViewer(viewer=server, loadModel=True)
     hand = frame_id(model, str(data["hand1_frame"]), "hand1_frame")
     hand_M_object = pin.SE3(data["transform_object_to_hand1"])
     vdata = model.createData()

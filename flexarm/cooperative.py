@@ -234,7 +234,7 @@ def box_between_hands(
     """
     data = model.createData()
     pin.framesForwardKinematics(model, data, q)
-    h1, h2 = (data.oMf[frame_id(model, name, 'hand_frames')] for name in hand_frames)
+    h1, h2 = (data.oMf[frame_id(model, name, "hand_frames")] for name in hand_frames)
     x_axis = h2.translation - h1.translation
     x_axis /= np.linalg.norm(x_axis)
     z_axis = np.array([0.0, 0.0, 1.0]) - x_axis[2] * x_axis

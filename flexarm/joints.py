@@ -29,8 +29,8 @@ __all__ = [
     "LIMIT_TOLERANCE",
     "bounded_joints",
     "check_configuration",
-    "lock_joints",
     "limit_violations",
+    "lock_joints",
     "set_joint_values",
 ]
 
@@ -120,7 +120,7 @@ def check_configuration(model: pin.Model, q, field: str = "q") -> np.ndarray:
                     f"unit-norm (cos, sin) coordinates of continuous joint {name!r}",
                     f"norm {np.linalg.norm(c):.12g}",
                 )
-        elif j.nq == 7 and j.nv == 6 or j.nq == 4 and j.nv == 3:  # free-flyer, spherical
+        elif (j.nq == 7 and j.nv == 6) or (j.nq == 4 and j.nv == 3):  # free-flyer, spherical
             quat = q[j.idx_q + j.nq - 4 : j.idx_q + j.nq]
             if abs(float(quat @ quat) - 1.0) > 1e-9:
                 raise InvalidInputError(

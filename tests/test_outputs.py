@@ -1,0 +1,97 @@
+"""Outputs that fit any pair: generic CSV columns and values (recomputed here from the
+sampled configurations by forward kinematics), figure layout and title; the ADAM paper
+layout unchanged; Fig. 8 draws overlaid runs in distinct line styles."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from flexarm.control import CSV_COLUMNS, Experiment, run_experiment
+from flexarm.control.config import load_config
+from flexarm.control.outputs import plot_run, run_columns, run_table, write_run_csv
+from flexarm.control.pair import build_pair
+from flexarm.control.plotting import plot_fig8
+
+REPO = Path(__file__).resolve().parents[1]
+PANDA = REPO / "examples" / "panda_pair.toml"
+
+
+@pytest.fixture(scope="module")
+def panda():
+    pair = build_pair(load_config(PANDA))
+    exp = pair.config.experiment.__class__(**{**pair.config.experiment.__dict__, "duration": 0.4})
+    return pair, run_experiment(pair.system, "integral", exp, servo=pair.servo)
+
+
+def test_columns(panda):
+    pair, _ = panda
+    cols = run_columns(pair.system)
+    springs = [s.joint for s in pair.system.fmodel.springs]
+    assert cols[:13] == (
+        "t", "x", "y", "z", "roll", "pitch", "yaw",
+        "F_rx", "F_ry", "F_rz", "N_rx", "N_ry", "N_rz",
+    )  # fmt: skip
+    assert cols[13:-1] == tuple(f"delta_{s}" for s in springs)
+    assert cols[-1] == "limit_violations"
+    assert not any("y13" in c or "ADAM" in c for c in cols)
+
+
+def test_values_against_forward_kinematics(panda, tmp_path):
+    pair, r = panda
+    system = pair.system
+    model, data = system.model, system.model.createData()
+    write_run_csv(system, r, tmp_path / "run.csv")
+    with open(tmp_path / "run.csv") as fh:
+        rows = list(csv.reader(fh))
+    table = np.array(rows[1:], dtype=float)
+    np.testing.assert_array_equal(table, run_table(system, r))
+    # Object pose: midpoint / mean rotation of the two object frames, from FK of q.
+    poses = []
+    for q in r.configurations:
+        pin.framesForwardKinematics(model, data, q)
+        T1, T2 = (data.oMf[a.object_frame] for a in system.arms)
+        R = T1.rotation @ pin.exp3(0.5 * pin.log3(T1.rotation.T @ T2.rotation))
+        poses.append((0.5 * (T1.translation + T2.translation), R))
+    p0, R0 = poses[0]
+    for k in (0, len(poses) // 2, len(poses) - 1):
+        p, R = poses[k]
+        np.testing.assert_allclose(table[k, 1:4], R0.T @ (p - p0), atol=1e-12)
+        np.testing.assert_allclose(pin.rpy.rpyToMatrix(*table[k, 4:7]), R0.T @ R, atol=1e-10)
+    # Deflections from q, internal forces from the wrist-sensor measurement.
+    e = np.array([pair.system.fmodel.deflections(q) for q in r.configurations])
+    np.testing.assert_allclose(table[:, 13:-1], e, atol=1e-15)
+    np.testing.assert_allclose(table[:, 7:13], r.h[:, 6:12], atol=0)
+    assert set(table[:, -1]) == {0.0}
+
+
+def test_figure_layout_from_system_size(panda):
+    pair, r = panda
+    fig = plot_run(pair.system, {"integral": r}, "my pair title")
+    visible = [ax for ax in fig.axes if ax.get_visible()]
+    n_links = len({s.link for s in pair.system.fmodel.springs})
+    assert len(visible) == 4 + n_links
+    assert fig._suptitle.get_text() == "my pair title"
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+
+
+def test_fig8_layout_and_distinct_runs(adam):
+    exp = Experiment(duration=0.3, motion_duration=0.3)
+    results = {law: run_experiment(adam, law, exp) for law in ("paper", "integral")}
+    fig = plot_fig8(results)
+    assert len(fig.axes) == 10
+    for ax in fig.axes:
+        runs = [ln for ln in ax.get_lines() if ln.get_label() in results]
+        assert len(runs) == 2
+        assert runs[0].get_linestyle() != runs[1].get_linestyle()
+        assert runs[0].get_zorder() < runs[1].get_zorder()
+    assert results["paper"].report.shape[1] == len(CSV_COLUMNS)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
