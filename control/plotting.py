@@ -8,8 +8,9 @@ import numpy as np
 
 __all__ = ["FIG8_PANELS", "RUN_STYLES", "SLIP_PANELS", "plot_fig8"]
 
-#: Line styles of the overlaid runs (first solid and wide, the next dashed on top).
-RUN_STYLES = ("-", "--", "-.", ":")
+#: Line styles of the overlaid runs: the first solid and wide, the next dash-dotted and
+#: dotted on top of it (dashed black stays the references').
+RUN_STYLES = ("-", "-.", ":")
 
 #: (column, label, reference index or None) of the ten panels, in the paper's order.
 FIG8_PANELS = (
@@ -33,7 +34,7 @@ SLIP_PANELS = (
 
 
 def plot_fig8(results: dict, path: str | Path | None = None):
-    """Ten panels like the paper's Fig. 8; all runs overlaid (:data:`RUN_STYLES`), references dotted.
+    """Ten panels like the paper's Fig. 8; all runs overlaid (:data:`RUN_STYLES`), references dashed.
 
     Runs of the compliant grasp (:mod:`flexarm.control.compliant`) add a row
     with :data:`SLIP_PANELS` (hand 2 dotted).
@@ -73,7 +74,7 @@ def plot_fig8(results: dict, path: str | Path | None = None):
     for ax, (col, label, ref) in zip(axes.flat, FIG8_PANELS, strict=False):
         for i, (name, r) in enumerate(results.items()):
             # Where the runs coincide (positions, the yaw) the wide solid first run
-            # stays visible under the dashed ones drawn on top of it.
+            # stays visible under the dash-dotted one drawn on top of it.
             ax.plot(
                 r.t,
                 r.column(col),
@@ -85,13 +86,13 @@ def plot_fig8(results: dict, path: str | Path | None = None):
             )
         first = next(iter(results.values()))
         if ref is not None:
-            ax.plot(first.t, first.references[:, ref], "k:", lw=1.2, label="reference")
+            ax.plot(first.t, first.references[:, ref], "k--", lw=1.0, label="reference")
         elif col in ("x_a", "gamma_a", "F_ry"):
             ax.plot(
                 first.t,
                 np.full_like(first.t, first.column(col)[0] if col != "F_ry" else 0.0),
-                "k:",
-                lw=1.2,
+                "k--",
+                lw=1.0,
                 label="reference",
             )
         ax.set_ylabel(label)
