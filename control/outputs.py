@@ -158,7 +158,7 @@ def plot_run(
             for c, k in enumerate(idx):
                 name = system.fmodel.springs[k].joint
                 ax.plot(
-                    tab[:, 0], 1e3 * tab[:, 14 + k], styles[i % 4], color=f"C{c}", lw=1.2,
+                    tab[:, 0], 1e3 * tab[:, 13 + k], styles[i % 4], color=f"C{c}", lw=1.2,
                     label=name if i == 0 else None,
                 )  # fmt: skip
         ax.set_ylabel(f"{link}\ndeflection [mm]")

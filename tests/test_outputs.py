@@ -76,6 +76,13 @@ def test_figure_layout_from_system_size(panda):
     n_links = len({s.link for s in pair.system.fmodel.springs})
     assert len(visible) == 4 + n_links
     assert fig._suptitle.get_text() == "my pair title"
+    # Each deflection panel draws its link's springs (in mm), in e order.
+    springs = pair.system.fmodel.springs
+    for ax in visible[4:]:
+        for line in ax.get_lines():
+            k = next(i for i, s in enumerate(springs) if s.joint == line.get_label())
+            np.testing.assert_array_equal(line.get_ydata(), 1e3 * r.deflections[:, k])
+            assert springs[k].link in ax.get_ylabel()
     import matplotlib.pyplot as plt
 
     plt.close(fig)
