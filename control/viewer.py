@@ -79,6 +79,7 @@ def view_run(
     port: int = 8080,
     speed: float = 1.0,
     block: bool = True,
+    geometry: str = "visual",
 ) -> RunViewer:
     """Show a run in the browser and play it back.
 
@@ -89,10 +90,15 @@ def view_run(
         port: Its port.
         speed: Playback speed (1 = real time).
         block: Serve until interrupted (Ctrl-C); else return the running viewer.
+        geometry: ``"visual"`` (the URDF's visual meshes) or ``"collision"``
+            (its collision shapes: coarser, much quicker to load).
     """
     import viser
     from pinocchio.visualize import ViserVisualizer
 
+    kinds = {"visual": pin.GeometryType.VISUAL, "collision": pin.GeometryType.COLLISION}
+    if geometry not in kinds:
+        raise InvalidInputError("geometry", geometry, "'visual' or 'collision'")
     factor = check_positive("factor", factor)
     speed = check_positive("speed", speed)
     run_dir = Path(run_dir)
@@ -102,7 +108,7 @@ def view_run(
     with warnings.catch_warnings():  # pinocchio warns that package_dirs are given twice
         warnings.simplefilter("ignore", UserWarning)
         visual = pin.buildGeomFromUrdfString(
-            model, urdf, pin.GeometryType.VISUAL, package_dirs=package_dirs
+            model, urdf, kinds[geometry], package_dirs=package_dirs
         )
     locked = dict(zip(data["locked_names"].tolist(), data["locked_values"].tolist(), strict=True))
     if locked:
@@ -113,7 +119,7 @@ def view_run(
     if qs.ndim != 2 or qs.shape[1] != model.nq:
         raise InvalidInputError("playback.q", qs.shape, f"(N, {model.nq}) configurations")
     e_idx_q, e_rest, t = data["e_idx_q"], data["e_rest"], data["t"]
-    viz = ViserVisualizer(model, visual, visual)
+    viz = ViserVisualizer(model, pin.GeometryModel(), visual)  # one geometry set, loaded once
     # The server is made here: pinocchio 4.1 passes the port under viser 0.x's name.
     server = viser.ViserServer(host=host, port=int(port), verbose=False)
     viz.initViewer(viewer=server, loadModel=True)

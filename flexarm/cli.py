@@ -179,7 +179,14 @@ def _cmd_run(args) -> int:
 def _cmd_view(args) -> int:
     from .control.viewer import view_run
 
-    view_run(args.run_dir, factor=args.factor, host=args.host, port=args.port, speed=args.speed)
+    view_run(
+        args.run_dir,
+        factor=args.factor,
+        host=args.host,
+        port=args.port,
+        speed=args.speed,
+        geometry=args.geometry,
+    )
     return 0
 
 
@@ -316,6 +323,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--host", default="127.0.0.1", help="address to listen on")
     p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed")
+    p.add_argument(
+        "--geometry",
+        choices=("visual", "collision"),
+        default="visual",
+        help="draw the URDF's visual meshes (default) or its collision shapes (quicker)",
+    )
     p.set_defaults(func=_cmd_view)
     return parser
 

@@ -1,0 +1,72 @@
+"""Gravity compensation of the servo and controller (off by default), and the servo's
+armature check."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from flexarm import InvalidInputError
+from flexarm.control import Experiment, SymmetricHybridController, VelocityServo, run_experiment
+from flexarm.state import SystemState
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _controller(system, on):
+    n = system.fmodel.n_theta
+    return SymmetricHybridController(
+        system, np.full(n, 10.0), [1.0] * 6 + [0.0] * 6, 4.0, 0.4, 0.01, gravity_compensation=on
+    )
+
+
+def test_feedforward_is_the_gradient_of_gravity_energy(ur5_pair):
+    """g_theta(q) against a central difference of the potential energy on the manifold."""
+    system = ur5_pair
+    rng = np.random.default_rng(2)
+    dv = np.zeros(system.nv)
+    dv[system.fmodel.theta_idx_v] = rng.uniform(-0.2, 0.2, system.fmodel.n_theta)
+    q = pin.integrate(system.model, system.q0, dv)
+    state = SystemState(system, q)
+    g = _controller(system, True).feedforward_torque(state)
+    model, data = system.model, system.model.createData()
+    h = 1e-6
+    fd = []
+    for k in system.fmodel.theta_idx_v:
+        e = np.zeros(system.nv)
+        e[k] = h
+        up = pin.computePotentialEnergy(model, data, pin.integrate(model, q, e))
+        down = pin.computePotentialEnergy(model, data, pin.integrate(model, q, -e))
+        fd.append((up - down) / (2 * h))
+    np.testing.assert_allclose(g, fd, rtol=1e-6, atol=1e-6)
+    assert np.abs(g).max() > 1.0  # a 3-D arm carries gravity torque
+    np.testing.assert_array_equal(_controller(system, False).feedforward_torque(state), 0.0)
+
+
+def test_adam_joints_carry_no_gravity_torque(adam):
+    """ADAM's joints are vertical: the option is a no-op there (hence off by default)."""
+    g = _controller(adam, True).feedforward_torque(SystemState(adam))
+    np.testing.assert_allclose(g, 0.0, atol=1e-12)
+
+
+def test_servo_torque_adds_gravity():
+    servo = VelocityServo.adam()
+    cmd, vel, g = np.full(6, 0.2), np.full(6, 0.1), np.arange(6.0)
+    np.testing.assert_allclose(
+        servo.torque(cmd, vel, g), servo.gain * (cmd - vel) + g, rtol=1e-14, atol=1e-15
+    )
+    with pytest.raises(InvalidInputError):
+        servo.torque(cmd, vel, g[:3])
+
+
+def test_servo_armature_mismatch_refused(ur5_pair):
+    n = ur5_pair.fmodel.n_theta
+    wrong = VelocityServo(np.full(n, 100.0), np.full(n, 0.2), np.full(n, 0.02), np.full(n, 2e-5))
+    exp = dataclasses.replace(Experiment(), duration=0.03, motion_distance=0.01)
+    with pytest.raises(InvalidInputError) as err:
+        run_experiment(ur5_pair, "integral", exp, servo=wrong)
+    assert err.value.field == "servo.armature"
