@@ -207,12 +207,13 @@ def _spec_keys_help() -> str:
             described[current] = head[1].strip()
         elif current and line.strip():
             described[current] += " " + line.strip()
+    fields = dataclasses.fields(FlexibleLinkSpec)
+    width = max(len(f.name) for f in fields) + 1
     rows = []
-    for f in dataclasses.fields(FlexibleLinkSpec):
+    for f in fields:
         default = "required" if f.default is dataclasses.MISSING else f"default {f.default!r}"
-        text = described.get(f.name, "")
-        rows.append(f"  {f.name:14s} ({default}) {text}")
-    rows.append("  EI             shorthand for EI_y = EI_z = EI")
+        rows.append(f"  {f.name:{width}s}({default}) {described.get(f.name, '')}")
+    rows.append(f"  {'EI':{width}s}shorthand for EI_y = EI_z = EI")
     return "keys of each [[link]] table of the spec file:\n" + "\n".join(rows)
 
 

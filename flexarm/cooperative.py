@@ -284,6 +284,8 @@ class CooperativeSystem:
         GraspError: the hands are not at the grasp points at ``q0`` (the message
             gives the error in metres and radians).
         SingularityError: an arm is at a singular posture at ``q0``.
+        InvalidInputError: ``q0`` outside the joint limits or with a continuous
+            joint's coordinates off the unit circle (:func:`flexarm.joints.check_configuration`).
     """
 
     def __init__(

@@ -207,3 +207,16 @@ def test_run_cli_names_bad_key(tmp_path, capsys):
     bad.write_text(PANDA.read_text().replace("K_zp = ", "K_zq = "))
     assert main(["run", str(bad), "--out", str(tmp_path / "bad")]) == 2
     assert "task.K_zq" in capsys.readouterr().err
+
+
+def test_help_lists_spec_keys_and_points_to_examples(capsys):
+    """make-flexible --help names every FlexibleLinkSpec field; run --help an example file."""
+    from flexarm.cli import main
+
+    for argv in (["make-flexible", "--help"], ["run", "--help"]):
+        with pytest.raises(SystemExit):
+            main(argv)
+    text = capsys.readouterr().out
+    for f in dataclasses.fields(FlexibleLinkSpec):
+        assert f"  {f.name} " in text
+    assert "examples/panda_pair.toml" in text and (REPO / "examples" / "panda_pair.toml").is_file()
