@@ -304,7 +304,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Build the two flexible arms, the object and the grasp of CONFIG, run the "
         "task and write run.csv, run.png, the flexible URDFs and a playback for `flexarm view`.",
         epilog="examples: examples/panda_pair.toml (two flexible Pandas from "
-        "example-robot-data), examples/adam_pair.toml (the paper's ADAM pair; its run.csv is "
+        "example-robot-data), examples/ur5_pair.toml (two flexible UR5s), "
+        "examples/adam_pair.toml (the paper's ADAM pair; its run.csv is "
         "`flexarm reproduce`'s paper.csv). The keys are described in flexarm.control.config.",
     )
     p.add_argument("config", help="pair configuration (TOML), e.g. examples/panda_pair.toml")

@@ -34,6 +34,7 @@ def test_examples_shipped():
     names = [p.name for p in EXAMPLES]
     assert "adam_pair.toml" in names
     assert any("pair" in n and "panda" in n for n in names)
+    assert "ur5_pair.toml" in names
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +68,7 @@ def test_example_integral_law_meets_task(path, panda_run):
     s = tau**3 * (10 - 15 * tau + 6 * tau**2)
     desired = p0 + exp.motion_distance * s[:, None] * direction / np.linalg.norm(direction)
     err = np.linalg.norm(r.z[:, :3] - desired, axis=1)
-    assert err[-1] < 5e-3
+    assert err[-1] < 5e-3 and err[last].max() < 5e-3
     if exp.velocity_feedforward:
         assert err.max() < 5e-3
     assert r.limit_violations.max() == 0
