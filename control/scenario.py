@@ -273,6 +273,23 @@ def run_experiment(
     if plant == "linear":
         from .linear_plant import run_linear_experiment
 
+        unsupported = [
+            name
+            for name, default in (
+                ("motion_direction", (0.0, 1.0, 0.0)),
+                ("gravity_compensation", False),
+                ("velocity_feedforward", False),
+            )
+            if tuple(np.atleast_1d(getattr(exp, name))) != tuple(np.atleast_1d(default))
+        ] + [n for n in ("internal_force", "internal_moment") if np.ndim(getattr(exp, n))]
+        if unsupported:
+            raise InvalidInputError(
+                "plant",
+                plant,
+                "'nonlinear' for an experiment with " + ", ".join(unsupported),
+                "the linear plant implements the paper's scenario only",
+            )
+
         return run_linear_experiment(system, law, exp, servo)
     n_sub = exp.steps_per_sample()
     servo = servo or VelocityServo.adam()

@@ -70,3 +70,15 @@ def test_servo_armature_mismatch_refused(ur5_pair):
     with pytest.raises(InvalidInputError) as err:
         run_experiment(ur5_pair, "integral", exp, servo=wrong)
     assert err.value.field == "servo.armature"
+
+
+def test_linear_plant_refuses_the_generic_task_fields(adam):
+    """The linear plant runs the paper's scenario only: the new fields are refused, by name."""
+    for change in (
+        {"gravity_compensation": True},
+        {"motion_direction": (1.0, 0.0, 0.0)},
+        {"internal_force": (10.0, 0.0, 0.0)},
+    ):
+        exp = dataclasses.replace(Experiment(), duration=0.03, **change)
+        with pytest.raises(InvalidInputError, match=next(iter(change))):
+            run_experiment(adam, "paper", exp, plant="linear")
