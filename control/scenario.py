@@ -149,6 +149,10 @@ class Experiment:
         return n
 
 
+#: Experiment fields beyond the paper's scenario (nonlinear plant only).
+_GENERIC_FIELDS = ("motion_direction", "gravity_compensation", "velocity_feedforward")
+
+
 class ExperimentResult(NamedTuple):
     """Time series of one run, sampled at the control instants.
 
@@ -273,37 +277,18 @@ def run_experiment(
     if plant == "linear":
         from .linear_plant import run_linear_experiment
 
-        unsupported = [
-            name
-            for name, default in (
-                ("motion_direction", (0.0, 1.0, 0.0)),
-                ("gravity_compensation", False),
-                ("velocity_feedforward", False),
-            )
-            if tuple(np.atleast_1d(getattr(exp, name))) != tuple(np.atleast_1d(default))
-        ] + [n for n in ("internal_force", "internal_moment") if np.ndim(getattr(exp, n))]
-        if unsupported:
-            raise InvalidInputError(
-                "plant",
-                plant,
-                "'nonlinear' for an experiment with " + ", ".join(unsupported),
-                "the linear plant implements the paper's scenario only",
-            )
+        plain = Experiment()
+        odd = [n for n in _GENERIC_FIELDS if np.any(getattr(exp, n) != getattr(plain, n))]
+        odd += [n for n in ("internal_force", "internal_moment") if np.ndim(getattr(exp, n))]
+        if odd:  # the linear plant implements the paper's scenario only
+            raise InvalidInputError("plant", plant, f"'nonlinear' with {', '.join(odd)}")
 
         return run_linear_experiment(system, law, exp, servo)
     n_sub = exp.steps_per_sample()
     servo = servo or VelocityServo.adam()
+    servo.check_system(system)
     gain = servo.gain
     fm = system.fmodel
-    if gain.shape != (fm.n_theta,):
-        raise InvalidInputError("servo", gain.shape, f"{fm.n_theta} joints")
-    model_armature = system.model.armature[fm.theta_idx_v]
-    if not np.allclose(servo.armature, model_armature, rtol=1e-9, atol=1e-15):
-        raise InvalidInputError(
-            "servo.armature",
-            servo.armature,
-            f"the system's armature G_r^2 J_m {np.array2string(model_armature, precision=6)}",
-        )
     ctrl = SymmetricHybridController(
         system,
         gain,

@@ -55,6 +55,24 @@ class VelocityServo:
         """Reflected rotor inertia :math:`G_r^2 J_m` [kg m^2]."""
         return self.gear_ratio**2 * self.rotor_inertia
 
+    def check_system(self, system) -> None:
+        """Raise unless the servos fit ``system``: one per actuated joint, the same armature.
+
+        Raises:
+            InvalidInputError: wrong number of servos (``servo``), or an armature
+                :math:`G_r^2 J_m` that differs from ``model.armature`` (``servo.armature``).
+        """
+        fm = system.fmodel
+        if self.gain.shape != (fm.n_theta,):
+            raise InvalidInputError("servo", self.gain.shape, f"{fm.n_theta} joints")
+        armature = system.model.armature[fm.theta_idx_v]
+        if not np.allclose(self.armature, armature, rtol=1e-9, atol=1e-15):
+            raise InvalidInputError(
+                "servo.armature",
+                self.armature,
+                f"the system's armature G_r^2 J_m {np.array2string(armature, precision=6)}",
+            )
+
     def voltage(self, velocity_command) -> np.ndarray:
         """Eq. (25): :math:`V_{ref} = G_r K_{sv}\\dot\\theta_c` [V]."""
         return self.gear_ratio * self.K_sv * np.asarray(velocity_command, float)
