@@ -31,8 +31,8 @@ import pinocchio as pin
 from lxml import etree
 
 from .exceptions import GraspError, InvalidInputError, SingularityError, URDFError
-from .joint_dynamics import DEFAULT_FRICTION_BAND
 from .frames import frame_id
+from .joint_dynamics import DEFAULT_FRICTION_BAND
 from .joints import check_configuration
 from .model import FlexibleModel
 from .urdf_passthrough import MODELLED_ELEMENTS, rename_references

@@ -19,13 +19,13 @@ import pinocchio as pin
 
 from .exceptions import InvalidInputError, URDFError
 from .flexarm_element import CouplingRecord, SpringRecord, read_flexarm_element
+from .frames import frame_id
 from .joint_dynamics import (
     DEFAULT_FRICTION_BAND,
     JointDynamics,
     check_dynamics_elements,
     read_joint_dynamics,
 )
-from .frames import frame_id
 from .joints import lock_joints
 from .spec import FlexibleLinkSpec
 from .urdf_swap import _read_text
