@@ -372,7 +372,7 @@ def run_experiment(
         command = out.velocity_command
         closure = 0.0
         for _ in range(n_sub):
-            integ.step(state, tau_ff, servo_gain=gain, velocity_command=command)
+            integ.step(state, tau_ff, servo_gain=gain, velocity_command=command, check=False)
             closure = max(closure, float(np.max(np.abs(state.closure_error()))))
     report = np.array(rows["rep"])
     return ExperimentResult(

@@ -178,19 +178,31 @@ class SemiImplicitEuler:
         self.last_impulse = np.zeros(system.n_constraints)
         self._diag = np.diag_indices(system.nv)
 
-    def step(self, state: SystemState, tau=None, servo_gain=None, velocity_command=None):
+    def step(
+        self, state: SystemState, tau=None, servo_gain=None, velocity_command=None, check=True
+    ):
         """Advance ``state`` by one step in place.
 
         Args:
-            state: Current state; updated to the next step.
+            state: Current state of this integrator's system; updated to the next step.
             tau: Feed-forward joint torques ``(n_theta,)`` [N m] (default 0).
             servo_gain: Velocity-servo gains :math:`\\Lambda` ``(n_theta,)``
                 [N m s/rad], applied implicitly (default none).
             velocity_command: :math:`\\dot\\theta_c` ``(n_theta,)`` [rad/s].
+            check: Validate the inputs (inner loops that made them pass ``False``).
 
         Returns:
             The internal force over the step, :math:`\\mu/\\Delta t` (6,) [N, N m].
+
+        Raises:
+            InvalidInputError: ``state`` of another system, a vector of the wrong
+                shape or with NaN/inf, a negative servo gain, or a command
+                without a gain.
         """
+        if check:
+            tau, servo_gain, velocity_command = self._check_step_inputs(
+                state, tau, servo_gain, velocity_command
+            )
         fm = self.system.fmodel
         dt = self.dt
         th = fm.theta_idx_v
@@ -223,6 +235,24 @@ class SemiImplicitEuler:
         f_r = np.zeros(6)
         f_r[self.system.constrained_idx] = sol.multiplier / dt
         return f_r
+
+    def _check_step_inputs(self, state, tau, servo_gain, velocity_command):
+        if not isinstance(state, SystemState) or state.system is not self.system:
+            raise InvalidInputError("state", type(state).__name__, "a SystemState of this system")
+        n = self.system.fmodel.n_theta
+        if tau is not None:
+            tau = as_finite_vector("tau", tau, n)
+        if servo_gain is not None:
+            servo_gain = as_finite_vector("servo_gain", servo_gain, n)
+            if np.any(servo_gain < 0.0):
+                raise InvalidInputError("servo_gain", servo_gain, "gains >= 0 [N m s/rad]")
+        if velocity_command is not None:
+            if servo_gain is None:
+                raise InvalidInputError(
+                    "velocity_command", velocity_command, "a servo_gain to act through"
+                )
+            velocity_command = as_finite_vector("velocity_command", velocity_command, n)
+        return tau, servo_gain, velocity_command
 
 
 def project_to_constraint(state: SystemState, tol: float = 1e-12, max_iter: int = 20) -> None:
@@ -274,9 +304,22 @@ class RK4:
         self.solver = solver or KKTSolver()
         self._stage = SystemState(system)
 
-    def step(self, state: SystemState, tau=None):
-        """Advance ``state`` by one step in place; returns :math:`f_r` at the start."""
+    def step(self, state: SystemState, tau=None, check: bool = True):
+        """Advance ``state`` by one step in place; returns :math:`f_r` at the start.
+
+        Args:
+            state: Current state of this integrator's system.
+            tau: Joint torques ``(n_theta,)`` [N m] (default 0).
+            check: Validate ``state`` and ``tau``.
+        """
         system, dt = self.system, self.dt
+        if check:
+            if not isinstance(state, SystemState) or state.system is not system:
+                raise InvalidInputError(
+                    "state", type(state).__name__, "a SystemState of this system"
+                )
+            if tau is not None:
+                tau = as_finite_vector("tau", tau, system.fmodel.n_theta)
         tau = np.zeros(system.fmodel.n_theta) if tau is None else tau
         model = system.model
         q0, v0 = state.q, state.v
@@ -356,5 +399,5 @@ def simulate(
             if torque is None
             else as_finite_vector("torque", torque(t, state), n_theta)
         )
-        f_r = integ.step(state, tau)
+        f_r = integ.step(state, tau, check=False)
     return Trajectory(np.array(ts), np.array(qs), np.array(vs), np.array(frs), np.array(cls))

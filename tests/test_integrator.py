@@ -184,3 +184,31 @@ def test_squeeze_internal_force(squeezed):
     x_obj = f_d[:3] / force
     assert fd.f_h[0][:3] @ x_obj > 0.99 * force
     assert fd.f_h[1][:3] @ x_obj < -0.99 * force
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"tau": np.zeros(5)}, "tau"),
+        ({"tau": np.full(6, np.nan)}, "tau"),
+        ({"servo_gain": -np.ones(6)}, "servo_gain"),
+        ({"servo_gain": np.ones(7)}, "servo_gain"),
+        ({"velocity_command": np.zeros(6)}, "velocity_command"),
+        ({"servo_gain": np.ones(6), "velocity_command": [np.inf] * 6}, "velocity_command"),
+    ],
+)
+def test_semi_implicit_step_validates_its_inputs(adam, kwargs, field):
+    integ = SemiImplicitEuler(adam, 1e-3)
+    state = SystemState(adam)
+    q0 = state.q.copy()
+    with pytest.raises(InvalidInputError) as info:
+        integ.step(state, **kwargs)
+    assert info.value.field == field
+    np.testing.assert_array_equal(state.q, q0)  # nothing happened
+
+
+def test_step_refuses_a_state_of_another_system(adam, ur5_pair):
+    for integ in (SemiImplicitEuler(adam, 1e-3), integrator.RK4(adam, 1e-3)):
+        with pytest.raises(InvalidInputError) as info:
+            integ.step(SystemState(ur5_pair))
+        assert info.value.field == "state"
