@@ -1,5 +1,5 @@
 """Command-line interface of flexarm: ``make-flexible``, ``info``, ``reproduce``, ``modes``,
-``validate``, ``run``, ``view`` (``flexarm --help`` lists them)."""
+``validate``, ``run``, ``view``, ``sweep`` (``flexarm --help`` lists them)."""
 
 from __future__ import annotations
 
@@ -217,6 +217,28 @@ def _spec_keys_help() -> str:
     return "keys of each [[link]] table of the spec file:\n" + "\n".join(rows)
 
 
+def _cmd_sweep(args) -> int:
+    from .control.sweep import StabilityBounds, run_sweep
+
+    result = run_sweep(
+        args.grid or [],
+        args.out,
+        law=args.law,
+        model=args.model,
+        segments=args.segments,
+        bounds=StabilityBounds(max_wall_time=args.time_limit),
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
+    )
+    n_bad = sum(not r.metrics.stable for r in result.points)
+    print(
+        f"{len(result.points)} points ({result.computed} run, {result.reused} reused), "
+        f"{n_bad} unstable; wrote {result.csv_path}, {result.png_path}"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``flexarm`` command."""
     parser = argparse.ArgumentParser(prog="flexarm", description=__doc__)
@@ -332,6 +354,31 @@ def build_parser() -> argparse.ArgumentParser:
         help="draw the URDF's visual meshes (default) or its collision shapes (quicker)",
     )
     p.set_defaults(func=_cmd_view)
+    p = sub.add_parser(
+        "sweep",
+        help="run the section-6 experiment over a parameter grid on Dask (stability maps)",
+        description="Run the section-6 experiment at every point of a grid on a Dask cluster; "
+        "write sweep.csv and sweep.png. Names: the Experiment fields (K_zp, K_hp, K_i, "
+        "control_period, internal_force, duration, ...), object_mass [kg] and "
+        "stiffness_scale [-]. A folder that holds an interrupted sweep resumes it.",
+    )
+    p.add_argument(
+        "--grid",
+        action="append",
+        metavar="NAME=VALUES",
+        help="an axis: NAME=v1,v2,... or NAME=start:stop:count (repeat for more axes)",
+    )
+    p.add_argument("--law", default="paper", help="paper or integral (default: paper)")
+    _add_model_options(p, "paper")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", type=int, help="worker processes of a local cluster (default: CPU count)"
+    )
+    where.add_argument("--scheduler", help="address of a running Dask scheduler, tcp://host:port")
+    p.add_argument("--time-limit", type=float, default=120.0, help="wall-time bound per point [s]")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_sweep)
     return parser
 
 

@@ -1,0 +1,253 @@
+"""``flexarm sweep``: run a grid of experiments on Dask distributed, resumably.
+
+:func:`run_sweep` validates every point first, reuses the points already in
+the output folder's journal (:mod:`~flexarm.control.sweep.store`), sends the
+others to a Dask cluster and records each one as it finishes, then writes
+``sweep.csv`` and ``sweep.png``.
+
+The cluster is, in this order of precedence: a ``client`` the caller passes;
+the scheduler at ``scheduler`` (e.g. ``tcp://10.0.0.5:8786``, started with
+``dask scheduler`` and ``dask worker`` on any machines that have flexarm
+installed); or a :class:`distributed.LocalCluster` of ``workers``
+single-threaded worker processes, started and shut down by the sweep. Each
+worker keeps one system per distinct model
+(:func:`~flexarm.control.sweep.systems.cached_system`).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Mapping, Sequence
+from contextlib import ExitStack
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from flexarm.exceptions import InvalidInputError
+from flexarm.validation import check_positive
+
+from ..scenario import Experiment
+from .grid import SweepGrid
+from .metrics import METRIC_NAMES, StabilityBounds
+from .runner import PointResult, make_point, run_point
+from .store import CSV_NAME, Journal, write_sweep_csv
+
+__all__ = ["PNG_NAME", "SweepResult", "connect", "run_sweep"]
+
+#: The figure's file name inside the output folder.
+PNG_NAME = "sweep.png"
+
+
+class SweepResult(NamedTuple):
+    """A finished sweep.
+
+    Attributes:
+        grid: The grid.
+        law: The control law.
+        model: The link model variant.
+        points: One result per grid point, in grid order.
+        computed: Points run by this call.
+        reused: Points taken from the journal of an earlier call.
+        csv_path: ``sweep.csv``.
+        png_path: ``sweep.png`` (None if not plotted).
+    """
+
+    grid: SweepGrid
+    law: str
+    model: str
+    points: tuple[PointResult, ...]
+    computed: int
+    reused: int
+    csv_path: Path
+    png_path: Path | None
+
+    def column(self, name: str) -> np.ndarray:
+        """A grid axis, a metric or ``wall_time`` over the points, as an array."""
+        if name in self.grid.names:
+            return np.array([dict(r.point.values)[name] for r in self.points])
+        if name in METRIC_NAMES:
+            return np.array([getattr(r.metrics, name) for r in self.points])
+        if name == "wall_time":
+            return np.array([r.wall_time for r in self.points])
+        raise InvalidInputError(
+            "name", name, f"a grid axis {self.grid.names}, a metric or wall_time"
+        )
+
+
+def _as_grid(grid) -> SweepGrid:
+    if isinstance(grid, SweepGrid):
+        return grid
+    if isinstance(grid, Mapping):
+        return SweepGrid.from_mapping(grid)
+    if isinstance(grid, Sequence) and not isinstance(grid, str | bytes):
+        return SweepGrid.from_args(list(grid))
+    raise InvalidInputError(
+        "grid", grid, "a SweepGrid, a mapping {name: values} or a list of 'NAME=v1,v2,...'"
+    )
+
+
+def _check_workers(workers) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, int | np.integer):
+        raise InvalidInputError("workers", workers, "an integer >= 1")
+    if workers < 1:
+        raise InvalidInputError("workers", workers, "an integer >= 1")
+    return int(workers)
+
+
+def connect(scheduler: str, timeout: float = 5.0):
+    """A :class:`distributed.Client` of the scheduler at ``scheduler``.
+
+    Raises:
+        InvalidInputError: Naming the address if no scheduler answers within
+            ``timeout`` [s] or the address is malformed.
+    """
+    from distributed import Client
+
+    timeout = check_positive("connect_timeout", timeout)
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise InvalidInputError("scheduler", scheduler, "an address such as tcp://host:8786")
+    try:
+        return Client(scheduler, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise InvalidInputError(
+            "scheduler",
+            scheduler,
+            "the address of a running Dask scheduler (tcp://host:port)",
+            f"no connection within {timeout:g} s: {type(exc).__name__}: {exc}",
+        ) from exc
+
+
+def _local_client(stack: ExitStack, workers: int):
+    from distributed import Client, LocalCluster
+
+    cluster = stack.enter_context(
+        LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            silence_logs=logging.ERROR,
+        )
+    )
+    return stack.enter_context(Client(cluster, set_as_default=False))
+
+
+def run_sweep(
+    grid,
+    out_dir: str | Path,
+    law: str = "paper",
+    model: str = "paper",
+    experiment: Experiment | None = None,
+    bounds: StabilityBounds | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    client=None,
+    connect_timeout: float = 5.0,
+    progress: bool = True,
+    plot: bool = True,
+    metric: str = "F_rx_error",
+) -> SweepResult:
+    """Run every point of ``grid`` and write ``sweep.csv`` and ``sweep.png`` to ``out_dir``.
+
+    Args:
+        grid: A :class:`SweepGrid`, ``{name: values}`` or ``["NAME=v1,v2", ...]``.
+        out_dir: Output folder; its journal makes a repeated call resume.
+        law: ``"paper"`` or ``"integral"``.
+        model: Link model variant (``"paper"``).
+        experiment: Values of the parameters the grid does not vary (default
+            :class:`Experiment`, the paper's section 6).
+        bounds: Stability and wall-time bounds.
+        workers: Worker processes of the local cluster (default: the CPU count).
+        scheduler: Address of a running Dask scheduler instead of a local cluster.
+        client: A :class:`distributed.Client` to use (the caller keeps ownership).
+        connect_timeout: How long to wait for ``scheduler`` [s].
+        progress: Show a tqdm progress bar of the points done.
+        plot: Write ``sweep.png``.
+        metric: Quantity of the heat map (see :func:`~flexarm.control.sweep.plot.plot_sweep`).
+
+    Raises:
+        InvalidInputError: For a bad grid, law, model or value (before anything
+            runs), ``workers`` < 1, both ``workers`` and ``scheduler`` given, or a
+            scheduler that does not answer.
+    """
+    grid = _as_grid(grid)
+    if sum(x is not None for x in (workers, scheduler, client)) > 1:
+        raise InvalidInputError(
+            "workers", (workers, scheduler), "at most one of workers, scheduler and client"
+        )
+    if workers is not None:
+        workers = _check_workers(workers)
+    points = [make_point(v, law, model, experiment, bounds) for v in grid.points()]
+    if plot:
+        from .plot import check_metric
+
+        check_metric(metric)
+    out = Path(out_dir)
+    journal = Journal(out)
+    done = journal.load()
+    ids = [p.identity() for p in points]
+    results: dict[int, PointResult] = {
+        i: PointResult(p, *done[k])
+        for i, (p, k) in enumerate(zip(points, ids, strict=True))
+        if k in done
+    }
+    pending = [i for i in range(len(points)) if i not in results]
+    reused = len(results)
+    if pending:
+        _compute(
+            points,
+            pending,
+            results,
+            journal,
+            cluster=(workers, scheduler, client, connect_timeout),
+            progress=progress,
+            desc=f"sweep [{law}]",
+        )
+    ordered = tuple(results[i] for i in range(len(points)))
+    csv_path = out / CSV_NAME
+    write_sweep_csv(csv_path, grid.names, ordered)
+    sweep = SweepResult(grid, law, model, ordered, len(pending), reused, csv_path, None)
+    if plot:
+        from .plot import plot_sweep
+
+        plot_sweep(sweep, out / PNG_NAME, metric=metric)
+        sweep = sweep._replace(png_path=out / PNG_NAME)
+    return sweep
+
+
+def _compute(points, pending, results, journal, cluster, progress, desc) -> None:
+    """Run ``points[pending]`` on the cluster, recording each result as it arrives."""
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    workers, scheduler, client, timeout = cluster
+
+    with ExitStack() as stack:
+        if client is None:
+            if scheduler is not None:
+                client = stack.enter_context(connect(scheduler, timeout))
+            else:
+                n = workers if workers is not None else (os.cpu_count() or 1)
+                client = _local_client(stack, min(n, len(pending)))
+        bar = stack.enter_context(
+            tqdm(
+                total=len(points),
+                initial=len(points) - len(pending),
+                desc=desc,
+                unit="point",
+                disable=not progress,
+            )
+        )
+        futures = client.map(run_point, [points[i] for i in pending], pure=False)
+        index = {f.key: i for f, i in zip(futures, pending, strict=True)}
+        try:
+            for future in as_completed(futures, loop=client.loop):
+                result = future.result()
+                results[index[future.key]] = result
+                journal.append(result)
+                bar.update(1)
+        finally:
+            for f in futures:
+                f.cancel()

@@ -1,0 +1,158 @@
+"""``sweep.png``: a heat map over two grid axes and a line plot along one.
+
+With two or more axes the figure has a heat map of a metric over the first two
+axes (at the first value of any further axes) and a line plot of the metric
+along the first axis, one line per value of the second; with one axis only the
+line plot. Unstable points are grey cells with a red cross in the heat map and
+red crosses at the bottom of the line plot. Axis values are drawn at equal
+spacing in sorted order (a grid need not be uniform). ``mark`` places a star
+at given values, e.g. the paper's choice ``{"K_hp": 0.4, "K_zp": 4.0}``.
+
+Metrics: ``"F_rx_error"`` is drawn as :math:`|F_{rx} - F_d| / |F_d|` in % of the
+target; any other metric column is drawn as it is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+
+from flexarm.exceptions import InvalidInputError
+
+from .metrics import METRIC_NAMES
+
+__all__ = ["check_metric", "metric_values", "plot_sweep"]
+
+_LABELS = {
+    "F_rx_error": "|F_rx − F_d| [% of F_d]",
+    "F_rx_settling_time": "F_rx 2 % settling time [s]",
+    "F_rx_last": "F_rx, last second [N]",
+    "N_rz_last": "N_rz, last second [N m]",
+    "peak_deflection": "peak deflection [m]",
+    "F_rx_overshoot": "F_rx overshoot [-]",
+}
+_PLOTTABLE = tuple(n for n in METRIC_NAMES if n not in ("stable", "reason"))
+
+
+def check_metric(metric: str) -> str:
+    """Return ``metric`` if the figure can draw it, else raise :class:`InvalidInputError`."""
+    if metric not in _PLOTTABLE:
+        raise InvalidInputError("metric", metric, f"one of {_PLOTTABLE}")
+    return metric
+
+
+def metric_values(sweep, metric: str) -> np.ndarray:
+    """The drawn quantity per point (NaN where unstable)."""
+    check_metric(metric)
+    values = sweep.column(metric).astype(float)
+    if metric == "F_rx_error":
+        target = sweep.column("F_rx_last") - values
+        values = 100.0 * np.abs(values) / np.abs(target)
+    values[~sweep.column("stable").astype(bool)] = np.nan
+    return values
+
+
+def _position(sorted_values, x) -> float:
+    return float(np.interp(x, sorted_values, np.arange(len(sorted_values))))
+
+
+def plot_sweep(
+    sweep,
+    path: str | Path | None = None,
+    metric: str = "F_rx_error",
+    mark: Mapping[str, float] | None = None,
+    mark_label: str = "marked",
+    title: str | None = None,
+):
+    """Draw a :class:`~flexarm.control.sweep.driver.SweepResult` (see the module docstring).
+
+    Args:
+        sweep: The sweep.
+        path: PNG file to write (nothing written if None).
+        metric: The quantity drawn.
+        mark: Values to mark with a star, by axis name (only the drawn axes count).
+        mark_label: Legend text of the star.
+        title: Figure title (default: law and model).
+
+    Returns:
+        The :class:`matplotlib.figure.Figure`.
+    """
+    from matplotlib.figure import Figure
+
+    names, shape = sweep.grid.names, sweep.grid.shape
+    values = metric_values(sweep, metric).reshape(shape)
+    stable = sweep.column("stable").astype(bool).reshape(shape)
+    # The slice at the first value of every axis after the second.
+    index = tuple(slice(None) if k < 2 else 0 for k in range(len(shape)))
+    values, stable = values[index], stable[index]
+    label = _LABELS.get(metric, metric)
+    two = len(shape) >= 2
+    fig = Figure(figsize=(11.0 if two else 6.0, 4.5), layout="constrained")
+    axes = fig.subplots(1, 2 if two else 1, squeeze=False)[0]
+    a0 = np.asarray(sweep.grid.axes[0].values)
+    order0 = np.argsort(a0)
+    line_ax = axes[-1]
+    if two:
+        a1 = np.asarray(sweep.grid.axes[1].values)
+        order1 = np.argsort(a1)
+        v = values[np.ix_(order0, order1)]
+        s = stable[np.ix_(order0, order1)]
+        ax = axes[0]
+        mesh = ax.pcolormesh(np.ma.masked_invalid(v.T), cmap="viridis", shading="flat")
+        ax.set_facecolor("0.8")
+        fig.colorbar(mesh, ax=ax, label=label)
+        iu, ju = np.nonzero(~s)
+        if iu.size:
+            ax.scatter(iu + 0.5, ju + 0.5, marker="x", color="red", s=40, label="unstable")
+        ax.set_xticks(np.arange(len(a0)) + 0.5, [f"{x:g}" for x in a0[order0]], rotation=45)
+        ax.set_yticks(np.arange(len(a1)) + 0.5, [f"{x:g}" for x in a1[order1]])
+        ax.set_xlabel(names[0])
+        ax.set_ylabel(names[1])
+        if mark and names[0] in mark and names[1] in mark:
+            x = _position(a0[order0], mark[names[0]]) + 0.5
+            y = _position(a1[order1], mark[names[1]]) + 0.5
+            ax.scatter(
+                [x],
+                [y],
+                marker="*",
+                s=250,
+                color="white",
+                edgecolor="black",
+                label=mark_label,
+                zorder=5,
+            )
+        if iu.size or mark:
+            ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
+        series = [(f"{names[1]} = {a1[j]:g}", values[:, j], stable[:, j]) for j in order1[:8]]
+    else:
+        series = [(None, values, stable)]
+    for name, y, st in series:
+        line_ax.plot(a0[order0], y[order0], marker="o", ms=3, label=name)
+        bad = a0[order0][~st[order0]]
+        if bad.size:
+            line_ax.scatter(
+                bad,
+                np.zeros_like(bad),
+                marker="x",
+                color="red",
+                transform=line_ax.get_xaxis_transform(),
+                clip_on=False,
+            )
+    if not two and mark and names[0] in mark:
+        line_ax.axvline(mark[names[0]], color="black", ls="--", lw=0.8, label=mark_label)
+    line_ax.set_xlabel(names[0])
+    line_ax.set_ylabel(label)
+    line_ax.grid(True, alpha=0.3)
+    if two or mark:
+        line_ax.legend(fontsize="small")
+    n_bad = int(np.sum(~sweep.column("stable").astype(bool)))
+    fig.suptitle(
+        title
+        or f"sweep: law {sweep.law}, model {sweep.model}; "
+        f"{len(sweep.points)} points, {n_bad} unstable (red x)"
+    )
+    if path is not None:
+        fig.savefig(path, dpi=110)
+    return fig
