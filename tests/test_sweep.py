@@ -17,12 +17,13 @@ import logging
 import math
 import socket
 
+import distributed
 import numpy as np
 import pytest
 
 from flexarm import InvalidInputError, SolverError
-from flexarm.cli import main
 from flexarm.adam.params import PARAMS
+from flexarm.cli import main
 from flexarm.control import Experiment, run_experiment
 from flexarm.control.sweep import (
     JOURNAL_NAME,
@@ -41,8 +42,6 @@ from flexarm.control.sweep import (
 from flexarm.control.sweep import runner as runner_module
 from flexarm.control.sweep import systems as systems_module
 from flexarm.control.sweep.driver import connect
-
-distributed = pytest.importorskip("distributed")
 
 EXP = Experiment(duration=2.5, motion_duration=1.0)
 K_HP = (0.3, 0.6, 0.9, 1.2)  # 1.2 > 1: the paper law diverges
