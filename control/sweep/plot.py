@@ -142,6 +142,9 @@ def plot_sweep(
             )
     if not two and mark and names[0] in mark:
         line_ax.axvline(mark[names[0]], color="black", ls="--", lw=0.8, label=mark_label)
+    lo, hi = float(a0.min()), float(a0.max())
+    pad = 0.05 * (hi - lo) if hi > lo else 0.5 * max(abs(lo), 1.0)
+    line_ax.set_xlim(lo - pad, hi + pad)  # unstable ends of the axis stay in view
     line_ax.set_xlabel(names[0])
     line_ax.set_ylabel(label)
     line_ax.grid(True, alpha=0.3)
