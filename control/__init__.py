@@ -3,6 +3,9 @@
 This folder is ``control/`` in the repository but is installed only as the
 subpackage ``flexarm.control`` (never as a top-level ``control``, the name of
 python-control).
+
+Parameter sweeps live in the subpackage :mod:`flexarm.control.sweep`, imported
+on demand (it loads Dask).
 """
 
 from .base import Controller

@@ -258,10 +258,21 @@ def test_an_interrupted_sweep_resumes_without_recomputing(threaded, tmp_path, mo
         r = run_experiment(pair, "paper", dataclasses.replace(SHORT, **dict(p.point.values)))
         assert p.metrics.F_rx_last == np.mean(_last_second(r, "F_rx"))
 
-    # A third call computes nothing.
+    # A third call computes nothing, even after a torn last line (a write killed half-way).
+    with open(tmp_path / JOURNAL_NAME, "a") as fh:
+        fh.write('{"id": "torn')
     calls.clear()
     again = run_sweep(grid, tmp_path, experiment=SHORT, client=threaded, progress=False)
     assert calls == [] and again.reused == 5
+
+
+def test_points_stopped_by_the_time_bound_run_again(threaded, tmp_path):
+    grid = {"K_hp": (0.4,)}
+    tight = StabilityBounds(max_wall_time=0.02)
+    s = run_sweep(grid, tmp_path, experiment=EXP, bounds=tight, client=threaded, progress=False)
+    assert s.points[0].metrics.reason.startswith("time limit")
+    again = run_sweep(grid, tmp_path, experiment=EXP, client=threaded, progress=False, plot=False)
+    assert (again.computed, again.reused) == (1, 0) and again.points[0].metrics.stable
 
 
 # ---------------------------------------------------------------- bad input

@@ -42,7 +42,7 @@ from .grid import EXPERIMENT_NAMES, MODEL_NAMES, check_grid_value
 from .metrics import PointMetrics, StabilityBounds, point_metrics
 from .systems import ModelKey, cached_system
 
-__all__ = ["PointResult", "SweepPoint", "make_point", "run_point"]
+__all__ = ["TIMEOUT_REASON", "PointResult", "SweepPoint", "make_point", "run_point"]
 
 
 @dataclass(frozen=True)
@@ -64,15 +64,21 @@ class SweepPoint:
     bounds: StabilityBounds
 
     def identity(self) -> str:
-        """Canonical JSON of everything that determines the result (the resume key)."""
+        """Canonical JSON of everything that determines the result (the resume key).
+
+        The wall-time bound is left out: it does not change a finished run (the
+        journal never reuses a point that was stopped by it).
+        """
         exp = dataclasses.asdict(self.experiment)
         exp["selection"] = [float(x) for x in exp["selection"]]
+        bounds = dataclasses.asdict(self.bounds)
+        del bounds["max_wall_time"]
         return json.dumps(
             {
                 "law": self.law,
                 "model": dataclasses.asdict(self.model),
                 "experiment": exp,
-                "bounds": dataclasses.asdict(self.bounds),
+                "bounds": bounds,
             },
             sort_keys=True,
         )
@@ -132,6 +138,10 @@ class PointResult(NamedTuple):
     wall_time: float
 
 
+#: Start of the reason of a point stopped by its wall-time bound.
+TIMEOUT_REASON = "time limit"
+
+
 class _PointTimeout(Exception):
     """Raised in the running thread when a point passes its wall-time bound."""
 
@@ -174,7 +184,7 @@ def run_point(point: SweepPoint) -> PointResult:
         metrics = point_metrics(result, point.experiment, point.bounds)
     except _PointTimeout:
         metrics = PointMetrics.failed(
-            f"time limit: stopped after {point.bounds.max_wall_time:g} s of wall time"
+            f"{TIMEOUT_REASON}: stopped after {point.bounds.max_wall_time:g} s of wall time"
         )
     except (FlexarmError, ArithmeticError, np.linalg.LinAlgError) as exc:
         metrics = PointMetrics.failed(f"{type(exc).__name__}: {exc}")

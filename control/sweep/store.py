@@ -5,7 +5,8 @@ as soon as it arrives, one JSON line keyed by the point's identity (its law,
 model, full experiment and bounds, :meth:`SweepPoint.identity`) and flushed to
 the operating system, so an interrupted sweep loses at most the points that
 were running. A new sweep in the same folder reuses every journal entry whose
-identity matches one of its points and computes only the others; entries of
+identity matches one of its points (except points stopped by the wall-time
+bound, which run again) and computes only the others; entries of
 other sweeps stay in the journal untouched, and a torn last line (the process
 killed while writing) is ignored. Floats are written with ``repr`` and read
 back exactly.
@@ -24,7 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .metrics import METRIC_NAMES, PointMetrics
-from .runner import PointResult
+from .runner import TIMEOUT_REASON, PointResult
 
 __all__ = [
     "CSV_NAME",
@@ -52,7 +53,10 @@ class Journal:
         self.path.parent.mkdir(parents=True, exist_ok=True)
 
     def load(self) -> dict[str, tuple[PointMetrics, float]]:
-        """Finished points by identity: ``(metrics, wall_time)``; the last entry wins."""
+        """Finished points by identity: ``(metrics, wall_time)``; the last entry wins.
+
+        Points stopped by the wall-time bound are left out (they run again).
+        """
         done: dict[str, tuple[PointMetrics, float]] = {}
         if not self.path.is_file():
             return done
@@ -61,6 +65,8 @@ class Journal:
                 try:
                     entry = json.loads(line)
                     metrics = PointMetrics(**entry["metrics"])
+                    if metrics.reason.startswith(TIMEOUT_REASON):
+                        continue  # stopped by the wall-time bound: run it again
                     done[entry["id"]] = (metrics, float(entry["wall_time"]))
                 except (ValueError, KeyError, TypeError):
                     continue  # a torn line from an interrupted write
