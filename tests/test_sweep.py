@@ -225,6 +225,21 @@ def test_model_parameters_reach_the_system():
     assert default.object.mass == PARAMS.value("object_mass")
 
 
+def test_link_model_variants_reach_the_system():
+    from flexarm.adam.system import adam_system
+
+    paper, beam2 = build_system(ModelKey()), build_system(ModelKey("beam2"))
+    # beam2: a deflection and a slope per bending plane, twice paper's coordinates per link.
+    assert beam2.nv - paper.nv == paper.fmodel.e_idx_v.size
+    point = make_point({"K_hp": 0.4}, model="beam", experiment=SHORT)
+    r = run_experiment(adam_system(model="beam"), "paper", point.experiment)
+    assert run_point(point).metrics.F_rx_last == np.mean(_last_second(r, "F_rx"))
+    assert ModelKey("paper", segments=3).segments == 10  # unused outside "precise"
+    assert ModelKey("precise", segments=3).segments == 3
+    with pytest.raises(InvalidInputError, match="segments"):
+        ModelKey("precise", segments=0)
+
+
 # ------------------------------------------------------------------- resume
 class _Interrupted(Exception):
     pass

@@ -139,6 +139,7 @@ def run_sweep(
     out_dir: str | Path,
     law: str = "paper",
     model: str = "paper",
+    segments: int = 10,
     experiment: Experiment | None = None,
     bounds: StabilityBounds | None = None,
     workers: int | None = None,
@@ -155,7 +156,8 @@ def run_sweep(
         grid: A :class:`SweepGrid`, ``{name: values}`` or ``["NAME=v1,v2", ...]``.
         out_dir: Output folder; its journal makes a repeated call resume.
         law: ``"paper"`` or ``"integral"``.
-        model: Link model variant (``"paper"``).
+        model: Link model variant: ``"paper"``, ``"beam"``, ``"beam2"`` or ``"precise"``.
+        segments: Segments per link of the ``"precise"`` model.
         experiment: Values of the parameters the grid does not vary (default
             :class:`Experiment`, the paper's section 6).
         bounds: Stability and wall-time bounds.
@@ -179,7 +181,7 @@ def run_sweep(
         )
     if workers is not None:
         workers = _check_workers(workers)
-    points = [make_point(v, law, model, experiment, bounds) for v in grid.points()]
+    points = [make_point(v, law, model, experiment, bounds, segments) for v in grid.points()]
     if plot:
         from .plot import check_metric
 

@@ -90,8 +90,11 @@ def make_point(
     model: str = "paper",
     experiment: Experiment | None = None,
     bounds: StabilityBounds | None = None,
+    segments: int = 10,
 ) -> SweepPoint:
     """A validated :class:`SweepPoint`: ``experiment`` and the default model with ``values`` set.
+
+    ``model`` and ``segments`` choose the link model (:data:`~flexarm.control.sweep.systems.MODEL_VARIANTS`).
 
     Raises:
         InvalidInputError: For an unknown name or law, a value out of range, or a
@@ -118,7 +121,7 @@ def make_point(
     return SweepPoint(
         tuple((str(k), float(v)) for k, v in values.items()),
         law,
-        ModelKey(model, **model_changes),
+        ModelKey(model, segments=segments, **model_changes),
         exp,
         bounds or StabilityBounds(),
     )

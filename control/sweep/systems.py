@@ -1,7 +1,8 @@
 """The cooperative systems a sweep runs on, built once per distinct model per process.
 
-A model is named by a :class:`ModelKey`: the link model variant, the object's
-mass and a factor on the flexible links' stiffness. :func:`adam_params_for`
+A model is named by a :class:`ModelKey`: the link model variant (and the
+segment count of the ``"precise"`` one), the object's mass and a factor on the
+flexible links' stiffness. :func:`adam_params_for`
 derives the ADAM parameter set with :func:`dataclasses.replace` (the defaults
 of :mod:`flexarm.adam.params` are never changed) and :func:`cached_system`
 keeps one :class:`~flexarm.cooperative.CooperativeSystem` per key in each
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 from flexarm.adam.params import PARAMS, AdamParams
 from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError
+from flexarm.spec import LINK_MODELS
 from flexarm.validation import check_positive
 
 __all__ = [
@@ -33,8 +35,9 @@ __all__ = [
     "clear_system_cache",
 ]
 
-#: Link model variants a sweep accepts (``adam_system`` has no ``model`` keyword yet).
-MODEL_VARIANTS = ("paper",)
+#: Link model variants a sweep accepts (those of ``adam_system(model=...)``).
+MODEL_VARIANTS = LINK_MODELS
+_DEFAULT_SEGMENTS = 10
 
 _STIFFNESS_FIELDS = ("link3_EI", "link3_GJ", "link5_EI", "link5_GJ")
 
@@ -47,15 +50,23 @@ class ModelKey:
         model: Link model variant (one of :data:`MODEL_VARIANTS`).
         object_mass: Mass of the held object [kg].
         stiffness_scale: Factor on ``EI`` and ``GJ`` of the flexible links [-].
+        segments: Rigid segments per link of the ``"precise"`` model (set to the
+            default 10 for the other variants, which do not use it).
     """
 
     model: str = "paper"
     object_mass: float = PARAMS.value("object_mass")
     stiffness_scale: float = 1.0
+    segments: int = _DEFAULT_SEGMENTS
 
     def __post_init__(self):
         if self.model not in MODEL_VARIANTS:
             raise InvalidInputError("model", self.model, f"one of {MODEL_VARIANTS}")
+        seg = self.segments
+        if isinstance(seg, bool) or not isinstance(seg, int) or seg < 1:
+            raise InvalidInputError("segments", seg, "an integer >= 1")
+        if self.model != "precise":
+            object.__setattr__(self, "segments", _DEFAULT_SEGMENTS)
         object.__setattr__(self, "object_mass", check_positive("object_mass", self.object_mass))
         object.__setattr__(
             self, "stiffness_scale", check_positive("stiffness_scale", self.stiffness_scale)
@@ -89,7 +100,7 @@ def build_system(key: ModelKey) -> CooperativeSystem:
     """A new ADAM pair for ``key`` (no cache)."""
     from flexarm.adam.system import adam_system
 
-    return adam_system(adam_params_for(key))
+    return adam_system(adam_params_for(key), model=key.model, segments=key.segments)
 
 
 _CACHE: dict[ModelKey, CooperativeSystem] = {}
