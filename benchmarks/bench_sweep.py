@@ -9,9 +9,10 @@ worker is warmed up (imports, its cached ADAM system, one tiny run), and
 result, into a fresh output folder (nothing reused, no figure), alternating
 1 and 2 workers ``--repeat`` times. Cluster start-up is not timed.
 
-Prints points per second for 1 and 2 workers (best of ``--repeat``) and their
-ratio (target >= 1.7 on 2 cores), and the load average, since the machine's
-other users take cores from the second worker. Run with
+Prints points per second for 1 and 2 workers (best of ``--repeat``), the
+median ratio of the back-to-back pairs (target >= 1.7 on 2 cores) and the best
+over best, and the load average: the machine's other users take cores from
+the second worker. Run with
 ``python benchmarks/bench_sweep.py``.
 """
 
@@ -25,11 +26,12 @@ import time
 from contextlib import ExitStack
 
 import distributed
+import numpy as np
 
 from flexarm.control import Experiment
 from flexarm.control.sweep import ModelKey, run_sweep
 
-GRID = {"K_hp": (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9), "K_zp": (2.0, 4.0)}
+GRID = {"K_hp": (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9), "K_zp": (4.0,)}
 EXPERIMENT = Experiment(duration=1.5, motion_duration=0.5)
 
 
@@ -72,27 +74,31 @@ def points_per_second(client) -> float:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3, help="repetitions (best is kept)")
+    parser.add_argument("--repeat", type=int, default=5, help="repetitions (best is kept)")
     args = parser.parse_args(argv)
     n_points = len(GRID["K_hp"]) * len(GRID["K_zp"])
     print(
-        f"sweep of {n_points} points (paper law, K_hp x K_zp, {EXPERIMENT.duration:g} s each), "
+        f"sweep of {n_points} points (paper law, K_hp = 0.2...0.9 at K_zp = 4, {EXPERIMENT.duration:g} s each), "
         f"best of {max(1, args.repeat)}; load average before: "
         + " ".join(f"{x:.2f}" for x in os.getloadavg())
     )
     with ExitStack() as stack:
         clients = {n: _cluster(stack, n) for n in (1, 2)}
-        # Alternate the two so that a change in the machine's load hits both alike.
+        # Alternate the two, in pairs measured back to back, so that a change in the machine's
+        # load hits both alike; the ratio of each pair cancels the slow drift.
         rates = {1: [], 2: []}
         for _ in range(max(1, args.repeat)):
             for n, client in clients.items():
                 rates[n].append(points_per_second(client))
     one, two = max(rates[1]), max(rates[2])
+    pairs = [b / a for a, b in zip(rates[1], rates[2], strict=True)]
     print(f"  1 worker : {one:6.2f} points/s  (runs: {', '.join(f'{r:.2f}' for r in rates[1])})")
     print(f"  2 workers: {two:6.2f} points/s  (runs: {', '.join(f'{r:.2f}' for r in rates[2])})")
-    ratio = two / one
+    ratio = float(np.median(pairs))
     print(
-        f"  2 workers / 1 worker: {ratio:5.2f}x (target >= 1.7: {'ok' if ratio >= 1.7 else 'MISSED'})"
+        f"  2 workers / 1 worker: {ratio:5.2f}x median of back-to-back pairs "
+        f"({', '.join(f'{r:.2f}' for r in pairs)}); best/best {two / one:.2f}x "
+        f"(target >= 1.7: {'ok' if ratio >= 1.7 else 'MISSED'})"
     )
     print("  load average after: " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
