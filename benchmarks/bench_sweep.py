@@ -59,8 +59,12 @@ def _cluster(stack: ExitStack, workers: int):
     return client
 
 
-def points_per_second(client) -> float:
-    """Throughput of one sweep of the grid on ``client`` [points/s]."""
+def points_per_second(client, workers: int) -> tuple[float, float]:
+    """Throughput of one sweep of the grid on ``client`` [points/s], and the workers' busy share.
+
+    The busy share is the points' run time on the workers over ``workers`` x the sweep's wall
+    time: near 1 when the driver keeps every worker fed, whatever cores the machine lends them.
+    """
     n_points = len(GRID["K_hp"]) * len(GRID["K_zp"])
     with tempfile.TemporaryDirectory() as out:
         start = time.perf_counter()
@@ -69,7 +73,7 @@ def points_per_second(client) -> float:
         )
         wall = time.perf_counter() - start
     assert sweep.computed == n_points
-    return n_points / wall
+    return n_points / wall, float(sweep.column("wall_time").sum()) / (workers * wall)
 
 
 def main(argv=None) -> int:
@@ -86,10 +90,12 @@ def main(argv=None) -> int:
         clients = {n: _cluster(stack, n) for n in (1, 2)}
         # Alternate the two, in pairs measured back to back, so that a change in the machine's
         # load hits both alike; the ratio of each pair cancels the slow drift.
-        rates = {1: [], 2: []}
+        rates, busy = {1: [], 2: []}, {1: [], 2: []}
         for _ in range(max(1, args.repeat)):
             for n, client in clients.items():
-                rates[n].append(points_per_second(client))
+                rate, share = points_per_second(client, n)
+                rates[n].append(rate)
+                busy[n].append(share)
     one, two = max(rates[1]), max(rates[2])
     pairs = [b / a for a, b in zip(rates[1], rates[2], strict=True)]
     print(f"  1 worker : {one:6.2f} points/s  (runs: {', '.join(f'{r:.2f}' for r in rates[1])})")
@@ -99,6 +105,10 @@ def main(argv=None) -> int:
         f"  2 workers / 1 worker: {ratio:5.2f}x median of back-to-back pairs "
         f"({', '.join(f'{r:.2f}' for r in pairs)}); best/best {two / one:.2f}x "
         f"(target >= 1.7: {'ok' if ratio >= 1.7 else 'MISSED'})"
+    )
+    print(
+        "  workers busy (run time / workers x wall): "
+        f"1 worker {np.median(busy[1]):.2f}, 2 workers {np.median(busy[2]):.2f} (median)"
     )
     print("  load average after: " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
