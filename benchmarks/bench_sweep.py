@@ -11,8 +11,9 @@ result, into a fresh output folder (nothing reused, no figure), alternating
 
 Prints points per second for 1 and 2 workers (best of ``--repeat``), the
 median ratio of the back-to-back pairs (target >= 1.7 on 2 cores) and the best
-over best, and the load average: the machine's other users take cores from
-the second worker. Run with
+over best, the workers' busy share (run time on the workers over workers x
+wall time: near 1 when Dask and the driver keep every worker fed) and the load
+average: the machine's other users take cores from the second worker. Run with
 ``python benchmarks/bench_sweep.py``.
 """
 
@@ -31,7 +32,7 @@ import numpy as np
 from flexarm.control import Experiment
 from flexarm.control.sweep import ModelKey, run_sweep
 
-GRID = {"K_hp": (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9), "K_zp": (4.0,)}
+GRID = {"K_hp": (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9), "K_zp": (2.0, 4.0)}
 EXPERIMENT = Experiment(duration=1.5, motion_duration=0.5)
 
 
@@ -78,11 +79,11 @@ def points_per_second(client, workers: int) -> tuple[float, float]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=5, help="repetitions (best is kept)")
+    parser.add_argument("--repeat", type=int, default=4, help="repetitions (best is kept)")
     args = parser.parse_args(argv)
     n_points = len(GRID["K_hp"]) * len(GRID["K_zp"])
     print(
-        f"sweep of {n_points} points (paper law, K_hp = 0.2...0.9 at K_zp = 4, {EXPERIMENT.duration:g} s each), "
+        f"sweep of {n_points} points (paper law, K_hp = 0.2...0.9 x K_zp = 2, 4, {EXPERIMENT.duration:g} s each), "
         f"best of {max(1, args.repeat)}; load average before: "
         + " ".join(f"{x:.2f}" for x in os.getloadavg())
     )
