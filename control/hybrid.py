@@ -69,7 +69,7 @@ import pinocchio as pin
 from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError, SingularityError
 from flexarm.state import SystemState
-from flexarm.validation import as_finite_vector, check_positive
+from flexarm.validation import as_finite_matrix, as_finite_vector, check_positive
 from flexarm.workspace import (
     U_MATRIX,
     hand_to_stick,
@@ -284,8 +284,8 @@ class SymmetricHybridController(Controller):
             z[sl] = Ra.T @ z[sl]
         return TaskMeasurement(z, h, Ra)
 
-    def _pinv(self, J: np.ndarray) -> np.ndarray:
-        U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    def _pinv(self, J: np.ndarray, svd=None) -> np.ndarray:
+        U, s, Vt = np.linalg.svd(J, full_matrices=False) if svd is None else svd
         r = self.rank
         if self.damping > 0:
             return (Vt.T * (s / (s * s + self.damping**2))) @ U.T
@@ -320,11 +320,50 @@ class SymmetricHybridController(Controller):
         h_d = as_finite_vector("h_desired", h_desired, 12)
         meas = self.measure(state, hand_wrenches)
         J = self.task_jacobian(state, meas.rotation_object_to_world)
+        return self.update_measured(meas, J, z_d, h_d, z_desired_velocity, check=False, state=state)
+
+    def update_measured(
+        self,
+        measurement: TaskMeasurement,
+        task_jacobian,
+        z_desired,
+        h_desired,
+        z_desired_velocity=None,
+        check: bool = True,
+        task_svd=None,
+        state: SystemState | None = None,
+    ) -> ControlOutput:
+        """Eqs. (27)-(29) from a measurement already taken.
+
+        :meth:`update` is :meth:`measure`, :meth:`task_jacobian` and this; the
+        compiled kernel (:meth:`flexarm.kernel.StepKernel.task_sample`) supplies
+        the measurement and :math:`J_{D\\theta}` itself, so that both paths share
+        this one implementation of the law.
+
+        Args:
+            measurement: The task vectors at the sample.
+            task_jacobian: :math:`J_{D\\theta}` ``(12, n_theta)`` at the sample.
+            z_desired: :math:`z_d` ``(12,)`` [m, rad].
+            h_desired: :math:`h_d` ``(12,)`` [N, N m].
+            z_desired_velocity: :math:`\\dot z_d` ``(12,)``, for the optional feed-forward.
+            check: Validate the inputs (inner loops that built them pass ``False``).
+            task_svd: The thin SVD ``(U, s, Vt)`` of ``task_jacobian`` if already
+                computed (the kernel gives it); else NumPy's.
+            state: The sampled state; needed only by the posture task (redundant arms).
+        """
+        z_d, h_d, J = z_desired, h_desired, task_jacobian
+        if check:
+            z_d = as_finite_vector("z_desired", z_desired, 12)
+            h_d = as_finite_vector("h_desired", h_desired, 12)
+            J = as_finite_matrix("task_jacobian", J, (12, self.servo_gain.size))
+            if not isinstance(measurement, TaskMeasurement):
+                raise InvalidInputError("measurement", measurement, "a TaskMeasurement")
+        meas = measurement
         ez = z_d - meas.z
         ez[3:6] = pin.log3(pin.exp3(z_d[3:6]) @ meas.rotation_object_to_world.T)
         eh = h_d - meas.h
         S = self.selection
-        J_pinv = self._pinv(J)
+        J_pinv = self._pinv(J, task_svd)
         task_rate = S * self.K_zp * ez
         if self.velocity_feedforward and z_desired_velocity is not None:
             task_rate = task_rate + S * as_finite_vector(
@@ -338,5 +377,7 @@ class SymmetricHybridController(Controller):
         theta_h = (J.T @ force) / self.servo_gain
         if self.posture is None:
             return ControlOutput(theta_z + theta_h, theta_z, theta_h, meas, ez, eh)
+        if state is None:
+            raise InvalidInputError("state", state, "the sampled state (the posture task needs it)")
         theta_n = self.posture.rate(state)
         return ControlOutput(theta_z + theta_h + theta_n, theta_z, theta_h, meas, ez, eh, theta_n)

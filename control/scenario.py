@@ -32,13 +32,14 @@ from flexarm.dynamics import forward_dynamics
 from flexarm.exceptions import InvalidInputError
 from flexarm.integrator import SemiImplicitEuler
 from flexarm.joints import limit_violations
+from flexarm.kernel import StepKernel, use_kernel
 from flexarm.kkt import KKTSolver
 from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
 from flexarm.validation import check_positive
 from flexarm.workspace import workspace_position
 
-from .hybrid import SymmetricHybridController
+from .hybrid import SymmetricHybridController, TaskMeasurement
 from .posture import joint_angles
 from .servo import VelocityServo
 from .trajectory import QuinticTrajectory
@@ -240,6 +241,7 @@ def run_experiment(
     servo: VelocityServo | None = None,
     progress: bool = False,
     plant: str = "nonlinear",
+    kernel: bool | str | None = None,
 ) -> ExperimentResult:
     """Run the section-6 experiment.
 
@@ -252,6 +254,11 @@ def run_experiment(
         progress: Show a tqdm progress bar.
         plant: ``"nonlinear"`` (closed-chain dynamics, semi-implicit Euler) or
             ``"linear"`` (the ZOH model of eq. 34, :mod:`flexarm.control.linear_plant`).
+        kernel: ``"python"``, ``"compiled"`` or ``"auto"`` (default: the
+            ``FLEXARM_KERNEL`` variable, else ``"auto"``): run the physics, the
+            wrist-sensor solve and the task vectors on
+            :class:`flexarm.kernel.StepKernel` (same scheme, same results to
+            rounding) or on the Python path (the nonlinear plant only).
 
     A system built with ``grasp="compliant"`` runs
     :func:`flexarm.control.compliant.run_compliant_experiment` (defaults) and
@@ -316,13 +323,23 @@ def run_experiment(
         p0, p0 + exp.motion_distance * (R0 @ direction), 0.0, exp.motion_duration
     )
     check_workspace(system, traj, q0)
+    compiled = use_kernel(kernel, system)
     integ = SemiImplicitEuler(system, exp.physics_step, beta=exp.baumgarte_beta)
-    solver = KKTSolver()
+    if compiled:
+        # Physics, wrist sensors and task vectors in C++; the law (eqs. 27-29) in Python.
+        kern = StepKernel(system, integ.dt, integ.beta, implicit_springs=integ.implicit_springs)
+        kern.set_state(q0, state.v)
+        # The posture task (redundant arms) and gravity compensation read a SystemState.
+        aux = ctrl.posture is not None or exp.gravity_compensation
+        aux_state = SystemState(system, q0) if aux else None
+    else:
+        solver = KKTSolver()
     n_samples = round(exp.duration / exp.control_period) + 1
     h_d = np.zeros(12)
     h_d[6:] = exp.internal_wrench()
     command = np.zeros(fm.n_theta)
     th = fm.theta_idx_v
+    theta_q = _theta_q_indices(system)
     keys = ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd", "th", "thd", "lim", "q", "p")
     rows = {k: [] for k in keys}
     tau_ff = None
@@ -332,48 +349,63 @@ def run_experiment(
 
         iterator = tqdm(iterator, desc=f"reproduce [{law}]", unit="sample")
     closure = 0.0
+    v_now = state.v
     for k in iterator:
         t = k * exp.control_period
         # Wrist sensors: the closed-chain solve at the sample, servo torque held since the last one.
-        tau = gain * (command - state.v[th])
+        tau = gain * (command - v_now[th])
+        if compiled and aux_state is not None:
+            aux_state.update(kern.q, v_now, check=False)
         if exp.gravity_compensation:
-            tau_ff = ctrl.feedforward_torque(state)
+            tau_ff = ctrl.feedforward_torque(aux_state if compiled else state)
             tau = tau + tau_ff
-        fd = forward_dynamics(state, tau, solver)
         z_d = np.zeros(12)
         z_d[:3] = traj.position(t)
         z_d[3:6] = rotvec0
         zdot_d = np.zeros(12)
         zdot_d[:3] = traj.velocity(t)
-        out = ctrl.update(state, fd.f_h, t, z_d, h_d, zdot_d)
-        meas = out.measurement
-        Ra = meas.rotation_object_to_world
-        p_rep = R0.T @ meas.z[:3]
+        if compiled:
+            z, h, Ra, J, f_r, q, svd = kern.task_sample(tau)
+            meas = TaskMeasurement(z, h, Ra)
+            out = ctrl.update_measured(
+                meas, J, z_d, h_d, zdot_d, check=False, task_svd=svd, state=aux_state
+            )
+        else:
+            fd = forward_dynamics(state, tau, solver)
+            out = ctrl.update(state, fd.f_h, t, z_d, h_d, zdot_d)
+            meas = out.measurement
+            z, h, Ra, f_r, q = meas.z, meas.h, meas.rotation_object_to_world, fd.f_r, state.q
+        p_rep = R0.T @ z[:3]
         gamma = pin.log3(R0.T @ Ra)[2]
-        e = fm.deflections(state.q)
+        e = q[fm.e_idx_q] - fm.e_rest
         # The paper's columns: tip deflections, measured alike for every link model.
-        tip = fm.tip_deflections(state.q)
+        tip = fm.tip_deflections(q)
         rows["t"].append(t)
-        rows["z"].append(meas.z)
-        rows["h"].append(meas.h)
-        rows["fr"].append(np.concatenate([Ra.T @ fd.f_r[:3], Ra.T @ fd.f_r[3:]]))
+        rows["z"].append(z)
+        rows["h"].append(h)
+        rows["fr"].append(np.concatenate([Ra.T @ f_r[:3], Ra.T @ f_r[3:]]))
         rows["e"].append(e)
-        rows["rep"].append([t, p_rep[0], p_rep[1], gamma, meas.h[6], meas.h[7], meas.h[11], *tip])
+        rows["rep"].append([t, p_rep[0], p_rep[1], gamma, h[6], h[7], h[11], *tip])
         rows["cl"].append(closure)
         rows["ref"].append([(R0.T @ z_d[:3])[1], h_d[6], h_d[11]])
         rows["cmd"].append(out.velocity_command)
-        rows["th"].append(joint_angles(system, state.q))
-        rows["thd"].append(state.v[th])
-        rows["lim"].append(limit_violations(system.model, state.q, th))
-        rows["q"].append(state.q.copy())
+        rows["th"].append(joint_angles(system, q) if theta_q is None else q[theta_q])
+        rows["thd"].append(v_now[th])
+        rows["lim"].append(limit_violations(system.model, q, th))
+        rows["q"].append(q.copy())
         rows["p"].append(z_d[:3])
         if k == n_samples - 1:
             break
         command = out.velocity_command
+        if compiled:
+            closure = kern.advance(n_sub, tau_ff, gain, command, check=False).closure_max
+            v_now = kern.v
+            continue
         closure = 0.0
         for _ in range(n_sub):
             integ.step(state, tau_ff, servo_gain=gain, velocity_command=command, check=False)
             closure = max(closure, float(np.max(np.abs(state.closure_error()))))
+        v_now = state.v
     report = np.array(rows["rep"])
     return ExperimentResult(
         law,
@@ -393,6 +425,22 @@ def run_experiment(
         np.array(rows["q"]),
         np.array(rows["p"]),
     )
+
+
+def _theta_q_indices(system: CooperativeSystem) -> np.ndarray | None:
+    """Indices in ``q`` of the actuated joints if each has one coordinate (else ``None``).
+
+    Then ``q[idx]`` is :func:`~flexarm.control.posture.joint_angles` without its
+    per-call joint lookup (the scenario's loop records it at every sample).
+    """
+    model = system.model
+    idx = []
+    for iv in system.fmodel.theta_idx_v:
+        j = next(j for j in range(1, model.njoints) if model.joints[j].idx_v == int(iv))
+        if model.joints[j].nq != 1 or model.joints[j].nv != 1:
+            return None
+        idx.append(model.joints[j].idx_q)
+    return np.array(idx, dtype=int)
 
 
 def _theta_names(system: CooperativeSystem) -> tuple[str, ...]:

@@ -42,6 +42,7 @@ from .constraint import grasp_constraint
 from .cooperative import CooperativeSystem
 from .dynamics import forward_dynamics
 from .exceptions import ConvergenceError, InvalidInputError
+from .kernel import kernel_trajectory, use_kernel
 from .kkt import KKTSolver, KKTSystem
 from .state import SystemState
 from .validation import as_finite_vector, check_positive
@@ -356,6 +357,7 @@ def simulate(
     method: str = "semi-implicit",
     damping: bool = True,
     record_every: int = 1,
+    kernel: bool | str | None = None,
 ) -> Trajectory:
     """Integrate the closed chain with a fixed step.
 
@@ -369,12 +371,21 @@ def simulate(
         method: ``"semi-implicit"`` or ``"rk4"``.
         damping: Include structural damping.
         record_every: Keep one sample every this many steps.
+        kernel: ``"python"``, ``"compiled"`` or ``"auto"`` (default: the
+            ``FLEXARM_KERNEL`` variable, else ``"auto"``); the semi-implicit
+            method runs on :class:`flexarm.kernel.StepKernel` when selected.
     """
     duration = check_positive("duration", duration)
     dt = check_positive("dt", dt)
     if method not in ("semi-implicit", "rk4"):
         raise InvalidInputError("method", method, "'semi-implicit' or 'rk4'")
     n_steps = round(duration / dt)
+    if method == "semi-implicit" and use_kernel(kernel, system):
+        springs = SemiImplicitEuler(system, dt, damping=damping).implicit_springs
+        arrays = kernel_trajectory(
+            system, n_steps, dt, q0, v0, torque, damping, record_every, springs
+        )
+        return Trajectory(*arrays)
     state = SystemState(system, system.q0 if q0 is None else q0, v0)
     integ = (
         SemiImplicitEuler(system, dt, damping=damping)

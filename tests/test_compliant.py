@@ -94,7 +94,8 @@ def test_stiff_sticky_contacts_approach_the_rigid_grasp(adam):
 
 def test_the_glue_reproduces_run_experiment_on_the_rigid_plant(adam):
     exp = dataclasses.replace(Experiment(), duration=0.3)
-    ref = run_experiment(adam, "paper", exp)
+    # The glue runs the Python path; compare with run_experiment's Python path, bit for bit.
+    ref = run_experiment(adam, "paper", exp, kernel="python")
     glue = run_compliant_experiment(adam, "paper", exp, pre_roll=0.0, plant="rigid")
     np.testing.assert_array_equal(glue.base.report, ref.report)
 

@@ -1,0 +1,208 @@
+"""Speed of the compiled step kernel, against baselines measured in the same run.
+
+On the ADAM pair, rounds interleaved so that load changes hit every figure alike
+(times: median over rounds; ratios: median of the per-round ratios):
+
+* **kernel step vs pin.constraintDynamics**: one physics step of
+  :class:`flexarm.kernel.StepKernel` (Pinocchio passes, springs, servo, KKT
+  solve with ProxSuite, integration) against one ``pin.constraintDynamics``
+  call with ``pin.ProximalSettings(1e-12, 1e-10, 20)`` on the free-flyer version
+  of the pair (:class:`flexarm.reference.FreeFlyerReference`; only the C++ call,
+  inputs precomputed), both along the scenario's trajectory (its commands
+  replayed; constraintDynamics on its sampled states with their servo torques).
+  Target <= 0.6x: the kernel's step does more (springs, servo, integration).
+  Also printed: both at a violent random state (velocities of 0.3 rad/s or m/s
+  on every coordinate), where the warm-started ProxSuite needs 2-3 iterations
+  per step instead of about 1.
+* **Python path vs kernel**: :meth:`SemiImplicitEuler.step` against the kernel's step.
+* **scenario real-time factor**: the 6 s section-6 experiment
+  (:func:`flexarm.control.run_experiment`, paper law, kernel) in simulated
+  seconds per wall second. Target >= 50.
+* **scenario vs bare kernel loop**: the same scenario against the kernel alone
+  advancing the same periods with the scenario's own servo commands (replayed,
+  so that both do the same physics work). Target <= 1.3x (the controller no
+  longer dominates).
+
+Run: ``python benchmarks/bench_kernel.py [--rounds R]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from flexarm import kernel as fk
+from flexarm.adam.system import adam_system
+from flexarm.control import Experiment, run_experiment
+from flexarm.control.servo import VelocityServo
+from flexarm.integrator import SemiImplicitEuler, project_to_constraint
+from flexarm.reference import FreeFlyerReference
+from flexarm.state import SystemState
+from flexarm.statics import closed_chain_equilibrium
+
+
+def rounds_of(fns: dict, rounds: int) -> dict:
+    """Per-round results of several timers ``fn() -> seconds per unit``, interleaved."""
+    for fn in fns.values():  # warm-up
+        fn()
+    out = {k: [] for k in fns}
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            out[k].append(fn())
+    return out
+
+
+def ratio(rounds: dict, a: str, b: str) -> float:
+    return statistics.median(x / y for x, y in zip(rounds[a], rounds[b], strict=True))
+
+
+def verdict(ok: bool) -> str:
+    return "ok" if ok else "MISSED"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds (median)")
+    parser.add_argument("--steps", type=int, default=2000, help="steps per round of a step timer")
+    args = parser.parse_args(argv)
+    if not fk.AVAILABLE:
+        print(f"the compiled kernel is unavailable: {fk.UNAVAILABLE_REASON}")
+        return 1
+
+    system = adam_system()
+    fm = system.fmodel
+    exp = Experiment()
+    dt = exp.physics_step
+    gain = VelocityServo.adam().gain
+    rng = np.random.default_rng(0)
+
+    # A moving state on the constraint, and a held servo command.
+    q = system.q0.copy()
+    q[fm.theta_idx_v] += 0.05 * rng.standard_normal(fm.n_theta)
+    q[fm.e_idx_q] += 2e-3 * rng.standard_normal(fm.n_e)
+    state = SystemState(system, q, 0.3 * rng.standard_normal(system.nv))
+    project_to_constraint(state)
+    q, v = state.q.copy(), state.v.copy()
+    command = 0.05 * rng.standard_normal(fm.n_theta)
+    tau = gain * (command - v[fm.theta_idx_v])
+
+    ref = FreeFlyerReference(system)
+    prox = pin.ProximalSettings(1e-12, 1e-10, 20)
+    qf, vf = ref.configuration(q, v)
+    tau_f = ref.tau(q, v, tau)
+    cms, cds = ref.constraint_models, ref.constraint_datas
+    n = args.steps
+
+    kern = fk.StepKernel(system, dt, exp.baumgarte_beta)
+    integ = SemiImplicitEuler(system, dt, exp.baumgarte_beta)
+    py_state = SystemState(system, q, v)
+
+    def pinocchio_call():
+        t0 = time.perf_counter()
+        for _ in range(n):
+            pin.constraintDynamics(ref.model, ref.data, qf, vf, tau_f, cms, cds, prox)
+        return (time.perf_counter() - t0) / n
+
+    def kernel_step():
+        kern.set_state(q, v)
+        t0 = time.perf_counter()
+        kern.advance(n, None, gain, command)
+        return (time.perf_counter() - t0) / n
+
+    def python_step():
+        py_state.update(q, v)
+        m = max(n // 10, 50)
+        t0 = time.perf_counter()
+        for _ in range(m):
+            integ.step(py_state, servo_gain=gain, velocity_command=command)
+        return (time.perf_counter() - t0) / m
+
+    n_periods = round(exp.duration / exp.control_period)
+    n_sub = exp.steps_per_sample()
+    q0 = closed_chain_equilibrium(system).q
+    bare = fk.StepKernel(system, dt, exp.baumgarte_beta)
+    commands = run_experiment(system, "paper", exp, kernel="compiled").command[:n_periods]
+    # The scenario's sampled states, for constraintDynamics on the same trajectory.
+    th = fm.theta_idx_v
+    bare.set_state(q0, np.zeros(system.nv))
+    along = []
+    for cmd in commands:
+        qs, vs = bare.q, bare.v
+        qf_s, vf_s = ref.configuration(qs, vs)
+        along.append((qf_s, vf_s, ref.tau(qs, vs, gain * (cmd - vs[th]))))
+        bare.advance(n_sub, None, gain, cmd)
+    n_total = n_periods * n_sub
+
+    def pinocchio_along():
+        t0 = time.perf_counter()
+        for qf_s, vf_s, tau_s in along:
+            for _ in range(n_sub):
+                pin.constraintDynamics(ref.model, ref.data, qf_s, vf_s, tau_s, cms, cds, prox)
+        return (time.perf_counter() - t0) / n_total
+
+    def scenario():
+        t0 = time.perf_counter()
+        run_experiment(system, "paper", exp, kernel="compiled")
+        return time.perf_counter() - t0
+
+    def bare_loop():
+        bare.set_state(q0, np.zeros(system.nv))
+        t0 = time.perf_counter()
+        for cmd in commands:
+            bare.advance(n_sub, None, gain, cmd)
+        return time.perf_counter() - t0
+
+    steps = rounds_of(
+        {"pin": pinocchio_call, "kernel": kernel_step, "python": python_step}, args.rounds
+    )
+    scen = rounds_of(
+        {"scenario": scenario, "bare": bare_loop, "pin_along": pinocchio_along}, args.rounds
+    )
+    scen["kernel_along"] = [t / n_total for t in scen["bare"]]
+
+    t_pin, t_k, t_py = (statistics.median(steps[k]) * 1e6 for k in ("pin", "kernel", "python"))
+    t_pin_a, t_k_a = (statistics.median(scen[k]) * 1e6 for k in ("pin_along", "kernel_along"))
+    r_pin = ratio(scen, "kernel_along", "pin_along")
+    r_pin_random = ratio(steps, "kernel", "pin")
+    r_py = ratio(steps, "python", "kernel")
+    t_s, t_b = (statistics.median(scen[k]) for k in ("scenario", "bare"))
+    rtf = exp.duration / t_s
+    r_s = ratio(scen, "scenario", "bare")
+
+    load = os.getloadavg()
+    print(
+        f"ADAM pair, nv = {system.nv}; Python {platform.python_version()}, Pinocchio "
+        f"{pin.__version__}; kernel built with {fk._ext.COMPILER}, ProxSuite "
+        f"{fk._ext.PROXSUITE_VERSION}"
+    )
+    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
+    print(f"{args.rounds} interleaved rounds; times: medians, ratios: medians of per-round ratios")
+    print("along the scenario's trajectory (commands replayed):")
+    print(f"  {'pin.constraintDynamics, free-flyer, prox(1e-12, 1e-10, 20)':62s} {t_pin_a:8.1f} us")
+    print(f"  {'kernel physics step (StepKernel.advance)':62s} {t_k_a:8.1f} us")
+    print(
+        f"  {'kernel step / constraintDynamics':62s} {r_pin:8.2f} x (<= 0.6: {verdict(r_pin <= 0.6)})"
+    )
+    print("at a violent random state (same state for all three):")
+    print(f"  {'pin.constraintDynamics, free-flyer, prox(1e-12, 1e-10, 20)':62s} {t_pin:8.1f} us")
+    print(f"  {'kernel physics step':62s} {t_k:8.1f} us")
+    print(f"  {'Python path step (SemiImplicitEuler.step)':62s} {t_py:8.1f} us")
+    print(f"  {'kernel step / constraintDynamics':62s} {r_pin_random:8.2f} x")
+    print(f"  {'Python path / kernel':62s} {r_py:8.1f} x")
+    print(
+        f"  {f'scenario, {exp.duration:g} s (run_experiment, paper law, kernel)':62s} {t_s:8.3f} s"
+    )
+    print(f"  {f'bare kernel loop, {n_periods} periods of {n_sub} steps':62s} {t_b:8.3f} s")
+    print(f"  {'scenario real-time factor':62s} {rtf:8.1f} x (>= 50: {verdict(rtf >= 50)})")
+    print(f"  {'scenario / bare kernel loop':62s} {r_s:8.2f} x (<= 1.3: {verdict(r_s <= 1.3)})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

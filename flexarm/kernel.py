@@ -1,0 +1,415 @@
+"""The compiled physics step: :class:`StepKernel`, a C++ twin of the Python path.
+
+``flexarm._kernel`` (built from ``kernel/`` by ``pip install``) runs, on
+Pinocchio's and ProxSuite's C++ libraries, exactly the scheme of
+:class:`flexarm.integrator.SemiImplicitEuler` for a whole control period of
+``n`` steps,
+
+.. math::
+
+    (M + \\Delta t\\,D + [\\Delta t^2 K])\\,v^+ + A^T \\mu = M v + \\Delta t\\,(L\\tau
+    + L\\Lambda\\dot\\theta_c - K(e - e_0) - h - g), \\qquad
+    A v^+ = -\\beta\\,c(q)/\\Delta t, \\qquad q^+ = q \\oplus \\Delta t\\,v^+
+
+(:math:`D` the structural damping :math:`C` and the servo gains :math:`\\Lambda`
+of eq. 24, implicit; :math:`\\Delta t^2 K` only with ``implicit_springs``; the
+full deflection blocks of ``fm.K`` and ``fm.C``), with the KKT solve of
+:class:`flexarm.kkt.KKTSolver` (zero rows dropped, pivoted-Cholesky rank check,
+eigen-basis reduction, one warm-started ProxSuite dense QP per size). It also
+solves the wrist sensors' closed-chain forward dynamics (eqs. 20-22 and the
+hand wrenches of :func:`flexarm.dynamics.hand_wrenches`) with a second,
+independently warm-started solver, as the scenario does in Python.
+
+The model reaches C++ by Pinocchio's own serialization
+(``model.saveToString()``), never by parsing the URDF there.
+
+**Choosing the path.** The Python code stays the reference. ``kernel=`` of
+:func:`flexarm.integrator.simulate` and :func:`flexarm.control.run_experiment`,
+or the environment variable ``FLEXARM_KERNEL``, selects: ``"python"`` the
+Python path, ``"compiled"`` the kernel (an error if it is not built), ``"auto"``
+(default) the kernel when it is available. If the extension did not build or
+was compiled against another Pinocchio than the one running, importing this
+module warns (:class:`KernelUnavailableWarning`) and ``"auto"`` runs Python.
+
+**Decisions.** The eigen-basis fallback of rank-deficient rows uses Eigen's
+``SelfAdjointEigenSolver`` instead of LAPACK's ``dsyevd``: a different but
+equivalent basis (the multiplier is the same minimum-norm one, up to the
+solver tolerance). The kernel is compiled without ``-march`` (SSE2) and with
+ProxSuite's portable code path, like the ProxSuite build flexarm loads in
+Python, so both paths are reproducible run after run; they agree to rounding
+(~1e-15 per step), not bit for bit (NumPy's BLAS and Eigen sum differently).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin  # first: loads libpinocchio_default for the extension
+
+from .cooperative import CooperativeSystem
+from .exceptions import FlexarmError, InvalidInputError, SolverError
+from .validation import as_finite_vector, check_positive
+
+__all__ = [
+    "AVAILABLE",
+    "KERNEL_ENV",
+    "UNAVAILABLE_REASON",
+    "KernelUnavailableError",
+    "KernelUnavailableWarning",
+    "Period",
+    "Sensors",
+    "StepKernel",
+    "kernel_trajectory",
+    "unsupported",
+    "use_kernel",
+]
+
+#: Environment variable selecting the path: ``python``, ``compiled`` or ``auto``.
+KERNEL_ENV = "FLEXARM_KERNEL"
+_CHOICES = ("auto", "compiled", "python")
+
+
+class KernelUnavailableError(FlexarmError):
+    """The compiled kernel was asked for but is not usable (see :data:`UNAVAILABLE_REASON`)."""
+
+
+class KernelUnavailableWarning(UserWarning):
+    """Importing flexarm.kernel found no usable compiled kernel; the Python path runs."""
+
+
+def _load():
+    try:
+        from . import _kernel
+    except ImportError as exc:
+        return None, f"flexarm._kernel is not built or does not load ({exc})"
+    if _kernel.PINOCCHIO_VERSION != pin.__version__:
+        return None, (
+            f"flexarm._kernel was compiled against Pinocchio {_kernel.PINOCCHIO_VERSION} "
+            f"but Pinocchio {pin.__version__} is running; reinstall flexarm"
+        )
+    return _kernel, ""
+
+
+_ext, UNAVAILABLE_REASON = _load()
+#: Whether the compiled kernel is usable here.
+AVAILABLE = _ext is not None
+if not AVAILABLE and os.environ.get(KERNEL_ENV, "").strip().lower() != "python":
+    warnings.warn(
+        f"flexarm's compiled kernel is unavailable: {UNAVAILABLE_REASON}. flexarm runs its "
+        f"Python path (same results, about 10x slower); set {KERNEL_ENV}=python to choose it "
+        "and silence this warning, or reinstall with a C++17 compiler (pip install -e .).",
+        KernelUnavailableWarning,
+        stacklevel=2,
+    )
+
+
+def unsupported(system: CooperativeSystem) -> str:
+    """Why the kernel cannot run ``system`` (``""`` if it can).
+
+    It covers rigid grasps (any constrained directions) and every link model
+    (prismatic or revolute, coupled or not, implicit springs); not URDF joint
+    friction (:mod:`flexarm.joint_dynamics`), which runs on the Python path.
+    """
+    if getattr(system.fmodel, "joint_dynamics", None) is not None:
+        return "the system has URDF joint damping/friction, which the kernel does not model"
+    return ""
+
+
+def use_kernel(kernel: bool | str | None = None, system: CooperativeSystem | None = None) -> bool:
+    """Whether to run the compiled kernel.
+
+    Args:
+        kernel: ``"python"`` / ``False``, ``"compiled"`` / ``True``, ``"auto"``, or
+            ``None`` to read :data:`KERNEL_ENV` (default ``"auto"``).
+        system: The system to run; ``"auto"`` runs Python for one the kernel
+            does not cover (:func:`unsupported`).
+
+    Raises:
+        InvalidInputError: an unknown choice.
+        KernelUnavailableError: ``"compiled"`` asked for where it is unavailable,
+            or for a system it does not cover.
+    """
+    field = "kernel"
+    if kernel is None:
+        field, kernel = KERNEL_ENV, os.environ.get(KERNEL_ENV, "").strip().lower() or "auto"
+    if kernel is True or kernel is False:
+        kernel = "compiled" if kernel else "python"
+    if kernel not in _CHOICES:
+        raise InvalidInputError(field, kernel, f"one of {_CHOICES} (or a bool)")
+    if kernel == "python":
+        return False
+    if kernel == "compiled" and not AVAILABLE:
+        raise KernelUnavailableError(
+            f"the compiled kernel was asked for ({field}='compiled') but {UNAVAILABLE_REASON}; "
+            f"use {field}='python'"
+        )
+    why = unsupported(system) if system is not None and AVAILABLE else ""
+    if why and kernel == "compiled":
+        raise KernelUnavailableError(f"the compiled kernel cannot run this system: {why}")
+    return AVAILABLE and not why
+
+
+class Period(NamedTuple):
+    """What :meth:`StepKernel.advance` returns for ``n`` steps.
+
+    Attributes:
+        closure_max: Largest closure error :math:`\\max|c(q)|` over the period
+            (after each step, all six directions) [m or rad].
+        closure_last: The same at the end of the period.
+        impulse: Last constraint impulse :math:`\\mu` (selected rows) [N s, N m s].
+        f_r: Last internal force :math:`\\mu/\\Delta t`, ``(6,)`` world-aligned [N, N m].
+        iterations: ProxSuite iterations of the last step.
+    """
+
+    closure_max: float
+    closure_last: float
+    impulse: np.ndarray
+    f_r: np.ndarray
+    iterations: int
+
+
+class Sensors(NamedTuple):
+    """The wrist-sensor solve of :meth:`StepKernel.sense` (as :class:`~flexarm.dynamics.ForwardDynamics`).
+
+    Attributes:
+        ddq: Accelerations [rad/s^2, m/s^2].
+        f_r: Internal force, world-aligned at the object frame, ``(6,)`` [N, N m].
+        f_b: Wrench of each hand on the object at :math:`O_{bi}`, ``(2, 6)``.
+        f_h: The same at the hand frames (the wrist sensors), ``(2, 6)``.
+        rank: Rank of the constraint rows.
+    """
+
+    ddq: np.ndarray
+    f_r: np.ndarray
+    f_b: np.ndarray
+    f_h: np.ndarray
+    rank: int
+
+
+class StepKernel:
+    """The compiled step of a cooperative system (see the module docstring).
+
+    Args:
+        system: Any :class:`~flexarm.cooperative.CooperativeSystem`.
+        dt: Physics step [s].
+        beta: Loop-closure gain [-].
+        damping: Structural damping (implicit).
+        implicit_springs: Add :math:`\\Delta t^2 K` to the step matrix.
+        eps_abs: ProxSuite absolute tolerance (as :class:`~flexarm.kkt.KKTSolver`).
+        rank_tol: Relative rank tolerance of the constraint rows.
+        max_iter: ProxSuite iteration limit.
+
+    Raises:
+        KernelUnavailableError: the extension is not usable here.
+        InvalidInputError: a non-positive ``dt`` and the like.
+    """
+
+    def __init__(
+        self,
+        system: CooperativeSystem,
+        dt: float,
+        beta: float = 0.2,
+        damping: bool = True,
+        implicit_springs: bool = False,
+        eps_abs: float = 1e-10,
+        rank_tol: float = 1e-7,
+        max_iter: int = 1000,
+    ):
+        if not AVAILABLE:
+            raise KernelUnavailableError(
+                f"the compiled kernel is unavailable: {UNAVAILABLE_REASON}"
+            )
+        if not isinstance(system, CooperativeSystem):
+            raise InvalidInputError("system", system, "a CooperativeSystem")
+        why = unsupported(system)
+        if why:
+            raise KernelUnavailableError(f"the compiled kernel cannot run this system: {why}")
+        self.system = system
+        self.dt = check_positive("dt", dt)
+        self.beta = check_positive("beta", beta, allow_zero=True)
+        fm = system.fmodel
+        ev = fm.e_idx_v
+        obj = system.object
+        self._theta = fm.theta_idx_v
+        self._n_theta = fm.n_theta
+        self._sel = system.constrained_idx
+        self._none = np.zeros(0)
+        self._k = _ext.StepKernel(
+            model=system.model.saveToString(),
+            constrained=[int(i) for i in system.constrained_idx],
+            object_frames=[int(a.object_frame) for a in system.arms],
+            theta_idx_v=[int(i) for i in fm.theta_idx_v],
+            e_idx_v=[int(i) for i in ev],
+            e_idx_q=[int(i) for i in fm.e_idx_q],
+            K_ee=np.ascontiguousarray(fm.K[np.ix_(ev, ev)]),
+            C_ee=np.ascontiguousarray(fm.C[np.ix_(ev, ev)]),
+            e_rest=np.asarray(fm.e_rest, dtype=float),
+            dt=self.dt,
+            beta=self.beta,
+            damping=bool(damping),
+            implicit_springs=bool(implicit_springs),
+            eps_abs=check_positive("eps_abs", eps_abs),
+            rank_tol=check_positive("rank_tol", rank_tol),
+            max_iter=int(check_positive("max_iter", max_iter)),
+            object_mass=obj.mass,
+            object_inertia=obj.inertia,
+            grasp1=obj.grasp_placements[0].translation,
+            grasp2=obj.grasp_placements[1].translation,
+        )
+        self.set_state(system.q0, np.zeros(system.nv))
+
+    # ------------------------------------------------------------------ state
+    def set_state(self, q, v) -> None:
+        """Set ``(q, v)`` (validated) and run the Pinocchio passes."""
+        fm = self.system.fmodel
+        self._k.set_state(fm.check_q(q), fm.check_v(v))
+
+    @property
+    def q(self) -> np.ndarray:
+        """Configuration [rad, m] (a copy)."""
+        return self._k.q
+
+    @property
+    def v(self) -> np.ndarray:
+        """Velocity [rad/s, m/s] (a copy)."""
+        return self._k.v
+
+    def closure_error(self) -> np.ndarray:
+        """Closure error :math:`c(q)` of the current state, six directions [m, rad]."""
+        return self._k.closure_error()
+
+    # ------------------------------------------------------------------ steps
+    def _theta_vector(self, name, value) -> np.ndarray:
+        if value is None:
+            return self._none
+        return as_finite_vector(name, value, self._n_theta)
+
+    def advance(
+        self, n: int, tau=None, servo_gain=None, velocity_command=None, check: bool = True
+    ) -> Period:
+        """Advance ``n`` steps with the inputs held (one control period).
+
+        Args:
+            n: Number of physics steps.
+            tau: Feed-forward joint torques ``(n_theta,)`` [N m] (default none).
+            servo_gain: Velocity-servo gains :math:`\\Lambda` ``(n_theta,)``
+                [N m s/rad], implicit (default none).
+            velocity_command: :math:`\\dot\\theta_c` ``(n_theta,)`` [rad/s].
+            check: Validate the inputs (inner loops that built them pass ``False``;
+                the C++ side still checks the sizes).
+
+        Raises:
+            SolverError: ProxSuite did not reach its tolerance.
+        """
+        if check:
+            if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
+                raise InvalidInputError("n", n, "a whole number of steps >= 0")
+            servo_gain = self._theta_vector("servo_gain", servo_gain)
+            velocity_command = self._theta_vector("velocity_command", velocity_command)
+            tau = self._theta_vector("tau", tau)
+        none = self._none
+        gain = none if servo_gain is None else servo_gain
+        cmd = none if velocity_command is None or not gain.size else velocity_command
+        try:
+            c_max, c_last, impulse, iters = self._k.advance(
+                n, none if tau is None else tau, gain, cmd
+            )
+        except _ext.KernelSolverError as exc:
+            raise SolverError(str(exc)) from None
+        except (_ext.KernelInputError, TypeError) as exc:
+            raise InvalidInputError("advance", (n, tau, servo_gain), str(exc)) from None
+        f_r = np.zeros(6)
+        f_r[self._sel] = impulse / self.dt
+        return Period(c_max, c_last, impulse, f_r, iters)
+
+    def sense(self, tau) -> Sensors:
+        """Closed-chain forward dynamics at the current state (the wrist sensors).
+
+        Args:
+            tau: Joint torques ``(n_theta,)`` [N m].
+        """
+        try:
+            return Sensors(*self._k.sense(as_finite_vector("tau", tau, self._n_theta)))
+        except _ext.KernelSolverError as exc:
+            raise SolverError(str(exc)) from None
+
+    def task_sample(self, tau) -> tuple:
+        """Wrist sensors with ``tau``, then the hybrid controller's task vectors.
+
+        The compiled twin of :func:`flexarm.dynamics.forward_dynamics` followed by
+        :meth:`flexarm.control.SymmetricHybridController.measure` and
+        ``task_jacobian`` (inputs not validated: the scenario's loop builds them).
+
+        Args:
+            tau: Joint torques held since the last sample ``(n_theta,)`` [N m].
+
+        Returns:
+            ``(z, h, R_a, J_Dtheta, f_r, q, (U, s, Vt))``: task position ``(12,)``
+            [m, rad] and force ``(12,)`` [N, N m] vectors (internal parts in the
+            object frame), :math:`R_a`, :math:`J_{D\\theta}` ``(12, n_theta)``
+            (eq. 30), the solver's internal force (world-aligned), the
+            configuration, and the thin SVD of :math:`J_{D\\theta}` (Eigen's;
+            the same factors as NumPy's up to rounding and signs).
+
+        Raises:
+            SolverError: ProxSuite did not reach its tolerance.
+        """
+        try:
+            return self._k.task_sample(tau)
+        except _ext.KernelSolverError as exc:
+            raise SolverError(str(exc)) from None
+
+
+def kernel_trajectory(
+    system: CooperativeSystem,
+    n_steps: int,
+    dt: float,
+    q0,
+    v0,
+    torque=None,
+    damping: bool = True,
+    record_every: int = 1,
+    implicit_springs: bool = False,
+) -> tuple[np.ndarray, ...]:
+    """The loop of :func:`flexarm.integrator.simulate` (semi-implicit) on the kernel.
+
+    Returns:
+        ``(t, q, v, f_r, closure)`` arrays of :class:`~flexarm.integrator.Trajectory`.
+        With a ``torque(t, state)`` callback, a :class:`~flexarm.state.SystemState`
+        is updated at every step for it; without, the kernel runs
+        ``record_every`` steps per call.
+    """
+    from .state import SystemState
+
+    kern = StepKernel(system, dt, damping=damping, implicit_springs=implicit_springs)
+    kern.set_state(system.q0 if q0 is None else q0, np.zeros(system.nv) if v0 is None else v0)
+    n_theta = system.fmodel.n_theta
+    state = SystemState(system, kern.q, kern.v) if torque is not None else None
+    ts, qs, vs, frs, cls = [], [], [], [], []
+    f_r = np.zeros(6)
+    closure = float(np.max(np.abs(kern.closure_error())))
+    k = 0
+    while True:
+        if k % record_every == 0:
+            ts.append(k * dt)
+            qs.append(kern.q)
+            vs.append(kern.v)
+            frs.append(f_r.copy())
+            cls.append(closure)
+        if k == n_steps:
+            break
+        if torque is None:
+            n = min(record_every - k % record_every, n_steps - k)
+            tau = None
+        else:
+            n = 1
+            tau = as_finite_vector("torque", torque(k * dt, state), n_theta)
+        period = kern.advance(n, tau)
+        f_r, closure = period.f_r, period.closure_last
+        k += n
+        if state is not None:
+            state.update(kern.q, kern.v, check=False)
+    return np.array(ts), np.array(qs), np.array(vs), np.array(frs), np.array(cls)

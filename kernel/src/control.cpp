@@ -1,0 +1,78 @@
+// The task-space measurement of flexarm.control.hybrid at one control sample
+// (SymmetricHybridController.measure and task_jacobian, paper eqs. 1-6, 26, 30)
+// on the kernel's wrist sensors and kinematics, with the SVD of J_Dtheta. The
+// law itself (eqs. 27-29) stays in Python, so that both paths share one
+// implementation of it; the order of operations follows the Python code.
+#include <Eigen/SVD>
+#include <pinocchio/spatial.hpp>
+
+#include "kernel.hpp"
+
+namespace flexarm_kernel {
+
+namespace {
+Matrix3 skew(const Vector3& x) {
+  Matrix3 S;
+  S << 0.0, -x(2), x(1), x(2), 0.0, -x(0), -x(1), x(0), 0.0;
+  return S;
+}
+}  // namespace
+
+TaskSample StepKernel::task_sample(const Vector& tau) {
+  const Sensors sens = sense(tau);
+  const Kinematics kin = kinematics();
+  const std::array<Vector3, 2> grasp = grasp_translations();
+  TaskSample out;
+  out.f_r = sens.f_r;
+  // measure(): wrist wrenches to the stick tips (eq. 1), task forces (eq. 5).
+  std::array<Vector6, 2> f_b;
+  for (int i = 0; i < 2; ++i) {
+    const Vector3 stick = -(kin.rotation[i] * grasp[i]);
+    Vector6 f = sens.f_h.row(i).transpose();
+    f.tail<3>() -= skew(stick) * f.head<3>();
+    f_b[i] = f;
+  }
+  Vector h(12);
+  h.head<6>() = f_b[0] + f_b[1];
+  h.tail<6>() = 0.5 * (f_b[0] - f_b[1]);
+  // workspace_position(): z = [p_a; log R_a; p_r; log(R1 R2^T)].
+  const Matrix3& R1 = kin.rotation[0];
+  const Matrix3& R2 = kin.rotation[1];
+  const Matrix3 R12 = R1.transpose() * R2;
+  const Vector3 half = 0.5 * pinocchio::log3(R12);
+  const Matrix3 Ra = R1 * pinocchio::exp3(half);
+  Vector z(12);
+  z.segment<3>(0) = 0.5 * (kin.translation[0] + kin.translation[1]);
+  z.segment<3>(3) = pinocchio::log3(Ra);
+  z.segment<3>(6) = kin.translation[0] - kin.translation[1];
+  const Matrix3 Rr = R1 * R2.transpose();
+  z.segment<3>(9) = pinocchio::log3(Rr);
+  for (int s = 6; s < 12; s += 3) {
+    h.segment<3>(s) = (Ra.transpose() * h.segment<3>(s)).eval();
+    z.segment<3>(s) = (Ra.transpose() * z.segment<3>(s)).eval();
+  }
+  // task_jacobian(): J = U^T diag(J_b1theta, J_b2theta), internal rows in Sigma_a (eq. 30).
+  const auto& th = theta_indices();
+  const long nt = static_cast<long>(th.size());
+  Matrix J(12, nt);
+  for (long k = 0; k < nt; ++k) {
+    const auto c1 = kin.J_object.col(th[k]).head<6>();
+    const auto c2 = kin.J_object.col(th[k]).tail<6>();
+    J.col(k).head<6>() = 0.5 * c1 + 0.5 * c2;
+    J.col(k).tail<6>() = c1 - c2;
+  }
+  J.middleRows<3>(6) = (Ra.transpose() * J.middleRows<3>(6)).eval();
+  J.middleRows<3>(9) = (Ra.transpose() * J.middleRows<3>(9)).eval();
+  out.z = z;
+  out.h = h;
+  out.rotation_absolute = Ra;
+  out.task_jacobian = J;
+  // Its SVD, for the law's pseudo-inverse (SymmetricHybridController._pinv).
+  Eigen::JacobiSVD<Matrix> svd(J, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  out.svd_U = svd.matrixU();
+  out.svd_s = svd.singularValues();
+  out.svd_Vt = svd.matrixV().transpose();
+  return out;
+}
+
+}  // namespace flexarm_kernel

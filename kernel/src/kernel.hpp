@@ -1,0 +1,142 @@
+// flexarm step kernel: the public C++ interface (Eigen types only).
+//
+// The kernel advances the closed chain of a flexarm CooperativeSystem with the
+// scheme of flexarm.integrator.SemiImplicitEuler (see step.cpp) and solves the
+// KKT systems as flexarm.kkt.KKTSolver does (see kkt.cpp). Pinocchio and
+// ProxSuite stay behind the pimpl so that the bindings compile quickly.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace flexarm_kernel {
+
+using Vector = Eigen::VectorXd;
+using Matrix = Eigen::MatrixXd;
+using Matrix3 = Eigen::Matrix3d;
+using Vector3 = Eigen::Vector3d;
+using Vector6 = Eigen::Matrix<double, 6, 1>;
+// Row-major so that NumPy sees the same (2, 6) layout as flexarm's arrays.
+using Wrenches = Eigen::Matrix<double, 2, 6, Eigen::RowMajor>;
+
+/// ProxSuite did not reach its tolerance (flexarm.exceptions.SolverError in Python).
+struct SolverError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Bad configuration or input (flexarm.exceptions.InvalidInputError in Python).
+struct InputError : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+/// The task-space measurement at a control sample (flexarm.control.hybrid).
+struct TaskSample {
+  Vector z, h;                  // task position / force vectors (12) [m, rad] / [N, N m]
+  Matrix3 rotation_absolute;    // R_a
+  Matrix task_jacobian;         // J_Dtheta (12, n_theta), eq. (30)
+  Matrix svd_U;                 // its thin SVD J = U diag(s) V^T (Eigen's JacobiSVD)
+  Vector svd_s;
+  Matrix svd_Vt;
+  Vector6 f_r;                  // solver internal force, world-aligned at the object frame
+};
+
+/// Everything the kernel needs of a CooperativeSystem and its integrator.
+struct Config {
+  std::string model;                // pinocchio::Model text serialization (saveToString)
+  std::vector<int> constrained;     // selected constraint directions, out of 0..5
+  std::array<int, 2> object_frames; // frame ids of the two object frames
+  std::vector<int> theta_idx_v;     // actuated joints in v
+  std::vector<int> e_idx_v;         // deflections in v
+  std::vector<int> e_idx_q;         // deflections in q
+  Matrix K_ee;                      // stiffness of the deflection block [N/m or N m/rad]
+  Matrix C_ee;                      // structural damping of the deflection block
+  Vector e_rest;                    // rest deflections
+  double dt = 1e-3;                 // physics step [s]
+  double beta = 0.2;                // loop-closure gain [-]
+  bool damping = true;              // structural damping in the step (implicit)
+  bool implicit_springs = false;    // add dt^2 K to the step matrix
+  double eps_abs = 1e-10;           // ProxSuite absolute tolerance
+  double rank_tol = 1e-7;           // relative rank tolerance of the constraint rows
+  int max_iter = 1000;              // ProxSuite iteration limit
+  double object_mass = 0.0;         // [kg]
+  Matrix3 object_inertia = Matrix3::Zero();            // about the CoM, object frame
+  std::array<Vector3, 2> grasp_translations{};         // grasp points in the object frame [m]
+};
+
+/// What one control period (n steps) returns.
+struct Period {
+  double closure_max = 0.0;   // largest |c(q)| over the period (all six directions)
+  double closure_last = 0.0;  // |c(q)| at the end
+  Vector impulse;             // last constraint impulse mu (selected rows) [N s, N m s]
+  int iterations = 0;         // ProxSuite iterations of the last step
+};
+
+/// The wrist-sensor solve (forward dynamics, eqs. 20-22) at the current state.
+struct Sensors {
+  Vector ddq;       // accelerations
+  Vector6 f_r;      // internal force, world-aligned at the object frame (6,)
+  Wrenches f_b;     // wrench of each hand on the object at O_bi
+  Wrenches f_h;     // the same at the hand frames (the wrist sensors)
+  int rank = 0;     // rank of the constraint rows
+};
+
+/// The kinematic quantities the controller reads at the current state.
+struct Kinematics {
+  Eigen::Matrix<double, 12, Eigen::Dynamic> J_object;  // rows 0-5: J_b1, rows 6-11: J_b2
+  std::array<Matrix3, 2> rotation;                     // R_b1, R_b2
+  std::array<Vector3, 2> translation;                  // p_b1, p_b2 [m]
+};
+
+class StepKernel {
+ public:
+  explicit StepKernel(const Config& config);
+  ~StepKernel();
+  StepKernel(const StepKernel&) = delete;
+  StepKernel& operator=(const StepKernel&) = delete;
+
+  int nq() const;
+  int nv() const;
+  int n_constraints() const;
+  /// The model as the kernel holds it, serialized again (for checks).
+  std::string model_string() const;
+
+  /// Set (q, v) and run the Pinocchio passes.
+  void set_state(const Vector& q, const Vector& v);
+  const Vector& q() const;
+  const Vector& v() const;
+  /// Closure error c(q) of the current state, all six directions [m, rad].
+  Vector6 closure_error() const;
+
+  /// Advance n steps with feed-forward torques tau and servo (gain, command)
+  /// held over the period (empty vectors: none).
+  Period advance(int n, const Vector& tau, const Vector& gain, const Vector& command);
+
+  /// Closed-chain forward dynamics at the current state with joint torques tau.
+  Sensors sense(const Vector& tau);
+
+  Kinematics kinematics() const;
+
+  /// Wrist sensors with joint torques tau, then the task vectors z, h, R_a and
+  /// J_Dtheta (as SymmetricHybridController.measure and task_jacobian).
+  TaskSample task_sample(const Vector& tau);
+
+  /// Indices of the actuated joints in v; grasp points in the object frame.
+  const std::vector<int>& theta_indices() const;
+  std::array<Vector3, 2> grasp_translations() const;
+
+  /// Joint-space mass matrix (symmetric) and nonlinear effects h + g of the current state.
+  Matrix mass_matrix() const;
+  Vector nonlinear_effects() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+
+};
+
+}  // namespace flexarm_kernel

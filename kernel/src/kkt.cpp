@@ -1,0 +1,175 @@
+// ProxSuite dense KKT solve with flexarm's rank handling (see flexarm/kkt.py).
+//
+// ProxSuite is used header-only without PROXSUITE_VECTORIZE: its portable code
+// path, which is the bit-reproducible one flexarm's Python side loads too.
+#include "kkt.hpp"
+
+#include <cmath>
+#include <string>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <proxsuite/proxqp/dense/dense.hpp>
+
+#ifdef PROXSUITE_VECTORIZE
+#error "flexarm's kernel needs ProxSuite's portable (non-SIMD) code path for reproducibility"
+#endif
+
+namespace flexarm_kernel {
+
+namespace dense = proxsuite::proxqp::dense;
+
+struct KKTSolver::QPHolder {
+  QPHolder(long n, long m) : qp(n, m, 0) {}
+  dense::QP<double> qp;
+  bool fresh = true;
+};
+
+KKTSolver::KKTSolver(double eps_abs, double rank_tol, int max_iter)
+    : eps_abs_(eps_abs), rank_tol_(rank_tol), max_iter_(max_iter) {}
+
+KKTSolver::~KKTSolver() = default;
+
+int pivoted_cholesky_rank(Matrix G, double tol) {
+  const long r = G.rows();
+  for (long j = 0; j < r; ++j) {
+    long p = j;
+    G.diagonal().tail(r - j).maxCoeff(&p);
+    p += j;
+    const double ajj = G(p, p);
+    if (j == 0 && (!(ajj > 0.0))) return 0;
+    if (ajj <= tol) return static_cast<int>(j);
+    if (p != j) {
+      G.row(p).swap(G.row(j));
+      G.col(p).swap(G.col(j));
+    }
+    const double l = std::sqrt(ajj);
+    G.col(j).tail(r - j - 1) /= l;
+    const long k = r - j - 1;
+    if (k > 0) {
+      G.bottomRightCorner(k, k).noalias() -=
+          G.col(j).tail(k) * G.col(j).tail(k).transpose();
+    }
+  }
+  return static_cast<int>(r);
+}
+
+void KKTSolver::solve(const Matrix& H, const Vector& g, const Matrix& A, const Vector& b,
+                      KKTResult& out) {
+  const long n = H.rows();
+  const long m = A.rows();
+  // Row reduction (flexarm.kkt.KKTSolver.solve): 0 = none, 1 = rows dropped, 2 = eigen basis.
+  int mode = 0;
+  std::vector<long> rows;
+  long r = m;
+  const Matrix* Ause = &A;
+  const Vector* buse = &b;
+  if (m) {
+    rn_ = A.rowwise().squaredNorm();
+    const double tol2 = rank_tol_ * rank_tol_ * std::max(1.0, rn_.maxCoeff());
+    for (long i = 0; i < m; ++i)
+      if (rn_(i) > tol2) rows.push_back(i);
+    if (static_cast<long>(rows.size()) != m) {
+      mode = 1;
+      Ar_.resize(rows.size(), n);
+      br_.resize(rows.size());
+      for (size_t k = 0; k < rows.size(); ++k) {
+        Ar_.row(k) = A.row(rows[k]);
+        br_(k) = b(rows[k]);
+      }
+      Ause = &Ar_;
+      buse = &br_;
+    }
+    r = Ause->rows();
+    if (r > 1) {
+      G_.noalias() = (*Ause) * Ause->transpose();
+      const int rank = pivoted_cholesky_rank(G_, tol2);
+      if (rank < r) {
+        Matrix AAt = A * A.transpose();
+        Eigen::SelfAdjointEigenSolver<Matrix> eig(AAt);
+        const Vector& s2 = eig.eigenvalues();
+        long keep = 0;
+        for (long i = 0; i < m; ++i)
+          if (s2(i) > tol2) ++keep;
+        Ur_.resize(m, keep);
+        long c = 0;
+        for (long i = 0; i < m; ++i)
+          if (s2(i) > tol2) Ur_.col(c++) = eig.eigenvectors().col(i);
+        mode = 2;
+        Ar_ = Ur_.transpose() * A;
+        br_ = Ur_.transpose() * b;
+        Ause = &Ar_;
+        buse = &br_;
+        r = keep;
+      }
+    }
+  }
+  // Whitening (flexarm.kkt.KKTSolver, whiten=None): decided on the first solve of each size.
+  auto wit = whiten_by_size_.find(n);
+  if (wit == whiten_by_size_.end()) {
+    Eigen::SelfAdjointEigenSolver<Matrix> eigH(H, Eigen::EigenvaluesOnly);
+    const Vector& w = eigH.eigenvalues();
+    const bool wh = n > 0 && (w(0) <= 0.0 || w(n - 1) > WHITEN_CONDITION * w(0));
+    wit = whiten_by_size_.emplace(n, wh).first;
+  }
+  const bool whiten = wit->second;
+  Eigen::LLT<Matrix> llt;
+  Matrix Hw, Aw;
+  Vector gw;
+  const Matrix* Hq = &H;
+  const Vector* gq = &g;
+  const Matrix* Aq = Ause;
+  if (whiten) {
+    llt.compute(H);
+    if (llt.info() != Eigen::Success)
+      throw SolverError("H is not positive definite (Cholesky failed)");
+    Hw = Matrix::Identity(n, n);
+    gw = llt.matrixL().solve(g);
+    Hq = &Hw;
+    gq = &gw;
+    if (r) {
+      Aw = llt.matrixL().solve(Ause->transpose()).transpose();
+      Aq = &Aw;
+    }
+  }
+  auto key = std::make_pair(n, r);
+  auto it = qps_.find(key);
+  if (it == qps_.end()) {
+    auto holder = std::make_unique<QPHolder>(n, r);
+    auto& s = holder->qp.settings;
+    s.eps_abs = eps_abs_;
+    s.eps_rel = 0.0;
+    s.max_iter = max_iter_;
+    s.verbose = false;
+    s.initial_guess = proxsuite::proxqp::InitialGuessStatus::WARM_START_WITH_PREVIOUS_RESULT;
+    it = qps_.emplace(key, std::move(holder)).first;
+  }
+  QPHolder& h = *it->second;
+  if (h.fresh) {
+    h.qp.init(*Hq, *gq, *Aq, *buse, proxsuite::nullopt, proxsuite::nullopt, proxsuite::nullopt);
+    h.fresh = false;
+  } else {
+    h.qp.update(*Hq, *gq, *Aq, *buse, proxsuite::nullopt, proxsuite::nullopt, proxsuite::nullopt,
+                false);
+  }
+  h.qp.solve();
+  const auto& res = h.qp.results;
+  if (res.info.status != proxsuite::proxqp::QPSolverOutput::PROXQP_SOLVED) {
+    throw SolverError("ProxSuite did not solve the step's KKT system after " +
+                      std::to_string(res.info.iter) + " iterations");
+  }
+  out.x = res.x;
+  if (whiten) out.x = llt.matrixU().solve(out.x);
+  out.rank = static_cast<int>(r);
+  out.iterations = static_cast<int>(res.info.iter);
+  if (mode == 2) {
+    out.multiplier.noalias() = Ur_ * res.y;
+  } else if (mode == 1) {
+    out.multiplier.setZero(m);
+    for (size_t k = 0; k < rows.size(); ++k) out.multiplier(rows[k]) = res.y(k);
+  } else {
+    out.multiplier = res.y;
+  }
+}
+
+}  // namespace flexarm_kernel

@@ -1,0 +1,299 @@
+// The physics step of flexarm.integrator.SemiImplicitEuler and the wrist-sensor
+// solve of flexarm.dynamics.forward_dynamics, on Pinocchio's C++ library.
+//
+// One step (Delta t = dt):
+//
+//   (M + dt D + [dt^2 K]) v+ + A^T mu = M v + dt (L tau + L Lambda theta_c - K (e - e0) - h - g)
+//   A v+ = -beta c(q) / dt,        q+ = q (+) dt v+
+//
+// with D the structural damping C (deflection block) and the servo gains Lambda
+// (actuated joints), both implicit; the bracketed dt^2 K only with
+// implicit_springs. The operations follow the Python code's order so that both
+// paths agree to rounding.
+#include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/spatial.hpp>
+
+#include "kernel.hpp"
+#include "kkt.hpp"
+#include "model_io.hpp"
+
+namespace flexarm_kernel {
+
+namespace {
+constexpr auto LWA = pinocchio::LOCAL_WORLD_ALIGNED;
+
+Matrix3 skew(const Vector3& x) {
+  Matrix3 S;
+  S << 0.0, -x(2), x(1), x(2), 0.0, -x(0), -x(1), x(0), 0.0;
+  return S;
+}
+}  // namespace
+
+struct StepKernel::Impl {
+  Config cfg;
+  pinocchio::Model model;
+  pinocchio::Data data;
+  KKTSolver step_solver, sensor_solver;
+  long nv = 0, nq = 0, m = 0, n_theta = 0, n_e = 0;
+  Vector q, v;
+  Matrix M;
+  Vector nle;
+  std::array<Eigen::Matrix<double, 6, Eigen::Dynamic>, 2> J;
+  std::array<pinocchio::SE3, 2> oMb;
+  Vector d_struct;  // structural damping on the diagonal (uncoupled springs), or zero
+  Matrix H_extra;   // dt C (coupled springs) + dt^2 K (implicit springs), as SemiImplicitEuler
+  bool has_extra = false;
+  // scratch
+  Matrix H, A;
+  Vector f, g, bvec, e, dq;
+  KKTResult sol;
+
+  explicit Impl(const Config& c)
+      : cfg(c),
+        step_solver(c.eps_abs, c.rank_tol, c.max_iter),
+        sensor_solver(c.eps_abs, c.rank_tol, c.max_iter) {
+    load_model(cfg.model, model);
+    data = pinocchio::Data(model);
+    nv = model.nv;
+    nq = model.nq;
+    m = static_cast<long>(cfg.constrained.size());
+    n_theta = static_cast<long>(cfg.theta_idx_v.size());
+    n_e = static_cast<long>(cfg.e_idx_v.size());
+    check();
+    J[0].setZero(6, nv);
+    J[1].setZero(6, nv);
+    M.setZero(nv, nv);
+    A.setZero(m, nv);
+    bvec.setZero(m);
+    d_struct.setZero(nv);
+    H_extra.setZero(nv, nv);
+    // FlexibleModel.coupled: any off-diagonal entry in K_ee or C_ee.
+    const bool coupled = !cfg.K_ee.isDiagonal(0.0) || !cfg.C_ee.isDiagonal(0.0);
+    if (cfg.damping) {
+      if (coupled) {
+        for (long a = 0; a < n_e; ++a)
+          for (long b = 0; b < n_e; ++b)
+            H_extra(cfg.e_idx_v[a], cfg.e_idx_v[b]) += cfg.dt * cfg.C_ee(a, b);
+      } else {
+        for (long k = 0; k < n_e; ++k) d_struct(cfg.e_idx_v[k]) = cfg.C_ee(k, k);
+      }
+    }
+    if (cfg.implicit_springs) {
+      const double dt2 = cfg.dt * cfg.dt;
+      for (long a = 0; a < n_e; ++a)
+        for (long b = 0; b < n_e; ++b)
+          H_extra(cfg.e_idx_v[a], cfg.e_idx_v[b]) += dt2 * cfg.K_ee(a, b);
+    }
+    has_extra = (H_extra.array() != 0.0).any();
+    q = pinocchio::neutral(model);
+    v.setZero(nv);
+    update();
+  }
+
+  void check() const {
+    auto in_range = [](const std::vector<int>& idx, long hi, const char* name) {
+      for (int i : idx)
+        if (i < 0 || i >= hi) throw InputError(std::string(name) + " holds an index out of range");
+    };
+    in_range(cfg.constrained, 6, "constrained");
+    in_range(cfg.theta_idx_v, nv, "theta_idx_v");
+    in_range(cfg.e_idx_v, nv, "e_idx_v");
+    in_range(cfg.e_idx_q, nq, "e_idx_q");
+    for (int fid : cfg.object_frames)
+      if (fid < 0 || fid >= static_cast<int>(model.nframes))
+        throw InputError("object_frames holds a frame id out of range");
+    if (cfg.e_idx_q.size() != cfg.e_idx_v.size() || cfg.K_ee.rows() != n_e ||
+        cfg.K_ee.cols() != n_e || cfg.C_ee.rows() != n_e || cfg.C_ee.cols() != n_e ||
+        cfg.e_rest.size() != n_e)
+      throw InputError("K_ee, C_ee, e_rest and the index sets disagree in size");
+    if (!(cfg.dt > 0.0) || !(cfg.beta >= 0.0) || !(cfg.eps_abs > 0.0) || cfg.max_iter < 1)
+      throw InputError("dt, eps_abs must be > 0, beta >= 0, max_iter >= 1");
+  }
+
+  // Pinocchio passes at (q, v), as flexarm.state.SystemState.update.
+  void update() {
+    pinocchio::computeAllTerms(model, data, q, v);
+    M = data.M;
+    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+    nle = data.nle;
+    for (int i = 0; i < 2; ++i) {
+      const auto fid = static_cast<pinocchio::FrameIndex>(cfg.object_frames[i]);
+      J[i].setZero();
+      pinocchio::getFrameJacobian(model, data, fid, LWA, J[i]);
+      oMb[i] = pinocchio::updateFramePlacement(model, data, fid);
+    }
+  }
+
+  Vector6 closure() const {
+    Vector6 c;
+    c.head<3>() = oMb[0].translation() - oMb[1].translation();
+    const Matrix3 R = oMb[0].rotation() * oMb[1].rotation().transpose();
+    c.tail<3>() = pinocchio::log3(R);
+    return c;
+  }
+
+  void constraint_rows(const Vector6& rhs_full, Vector& rhs) {
+    for (long k = 0; k < m; ++k) {
+      const int d = cfg.constrained[k];
+      A.row(k) = J[0].row(d) - J[1].row(d);
+      rhs(k) = rhs_full(d);
+    }
+  }
+
+  void deflection(Vector& out) const {
+    out.resize(n_e);
+    for (long k = 0; k < n_e; ++k) out(k) = q(cfg.e_idx_q[k]) - cfg.e_rest(k);
+  }
+
+  void step(const Vector& tau, const Vector& gain, const Vector& command) {
+    const double dt = cfg.dt;
+    // f = -nle; f[e] -= K (q_e - e0); f[th] += tau; f[th] += Lambda theta_c
+    f = -nle;
+    deflection(e);
+    const Vector Ke = cfg.K_ee * e;  // FlexibleModel.elastic_force(e) = -K_ee e
+    for (long k = 0; k < n_e; ++k) f(cfg.e_idx_v[k]) -= Ke(k);
+    if (tau.size())
+      for (long k = 0; k < n_theta; ++k) f(cfg.theta_idx_v[k]) += tau(k);
+    Vector dvec = d_struct;
+    if (gain.size()) {
+      for (long k = 0; k < n_theta; ++k) dvec(cfg.theta_idx_v[k]) += gain(k);
+      if (command.size())
+        for (long k = 0; k < n_theta; ++k) f(cfg.theta_idx_v[k]) += gain(k) * command(k);
+    }
+    H = M;
+    H.diagonal() += dt * dvec;
+    if (has_extra) H += H_extra;
+    g.noalias() = M * v;
+    g += dt * f;
+    g = -g;
+    const Vector6 c = closure();
+    constraint_rows(c, bvec);
+    bvec *= (-cfg.beta / dt);
+    step_solver.solve(H, g, A, bvec, sol);
+    v = sol.x;
+    dq = v * dt;
+    Vector q_next(nq);
+    pinocchio::integrate(model, q, dq, q_next);
+    q = q_next;
+    update();
+  }
+};
+
+StepKernel::StepKernel(const Config& config) : impl_(std::make_unique<Impl>(config)) {}
+StepKernel::~StepKernel() = default;
+
+int StepKernel::nq() const { return static_cast<int>(impl_->nq); }
+int StepKernel::nv() const { return static_cast<int>(impl_->nv); }
+int StepKernel::n_constraints() const { return static_cast<int>(impl_->m); }
+std::string StepKernel::model_string() const { return save_model(impl_->model); }
+
+void StepKernel::set_state(const Vector& q, const Vector& v) {
+  Impl& s = *impl_;
+  if (q.size() != s.nq || v.size() != s.nv) throw InputError("q or v has the wrong size");
+  if (!q.allFinite() || !v.allFinite()) throw InputError("q and v must be finite");
+  s.q = q;
+  s.v = v;
+  s.update();
+}
+
+const Vector& StepKernel::q() const { return impl_->q; }
+const Vector& StepKernel::v() const { return impl_->v; }
+Vector6 StepKernel::closure_error() const { return impl_->closure(); }
+
+Period StepKernel::advance(int n, const Vector& tau, const Vector& gain, const Vector& command) {
+  Impl& s = *impl_;
+  if (n < 0) throw InputError("n must be >= 0");
+  if ((tau.size() && tau.size() != s.n_theta) || (gain.size() && gain.size() != s.n_theta) ||
+      (command.size() && command.size() != s.n_theta))
+    throw InputError("tau, gain and command must have one entry per actuated joint");
+  Period out;
+  out.impulse.setZero(s.m);
+  for (int k = 0; k < n; ++k) {
+    s.step(tau, gain, command);
+    out.closure_last = s.closure().cwiseAbs().maxCoeff();
+    out.closure_max = std::max(out.closure_max, out.closure_last);
+    out.impulse = s.sol.multiplier;
+    out.iterations = s.sol.iterations;
+  }
+  if (n == 0) out.closure_last = s.closure().cwiseAbs().maxCoeff();
+  return out;
+}
+
+Sensors StepKernel::sense(const Vector& tau) {
+  Impl& s = *impl_;
+  if (tau.size() != s.n_theta) throw InputError("tau must have one entry per actuated joint");
+  // generalized_force (flexarm.dynamics): -nle, springs and damping, tau.
+  Vector f = -s.nle;
+  Vector e;
+  s.deflection(e);
+  Vector ve(s.n_e);
+  for (long k = 0; k < s.n_e; ++k) ve(k) = s.v(s.cfg.e_idx_v[k]);
+  Vector spring = -(s.cfg.K_ee * e);
+  spring -= s.cfg.C_ee * ve;
+  for (long k = 0; k < s.n_e; ++k) f(s.cfg.e_idx_v[k]) += spring(k);
+  for (long k = 0; k < s.n_theta; ++k) f(s.cfg.theta_idx_v[k]) += tau(k);
+  // A ddq = bias_2 - bias_1 (eq. 19)
+  std::array<Vector6, 2> bias;
+  for (int i = 0; i < 2; ++i)
+    bias[i] = pinocchio::getFrameClassicalAcceleration(
+                  s.model, s.data, static_cast<pinocchio::FrameIndex>(s.cfg.object_frames[i]), LWA)
+                  .toVector();
+  const Vector6 rhs = bias[1] - bias[0];
+  Vector b(s.m);
+  s.constraint_rows(rhs, b);
+  const Vector g = -f;
+  KKTResult sol;
+  s.sensor_solver.solve(s.M, g, s.A, b, sol);
+  Sensors out;
+  out.ddq = sol.x;
+  out.rank = sol.rank;
+  out.f_r.setZero();
+  for (long k = 0; k < s.m; ++k) out.f_r(s.cfg.constrained[k]) = sol.multiplier(k);
+  // hand_wrenches (flexarm.dynamics): half of the object's Newton-Euler wrench +- f_r.
+  const double m_half = 0.5 * s.cfg.object_mass;
+  const Matrix3 I_half = 0.5 * s.cfg.object_inertia;
+  const Vector3 g0 = s.model.gravity.linear();
+  for (int i = 0; i < 2; ++i) {
+    const double sign = i == 0 ? 1.0 : -1.0;
+    const Vector6 acc = s.J[i] * sol.x + bias[i];
+    const Vector6 twist = s.J[i] * s.v;
+    const Matrix3& R = s.oMb[i].rotation();
+    const Matrix3 Iw = R * I_half * R.transpose();
+    const Vector3 w = twist.tail<3>();
+    Vector6 fb;
+    fb.head<3>() = m_half * (acc.head<3>() - g0) + sign * out.f_r.head<3>();
+    fb.tail<3>() = Iw * acc.tail<3>() + skew(w) * (Iw * w) + sign * out.f_r.tail<3>();
+    out.f_b.row(i) = fb.transpose();
+    const Vector3 stick = -(R * s.cfg.grasp_translations[i]);
+    Vector6 fh = fb;
+    fh.tail<3>() += skew(stick) * fh.head<3>();
+    out.f_h.row(i) = fh.transpose();
+  }
+  return out;
+}
+
+Kinematics StepKernel::kinematics() const {
+  const Impl& s = *impl_;
+  Kinematics k;
+  k.J_object.resize(12, s.nv);
+  k.J_object.topRows<6>() = s.J[0];
+  k.J_object.bottomRows<6>() = s.J[1];
+  for (int i = 0; i < 2; ++i) {
+    k.rotation[i] = s.oMb[i].rotation();
+    k.translation[i] = s.oMb[i].translation();
+  }
+  return k;
+}
+
+const std::vector<int>& StepKernel::theta_indices() const { return impl_->cfg.theta_idx_v; }
+std::array<Vector3, 2> StepKernel::grasp_translations() const {
+  return impl_->cfg.grasp_translations;
+}
+
+Matrix StepKernel::mass_matrix() const { return impl_->M; }
+Vector StepKernel::nonlinear_effects() const { return impl_->nle; }
+
+}  // namespace flexarm_kernel

@@ -1,0 +1,374 @@
+"""The compiled step kernel against the Python path (the reference) and Pinocchio.
+
+Every comparison runs both paths in this process on the same inputs: the
+kernel's period of steps against :class:`SemiImplicitEuler`, its wrist sensors
+against :func:`forward_dynamics`, its task vectors against the controller's,
+its KKT solve against :class:`KKTSolver` (and the KKT conditions themselves),
+the 1 s scenario's state and CSV against the Python run. The mass matrix and
+nonlinear effects are checked against Pinocchio's ``crba`` / ``rnea`` called
+from Python, an independent pair of algorithms.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from flexarm import InvalidInputError
+from flexarm import kernel as fk
+from flexarm.adam.system import adam_system
+from flexarm.control import CSV_COLUMNS, Experiment, run_experiment, write_csv
+from flexarm.control.hybrid import SymmetricHybridController
+from flexarm.control.servo import VelocityServo
+from flexarm.dynamics import forward_dynamics
+from flexarm.integrator import SemiImplicitEuler, simulate
+from flexarm.kkt import KKTSolver, KKTSystem
+from flexarm.state import SystemState
+from flexarm.statics import closed_chain_equilibrium
+
+needs_kernel = pytest.mark.skipif(not fk.AVAILABLE, reason=f"no kernel: {fk.UNAVAILABLE_REASON}")
+EXP_1S = dataclasses.replace(Experiment(), duration=1.0)
+
+
+def test_the_kernel_is_built():
+    """A failed compile must show here (the install itself does not fail on it)."""
+    if os.environ.get(fk.KERNEL_ENV, "").lower() == "python":
+        pytest.skip("FLEXARM_KERNEL=python chooses the Python path")
+    assert fk.AVAILABLE, fk.UNAVAILABLE_REASON
+
+
+# ----------------------------------------------------------------- systems
+@pytest.fixture(scope="module")
+def planar_grasp():
+    """ADAM with the planar grasp (x, y, rz): a grasp variant without zero rows."""
+    return adam_system(constrained=("x", "y", "rz"))
+
+
+@pytest.fixture(scope="module")
+def beam():
+    """ADAM with the pivot link model (revolute spring joints)."""
+    return adam_system(model="beam")
+
+
+@pytest.fixture(scope="module")
+def beam2():
+    """ADAM with the coupled 2x2 cantilever link model (non-diagonal K and C)."""
+    return adam_system(model="beam2")
+
+
+@pytest.fixture(scope="module")
+def precise():
+    """ADAM with segmented links: stiff springs (implicit) and a whitened KKT solve."""
+    return adam_system(model="precise", segments=2)
+
+
+@pytest.fixture(params=["adam", "ur5_pair", "planar_grasp", "beam", "beam2", "precise"])
+def system(request):
+    return request.getfixturevalue(request.param)
+
+
+def drifted_state(system, seed: int):
+    """A state off the equilibrium: joints and deflections perturbed, moving."""
+    fm = system.fmodel
+    rng = np.random.default_rng(seed)
+    dq = np.zeros(system.nv)
+    dq[fm.theta_idx_v] = 0.02 * rng.standard_normal(fm.n_theta)
+    dq[fm.e_idx_v] = 1e-4 * rng.standard_normal(fm.n_e)
+    q = pin.integrate(system.model, system.q0, dq)
+    v = 0.05 * rng.standard_normal(system.nv)
+    return q, v, rng
+
+
+# ------------------------------------------------------------- the model
+@needs_kernel
+def test_the_model_reaches_cpp_by_serialization_and_gives_pinocchios_terms(system):
+    kern = fk.StepKernel(system, 1e-3)
+    assert kern._k.model_string() == system.model.saveToString()
+    q, v, _ = drifted_state(system, 1)
+    kern.set_state(q, v)
+    data = system.model.createData()
+    M = pin.crba(system.model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    nle = pin.rnea(system.model, data, q, v, np.zeros(system.nv))
+    np.testing.assert_allclose(kern._k.mass_matrix(), M, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(kern._k.nonlinear_effects(), nle, rtol=0, atol=1e-10)
+    st = SystemState(system, q, v)
+    np.testing.assert_allclose(kern.closure_error(), st.closure_error(), rtol=0, atol=1e-15)
+
+
+# ------------------------------------------------------------- the step
+@needs_kernel
+@pytest.mark.parametrize("implicit_springs", [False, True])
+def test_a_control_period_is_the_python_steps(system, implicit_springs):
+    """15 steps with the servo held: q, v, impulse and closure as SemiImplicitEuler."""
+    q, v, rng = drifted_state(system, 2)
+    fm = system.fmodel
+    gain = rng.uniform(0.5, 2.0, fm.n_theta)
+    command = 0.1 * rng.standard_normal(fm.n_theta)
+    tau = rng.standard_normal(fm.n_theta)
+    integ = SemiImplicitEuler(system, 1e-3, implicit_springs=implicit_springs or None)
+    state = SystemState(system, q, v)
+    closure = 0.0
+    for _ in range(15):
+        integ.step(state, tau, servo_gain=gain, velocity_command=command)
+        closure = max(closure, float(np.max(np.abs(state.closure_error()))))
+    kern = fk.StepKernel(system, 1e-3, implicit_springs=integ.implicit_springs)
+    kern.set_state(q, v)
+    period = kern.advance(15, tau, gain, command)
+    np.testing.assert_allclose(kern.q, state.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(kern.v, state.v, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(period.impulse, integ.last_impulse, rtol=0, atol=1e-10)
+    assert period.closure_max == pytest.approx(closure, rel=1e-6, abs=1e-15)
+
+
+@needs_kernel
+def test_the_implicit_springs_change_the_step_as_dt2_K(adam):
+    """With implicit springs the step differs, by the dt^2 K term only (checked in Python)."""
+    q, v, _ = drifted_state(adam, 3)
+    out = []
+    for implicit in (False, True):
+        kern = fk.StepKernel(adam, 1e-3, implicit_springs=implicit)
+        kern.set_state(q, v)
+        kern.advance(1)
+        out.append(kern.v)
+    assert np.max(np.abs(out[0] - out[1])) > 1e-9
+    integ = SemiImplicitEuler(adam, 1e-3, implicit_springs=True)
+    state = SystemState(adam, q, v)
+    integ.step(state)
+    np.testing.assert_allclose(out[1], state.v, rtol=0, atol=1e-10)
+
+
+# ---------------------------------------------------------- the sensors
+@needs_kernel
+def test_wrist_sensors_are_forward_dynamics(system):
+    q, v, rng = drifted_state(system, 4)
+    tau = rng.standard_normal(system.fmodel.n_theta)
+    kern = fk.StepKernel(system, 1e-3)
+    kern.set_state(q, v)
+    sens = kern.sense(tau)
+    fd = forward_dynamics(SystemState(system, q, v), tau)
+    scale = max(1.0, np.max(np.abs(fd.f_h)))
+    np.testing.assert_allclose(sens.ddq, fd.ddq, rtol=0, atol=1e-8 * np.max(np.abs(fd.ddq)))
+    np.testing.assert_allclose(sens.f_r, fd.f_r, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(sens.f_b, fd.f_b, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(sens.f_h, fd.f_h, rtol=0, atol=1e-9 * scale)
+    assert sens.rank == fd.rank
+
+
+@needs_kernel
+def test_task_sample_is_the_controllers_measurement(adam):
+    q, v, rng = drifted_state(adam, 5)
+    fm = adam.fmodel
+    tau = rng.standard_normal(fm.n_theta)
+    gain = VelocityServo.adam().gain
+    exp = Experiment()
+    ctrl = SymmetricHybridController(adam, gain, exp.selection, 1.0, 0.4, 0.015)
+    kern = fk.StepKernel(adam, 1e-3)
+    kern.set_state(q, v)
+    z, h, Ra, J, f_r, q_k, (U, sv, Vt) = kern.task_sample(tau)
+    state = SystemState(adam, q, v)
+    fd = forward_dynamics(state, tau)
+    meas = ctrl.measure(state, fd.f_h)
+    scale = max(1.0, np.max(np.abs(meas.h)))
+    np.testing.assert_allclose(z, meas.z, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(h, meas.h, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(Ra, meas.rotation_object_to_world, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(J, ctrl.task_jacobian(state), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(f_r, fd.f_r, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_array_equal(q_k, q)
+    np.testing.assert_allclose((U * sv) @ Vt, J, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(sv, np.linalg.svd(J, compute_uv=False), rtol=1e-13)
+    np.testing.assert_allclose(ctrl._pinv(J, (U, sv, Vt)), np.linalg.pinv(J), rtol=0, atol=1e-12)
+
+
+# ------------------------------------------------------------- the KKT
+@needs_kernel
+@pytest.mark.parametrize("case", ["full", "zero rows", "dependent rows", "ill-conditioned"])
+def test_the_kkt_rank_handling_is_kktsolvers(case):
+    """Random systems for each branch of the row reduction (and the whitening)."""
+    rng = np.random.default_rng(6)
+    n, m = 10, 6
+    B = rng.standard_normal((n, n))
+    H = B @ B.T + n * np.eye(n)
+    if case == "ill-conditioned":
+        H[0, 0] += 1e7  # condition number above WHITEN_CONDITION
+    A = rng.standard_normal((m, n))
+    if case == "zero rows":
+        A[[1, 4]] = 0.0
+    if case == "dependent rows":
+        A[5] = A[0] - 2.0 * A[2]
+    g = rng.standard_normal(n)
+    b = A @ rng.standard_normal(n)  # consistent right-hand side
+    py = KKTSolver().solve(KKTSystem(H, g, A, b))
+    x, lam, rank, _ = fk._ext.solve_kkt(H, g, A, b, 1e-10, 1e-7, 1000)
+    assert rank == py.rank
+    np.testing.assert_allclose(x, py.x, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(lam, py.multiplier, rtol=0, atol=1e-7)
+    # The KKT conditions themselves, and the minimum-norm multiplier.
+    np.testing.assert_allclose(H @ x + g + A.T @ lam, 0.0, atol=1e-7)
+    np.testing.assert_allclose(A @ x, b, atol=1e-8)
+    null = np.linalg.svd(A.T)[2][rank:]  # directions of lambda that A^T does not see
+    np.testing.assert_allclose(null @ lam, 0.0, atol=1e-7)
+
+
+# ------------------------------------------------------------ the scenario
+@pytest.fixture(scope="module", params=["paper", "integral"])
+def both_paths(request, tmp_path_factory):
+    if not fk.AVAILABLE:
+        pytest.skip(f"no kernel: {fk.UNAVAILABLE_REASON}")
+    pair = adam_system()
+    folder = tmp_path_factory.mktemp(f"paths-{request.param}")
+    out = {}
+    for path in ("python", "compiled"):
+        r = run_experiment(pair, request.param, EXP_1S, kernel=path)
+        write_csv(r, folder / f"{path}.csv")
+        out[path] = r
+    return pair, out, folder
+
+
+def read_csv(path) -> np.ndarray:
+    with open(path) as fh:
+        rows = list(csv.reader(fh))
+    assert tuple(rows[0]) == CSV_COLUMNS
+    return np.array(rows[1:], dtype=float)
+
+
+def test_the_scenario_csv_is_the_same_to_1e9(both_paths):
+    """1e-9 of each quantity's scale: m for positions, rad for angles, the force and
+    moment references for F and N; physically zero columns (x_a, gamma_a, F_ry at
+    rounding level) are held to that same absolute floor."""
+    _, _, folder = both_paths
+    py, ck = read_csv(folder / "python.csv"), read_csv(folder / "compiled.csv")
+    exp = EXP_1S
+    scale = {"F_rx": exp.internal_force, "F_ry": exp.internal_force, "N_rz": exp.internal_moment}
+    for j, name in enumerate(CSV_COLUMNS):
+        floor = 1e-9 * scale.get(name, 1.0)
+        np.testing.assert_allclose(ck[:, j], py[:, j], rtol=1e-9, atol=floor, err_msg=name)
+
+
+def test_the_scenario_state_is_the_same_after_one_second(both_paths):
+    """The Python run's commands replayed on both physics paths: q and v within 1e-10."""
+    pair, runs, _ = both_paths
+    fm = pair.fmodel
+    gain = VelocityServo.adam().gain
+    n_sub = EXP_1S.steps_per_sample()
+    q0 = closed_chain_equilibrium(pair).q
+    state = SystemState(pair, q0)
+    integ = SemiImplicitEuler(pair, EXP_1S.physics_step, beta=EXP_1S.baumgarte_beta)
+    kern = fk.StepKernel(pair, EXP_1S.physics_step, beta=EXP_1S.baumgarte_beta)
+    kern.set_state(q0, np.zeros(pair.nv))
+    for command in runs["python"].command[:-1]:
+        for _ in range(n_sub):
+            integ.step(state, servo_gain=gain, velocity_command=command)
+        kern.advance(n_sub, None, gain, command)
+    np.testing.assert_allclose(kern.q, state.q, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(kern.v, state.v, rtol=0, atol=1e-10)
+    # and the recorded commands themselves agree (the law runs on both measurements)
+    cmd_scale = np.max(np.abs(runs["python"].command))
+    np.testing.assert_allclose(
+        runs["compiled"].command, runs["python"].command, rtol=0, atol=1e-9 * cmd_scale
+    )
+    assert fm.n_theta == gain.size
+
+
+# ------------------------------------------------------------- simulate
+@needs_kernel
+@pytest.mark.parametrize("with_torque", [False, True])
+def test_simulate_runs_on_the_kernel_like_python(adam, with_torque):
+    fm = adam.fmodel
+    q0 = closed_chain_equilibrium(adam).q
+    torque = (lambda t, s: 0.2 * np.sin(5.0 * t) * np.ones(fm.n_theta)) if with_torque else None
+    a = simulate(adam, 0.05, 1e-3, q0=q0, torque=torque, record_every=5, kernel="python")
+    b = simulate(adam, 0.05, 1e-3, q0=q0, torque=torque, record_every=5, kernel="compiled")
+    np.testing.assert_array_equal(a.t, b.t)
+    np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.v, a.v, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(b.f_r, a.f_r, rtol=0, atol=1e-7 * max(1.0, np.abs(a.f_r).max()))
+    np.testing.assert_allclose(b.closure, a.closure, rtol=1e-6, atol=1e-15)
+
+
+# ------------------------------------------------------------- bad input
+def test_path_choice_names_the_field_and_the_choices(monkeypatch):
+    with pytest.raises(InvalidInputError) as info:
+        fk.use_kernel("fortran")
+    assert info.value.field == "kernel"
+    monkeypatch.setenv(fk.KERNEL_ENV, "gpu")
+    with pytest.raises(InvalidInputError) as info:
+        fk.use_kernel()
+    assert info.value.field == fk.KERNEL_ENV
+    monkeypatch.setenv(fk.KERNEL_ENV, "python")
+    assert fk.use_kernel() is False
+    assert fk.use_kernel("python") is False
+
+
+@needs_kernel
+def test_bad_kernel_inputs_raise_flexarm_errors(adam):
+    with pytest.raises(InvalidInputError):
+        fk.StepKernel(adam, -1e-3)
+    kern = fk.StepKernel(adam, 1e-3)
+    with pytest.raises(InvalidInputError) as info:
+        kern.advance(-1)
+    assert info.value.field == "n"
+    with pytest.raises(InvalidInputError) as info:
+        kern.advance(1, servo_gain=np.ones(2))
+    assert info.value.field == "servo_gain"
+    with pytest.raises(InvalidInputError) as info:
+        kern.set_state(np.full(adam.nq, np.nan), np.zeros(adam.nv))
+    assert info.value.field == "q"
+    with pytest.raises(InvalidInputError):
+        fk.StepKernel("not a system", 1e-3)
+
+
+def test_without_the_extension_flexarm_says_so_and_runs_python():
+    """Hide flexarm._kernel: the import warns, 'auto' runs Python, 'compiled' refuses."""
+    code = """
+import sys, warnings
+class Hide:
+    def find_spec(self, name, path=None, target=None):
+        if name == "flexarm._kernel":
+            raise ImportError("hidden by the test")
+sys.meta_path.insert(0, Hide())
+with warnings.catch_warnings(record=True) as w:
+    warnings.simplefilter("always")
+    import flexarm.kernel as fk
+assert not fk.AVAILABLE
+assert any(issubclass(x.category, fk.KernelUnavailableWarning) for x in w), w
+assert "FLEXARM_KERNEL=python" in str(w[0].message)
+assert fk.use_kernel() is False
+try:
+    fk.use_kernel("compiled")
+except fk.KernelUnavailableError as exc:
+    assert "python" in str(exc)
+else:
+    raise AssertionError("no KernelUnavailableError")
+from flexarm.integrator import simulate
+from flexarm.adam.system import adam_system
+traj = simulate(adam_system(), 0.003, 1e-3)
+assert traj.q.shape[0] == 4
+print("ok")
+"""
+    env = {k: v for k, v in os.environ.items() if k != fk.KERNEL_ENV}
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "ok"
+
+
+@needs_kernel
+def test_systems_the_kernel_does_not_cover_run_python_or_are_refused():
+    """URDF joint friction is not in the kernel: 'auto' runs Python, 'compiled' says why."""
+    from types import SimpleNamespace
+
+    with_friction = SimpleNamespace(fmodel=SimpleNamespace(joint_dynamics=object()))
+    assert "friction" in fk.unsupported(with_friction)
+    assert fk.use_kernel("auto", with_friction) is False
+    with pytest.raises(fk.KernelUnavailableError, match="friction"):
+        fk.use_kernel("compiled", with_friction)
