@@ -16,6 +16,7 @@ import json
 import logging
 import math
 import socket
+import time
 
 import distributed
 import numpy as np
@@ -251,6 +252,14 @@ def test_an_interrupted_sweep_resumes_without_recomputing(threaded, tmp_path, mo
     def interrupting(system, law, experiment):
         calls.append(experiment.K_hp)
         if len(calls) == interrupt_at[0]:
+            # Interrupt only once an earlier point is on disk: how far the other thread
+            # got is a matter of timing, and the test needs a partial journal.
+            deadline = time.monotonic() + 30.0
+            journal = tmp_path / JOURNAL_NAME
+            while time.monotonic() < deadline and not (
+                journal.exists() and journal.read_text().strip()
+            ):
+                time.sleep(0.01)
             raise _Interrupted
         return run_experiment(system, law, experiment)
 
