@@ -94,3 +94,12 @@ def test_damping_ratio_of_the_first_mode():
         first = lam[np.argmin(np.abs(lam))]
         zeta = -first.real / abs(first)
         assert zeta == pytest.approx(spec.damping_ratio, rel=0.02), model
+
+
+def test_a_clamped_link_needs_its_mass():
+    from flexarm import InvalidSpecError
+    from flexarm.spec import FlexibleLinkSpec
+
+    with pytest.raises(InvalidSpecError) as info:
+        clamped_link_model(FlexibleLinkSpec("rod", 0.3, 50.0))
+    assert info.value.field == "mass"

@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from ..exceptions import InvalidSpecError
 from ..mechanics import locked_joint_modes, static_equilibrium
 from ..model import FlexibleModel
 from ..spec import FlexibleLinkSpec
@@ -87,7 +88,9 @@ def clamped_link_model(
         segments: Segments of the ``precise`` model (default: the spec's).
     """
     if spec.mass is None:
-        raise dataclasses.FrozenInstanceError  # pragma: no cover - specs used here carry a mass
+        raise InvalidSpecError(
+            "mass", None, "the elastic part's mass [kg] (a clamped link has no URDF mass)"
+        )
     over = {"tip": None, "axes": ("y", "z")}
     if model is not None:
         over["model"] = model
