@@ -39,7 +39,7 @@ from .flexarm_element import (
     read_flexarm_element,
 )
 from .links.chains import build_chain, link_geometry
-from .links.urdf import check_rod_mass, keep_rest_on_root, urdf_joint, urdf_link
+from .links.urdf import keep_rest_on_root, urdf_joint, urdf_link
 from .spec import LINK_MODELS, FlexibleLinkSpec
 from .urdf_passthrough import carry_through
 
@@ -210,7 +210,6 @@ def make_flexible(
         if axes != spec.axes:
             spec = dataclasses.replace(spec, axes=axes)
         if spec.model != "paper":
-            check_rod_mass(spec, tip_mass)
             geom = link_geometry(spec, tip, axes, _AXIS_VECTORS)
             chain = build_chain(spec, geom, tip_mass)
             new_names = [ld.name for ld in chain.links] + [jd.name for jd in chain.joints]

@@ -11,22 +11,9 @@ import math
 import numpy as np
 import yourdfpy
 
-from ..exceptions import InvalidSpecError
-from ..spec import FlexibleLinkSpec
 from .bodies import Body
 
-__all__ = ["check_rod_mass", "keep_rest_on_root", "urdf_inertial", "urdf_joint", "urdf_link"]
-
-
-def check_rod_mass(spec: FlexibleLinkSpec, elastic_mass: float) -> None:
-    """Refuse a rod heavier than the elastic part it belongs to [kg]."""
-    if spec.rod_mass > elastic_mass * (1.0 + 1e-12):
-        raise InvalidSpecError(
-            "mass",
-            elastic_mass,
-            f"at least the rod's own mass {spec.rod_mass:.6g} kg [kg]",
-            f"link {spec.link!r}: the rod is heavier than the link",
-        )
+__all__ = ["keep_rest_on_root", "urdf_inertial", "urdf_joint", "urdf_link"]
 
 
 def keep_rest_on_root(link, link_mass: float, elastic_mass: float, rod_share: Body | None):
