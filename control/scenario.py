@@ -377,22 +377,21 @@ def run_experiment(
             z, h, Ra, f_r, q = meas.z, meas.h, meas.rotation_object_to_world, fd.f_r, state.q
         p_rep = R0.T @ z[:3]
         gamma = pin.log3(R0.T @ Ra)[2]
-        e = q[fm.e_idx_q] - fm.e_rest
         # The paper's columns: tip deflections, measured alike for every link model.
-        tip = fm.tip_deflections(q)
+        tip = fm.tip_deflections(q, check=False)
         rows["t"].append(t)
         rows["z"].append(z)
         rows["h"].append(h)
         rows["fr"].append(np.concatenate([Ra.T @ f_r[:3], Ra.T @ f_r[3:]]))
-        rows["e"].append(e)
         rows["rep"].append([t, p_rep[0], p_rep[1], gamma, h[6], h[7], h[11], *tip])
         rows["cl"].append(closure)
         rows["ref"].append([(R0.T @ z_d[:3])[1], h_d[6], h_d[11]])
         rows["cmd"].append(out.velocity_command)
-        rows["th"].append(joint_angles(system, q) if theta_q is None else q[theta_q])
+        if theta_q is None:
+            rows["th"].append(joint_angles(system, q))
         rows["thd"].append(v_now[th])
-        rows["lim"].append(limit_violations(system.model, q, th))
-        rows["q"].append(q.copy())
+        # The kernel returns a fresh q; the Python path's state.q is updated in place.
+        rows["q"].append(q if compiled else q.copy())
         rows["p"].append(z_d[:3])
         if k == n_samples - 1:
             break
@@ -407,22 +406,25 @@ def run_experiment(
             closure = max(closure, float(np.max(np.abs(state.closure_error()))))
         v_now = state.v
     report = np.array(rows["rep"])
+    # Pure indexing of the recorded q, done once for the whole run (same values as per sample).
+    qs = np.array(rows["q"])
+    theta = np.array(rows["th"]) if theta_q is None else qs[:, theta_q]
     return ExperimentResult(
         law,
         np.array(rows["t"]),
         np.array(rows["z"]),
         np.array(rows["h"]),
         np.array(rows["fr"]),
-        np.array(rows["e"]),
+        qs[:, fm.e_idx_q] - fm.e_rest,
         report,
         np.array(rows["cl"]),
         np.array(rows["ref"]),
         np.array(rows["cmd"]),
-        np.array(rows["th"]),
+        theta,
         np.array(rows["thd"]),
         _theta_names(system),
-        np.array(rows["lim"], dtype=int),
-        np.array(rows["q"]),
+        np.asarray(limit_violations(system.model, qs, th), dtype=int),
+        qs,
         np.array(rows["p"]),
     )
 

@@ -139,17 +139,24 @@ def check_configuration(model: pin.Model, q, field: str = "q") -> np.ndarray:
     return q
 
 
-def limit_violations(model: pin.Model, q, idx_v: Sequence[int] | None = None) -> int:
+def limit_violations(model: pin.Model, q, idx_v: Sequence[int] | None = None):
     """Number of (bounded, one-coordinate) joints of ``q`` outside their limits.
 
     Args:
         model: The model.
-        q: A configuration.
+        q: A configuration ``(nq,)``, or a stack of them ``(N, nq)`` (one joint
+            lookup for the whole trajectory; the scenario counts once after its loop).
         idx_v: Count only the joints with these velocity indices (default all).
+
+    Returns:
+        An ``int`` for one configuration, an ``(N,)`` integer array for a stack.
     """
     iq, _, lo, hi = bounded_joints(model, idx_v)
-    x = np.asarray(q)[iq]
-    return int(np.count_nonzero((x < lo - LIMIT_TOLERANCE) | (x > hi + LIMIT_TOLERANCE)))
+    x = np.asarray(q)[..., iq]
+    out = (x < lo - LIMIT_TOLERANCE) | (x > hi + LIMIT_TOLERANCE)
+    if x.ndim == 1:
+        return int(np.count_nonzero(out))
+    return np.count_nonzero(out, axis=-1)
 
 
 def lock_joints(model: pin.Model, locked: Mapping[str, float], field: str = "locked") -> pin.Model:

@@ -325,7 +325,7 @@ class FlexibleModel:
         off = ~np.eye(e.size, dtype=bool)
         set_("_coupled", bool(np.any(K_ee[off] != 0.0) or np.any(C_ee[off] != 0.0)))
 
-    def tip_deflections(self, q) -> np.ndarray:
+    def tip_deflections(self, q, check: bool = True) -> np.ndarray:
         """Deflection of each flexible link's elastic tip, ``(2 * n_links,)`` [m].
 
         For every link of :attr:`links` (in order), the displacement of its tip
@@ -333,8 +333,14 @@ class FlexibleModel:
         link's rigid root, along the link's two bending axes. This is measured
         the same way for every link model; for the ``paper`` model it is exactly
         the two prismatic deflections.
+
+        Args:
+            q: Configuration ``(nq,)`` [rad, m].
+            check: Validate ``q`` (an inner loop whose ``q`` comes from the
+                integrator passes ``False``).
         """
-        q = self.check_q(q)
+        if check:
+            q = self.check_q(q)
         if self._tips is None:
             self._init_tips()
         out = np.empty(2 * len(self.links))

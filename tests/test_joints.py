@@ -13,7 +13,13 @@ from flexarm import InvalidInputError
 from flexarm.control.config import load_config
 from flexarm.control.pair import build_pair
 from flexarm.control.scenario import run_experiment
-from flexarm.joints import check_configuration, lock_joints, set_joint_values
+from flexarm.joints import (
+    bounded_joints,
+    check_configuration,
+    limit_violations,
+    lock_joints,
+    set_joint_values,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 PANDA = REPO / "examples" / "panda_pair.toml"
@@ -130,3 +136,20 @@ def test_limit_violations_counted(panda_pair):
     beyond = r.configurations[:, j.idx_q] > float(np.median(x)) + 1e-9
     assert beyond.any()
     np.testing.assert_array_equal(r.limit_violations, beyond.astype(int))
+
+
+def test_limit_violations_of_a_stack_count_each_row(panda_pair):
+    """A stack ``(N, nq)`` gives each row's count, recounted here joint by joint."""
+    model = panda_pair.system.model
+    iq, _, lo, hi = bounded_joints(model)
+    rng = np.random.default_rng(3)
+    qs = np.tile(panda_pair.system.q0, (20, 1))
+    # Each bounded joint anywhere from 10 % below its range to 10 % above it.
+    qs[:, iq] = lo + (hi - lo) * rng.uniform(-0.1, 1.1, (20, iq.size))
+    counts = limit_violations(model, qs)
+    assert counts.shape == (20,) and counts.max() > 0
+    expected = [
+        sum(not (lo[k] - 1e-9 <= q[i] <= hi[k] + 1e-9) for k, i in enumerate(iq)) for q in qs
+    ]
+    np.testing.assert_array_equal(counts, expected)
+    assert [limit_violations(model, q) for q in qs] == expected
