@@ -212,6 +212,7 @@ def check_workspace(system: CooperativeSystem, trajectory: QuinticTrajectory, q)
     pin.framesForwardKinematics(model, data, q)
     state = SystemState(system, q)
     p_obj = workspace_position(state).z[:3]
+    samples = trajectory.samples()
     for i, arm in enumerate(system.arms):
         chain = []
         j = arm.hand_joint
@@ -223,15 +224,17 @@ def check_workspace(system: CooperativeSystem, trajectory: QuinticTrajectory, q)
         reach = sum(np.linalg.norm(a - b) for a, b in itertools.pairwise(pts))
         base = chain[-1]
         offset = hand - p_obj
-        for p in trajectory.samples():
-            dist = np.linalg.norm(p + offset - base)
-            if dist > reach * (1 - 1e-6):
-                raise InvalidInputError(
-                    "trajectory",
-                    p.tolist(),
-                    f"object positions keeping hand {i + 1} within its reach ({reach:.3f} m)",
-                    f"hand would be {dist:.3f} m from its base",
-                )
+        # All samples at once (this runs at every run_experiment).
+        dists = np.linalg.norm(samples + (offset - base), axis=1)
+        far = np.flatnonzero(dists > reach * (1 - 1e-6))
+        if far.size:
+            p, dist = samples[far[0]], dists[far[0]]
+            raise InvalidInputError(
+                "trajectory",
+                p.tolist(),
+                f"object positions keeping hand {i + 1} within its reach ({reach:.3f} m)",
+                f"hand would be {dist:.3f} m from its base",
+            )
 
 
 def run_experiment(
@@ -397,7 +400,7 @@ def run_experiment(
             break
         command = out.velocity_command
         if compiled:
-            closure = kern.advance(n_sub, tau_ff, gain, command, check=False).closure_max
+            closure = kern.advance_closure(n_sub, tau_ff, gain, command)
             v_now = kern.v
             continue
         closure = 0.0

@@ -325,6 +325,26 @@ class StepKernel:
         f_r[self._sel] = impulse / self.dt
         return Period(c_max, c_last, impulse, f_r, iters)
 
+    def advance_closure(self, n: int, tau, servo_gain, velocity_command) -> float:
+        """:meth:`advance` for inner loops: inputs not validated, returns ``closure_max`` only.
+
+        The same steps as ``advance(n, tau, servo_gain, velocity_command,
+        check=False)``, without building the :class:`Period` (the scenario's
+        loop reads only the largest closure error of the period [m, rad]).
+
+        Raises:
+            SolverError: ProxSuite did not reach its tolerance.
+        """
+        none = self._none
+        gain = none if servo_gain is None else servo_gain
+        cmd = none if velocity_command is None or not gain.size else velocity_command
+        try:
+            return self._k.advance(n, none if tau is None else tau, gain, cmd)[0]
+        except _ext.KernelSolverError as exc:
+            raise SolverError(str(exc)) from None
+        except (_ext.KernelInputError, TypeError) as exc:
+            raise InvalidInputError("advance", (n, tau, servo_gain), str(exc)) from None
+
     def sense(self, tau) -> Sensors:
         """Closed-chain forward dynamics at the current state (the wrist sensors).
 

@@ -316,6 +316,7 @@ class FlexibleModel:
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
         set_("_tips", None)
         set_("_tip_data", None)
+        set_("_tips_q", None)
         set_("_k_e", np.array([s.stiffness for s in self.springs]))
         set_("_c_e", np.array([s.damping for s in self.springs]))
         e = self.e_idx_v
@@ -343,6 +344,9 @@ class FlexibleModel:
             q = self.check_q(q)
         if self._tips is None:
             self._init_tips()
+        if self._tips_q is not None:  # spring coordinates only (paper links): one gather
+            idx, rest = self._tips_q
+            return q[idx] - rest
         out = np.empty(2 * len(self.links))
         data = None
         for i, (kind, a, b) in enumerate(self._tips):
@@ -380,6 +384,11 @@ class FlexibleModel:
             axes = np.array([unit[a] for a in spec.axes])
             tips.append(("fk", root_id, (tip_id, p0, axes)))
         object.__setattr__(self, "_tips", tips)
+        # All-paper links: the same subtraction as the loop's, for all links at once.
+        if tips and all(kind == "q" for kind, _, _ in tips):
+            idx = np.concatenate([a for _, a, _ in tips])
+            rest = np.concatenate([b for _, _, b in tips])
+            object.__setattr__(self, "_tips_q", (idx, rest))
 
     def spring_energy(self, q) -> float:
         """Potential energy of the springs :math:`\\tfrac12 e^T K e` [J]."""

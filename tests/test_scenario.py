@@ -17,8 +17,11 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import itertools
+
 import matplotlib.pyplot as plt
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from flexarm import FlexarmError, InvalidInputError
@@ -324,3 +327,33 @@ def test_the_same_controller_squeezes_a_spatial_ur5_pair(ur5_pair):
     np.testing.assert_allclose(h_r[1:5], 0.0, atol=0.05)
     assert r.closure.max() < 1e-6
     assert np.all(np.isfinite(r.report))
+
+
+def test_workspace_check_refuses_only_beyond_reach(pair):
+    """check_workspace: the reach is the sum of the joint-origin distances; a motion whose
+    hand would end beyond it is refused (naming the trajectory), one inside it passes."""
+    from flexarm.control.scenario import check_workspace
+    from flexarm.control.trajectory import QuinticTrajectory
+    from flexarm.state import SystemState
+    from flexarm.statics import closed_chain_equilibrium
+    from flexarm.workspace import workspace_position
+
+    q0 = closed_chain_equilibrium(pair).q
+    data = pair.model.createData()
+    pin.framesForwardKinematics(pair.model, data, q0)
+    arm = pair.arms[0]
+    chain, j = [], arm.hand_joint
+    while j > 0:
+        chain.append(data.oMi[j].translation.copy())
+        j = pair.model.parents[j]
+    hand = data.oMf[arm.hand_frame].translation
+    reach = np.linalg.norm(hand - chain[0]) + sum(
+        np.linalg.norm(a - b) for a, b in itertools.pairwise(chain)
+    )
+    start = workspace_position(SystemState(pair, q0)).z[:3]  # the object centre
+    check_workspace(
+        pair, QuinticTrajectory(start, start + np.array([0.0, 0.01, 0.0]), 0.0, 1.0), q0
+    )
+    far = start + np.array([0.0, 0.0, 3.0 * reach])
+    with pytest.raises(InvalidInputError, match="trajectory"):
+        check_workspace(pair, QuinticTrajectory(start, far, 0.0, 1.0), q0)
