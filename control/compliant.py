@@ -47,7 +47,6 @@ from flexarm.statics import closed_chain_equilibrium
 from flexarm.validation import check_positive
 from flexarm.workspace import workspace_position
 
-from .hybrid import SymmetricHybridController
 from .scenario import CSV_COLUMNS, Experiment, ExperimentResult, check_workspace
 from .servo import VelocityServo
 from .trajectory import QuinticTrajectory
@@ -142,9 +141,7 @@ def run_compliant_experiment(
     fm = system.fmodel
     if gain.shape != (fm.n_theta,):
         raise InvalidInputError("servo", gain.shape, f"{fm.n_theta} joints")
-    ctrl = SymmetricHybridController(
-        system, gain, exp.selection, exp.K_zp, exp.K_hp, exp.control_period, law=law, K_i=exp.K_i
-    )
+    ctrl = exp.controller(system, gain, law)
     rigid = SystemState(system, closed_chain_equilibrium(system).q)
     wp0 = workspace_position(rigid)
     R0, p0, rotvec0 = wp0.rotation_absolute, wp0.z[:3], wp0.z[3:6]

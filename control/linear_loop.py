@@ -163,17 +163,7 @@ def experiment_controller(
     """
     from .scenario import Experiment
 
-    exp = experiment or Experiment()
-    return SymmetricHybridController(
-        system,
-        servo_gain,
-        exp.selection,
-        exp.K_zp,
-        exp.K_hp if K_hp is None else K_hp,
-        exp.control_period,
-        law=law,
-        K_i=exp.K_i,
-    )
+    return (experiment or Experiment()).controller(system, servo_gain, law, K_hp=K_hp)
 
 
 def k_hp_stability_limit(

@@ -30,7 +30,6 @@ from flexarm.state import SystemState
 from flexarm.validation import as_finite_vector
 from flexarm.workspace import workspace_position
 
-from .hybrid import SymmetricHybridController
 from .servo import VelocityServo
 from .trajectory import QuinticTrajectory
 
@@ -118,17 +117,7 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
     fm = system.fmodel
     if gain.shape != (fm.n_theta,):
         raise InvalidInputError("servo", gain.shape, f"{fm.n_theta} joints")
-    ctrl = SymmetricHybridController(
-        system,
-        gain,
-        exp.selection,
-        exp.K_zp,
-        exp.K_hp,
-        exp.control_period,
-        law=law,
-        K_i=exp.K_i,
-        posture_gain=exp.posture_gain,
-    )
+    ctrl = exp.controller(system, gain, law)
     point = rest_operating_point(system, gain)
     plant = LinearPlant(system, linearize(system, point), exp.control_period)
     q0 = point.q

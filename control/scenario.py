@@ -135,6 +135,31 @@ class Experiment:
                 raise InvalidInputError(name, value, "finite values")
         return out
 
+    def controller(
+        self, system: CooperativeSystem, servo_gain, law: str = "paper", K_hp=None
+    ) -> SymmetricHybridController:
+        """The hybrid controller (eqs. 26–30) with this experiment's gains and options.
+
+        Args:
+            system: The cooperative system.
+            servo_gain: Velocity-servo gains :math:`\\Lambda` ``(n_theta,)`` [N m s/rad].
+            law: ``"paper"`` or ``"integral"``.
+            K_hp: Force gain [-] replacing :attr:`K_hp` (root loci, sweeps).
+        """
+        return SymmetricHybridController(
+            system,
+            servo_gain,
+            self.selection,
+            self.K_zp,
+            self.K_hp if K_hp is None else K_hp,
+            self.control_period,
+            law=law,
+            K_i=self.K_i,
+            posture_gain=self.posture_gain,
+            gravity_compensation=self.gravity_compensation,
+            velocity_feedforward=self.velocity_feedforward,
+        )
+
     def steps_per_sample(self) -> int:
         """Physics steps per control sample (validated integer)."""
         check_positive("physics_step", self.physics_step)
@@ -299,19 +324,7 @@ def run_experiment(
     servo.check_system(system)
     gain = servo.gain
     fm = system.fmodel
-    ctrl = SymmetricHybridController(
-        system,
-        gain,
-        exp.selection,
-        exp.K_zp,
-        exp.K_hp,
-        exp.control_period,
-        law=law,
-        K_i=exp.K_i,
-        posture_gain=exp.posture_gain,
-        gravity_compensation=exp.gravity_compensation,
-        velocity_feedforward=exp.velocity_feedforward,
-    )
+    ctrl = exp.controller(system, gain, law)
     direction = np.asarray(exp.motion_direction, dtype=float)
     if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
         raise InvalidInputError("motion_direction", exp.motion_direction, "a non-zero 3-vector")
