@@ -52,6 +52,7 @@ __all__ = [
     "SemiImplicitEuler",
     "Trajectory",
     "highest_spring_frequency",
+    "implicit_spring_terms",
     "project_to_constraint",
     "simulate",
 ]
@@ -126,6 +127,38 @@ class Trajectory(NamedTuple):
         return out
 
 
+def implicit_spring_terms(fm, nv: int, dt: float, damping: bool, implicit_springs: bool):
+    """The springs' and structural damping's share of a semi-implicit step matrix.
+
+    Diagonal damping goes into the returned vector ``d`` (added as
+    :math:`\\Delta t\\,d` to the diagonal each step, with the servo gains);
+    coupled damping :math:`\\Delta t\\,C_{ee}` and implicit springs
+    :math:`\\Delta t^2 K_{ee}` into a constant matrix (``None`` when zero).
+
+    Args:
+        fm: The springs (``e_idx_v``, ``c_e``, ``C_ee``, ``K_ee``, ``coupled``),
+            e.g. a :class:`~flexarm.model.FlexibleModel`.
+        nv: Size of the step's velocity vector.
+        dt: Step [s].
+        damping: Include structural damping.
+        implicit_springs: Include :math:`\\Delta t^2 K_{ee}`.
+
+    Returns:
+        ``(d, extra)``: ``(nv,)`` [N s/m, N m s/rad] and ``(nv, nv)`` or ``None``.
+    """
+    d = np.zeros(nv)
+    extra = np.zeros((nv, nv))
+    e = np.ix_(fm.e_idx_v, fm.e_idx_v)
+    if damping:
+        if fm.coupled:
+            extra[e] += dt * fm.C_ee
+        else:
+            d[fm.e_idx_v] = fm.c_e
+    if implicit_springs:
+        extra[e] += dt**2 * fm.K_ee
+    return d, (extra if np.any(extra) else None)
+
+
 class SemiImplicitEuler:
     """Velocity-level semi-implicit Euler step (see the module docstring).
 
@@ -164,17 +197,9 @@ class SemiImplicitEuler:
         elif not implicit_springs:
             _check_step(system, self.dt, "semi-implicit", self.omega_max)
         self.implicit_springs = bool(implicit_springs)
-        self._d_struct = np.zeros(system.nv)
-        extra = np.zeros((system.nv, system.nv))
-        e = np.ix_(fm.e_idx_v, fm.e_idx_v)
-        if damping:
-            if fm.coupled:
-                extra[e] += self.dt * fm.C_ee
-            else:
-                self._d_struct[fm.e_idx_v] = fm.c_e
-        if self.implicit_springs:
-            extra[e] += self.dt**2 * fm.K_ee
-        self._H_extra = extra if np.any(extra) else None
+        self._d_struct, self._H_extra = implicit_spring_terms(
+            fm, system.nv, self.dt, damping, self.implicit_springs
+        )
         self.solver = solver or KKTSolver(residuals=False)
         self.last_impulse = np.zeros(system.n_constraints)
         self._diag = np.diag_indices(system.nv)

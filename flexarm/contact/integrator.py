@@ -27,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidInputError, SolverError
+from ..integrator import implicit_spring_terms
 from ..state import SystemState
 from ..validation import check_positive
 from .friction import slide_anchor
@@ -98,17 +99,9 @@ class CompliantEuler:
         self.csystem = csystem
         self.dt = check_positive("dt", dt)
         arms = csystem.arms
-        self._d = np.zeros(csystem.nv)
-        extra = np.zeros((csystem.nv, csystem.nv))
-        e = np.ix_(arms.e_idx_v, arms.e_idx_v)
-        if damping:
-            if arms.coupled:
-                extra[e] += self.dt * arms.C_ee
-            else:
-                self._d[arms.e_idx_v] = arms.c_e
-        if implicit_springs:
-            extra[e] += self.dt**2 * arms.K_ee
-        self._extra = extra if np.any(extra) else None
+        self._d, self._extra = implicit_spring_terms(
+            arms, csystem.nv, self.dt, damping, implicit_springs
+        )
         self._diag = np.diag_indices(csystem.nv)
         self.last_slid = np.zeros(2, dtype=bool)
 
