@@ -175,9 +175,13 @@ def test_integral_law_with_too_high_K_i_is_unstable(two_workers, tmp_path):
         run_experiment(build_system(ModelKey()), "integral", dataclasses.replace(exp, K_i=400.0))
 
 
-def test_a_point_past_its_wall_time_bound_is_stopped(pair):
+def test_a_point_past_its_wall_time_bound_is_stopped(pair, monkeypatch):
+    # The Python path takes a few tenths of a second for EXP; the compiled kernel can
+    # finish it inside the 0.05 s bound, which made this test depend on the machine.
+    monkeypatch.setenv("FLEXARM_KERNEL", "python")
     point = make_point({"K_hp": 0.4}, experiment=EXP, bounds=StabilityBounds(max_wall_time=0.05))
     r = run_point(point)
+    monkeypatch.delenv("FLEXARM_KERNEL")
     assert not r.metrics.stable
     assert r.metrics.reason.startswith("time limit")
     # The process's cached system is intact: a normal run afterwards equals a fresh one.
@@ -271,6 +275,11 @@ def test_an_interrupted_sweep_resumes_without_recomputing(threaded, tmp_path, mo
     first = {json.loads(line)["values"][0][1] for line in journal}
     assert first and len(first) < 5 and first <= set(calls)
 
+    # A task the worker had already started when the sweep was interrupted runs on
+    # (cancelling cannot stop it): let it finish before counting the resumed sweep's runs.
+    deadline = time.monotonic() + 30.0
+    while any(threaded.processing().values()) and time.monotonic() < deadline:
+        time.sleep(0.01)
     calls.clear()
     interrupt_at[0] = None
     s = run_sweep(grid, tmp_path, experiment=SHORT, client=threaded, progress=False)
