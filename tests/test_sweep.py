@@ -299,10 +299,13 @@ def test_an_interrupted_sweep_resumes_without_recomputing(threaded, tmp_path, mo
     assert calls == [] and again.reused == 5
 
 
-def test_points_stopped_by_the_time_bound_run_again(threaded, tmp_path):
+def test_points_stopped_by_the_time_bound_run_again(threaded, tmp_path, monkeypatch):
     grid = {"K_hp": (0.4,)}
     tight = StabilityBounds(max_wall_time=0.02)
+    # The in-process worker runs the Python path here, which cannot finish EXP in 0.02 s.
+    monkeypatch.setenv("FLEXARM_KERNEL", "python")
     s = run_sweep(grid, tmp_path, experiment=EXP, bounds=tight, client=threaded, progress=False)
+    monkeypatch.delenv("FLEXARM_KERNEL")
     assert s.points[0].metrics.reason.startswith("time limit")
     again = run_sweep(grid, tmp_path, experiment=EXP, client=threaded, progress=False, plot=False)
     assert (again.computed, again.reused) == (1, 0) and again.points[0].metrics.stable
