@@ -10,9 +10,11 @@
 // (actuated joints), both implicit; the bracketed dt^2 K only with
 // implicit_springs. The operations follow the Python code's order so that both
 // paths agree to rounding.
-#include <pinocchio/algorithm/compute-all-terms.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/spatial.hpp>
 
@@ -48,7 +50,9 @@ struct StepKernel::Impl {
   bool has_extra = false;
   // scratch
   Matrix H, A;
-  Vector f, g, bvec, e, dq;
+  Vector f, g, bvec, e, dq, Ke, dvec, q_next, zero_a;
+  Vector6 closure_now = Vector6::Zero();  // c(q) of the current state
+  bool a_current = false;
   KKTResult sol;
 
   explicit Impl(const Config& c)
@@ -113,9 +117,16 @@ struct StepKernel::Impl {
       throw InputError("dt, eps_abs must be > 0, beta >= 0, max_iter >= 1");
   }
 
-  // Pinocchio passes at (q, v), as flexarm.state.SystemState.update.
+  // Pinocchio passes at (q, v), as flexarm.state.SystemState.update. The step
+  // needs M, nle, the object-frame Jacobians and placements: crba (world
+  // convention, which also fills the joint Jacobians and placements) and
+  // nonLinearEffects give them bit for bit as computeAllTerms does, for less
+  // work. The zero-acceleration bias of the wrist-sensor solve (data.a) is
+  // computed only there (bias_accelerations()).
   void update() {
-    pinocchio::computeAllTerms(model, data, q, v);
+    pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
+    pinocchio::nonLinearEffects(model, data, q, v);
+    a_current = false;
     M = data.M;
     M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
     nle = data.nle;
@@ -125,6 +136,15 @@ struct StepKernel::Impl {
       pinocchio::getFrameJacobian(model, data, fid, LWA, J[i]);
       oMb[i] = pinocchio::updateFramePlacement(model, data, fid);
     }
+    closure_now = closure();
+  }
+
+  // data.a (classical accelerations at zero ddq), as computeAllTerms leaves it.
+  void bias_accelerations() {
+    if (a_current) return;
+    zero_a.setZero(nv);
+    pinocchio::forwardKinematics(model, data, q, v, zero_a);
+    a_current = true;
   }
 
   Vector6 closure() const {
@@ -153,11 +173,11 @@ struct StepKernel::Impl {
     // f = -nle; f[e] -= K (q_e - e0); f[th] += tau; f[th] += Lambda theta_c
     f = -nle;
     deflection(e);
-    const Vector Ke = cfg.K_ee * e;  // FlexibleModel.elastic_force(e) = -K_ee e
+    Ke.noalias() = cfg.K_ee * e;  // FlexibleModel.elastic_force(e) = -K_ee e
     for (long k = 0; k < n_e; ++k) f(cfg.e_idx_v[k]) -= Ke(k);
     if (tau.size())
       for (long k = 0; k < n_theta; ++k) f(cfg.theta_idx_v[k]) += tau(k);
-    Vector dvec = d_struct;
+    dvec = d_struct;
     if (gain.size()) {
       for (long k = 0; k < n_theta; ++k) dvec(cfg.theta_idx_v[k]) += gain(k);
       if (command.size())
@@ -169,15 +189,14 @@ struct StepKernel::Impl {
     g.noalias() = M * v;
     g += dt * f;
     g = -g;
-    const Vector6 c = closure();
-    constraint_rows(c, bvec);
+    constraint_rows(closure_now, bvec);
     bvec *= (-cfg.beta / dt);
     step_solver.solve(H, g, A, bvec, sol);
     v = sol.x;
     dq = v * dt;
-    Vector q_next(nq);
+    q_next.resize(nq);
     pinocchio::integrate(model, q, dq, q_next);
-    q = q_next;
+    q.swap(q_next);
     update();
   }
 };
@@ -201,7 +220,7 @@ void StepKernel::set_state(const Vector& q, const Vector& v) {
 
 const Vector& StepKernel::q() const { return impl_->q; }
 const Vector& StepKernel::v() const { return impl_->v; }
-Vector6 StepKernel::closure_error() const { return impl_->closure(); }
+Vector6 StepKernel::closure_error() const { return impl_->closure_now; }
 
 Period StepKernel::advance(int n, const Vector& tau, const Vector& gain, const Vector& command) {
   Impl& s = *impl_;
@@ -213,12 +232,12 @@ Period StepKernel::advance(int n, const Vector& tau, const Vector& gain, const V
   out.impulse.setZero(s.m);
   for (int k = 0; k < n; ++k) {
     s.step(tau, gain, command);
-    out.closure_last = s.closure().cwiseAbs().maxCoeff();
+    out.closure_last = s.closure_now.cwiseAbs().maxCoeff();
     out.closure_max = std::max(out.closure_max, out.closure_last);
     out.impulse = s.sol.multiplier;
     out.iterations = s.sol.iterations;
   }
-  if (n == 0) out.closure_last = s.closure().cwiseAbs().maxCoeff();
+  if (n == 0) out.closure_last = s.closure_now.cwiseAbs().maxCoeff();
   return out;
 }
 
@@ -237,6 +256,7 @@ Sensors StepKernel::sense(const Vector& tau) {
   for (long k = 0; k < s.n_theta; ++k) f(s.cfg.theta_idx_v[k]) += tau(k);
   // A ddq = bias_2 - bias_1 (eq. 19)
   std::array<Vector6, 2> bias;
+  s.bias_accelerations();
   for (int i = 0; i < 2; ++i)
     bias[i] = pinocchio::getFrameClassicalAcceleration(
                   s.model, s.data, static_cast<pinocchio::FrameIndex>(s.cfg.object_frames[i]), LWA)
