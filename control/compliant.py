@@ -47,7 +47,14 @@ from flexarm.statics import closed_chain_equilibrium
 from flexarm.validation import check_positive
 from flexarm.workspace import workspace_position
 
-from .scenario import CSV_COLUMNS, Experiment, ExperimentResult, check_workspace
+from .scenario import (
+    CSV_COLUMNS,
+    Experiment,
+    ExperimentResult,
+    check_workspace,
+    reference_columns,
+    report_columns,
+)
 from .servo import VelocityServo
 from .trajectory import QuinticTrajectory
 
@@ -181,7 +188,8 @@ def run_compliant_experiment(
         d0 = cstate.d.copy()
         n_aq, n_av = csystem.n_arm_q, csystem.n_arm_v
     n_samples = round(exp.duration / exp.control_period) + 1
-    rows = {k: [] for k in ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd", "c", "p", "r")}
+    keys = ("t", "z", "h", "Ra", "q", "zd", "fr", "e", "cl", "cmd", "c", "p", "r")
+    rows = {k: [] for k in keys}
     iterator = range(n_samples)
     if progress:
         from tqdm import tqdm
@@ -206,18 +214,15 @@ def run_compliant_experiment(
         z_d, zdot_d = desired(t)
         out = ctrl.update(rigid, f_h, t, z_d, h_d, zdot_d)
         meas = out.measurement
-        Ra = meas.rotation_object_to_world
-        p_rep = R0.T @ meas.z[:3]
-        gamma = pin.log3(R0.T @ Ra)[2]
-        tip = fm.tip_deflections(rigid.q)
         rows["t"].append(t)
         rows["z"].append(meas.z)
         rows["h"].append(meas.h)
+        rows["Ra"].append(meas.rotation_object_to_world)
+        rows["q"].append(rigid.q.copy())
+        rows["zd"].append(z_d[:3])
         rows["fr"].append(meas.h[6:12].copy())
         rows["e"].append(fm.deflections(rigid.q))
-        rows["rep"].append([t, p_rep[0], p_rep[1], gamma, meas.h[6], meas.h[7], meas.h[11], *tip])
         rows["cl"].append(float(np.max(np.abs(rigid.closure_error()))))
-        rows["ref"].append([(R0.T @ z_d[:3])[1], h_d[6], h_d[11]])
         rows["cmd"].append(out.velocity_command)
         if k == n_samples - 1 or (cstate is not None and not cstate.on_face.all()):
             break
@@ -228,6 +233,8 @@ def run_compliant_experiment(
             else:
                 integ.step(rigid, servo_gain=gain, velocity_command=command)
     arr = {k: np.array(v) for k, v in rows.items()}
+    # The reported columns as run_experiment derives them (the same function).
+    report = report_columns(system, arr["t"], arr["z"], arr["h"], arr["Ra"], arr["q"], R0)
     base = ExperimentResult(
         law,
         arr["t"],
@@ -235,9 +242,9 @@ def run_compliant_experiment(
         arr["h"],
         arr["fr"],
         arr["e"],
-        arr["rep"],
+        report,
         arr["cl"],
-        arr["ref"],
+        reference_columns(arr["zd"], h_d, R0),
         arr["cmd"],
     )
     return CompliantExperimentResult(base, arr["c"], arr["p"], arr["r"])

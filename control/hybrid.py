@@ -137,7 +137,7 @@ def _diag12(name: str, value, allow_zero=True) -> np.ndarray:
         )
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise InvalidInputError(name, arr, "finite non-negative gains")
-    return arr
+    return arr.copy()  # the controller's own (it freezes it)
 
 
 def _selection(value) -> np.ndarray:
@@ -148,7 +148,7 @@ def _selection(value) -> np.ndarray:
         arr = np.diag(arr).copy()
     if arr.shape != (12,) or not np.all((arr == 0.0) | (arr == 1.0)):
         raise InvalidInputError("selection", value, "a 0/1 diagonal (12 entries)")
-    return arr
+    return arr.copy()
 
 
 class SymmetricHybridController(Controller):
@@ -220,6 +220,15 @@ class SymmetricHybridController(Controller):
         row_norm = np.linalg.norm(J, axis=1)
         self.controllable = row_norm > 1e-9 * max(row_norm.max(), 1.0)
         self._xi = np.zeros(12)
+        # The law's constant factors, formed once in the order eqs. (27)-(29)
+        # apply them (the same values as forming them at every sample).
+        free = 1.0 - self.selection
+        self._rate_gain = self.selection * self.K_zp
+        self._force_gain = free * self.K_hp
+        self._xi_gain = self.control_period * free * self.controllable
+        self._integral_gain = free * self.K_i
+        for arr in (self.selection, self.K_zp, self.K_hp, self.K_i, self.controllable):
+            arr.flags.writeable = False  # the gains are fixed at construction
         task = posture_task(system, self.control_period, posture_gain, nominal_posture)
         self.posture = task if task.active else None
         self.gravity_compensation = bool(gravity_compensation)
@@ -294,6 +303,8 @@ class SymmetricHybridController(Controller):
                 f"J_Dtheta is singular: sigma_{r} / sigma_1 = {s[r - 1] / s[0]:.2e} "
                 f"< {self.singular_threshold:g} (set damping > 0 for a damped inverse)"
             )
+        if r == s.size:  # full rank: the same products without the slices
+            return (Vt.T / s) @ U.T
         return (Vt[:r].T / s[:r]) @ U[:, :r].T
 
     # ------------------------------------------------------------------ update
@@ -362,18 +373,17 @@ class SymmetricHybridController(Controller):
         ez = z_d - meas.z
         ez[3:6] = pin.log3(pin.exp3(z_d[3:6]) @ meas.rotation_object_to_world.T)
         eh = h_d - meas.h
-        S = self.selection
         J_pinv = self._pinv(J, task_svd)
-        task_rate = S * self.K_zp * ez
+        task_rate = self._rate_gain * ez  # S K_zp e_z
         if self.velocity_feedforward and z_desired_velocity is not None:
-            task_rate = task_rate + S * as_finite_vector(
+            task_rate = task_rate + self.selection * as_finite_vector(
                 "z_desired_velocity", z_desired_velocity, 12
             )
         theta_z = J_pinv @ task_rate
-        force = (1.0 - S) * self.K_hp * eh
+        force = self._force_gain * eh  # (I - S) K_hp e_h
         if self.law == "integral":
-            self._xi += self.control_period * (1.0 - S) * self.controllable * eh
-            force = force + (1.0 - S) * self.K_i * self._xi
+            self._xi += self._xi_gain * eh
+            force = force + self._integral_gain * self._xi
         theta_h = (J.T @ force) / self.servo_gain
         if self.posture is None:
             return ControlOutput(theta_z + theta_h, theta_z, theta_h, meas, ez, eh)

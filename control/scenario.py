@@ -28,19 +28,18 @@ import pinocchio as pin
 
 from flexarm.adam.params import PARAMS
 from flexarm.cooperative import CooperativeSystem
-from flexarm.dynamics import forward_dynamics
 from flexarm.exceptions import InvalidInputError
 from flexarm.integrator import SemiImplicitEuler
 from flexarm.joints import limit_violations
-from flexarm.kernel import StepKernel, use_kernel
-from flexarm.kkt import KKTSolver
+from flexarm.kernel import use_kernel
 from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
 from flexarm.validation import check_positive
-from flexarm.workspace import workspace_position
+from flexarm.workspace import rotation_vectors, workspace_position
 
-from .hybrid import SymmetricHybridController, TaskMeasurement
+from .hybrid import SymmetricHybridController
 from .posture import joint_angles
+from .sample_loop import desired_task, run_samples
 from .servo import VelocityServo
 from .trajectory import QuinticTrajectory
 
@@ -51,6 +50,8 @@ __all__ = [
     "ExperimentResult",
     "check_workspace",
     "joint_columns",
+    "reference_columns",
+    "report_columns",
     "reproduce",
     "run_experiment",
     "write_csv",
@@ -323,7 +324,6 @@ def run_experiment(
     servo = servo or VelocityServo.adam()
     servo.check_system(system)
     gain = servo.gain
-    fm = system.fmodel
     ctrl = exp.controller(system, gain, law)
     direction = np.asarray(exp.motion_direction, dtype=float)
     if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
@@ -341,107 +341,97 @@ def run_experiment(
     check_workspace(system, traj, q0)
     compiled = use_kernel(kernel, system)
     integ = SemiImplicitEuler(system, exp.physics_step, beta=exp.baumgarte_beta)
-    if compiled:
-        # Physics, wrist sensors and task vectors in C++; the law (eqs. 27-29) in Python.
-        kern = StepKernel(system, integ.dt, integ.beta, implicit_springs=integ.implicit_springs)
-        kern.set_state(q0, state.v)
-        # The posture task (redundant arms) and gravity compensation read a SystemState.
-        aux = ctrl.posture is not None or exp.gravity_compensation
-        aux_state = SystemState(system, q0) if aux else None
-    else:
-        solver = KKTSolver()
     n_samples = round(exp.duration / exp.control_period) + 1
     h_d = np.zeros(12)
     h_d[6:] = exp.internal_wrench()
-    command = np.zeros(fm.n_theta)
-    th = fm.theta_idx_v
-    theta_q = _theta_q_indices(system)
-    keys = ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd", "th", "thd", "lim", "q", "p")
-    rows = {k: [] for k in keys}
-    tau_ff = None
-    iterator = range(n_samples)
-    if progress:
-        from tqdm import tqdm
+    desired = desired_task(traj, rotvec0, h_d, n_samples, exp.control_period)
+    log = run_samples(
+        system,
+        ctrl,
+        desired,
+        q0,
+        gain,
+        integ,
+        n_sub,
+        compiled,
+        progress_label=f"reproduce [{law}]" if progress else None,
+    )
+    return _result(system, law, desired, log, R0)
 
-        iterator = tqdm(iterator, desc=f"reproduce [{law}]", unit="sample")
-    closure = 0.0
-    v_now = state.v
-    for k in iterator:
-        t = k * exp.control_period
-        # Wrist sensors: the closed-chain solve at the sample, servo torque held since the last one.
-        tau = gain * (command - v_now[th])
-        if compiled and aux_state is not None:
-            aux_state.update(kern.q, v_now, check=False)
-        if exp.gravity_compensation:
-            tau_ff = ctrl.feedforward_torque(aux_state if compiled else state)
-            tau = tau + tau_ff
-        z_d = np.zeros(12)
-        z_d[:3] = traj.position(t)
-        z_d[3:6] = rotvec0
-        zdot_d = np.zeros(12)
-        zdot_d[:3] = traj.velocity(t)
-        if compiled:
-            z, h, Ra, J, f_r, q, svd = kern.task_sample(tau)
-            meas = TaskMeasurement(z, h, Ra)
-            out = ctrl.update_measured(
-                meas, J, z_d, h_d, zdot_d, check=False, task_svd=svd, state=aux_state
-            )
-        else:
-            fd = forward_dynamics(state, tau, solver)
-            out = ctrl.update(state, fd.f_h, t, z_d, h_d, zdot_d)
-            meas = out.measurement
-            z, h, Ra, f_r, q = meas.z, meas.h, meas.rotation_object_to_world, fd.f_r, state.q
-        p_rep = R0.T @ z[:3]
-        gamma = pin.log3(R0.T @ Ra)[2]
-        # The paper's columns: tip deflections, measured alike for every link model.
-        tip = fm.tip_deflections(q, check=False)
-        rows["t"].append(t)
-        rows["z"].append(z)
-        rows["h"].append(h)
-        rows["fr"].append(np.concatenate([Ra.T @ f_r[:3], Ra.T @ f_r[3:]]))
-        rows["rep"].append([t, p_rep[0], p_rep[1], gamma, h[6], h[7], h[11], *tip])
-        rows["cl"].append(closure)
-        rows["ref"].append([(R0.T @ z_d[:3])[1], h_d[6], h_d[11]])
-        rows["cmd"].append(out.velocity_command)
-        if theta_q is None:
-            rows["th"].append(joint_angles(system, q))
-        rows["thd"].append(v_now[th])
-        # The kernel returns a fresh q; the Python path's state.q is updated in place.
-        rows["q"].append(q if compiled else q.copy())
-        rows["p"].append(z_d[:3])
-        if k == n_samples - 1:
-            break
-        command = out.velocity_command
-        if compiled:
-            closure = kern.advance_closure(n_sub, tau_ff, gain, command)
-            v_now = kern.v
-            continue
-        closure = 0.0
-        for _ in range(n_sub):
-            integ.step(state, tau_ff, servo_gain=gain, velocity_command=command, check=False)
-            closure = max(closure, float(np.max(np.abs(state.closure_error()))))
-        v_now = state.v
-    report = np.array(rows["rep"])
-    # Pure indexing of the recorded q, done once for the whole run (same values as per sample).
-    qs = np.array(rows["q"])
-    theta = np.array(rows["th"]) if theta_q is None else qs[:, theta_q]
+
+def report_columns(system, t, z, h, rotation_absolute, q, rotation_initial) -> np.ndarray:
+    """The :data:`CSV_COLUMNS` of a run from its record, all samples at once, ``(n, 15)``.
+
+    Positions and the yaw are in the object's initial frame :math:`R_a(0)`
+    (``rotation_initial``); the internal force/moment are the task forces'
+    components, the deflections :meth:`~flexarm.model.FlexibleModel.tip_deflections`.
+
+    Args:
+        system: The cooperative system.
+        t: Sample times ``(n,)`` [s].
+        z: Task positions ``(n, 12)`` [m, rad].
+        h: Task forces ``(n, 12)`` [N, N m].
+        rotation_absolute: :math:`R_a` per sample ``(n, 3, 3)``.
+        q: Configurations ``(n, nq)`` [rad, m].
+        rotation_initial: :math:`R_a(0)` ``(3, 3)``.
+    """
+    R0 = rotation_initial
+    p_rep = z[:, :3] @ R0  # R0^T p per sample
+    gamma = rotation_vectors(np.einsum("ji,njk->nik", R0, rotation_absolute))[:, 2]
+    tip = system.fmodel.tip_deflection_rows(q)
+    return np.column_stack([t, p_rep[:, 0], p_rep[:, 1], gamma, h[:, [6, 7, 11]], tip])
+
+
+def reference_columns(positions_desired, h_desired, rotation_initial) -> np.ndarray:
+    """Desired ``y_a`` [m], ``F_rx`` [N] and ``N_rz`` [N m] per sample, ``(n, 3)``.
+
+    Args:
+        positions_desired: Desired object positions, world ``(n, 3)`` [m].
+        h_desired: :math:`h_d` ``(12,)`` [N, N m].
+        rotation_initial: :math:`R_a(0)` ``(3, 3)``.
+    """
+    n = len(positions_desired)
+    return np.column_stack(
+        [
+            positions_desired @ rotation_initial[:, 1],
+            np.full(n, h_desired[6]),
+            np.full(n, h_desired[11]),
+        ]
+    )
+
+
+def _result(system, law, desired, log, R0) -> ExperimentResult:
+    """The :class:`ExperimentResult` of a run from its record (all samples at once)."""
+    fm = system.fmodel
+    Ra = log.rotation_absolute
+    report = report_columns(system, desired.t, log.z, log.h, Ra, log.q, R0)
+    f_r_object = np.concatenate(
+        [np.einsum("nji,nj->ni", Ra, log.f_r[:, :3]), np.einsum("nji,nj->ni", Ra, log.f_r[:, 3:])],
+        axis=1,
+    )
+    references = reference_columns(desired.z[:, :3], desired.h, R0)
+    theta_q = _theta_q_indices(system)
+    if theta_q is None:
+        theta = np.array([joint_angles(system, q) for q in log.q])
+    else:
+        theta = log.q[:, theta_q]
     return ExperimentResult(
         law,
-        np.array(rows["t"]),
-        np.array(rows["z"]),
-        np.array(rows["h"]),
-        np.array(rows["fr"]),
-        qs[:, fm.e_idx_q] - fm.e_rest,
+        desired.t,
+        log.z,
+        log.h,
+        f_r_object,
+        log.q[:, fm.e_idx_q] - fm.e_rest,
         report,
-        np.array(rows["cl"]),
-        np.array(rows["ref"]),
-        np.array(rows["cmd"]),
+        log.closure,
+        references,
+        log.command,
         theta,
-        np.array(rows["thd"]),
+        log.theta_dot,
         _theta_names(system),
-        np.asarray(limit_violations(system.model, qs, th), dtype=int),
-        qs,
-        np.array(rows["p"]),
+        np.asarray(limit_violations(system.model, log.q, fm.theta_idx_v), dtype=int),
+        log.q,
+        desired.z[:, :3].copy(),
     )
 
 

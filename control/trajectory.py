@@ -42,21 +42,41 @@ class QuinticTrajectory:
             raise InvalidInputError("trajectory.t0", self.t0, "a finite time >= 0 [s]")
         object.__setattr__(self, "t0", t0)
 
+    def _progress(self, t: float) -> float:
+        """:math:`s(\\tau)` at ``t`` [-]."""
+        tau = min(max((t - self.t0) / self.duration, 0.0), 1.0)
+        return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+
+    def _rate(self, t: float) -> float:
+        """:math:`\\dot s` at ``t`` [1/s] (0 outside the motion)."""
+        tau = (t - self.t0) / self.duration
+        if tau <= 0.0 or tau >= 1.0:
+            return 0.0
+        return 30.0 * tau**2 * (1.0 - tau) ** 2 / self.duration
+
     def position(self, t: float) -> np.ndarray:
         """Desired position at ``t`` [m]."""
-        tau = min(max((t - self.t0) / self.duration, 0.0), 1.0)
-        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
-        return self.start + (self.goal - self.start) * s
+        return self.start + (self.goal - self.start) * self._progress(t)
 
     def velocity(self, t: float) -> np.ndarray:
         """Desired velocity at ``t`` [m/s]."""
-        tau = (t - self.t0) / self.duration
-        if tau <= 0.0 or tau >= 1.0:
+        ds = self._rate(t)
+        if ds == 0.0:
             return np.zeros(3)
-        ds = 30.0 * tau**2 * (1.0 - tau) ** 2 / self.duration
         return (self.goal - self.start) * ds
+
+    def positions(self, ts) -> np.ndarray:
+        """:meth:`position` at each time of ``ts``, ``(n, 3)`` [m] (the same values, bit for bit)."""
+        s = np.array([self._progress(float(t)) for t in np.ravel(ts)])
+        return self.start + (self.goal - self.start) * s[:, None]
+
+    def velocities(self, ts) -> np.ndarray:
+        """:meth:`velocity` at each time of ``ts``, ``(n, 3)`` [m/s] (the same values)."""
+        ds = np.array([self._rate(float(t)) for t in np.ravel(ts)])
+        out = (self.goal - self.start) * ds[:, None]
+        out[ds == 0.0] = 0.0
+        return out
 
     def samples(self, n: int = 50) -> np.ndarray:
         """``n`` positions along the motion, for workspace checks [m]."""
-        ts = self.t0 + np.linspace(0.0, self.duration, n)
-        return np.array([self.position(t) for t in ts])
+        return self.positions(self.t0 + np.linspace(0.0, self.duration, n))

@@ -20,8 +20,14 @@ solves the wrist sensors' closed-chain forward dynamics (eqs. 20-22 and the
 hand wrenches of :func:`flexarm.dynamics.hand_wrenches`) with a second,
 independently warm-started solver, as the scenario does in Python.
 
-The model reaches C++ by Pinocchio's own serialization
-(``model.saveToString()``), never by parsing the URDF there.
+The model reaches C++ by Pinocchio's own serialization (the exact binary
+archive of ``model.saveToBinary``), never by parsing the URDF there.
+
+**Recording a run.** :meth:`StepKernel.sample_record` binds a run's record
+arrays (:class:`SampleRecord`) once; :meth:`StepKernel.record` then advances a
+control period and writes the next sample (servo torque, wrist sensors, task
+vectors, :math:`J_{D\theta}` and its SVD, state) straight into them, in one
+call and without copies. This is how the scenario's loop runs on the kernel.
 
 **Choosing the path.** The Python code stays the reference. ``kernel=`` of
 :func:`flexarm.integrator.simulate` and :func:`flexarm.control.run_experiment`,
@@ -60,6 +66,7 @@ __all__ = [
     "KernelUnavailableError",
     "KernelUnavailableWarning",
     "Period",
+    "SampleRecord",
     "Sensors",
     "StepKernel",
     "kernel_trajectory",
@@ -189,6 +196,46 @@ class Sensors(NamedTuple):
     rank: int
 
 
+def _model_bytes(model: pin.Model) -> bytes:
+    """Pinocchio's binary serialization of ``model`` (what the kernel loads)."""
+    buf = pin.serialization.StreamBuffer()
+    model.saveToBinary(buf)
+    return buf.tobytes()
+
+
+class SampleRecord(NamedTuple):
+    """The record arrays of a run on the kernel (row ``k``: control sample ``k``).
+
+    Made by :meth:`StepKernel.sample_record`; :meth:`StepKernel.record` fills
+    them in place. ``task_jacobian`` and ``svd`` hold the latest sample only.
+
+    Attributes:
+        z: Task positions ``(n, 12)`` [m, rad] (internal parts in the object frame).
+        h: Task forces ``(n, 12)`` [N, N m].
+        rotation_absolute: :math:`R_a` ``(n, 3, 3)``.
+        f_r: Solver internal force, world-aligned at the object frame ``(n, 6)`` [N, N m].
+        q: Configurations ``(n, nq)`` [rad, m].
+        theta_dot: Actuated joint rates ``(n, n_theta)`` [rad/s].
+        tau: Servo torque held from each sample on ``(n, n_theta)`` [N m].
+        closure: Largest closure error of the period before each sample ``(n,)`` [m, rad].
+        task_jacobian: :math:`J_{D\\theta}` ``(12, n_theta)`` (eq. 30).
+        svd: Its thin SVD ``(U, s, Vt)``.
+        handle: The C++ binding of these arrays.
+    """
+
+    z: np.ndarray
+    h: np.ndarray
+    rotation_absolute: np.ndarray
+    f_r: np.ndarray
+    q: np.ndarray
+    theta_dot: np.ndarray
+    tau: np.ndarray
+    closure: np.ndarray
+    task_jacobian: np.ndarray
+    svd: tuple
+    handle: object
+
+
 class StepKernel:
     """The compiled step of a cooperative system (see the module docstring).
 
@@ -238,7 +285,7 @@ class StepKernel:
         self._sel = system.constrained_idx
         self._none = np.zeros(0)
         self._k = _ext.StepKernel(
-            model=system.model.saveToString(),
+            model=_model_bytes(system.model),
             constrained=[int(i) for i in system.constrained_idx],
             object_frames=[int(a.object_frame) for a in system.arms],
             theta_idx_v=[int(i) for i in fm.theta_idx_v],
@@ -355,6 +402,89 @@ class StepKernel:
             return Sensors(*self._k.sense(as_finite_vector("tau", tau, self._n_theta)))
         except _ext.KernelSolverError as exc:
             raise SolverError(str(exc)) from None
+
+    def sample_record(self, n_samples: int, servo_gain) -> SampleRecord:
+        """Record arrays for ``n_samples`` control samples with the servo gains held.
+
+        Args:
+            n_samples: Number of samples (rows).
+            servo_gain: Velocity-servo gains :math:`\\Lambda` ``(n_theta,)`` [N m s/rad].
+        """
+        if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer):
+            raise InvalidInputError("n_samples", n_samples, "a whole number >= 1")
+        if n_samples < 1:
+            raise InvalidInputError("n_samples", n_samples, "a whole number >= 1")
+        gain = as_finite_vector("servo_gain", servo_gain, self._n_theta)
+        n, nt, nq = int(n_samples), self._n_theta, self.system.nq
+        r = min(12, nt)
+        arrays = (
+            np.zeros((n, 12)),
+            np.zeros((n, 12)),
+            np.zeros((n, 3, 3)),
+            np.zeros((n, 6)),
+            np.zeros((n, nq)),
+            np.zeros((n, nt)),
+            np.zeros((n, nt)),
+            np.zeros(n),
+            np.zeros((12, nt), order="F"),
+            np.zeros((12, r), order="F"),
+            np.zeros(r),
+            np.zeros((r, nt), order="F"),
+        )
+        handle = self._k.sample_record(*arrays, gain)
+        # C++ writes each R_a column-major: the (n, 3, 3) view of blocks in that
+        # layout (NumPy's BLAS rounds by layout; the law always had it so).
+        rotation = arrays[2].transpose(0, 2, 1)
+        return SampleRecord(*arrays[:2], rotation, *arrays[3:9], arrays[9:], handle)
+
+    def record(
+        self,
+        rec: SampleRecord,
+        k: int,
+        n: int,
+        velocity_command,
+        tau=None,
+        tau_ff=None,
+        closure: float = 0.0,
+    ) -> float:
+        """Advance ``n`` steps (a control period), then record control sample ``k``.
+
+        The period holds ``velocity_command`` with the record's servo gains and
+        the feed-forward ``tau`` (as :meth:`advance`); the sample is then taken
+        with the servo torque :math:`\\Lambda(\\dot\\theta_c - \\dot\\theta)`
+        ``+ tau_ff`` at the new state, as the scenario's loop does. Inputs are
+        not validated (the loop builds them; the C++ side checks sizes).
+
+        Args:
+            rec: From :meth:`sample_record`.
+            k: Sample index (row).
+            n: Steps before the sample (0: sample the current state).
+            velocity_command: :math:`\\dot\\theta_c` ``(n_theta,)`` [rad/s].
+            tau: Feed-forward torque over the period ``(n_theta,)`` [N m] or ``None``.
+            tau_ff: Feed-forward torque added at the sample ``(n_theta,)`` [N m] or ``None``.
+            closure: Recorded as the closure error when ``n == 0`` [m, rad].
+
+        Returns:
+            The largest closure error of the period (``closure`` if ``n == 0``) [m, rad].
+
+        Raises:
+            SolverError: ProxSuite did not reach its tolerance.
+        """
+        none = self._none
+        try:
+            return self._k.record(
+                rec.handle,
+                k,
+                n,
+                velocity_command,
+                none if tau is None else tau,
+                none if tau_ff is None else tau_ff,
+                closure,
+            )
+        except _ext.KernelSolverError as exc:
+            raise SolverError(str(exc)) from None
+        except (_ext.KernelInputError, TypeError) as exc:
+            raise InvalidInputError("record", (k, n), str(exc)) from None
 
     def task_sample(self, tau) -> tuple:
         """Wrist sensors with ``tau``, then the hybrid controller's task vectors.

@@ -365,6 +365,24 @@ class FlexibleModel:
             out[2 * i : 2 * i + 2] = axes @ (rel.translation - p0)
         return out
 
+    def tip_deflection_rows(self, qs) -> np.ndarray:
+        """:meth:`tip_deflections` of each configuration of a run, ``(n, nq) -> (n, 2 n_links)`` [m].
+
+        Paper links (spring coordinates only) take one gather for all rows.
+
+        Args:
+            qs: Configurations, one per row [rad, m] (not validated: a recorded run).
+        """
+        qs = np.asarray(qs, dtype=float)
+        if self._tips is None:
+            self._init_tips()
+        if self._tips_q is not None:
+            idx, rest = self._tips_q
+            return qs[:, idx] - rest
+        return np.array([self.tip_deflections(q, check=False) for q in qs]).reshape(
+            len(qs), 2 * len(self.links)
+        )
+
     def _init_tips(self) -> None:
         tips = []
         model = self.model

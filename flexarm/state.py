@@ -9,6 +9,8 @@ bias accelerations and the closure error of the grasp.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pinocchio as pin
 
@@ -17,6 +19,15 @@ from .cooperative import CooperativeSystem
 __all__ = ["SystemState"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@functools.lru_cache(maxsize=8)
+def _strict_lower(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.tril_indices(n, -1)``, made once per size (read-only)."""
+    rows, cols = np.tril_indices(n, -1)
+    rows.flags.writeable = False
+    cols.flags.writeable = False
+    return rows, cols
 
 
 class SystemState:
@@ -43,7 +54,7 @@ class SystemState:
         self.data = self.model.createData()
         self._object_frames = [a.object_frame for a in system.arms]
         self._hand_frames = [a.hand_frame for a in system.arms]
-        self._lower = np.tril_indices(system.nv, -1)
+        self._lower = _strict_lower(system.nv)
         self._e_idx_q = system.fmodel.e_idx_q
         self.J_object = np.zeros((2, 6, system.nv))
         self.bias_object = np.zeros((2, 6))

@@ -35,6 +35,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from .exceptions import InvalidInputError
 from .state import SystemState
 
 __all__ = [
@@ -44,6 +45,7 @@ __all__ = [
     "W_PINV",
     "WorkspacePosition",
     "hand_to_stick",
+    "rotation_vectors",
     "stick_matrix",
     "stick_to_hand",
     "task_forces",
@@ -150,3 +152,30 @@ def workspace_position(state: SystemState) -> WorkspacePosition:
         ]
     )
     return WorkspacePosition(z, Ra)
+
+
+def rotation_vectors(rotations) -> np.ndarray:
+    """:math:`\\log(R)` of a stack of rotation matrices, ``(n, 3, 3) -> (n, 3)`` [rad].
+
+    The batch form of ``pin.log3`` for recorded runs:
+    :math:`\\theta = \\operatorname{atan2}(\\lVert w\\rVert, (\\operatorname{tr}R - 1)/2)`
+    with :math:`w = \\tfrac12 (R - R^T)^\\vee = \\sin\\theta\\, n`, and
+    :math:`\\log R = \\theta\\, w / \\sin\\theta` (series :math:`1 + \\theta^2/6`
+    for :math:`\\theta < 10^{-4}`). Rotations within 0.1 rad of :math:`\\pi`,
+    where :math:`w` loses the axis, go to ``pin.log3`` one by one.
+    """
+    R = np.asarray(rotations, dtype=float)
+    if R.ndim != 3 or R.shape[1:] != (3, 3) or not np.all(np.isfinite(R)):
+        raise InvalidInputError("rotations", R.shape, "a finite (n, 3, 3) stack of rotations")
+    w = 0.5 * np.stack(
+        [R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]], axis=1
+    )
+    sin = np.linalg.norm(w, axis=1)
+    cos = 0.5 * (np.trace(R, axis1=1, axis2=2) - 1.0)
+    theta = np.arctan2(sin, cos)
+    small = theta < 1e-4
+    factor = np.where(small, 1.0 + theta * theta / 6.0, theta / np.where(small, 1.0, sin))
+    out = w * factor[:, None]
+    for i in np.flatnonzero(theta > np.pi - 0.1):
+        out[i] = pin.log3(R[i])
+    return out

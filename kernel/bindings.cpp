@@ -18,14 +18,14 @@ using namespace flexarm_kernel;
 namespace {
 
 std::unique_ptr<StepKernel> make_kernel(
-    const std::string& model, std::vector<int> constrained, std::array<int, 2> object_frames,
+    const py::bytes& model, std::vector<int> constrained, std::array<int, 2> object_frames,
     std::vector<int> theta_idx_v, std::vector<int> e_idx_v, std::vector<int> e_idx_q,
     const Matrix& K_ee, const Matrix& C_ee, const Vector& e_rest, double dt, double beta,
     bool damping, bool implicit_springs, double eps_abs, double rank_tol, int max_iter,
     double object_mass, const Matrix3& object_inertia, const Vector3& grasp1,
     const Vector3& grasp2) {
   Config c;
-  c.model = model;
+  c.model = std::string(model);
   c.constrained = std::move(constrained);
   c.object_frames = object_frames;
   c.theta_idx_v = std::move(theta_idx_v);
@@ -46,6 +46,58 @@ std::unique_ptr<StepKernel> make_kernel(
   c.grasp_translations = {grasp1, grasp2};
   py::gil_scoped_release release;
   return std::make_unique<StepKernel>(c);
+}
+
+// The record arrays of a run (NumPy, owned by Python) and the servo gain,
+// checked once; StepKernel.record writes into them without copies.
+struct SampleRecord {
+  std::vector<py::array> arrays;  // kept alive while the record is
+  SampleBuffers b;
+  Vector gain;
+};
+
+double* checked(const py::array& a, const char* name, std::vector<py::ssize_t> shape,
+               bool fortran = false) {
+  const auto fail = [&](const std::string& what) {
+    throw InputError(std::string("record array ") + name + " must be " + what);
+  };
+  if (!a.dtype().is(py::dtype::of<double>())) fail("of dtype float64");
+  if (!(a.flags() & (fortran ? py::array::f_style : py::array::c_style)))
+    fail(fortran ? "Fortran-contiguous" : "C-contiguous");
+  if (!a.writeable()) fail("writeable");
+  if (a.ndim() != static_cast<py::ssize_t>(shape.size())) fail("of another dimension");
+  for (size_t i = 0; i < shape.size(); ++i)
+    if (a.shape(static_cast<py::ssize_t>(i)) != shape[i]) fail("of another shape");
+  return static_cast<double*>(const_cast<void*>(a.data()));
+}
+
+std::unique_ptr<SampleRecord> make_record(const StepKernel& k, py::array z, py::array h,
+                                          py::array rotation, py::array f_r, py::array q,
+                                          py::array v_theta, py::array tau, py::array closure,
+                                          py::array J, py::array U, py::array s, py::array Vt,
+                                          const Vector& gain) {
+  auto rec = std::make_unique<SampleRecord>();
+  const py::ssize_t rows = z.ndim() ? z.shape(0) : 0;
+  const py::ssize_t nt = static_cast<py::ssize_t>(k.theta_indices().size());
+  const py::ssize_t r = std::min<py::ssize_t>(12, nt);
+  if (gain.size() != nt) throw InputError("gain must have one entry per actuated joint");
+  SampleBuffers& b = rec->b;
+  b.rows = rows;
+  b.z = checked(z, "z", {rows, 12});
+  b.h = checked(h, "h", {rows, 12});
+  b.rotation = checked(rotation, "rotation", {rows, 3, 3});
+  b.f_r = checked(f_r, "f_r", {rows, 6});
+  b.q = checked(q, "q", {rows, k.nq()});
+  b.v_theta = checked(v_theta, "v_theta", {rows, nt});
+  b.tau = checked(tau, "tau", {rows, nt});
+  b.closure = checked(closure, "closure", {rows});
+  b.J = checked(J, "J", {12, nt}, true);
+  b.U = checked(U, "U", {12, r}, true);
+  b.s = checked(s, "s", {r});
+  b.Vt = checked(Vt, "Vt", {r, nt}, true);
+  rec->arrays = {z, h, rotation, f_r, q, v_theta, tau, closure, J, U, s, Vt};
+  rec->gain = gain;
+  return rec;
 }
 
 }  // namespace
@@ -72,6 +124,9 @@ PYBIND11_MODULE(_kernel, m) {
       py::arg("H"), py::arg("g"), py::arg("A"), py::arg("b"), py::arg("eps_abs"),
       py::arg("rank_tol"), py::arg("max_iter"),
       "One KKT solve as the kernel does it: (x, multiplier, rank, iterations).");
+
+  py::class_<SampleRecord>(m, "SampleRecord",
+                           "Record arrays of a run, bound by StepKernel.sample_record");
 
   py::class_<StepKernel>(m, "StepKernel")
       .def(py::init(&make_kernel), py::arg("model"), py::arg("constrained"),
@@ -102,6 +157,23 @@ PYBIND11_MODULE(_kernel, m) {
           },
           py::arg("n"), py::arg("tau"), py::arg("gain"), py::arg("command"),
           "n steps; returns (closure_max, closure_last, impulse, iterations)")
+      .def("sample_record", &make_record, py::arg("z"), py::arg("h"), py::arg("rotation"),
+           py::arg("f_r"), py::arg("q"), py::arg("v_theta"), py::arg("tau"), py::arg("closure"),
+           py::arg("J"), py::arg("U"), py::arg("s"), py::arg("Vt"), py::arg("gain"),
+           "bind a run's record arrays (C-contiguous float64, written in place)")
+      .def(
+          "record",
+          [](StepKernel& k, const SampleRecord& rec, long i, int n, const Vector& command,
+             const Vector& tau_advance, const Vector& tau_ff, double closure) {
+            py::gil_scoped_release release;
+            if (n > 0) closure = k.advance(n, tau_advance, rec.gain, command).closure_max;
+            k.record_sample(i, closure, rec.gain, command, tau_ff, rec.b);
+            return closure;
+          },
+          py::arg("record"), py::arg("k"), py::arg("n"), py::arg("command"),
+          py::arg("tau_advance"), py::arg("tau_ff"), py::arg("closure"),
+          "n steps with command held (if n > 0), then sample k into the record; "
+          "returns the period's largest closure error (or closure if n == 0)")
       .def(
           "sense",
           [](StepKernel& k, const Vector& tau) {

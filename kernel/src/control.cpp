@@ -3,6 +3,8 @@
 // on the kernel's wrist sensors and kinematics, with the SVD of J_Dtheta. The
 // law itself (eqs. 27-29) stays in Python, so that both paths share one
 // implementation of it; the order of operations follows the Python code.
+#include <algorithm>
+
 #include <Eigen/SVD>
 #include <pinocchio/spatial.hpp>
 
@@ -73,6 +75,34 @@ TaskSample StepKernel::task_sample(const Vector& tau) {
   out.svd_s = svd.singularValues();
   out.svd_Vt = svd.matrixV().transpose();
   return out;
+}
+
+void StepKernel::record_sample(long k, double closure, const Vector& gain, const Vector& command,
+                               const Vector& tau_ff, const SampleBuffers& b) {
+  const auto& th = theta_indices();
+  const long nt = static_cast<long>(th.size());
+  const long r = std::min<long>(12, nt);
+  if (k < 0 || k >= b.rows) throw InputError("the sample index is outside the record arrays");
+  if (gain.size() != nt || command.size() != nt || (tau_ff.size() && tau_ff.size() != nt))
+    throw InputError("gain, command and tau_ff must have one entry per actuated joint");
+  // The scenario's servo torque: gain * (command - v[theta]) (+ tau_ff), elementwise.
+  const Vector& vel = v();
+  Vector tau(nt);
+  for (long i = 0; i < nt; ++i) tau(i) = gain(i) * (command(i) - vel(th[i]));
+  if (tau_ff.size()) tau += tau_ff;
+  const TaskSample ts = task_sample(tau);
+  Eigen::Map<Vector>(b.z + 12 * k, 12) = ts.z;
+  Eigen::Map<Vector>(b.h + 12 * k, 12) = ts.h;
+  Eigen::Map<Matrix3>(b.rotation + 9 * k) = ts.rotation_absolute;
+  Eigen::Map<Vector>(b.f_r + 6 * k, 6) = ts.f_r;
+  Eigen::Map<Vector>(b.q + nq() * k, nq()) = q();
+  for (long i = 0; i < nt; ++i) b.v_theta[nt * k + i] = vel(th[i]);
+  Eigen::Map<Vector>(b.tau + nt * k, nt) = tau;
+  b.closure[k] = closure;
+  Eigen::Map<Matrix>(b.J, 12, nt) = ts.task_jacobian;
+  Eigen::Map<Matrix>(b.U, 12, r) = ts.svd_U;
+  Eigen::Map<Vector>(b.s, r) = ts.svd_s;
+  Eigen::Map<Matrix>(b.Vt, r, nt) = ts.svd_Vt;
 }
 
 }  // namespace flexarm_kernel

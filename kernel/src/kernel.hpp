@@ -45,9 +45,30 @@ struct TaskSample {
   Vector6 f_r;                  // solver internal force, world-aligned at the object frame
 };
 
+/// Caller-owned record arrays that StepKernel::record_sample fills (NumPy
+/// arrays in Python, see kernel/bindings.cpp). Row k of each record array is
+/// control sample k (row-major); each rotation block and J, U, Vt (the latest
+/// sample only) are column-major, the layout the Python law has always been
+/// given (pybind11's for Eigen matrices): NumPy's BLAS rounds by layout.
+struct SampleBuffers {
+  long rows = 0;                // samples the record arrays hold
+  double* z = nullptr;          // (rows, 12) task positions [m, rad]
+  double* h = nullptr;          // (rows, 12) task forces [N, N m]
+  double* rotation = nullptr;   // (rows, 3, 3) R_a, each block column-major
+  double* f_r = nullptr;        // (rows, 6) solver internal force, world-aligned [N, N m]
+  double* q = nullptr;          // (rows, nq) configuration [rad, m]
+  double* v_theta = nullptr;    // (rows, n_theta) joint rates [rad/s]
+  double* tau = nullptr;        // (rows, n_theta) servo torque held over the sample [N m]
+  double* closure = nullptr;    // (rows,) largest |c(q)| of the period before [m, rad]
+  double* J = nullptr;          // (12, n_theta) J_Dtheta of the latest sample
+  double* U = nullptr;          // (12, r) its thin SVD, r = min(12, n_theta)
+  double* s = nullptr;          // (r,)
+  double* Vt = nullptr;         // (r, n_theta)
+};
+
 /// Everything the kernel needs of a CooperativeSystem and its integrator.
 struct Config {
-  std::string model;                // pinocchio::Model text serialization (saveToString)
+  std::string model;                // pinocchio::Model binary serialization (saveToBinary)
   std::vector<int> constrained;     // selected constraint directions, out of 0..5
   std::array<int, 2> object_frames; // frame ids of the two object frames
   std::vector<int> theta_idx_v;     // actuated joints in v
@@ -124,6 +145,12 @@ class StepKernel {
   /// Wrist sensors with joint torques tau, then the task vectors z, h, R_a and
   /// J_Dtheta (as SymmetricHybridController.measure and task_jacobian).
   TaskSample task_sample(const Vector& tau);
+
+  /// Control sample k into the buffers b: the velocity servo's torque
+  /// tau = gain (command - theta_dot) (+ tau_ff if not empty) at the current
+  /// state, then task_sample(tau); closure is recorded as given.
+  void record_sample(long k, double closure, const Vector& gain, const Vector& command,
+                     const Vector& tau_ff, const SampleBuffers& b);
 
   /// Indices of the actuated joints in v; grasp points in the object frame.
   const std::vector<int>& theta_indices() const;

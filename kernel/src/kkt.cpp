@@ -30,7 +30,7 @@ KKTSolver::KKTSolver(double eps_abs, double rank_tol, int max_iter)
 
 KKTSolver::~KKTSolver() = default;
 
-int pivoted_cholesky_rank(Matrix G, double tol) {
+int pivoted_cholesky_rank(Matrix& G, double tol) {
   const long r = G.rows();
   for (long j = 0; j < r; ++j) {
     long p = j;
@@ -60,7 +60,8 @@ void KKTSolver::solve(const Matrix& H, const Vector& g, const Matrix& A, const V
   const long m = A.rows();
   // Row reduction (flexarm.kkt.KKTSolver.solve): 0 = none, 1 = rows dropped, 2 = eigen basis.
   int mode = 0;
-  std::vector<long> rows;
+  std::vector<long>& rows = rows_;
+  rows.clear();
   long r = m;
   const Matrix* Ause = &A;
   const Vector* buse = &b;

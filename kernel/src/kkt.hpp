@@ -43,10 +43,12 @@ class KKTSolver {
   // scratch
   Matrix Ar_, G_, Ur_;
   Vector br_, rn_;
+  std::vector<long> rows_;
 };
 
 /// Rank of a symmetric positive semi-definite matrix by a pivoted Cholesky
 /// factorisation that stops at the first pivot <= tol (LAPACK dpstrf's rule).
-int pivoted_cholesky_rank(Matrix G, double tol);
+/// G is overwritten (scratch).
+int pivoted_cholesky_rank(Matrix& G, double tol);
 
 }  // namespace flexarm_kernel

@@ -7,7 +7,9 @@
 
 namespace flexarm_kernel {
 
-void load_model(const std::string& text, pinocchio::Model& model);
+/// From the bytes of pinocchio.Model.saveToBinary (a boost binary archive).
+void load_model(const std::string& bytes, pinocchio::Model& model);
+/// Text serialization (saveToString), for checks.
 std::string save_model(const pinocchio::Model& model);
 
 }  // namespace flexarm_kernel
