@@ -163,6 +163,15 @@ def test_quintic_velocity_is_the_derivative_of_the_position(quintic):
     np.testing.assert_allclose(np.cross(p, d), 0.0, atol=1e-14)
 
 
+def test_quintic_batches_are_the_pointwise_values_bit_for_bit(quintic):
+    """positions/velocities feed the law in the scenario loop: the same bits as position(t)."""
+    q = quintic
+    ts = np.concatenate([[0.0, q.t0], np.linspace(q.t0, q.t0 + q.duration, 37), [9.0]])
+    np.testing.assert_array_equal(q.positions(ts), [q.position(t) for t in ts])
+    np.testing.assert_array_equal(q.velocities(ts), [q.velocity(t) for t in ts])
+    assert not np.signbit(q.velocities([0.0, 9.0])).any()  # +0.0 outside the motion
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [
@@ -423,3 +432,16 @@ def test_paper_law_at_rest_holds_Khp_over_1_plus_Khp_of_the_target(pair, servo, 
     assert abs(out.measurement.h[7]) < 1e-6  # F_ry stays at its reference 0
     # ... while the absolute pose sits at its reference.
     np.testing.assert_allclose(out.z_error[PLANAR], 0.0, atol=1e-9)
+
+
+def test_the_gains_are_fixed_at_construction(pair, servo):
+    """The law forms S K_zp, (I - S) K_hp ... once: the gain arrays are read-only, and the
+    caller's own arrays are copied, not frozen."""
+    K_hp = np.full(12, 0.4)
+    ctrl = SymmetricHybridController(pair, servo.gain, SEL_PAPER, 1.0, K_hp, 0.015)
+    for name in ("selection", "K_zp", "K_hp", "K_i", "controllable"):
+        with pytest.raises(ValueError):
+            getattr(ctrl, name)[0] = 0.0
+    K_hp[0] = 0.9  # the caller's array stays writeable and does not reach the controller
+    assert ctrl.K_hp[0] == 0.4
+

@@ -188,6 +188,68 @@ def test_task_sample_is_the_controllers_measurement(adam):
     np.testing.assert_allclose(ctrl._pinv(J, (U, sv, Vt)), np.linalg.pinv(J), rtol=0, atol=1e-12)
 
 
+@needs_kernel
+def test_record_is_advance_then_task_sample_bit_for_bit(system):
+    """One call: the period as advance(), then the sample as task_sample() with the
+    scenario's servo torque gain (command - theta_dot) + tau_ff, bit for bit (these
+    are the law's inputs), into the record row and in the layouts the law is given."""
+    q, v, rng = drifted_state(system, 7)
+    fm = system.fmodel
+    gain = 1.0 + rng.random(fm.n_theta)
+    cmd = 0.05 * rng.standard_normal(fm.n_theta)
+    tau_ff = 0.1 * rng.standard_normal(fm.n_theta)
+    implicit = SemiImplicitEuler(system, 1e-3).implicit_springs  # as the scenario decides
+    a = fk.StepKernel(system, 1e-3, implicit_springs=implicit)
+    b = fk.StepKernel(system, 1e-3, implicit_springs=implicit)
+    a.set_state(q, v)
+    b.set_state(q, v)
+    rec = a.sample_record(3, gain)
+    closure = a.record(rec, 1, 5, cmd, tau_ff=tau_ff)
+    period = b.advance(5, None, gain, cmd)
+    assert closure == period.closure_max == rec.closure[1]
+    tau = gain * (cmd - b.v[fm.theta_idx_v]) + tau_ff
+    z, h, Ra, J, f_r, q_b, (U, sv, Vt) = b.task_sample(tau)
+    for got, want in [
+        (rec.z[1], z),
+        (rec.h[1], h),
+        (rec.rotation_absolute[1], Ra),
+        (rec.f_r[1], f_r),
+        (rec.q[1], q_b),
+        (rec.theta_dot[1], b.v[fm.theta_idx_v]),
+        (rec.tau[1], tau),
+        (rec.task_jacobian, J),
+        (rec.svd[0], U),
+        (rec.svd[1], sv),
+        (rec.svd[2], Vt),
+    ]:
+        np.testing.assert_array_equal(got, want)
+    for arr in (rec.rotation_absolute[1], rec.task_jacobian, rec.svd[0], rec.svd[2]):
+        assert arr.flags.f_contiguous  # as pybind11 hands Eigen matrices to NumPy
+    assert not rec.z[[0, 2]].any() and not rec.q[[0, 2]].any()  # other rows untouched
+    # n = 0 samples the current state and records the closure it is given.
+    a.record(rec, 2, 0, cmd, closure=0.25)
+    assert rec.closure[2] == 0.25
+    np.testing.assert_array_equal(rec.q[2], rec.q[1])
+
+
+@needs_kernel
+def test_bad_record_inputs_raise_flexarm_errors(adam):
+    kern = fk.StepKernel(adam, 1e-3)
+    gain = VelocityServo.adam().gain
+    with pytest.raises(InvalidInputError) as info:
+        kern.sample_record(0, gain)
+    assert info.value.field == "n_samples"
+    with pytest.raises(InvalidInputError) as info:
+        kern.sample_record(4, gain[:2])
+    assert info.value.field == "servo_gain"
+    rec = kern.sample_record(4, gain)
+    with pytest.raises(InvalidInputError) as info:
+        kern.record(rec, 4, 1, np.zeros(gain.size))  # row 4 of 4
+    assert info.value.field == "record" and "sample index" in str(info.value)
+    with pytest.raises(InvalidInputError):
+        kern.record(rec, 0, 1, np.zeros(2))
+
+
 # ------------------------------------------------------------- the KKT
 @needs_kernel
 @pytest.mark.parametrize("case", ["full", "zero rows", "dependent rows", "ill-conditioned"])

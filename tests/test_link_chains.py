@@ -124,6 +124,21 @@ def test_tip_deflections_measure_the_tip(arms, key):
         np.testing.assert_allclose(got[2 * i : 2 * i + 2], p[1:], rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.parametrize("key", [("paper", 10), *VARIANTS])
+def test_tip_deflection_rows_are_tip_deflections_per_row(arms, key):
+    """The batch over a run's configurations (the scenario's report) is the per-q value."""
+    fm = arms[key]
+    rng = np.random.default_rng(8)
+    qs = []
+    for _ in range(4):
+        q = _posture(fm, rng)
+        q[fm.e_idx_q] = 1e-3 * rng.standard_normal(fm.n_e)
+        qs.append(q)
+    np.testing.assert_array_equal(
+        fm.tip_deflection_rows(np.array(qs)), [fm.tip_deflections(q) for q in qs]
+    )
+
+
 def test_paper_tip_deflections_are_the_spring_coordinates(arms):
     fm = arms[("paper", 10)]
     q = fm.neutral()

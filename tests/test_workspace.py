@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from flexarm import InvalidInputError
 from flexarm.integrator import project_to_constraint
 from flexarm.state import SystemState
 from flexarm.workspace import (
@@ -18,6 +19,7 @@ from flexarm.workspace import (
     W_MATRIX,
     W_PINV,
     hand_to_stick,
+    rotation_vectors,
     stick_matrix,
     stick_to_hand,
     task_forces,
@@ -180,3 +182,20 @@ def test_virtual_sticks_run_from_hand_to_object_frame(system):
         state.update(q, v)
         for i, stick in enumerate(virtual_sticks(state)):
             np.testing.assert_allclose(stick, _stick(state, i), atol=1e-12)
+
+
+@pytest.mark.parametrize("scale", [0.0, 1e-9, 1e-5, 1e-3, 0.3, 1.0, 2.5, 3.1, np.pi - 1e-7])
+def test_rotation_vectors_are_pinocchios_log3(scale):
+    """The batch log against pin.log3, from the identity to within 1e-7 rad of pi."""
+    rng = np.random.default_rng(11)
+    axes = rng.standard_normal((40, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    R = np.array([pin.exp3(scale * a) for a in axes])
+    expected = np.array([pin.log3(r) for r in R])
+    np.testing.assert_allclose(rotation_vectors(R), expected, rtol=0, atol=1e-13)
+
+
+def test_rotation_vectors_refuse_a_bad_stack():
+    with pytest.raises(InvalidInputError) as info:
+        rotation_vectors(np.eye(3))
+    assert info.value.field == "rotations"
