@@ -70,7 +70,7 @@ def test_desired_task_is_the_trajectory_sample_by_sample(setup):
 def test_the_record_starts_at_rest_and_its_force_is_the_solvers(logs, setup, compiled):
     if compiled not in logs:
         pytest.skip(f"no kernel: {fk.UNAVAILABLE_REASON}")
-    pair, q0, *_ = setup
+    q0 = setup[1]
     log = logs[compiled]
     n = setup[4].t.size
     assert all(getattr(log, f).shape[0] == n for f in SampleLog._fields)
