@@ -444,4 +444,3 @@ def test_the_gains_are_fixed_at_construction(pair, servo):
             getattr(ctrl, name)[0] = 0.0
     K_hp[0] = 0.9  # the caller's array stays writeable and does not reach the controller
     assert ctrl.K_hp[0] == 0.4
-
