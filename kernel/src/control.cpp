@@ -21,10 +21,16 @@ Matrix3 skew(const Vector3& x) {
 }  // namespace
 
 TaskSample StepKernel::task_sample(const Vector& tau) {
-  const Sensors sens = sense(tau);
+  TaskSample out;
+  task_sample_into(tau, out);
+  return out;
+}
+
+void StepKernel::task_sample_into(const Vector& tau, TaskSample& out) {
+  Sensors& sens = sensors_;
+  sense_into(tau, sens);
   const Kinematics kin = kinematics();
   const std::array<Vector3, 2> grasp = grasp_translations();
-  TaskSample out;
   out.f_r = sens.f_r;
   // measure(): wrist wrenches to the stick tips (eq. 1), task forces (eq. 5).
   std::array<Vector6, 2> f_b;
@@ -70,11 +76,11 @@ TaskSample StepKernel::task_sample(const Vector& tau) {
   out.rotation_absolute = Ra;
   out.task_jacobian = J;
   // Its SVD, for the law's pseudo-inverse (SymmetricHybridController._pinv).
-  Eigen::JacobiSVD<Matrix> svd(J, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  Eigen::JacobiSVD<Matrix>& svd = svd_;
+  svd.compute(J, Eigen::ComputeThinU | Eigen::ComputeThinV);
   out.svd_U = svd.matrixU();
   out.svd_s = svd.singularValues();
   out.svd_Vt = svd.matrixV().transpose();
-  return out;
 }
 
 void StepKernel::record_sample(long k, double closure, const Vector& gain, const Vector& command,
@@ -90,7 +96,8 @@ void StepKernel::record_sample(long k, double closure, const Vector& gain, const
   Vector tau(nt);
   for (long i = 0; i < nt; ++i) tau(i) = gain(i) * (command(i) - vel(th[i]));
   if (tau_ff.size()) tau += tau_ff;
-  const TaskSample ts = task_sample(tau);
+  TaskSample& ts = sample_;
+  task_sample_into(tau, ts);
   Eigen::Map<Vector>(b.z + 12 * k, 12) = ts.z;
   Eigen::Map<Vector>(b.h + 12 * k, 12) = ts.h;
   Eigen::Map<Matrix3>(b.rotation + 9 * k) = ts.rotation_absolute;

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/SVD>
 
 namespace flexarm_kernel {
 
@@ -139,12 +140,14 @@ class StepKernel {
 
   /// Closed-chain forward dynamics at the current state with joint torques tau.
   Sensors sense(const Vector& tau);
+  void sense_into(const Vector& tau, Sensors& out);
 
   Kinematics kinematics() const;
 
   /// Wrist sensors with joint torques tau, then the task vectors z, h, R_a and
   /// J_Dtheta (as SymmetricHybridController.measure and task_jacobian).
   TaskSample task_sample(const Vector& tau);
+  void task_sample_into(const Vector& tau, TaskSample& out);
 
   /// Control sample k into the buffers b: the velocity servo's torque
   /// tau = gain (command - theta_dot) (+ tau_ff if not empty) at the current
@@ -163,6 +166,10 @@ class StepKernel {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  // Scratch of record_sample (reused: no allocations per sample).
+  Sensors sensors_;
+  TaskSample sample_;
+  Eigen::JacobiSVD<Matrix> svd_;
 
 };
 

@@ -53,7 +53,7 @@ struct StepKernel::Impl {
   Vector f, g, bvec, e, dq, Ke, dvec, q_next, zero_a;
   Vector6 closure_now = Vector6::Zero();  // c(q) of the current state
   bool a_current = false;
-  KKTResult sol;
+  KKTResult sol, sensor_sol;  // the step's and the wrist sensors' solutions (reused)
 
   explicit Impl(const Config& c)
       : cfg(c),
@@ -242,6 +242,12 @@ Period StepKernel::advance(int n, const Vector& tau, const Vector& gain, const V
 }
 
 Sensors StepKernel::sense(const Vector& tau) {
+  Sensors out;
+  sense_into(tau, out);
+  return out;
+}
+
+void StepKernel::sense_into(const Vector& tau, Sensors& out) {
   Impl& s = *impl_;
   if (tau.size() != s.n_theta) throw InputError("tau must have one entry per actuated joint");
   // generalized_force (flexarm.dynamics): -nle, springs and damping, tau.
@@ -265,9 +271,8 @@ Sensors StepKernel::sense(const Vector& tau) {
   Vector b(s.m);
   s.constraint_rows(rhs, b);
   const Vector g = -f;
-  KKTResult sol;
+  KKTResult& sol = s.sensor_sol;
   s.sensor_solver.solve(s.M, g, s.A, b, sol);
-  Sensors out;
   out.ddq = sol.x;
   out.rank = sol.rank;
   out.f_r.setZero();
@@ -292,7 +297,6 @@ Sensors StepKernel::sense(const Vector& tau) {
     fh.tail<3>() += skew(stick) * fh.head<3>();
     out.f_h.row(i) = fh.transpose();
   }
-  return out;
 }
 
 Kinematics StepKernel::kinematics() const {
