@@ -116,12 +116,14 @@ if not AVAILABLE and os.environ.get(KERNEL_ENV, "").strip().lower() != "python":
 def unsupported(system: CooperativeSystem) -> str:
     """Why the kernel cannot run ``system`` (``""`` if it can).
 
-    It covers rigid grasps (any constrained directions) and every link model
-    (prismatic or revolute, coupled or not, implicit springs); not URDF joint
-    friction (:mod:`flexarm.joint_dynamics`), which runs on the Python path.
+    It covers every system of :class:`~flexarm.cooperative.CooperativeSystem`:
+    rigid grasps (any constrained directions), every link model (prismatic or
+    revolute, coupled or not, implicit springs) and URDF joint damping and
+    friction (:mod:`flexarm.joint_dynamics`, implicit as in
+    :class:`~flexarm.integrator.SemiImplicitEuler`). The compliant grasp is
+    another plant with its own integrator
+    (:class:`flexarm.contact.CompliantEuler`); it runs on the Python path.
     """
-    if getattr(system.fmodel, "joint_dynamics", None) is not None:
-        return "the system has URDF joint damping/friction, which the kernel does not model"
     return ""
 
 
@@ -284,6 +286,7 @@ class StepKernel:
         self._n_theta = fm.n_theta
         self._sel = system.constrained_idx
         self._none = np.zeros(0)
+        jd = getattr(fm, "joint_dynamics", None)
         self._k = _ext.StepKernel(
             model=_model_bytes(system.model),
             constrained=[int(i) for i in system.constrained_idx],
@@ -305,6 +308,9 @@ class StepKernel:
             object_inertia=obj.inertia,
             grasp1=obj.grasp_placements[0].translation,
             grasp2=obj.grasp_placements[1].translation,
+            joint_damping=self._none if jd is None else jd.damping,
+            joint_friction=self._none if jd is None else jd.friction,
+            friction_band=1e-3 if jd is None else jd.velocity_band,
         )
         self.set_state(system.q0, np.zeros(system.nv))
 

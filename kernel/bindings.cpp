@@ -23,7 +23,8 @@ std::unique_ptr<StepKernel> make_kernel(
     const Matrix& K_ee, const Matrix& C_ee, const Vector& e_rest, double dt, double beta,
     bool damping, bool implicit_springs, double eps_abs, double rank_tol, int max_iter,
     double object_mass, const Matrix3& object_inertia, const Vector3& grasp1,
-    const Vector3& grasp2) {
+    const Vector3& grasp2, const Vector& joint_damping, const Vector& joint_friction,
+    double friction_band) {
   Config c;
   c.model = std::string(model);
   c.constrained = std::move(constrained);
@@ -44,6 +45,9 @@ std::unique_ptr<StepKernel> make_kernel(
   c.object_mass = object_mass;
   c.object_inertia = object_inertia;
   c.grasp_translations = {grasp1, grasp2};
+  c.joint_damping = joint_damping;
+  c.joint_friction = joint_friction;
+  c.friction_band = friction_band;
   py::gil_scoped_release release;
   return std::make_unique<StepKernel>(c);
 }
@@ -134,7 +138,8 @@ PYBIND11_MODULE(_kernel, m) {
            py::arg("e_idx_q"), py::arg("K_ee"), py::arg("C_ee"), py::arg("e_rest"),
            py::arg("dt"), py::arg("beta"), py::arg("damping"), py::arg("implicit_springs"),
            py::arg("eps_abs"), py::arg("rank_tol"), py::arg("max_iter"), py::arg("object_mass"),
-           py::arg("object_inertia"), py::arg("grasp1"), py::arg("grasp2"))
+           py::arg("object_inertia"), py::arg("grasp1"), py::arg("grasp2"),
+           py::arg("joint_damping"), py::arg("joint_friction"), py::arg("friction_band"))
       .def_property_readonly("nq", &StepKernel::nq)
       .def_property_readonly("nv", &StepKernel::nv)
       .def_property_readonly("n_constraints", &StepKernel::n_constraints)

@@ -111,3 +111,48 @@ def flexarm_command() -> list[str]:
     if found is None:  # pragma: no cover
         pytest.fail("the flexarm console script is not installed")
     return [found]
+
+
+# ------------------------------------------------ the pendulum pair (joint dynamics)
+PENDULUM_BASES = (pin.SE3.Identity(), pin.SE3(np.eye(3), np.array([0.3, 0.0, 0.0])))
+
+
+def _pendulum_urdf(damping=0.0, friction=0.0) -> str:
+    """A 1 kg bar, 1 m pivot-to-hand, swinging about x; ``<dynamics>`` on its joint."""
+    return f"""<robot name="pendulum">
+  <link name="base"/>
+  <link name="bar">
+    <inertial><origin xyz="0 0 -0.5"/><mass value="1.0"/>
+      <inertia ixx="0.01" iyy="0.01" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>
+  </link>
+  <link name="hand"/>
+  <joint name="swing" type="revolute">
+    <parent link="base"/><child link="bar"/><axis xyz="1 0 0"/>
+    <limit lower="-3" upper="3" effort="10" velocity="10"/>
+    <dynamics damping="{damping!r}" friction="{friction!r}"/>
+  </joint>
+  <joint name="wrist" type="fixed">
+    <parent link="bar"/><child link="hand"/><origin xyz="0 0 -0.5"/>
+  </joint>
+</robot>"""
+
+
+def _pendulum_pair(damping=0.0, friction=0.0, angle=0.0, **kwargs) -> CooperativeSystem:
+    """Two pendulums on one axis whose tips hold a light box: one welded swing."""
+    urdf = _pendulum_urdf(damping, friction)
+    model = FlexibleModel.from_urdf(combine_urdfs([urdf, urdf], PENDULUM_BASES)).model
+    q0 = np.full(2, angle)
+    obj = box_between_hands(model, q0, ("arm1_hand", "arm2_hand"), 0.5, (0.3, 0.05, 0.05))
+    return CooperativeSystem([urdf, urdf], PENDULUM_BASES, ("hand", "hand"), obj, q0, **kwargs)
+
+
+@pytest.fixture(scope="session")
+def pendulum_urdf():
+    """``pendulum_urdf(damping [N m s/rad], friction [N m]) -> str``."""
+    return _pendulum_urdf
+
+
+@pytest.fixture(scope="session")
+def pendulum_pair():
+    """``pendulum_pair(damping, friction, angle [rad], **CooperativeSystem kwargs)``."""
+    return _pendulum_pair

@@ -1,6 +1,6 @@
 """URDF joint damping and Coulomb friction (flexarm.joint_dynamics) in the integrators.
 
-The test system is two identical pendulums whose tips hold a light box, their
+The test system (``pendulum_pair`` of conftest.py) is two identical pendulums whose tips hold a light box, their
 axes on one line: welded, they swing as one single-degree-of-freedom pendulum,
 whose linearised model :math:`I\\ddot\\phi + 2c\\dot\\phi + k\\phi = 0` is built
 here independently of the integrators from Pinocchio's mass matrix and gravity.
@@ -12,43 +12,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from flexarm.cooperative import CooperativeSystem, box_between_hands, combine_urdfs
 from flexarm.dynamics import forward_dynamics, generalized_force
 from flexarm.exceptions import InvalidInputError, URDFError
 from flexarm.integrator import simulate
 from flexarm.joint_dynamics import DEFAULT_FRICTION_BAND, JointDynamics, read_joint_dynamics
 from flexarm.model import FlexibleModel
 from flexarm.state import SystemState
-
-BASES = (pin.SE3.Identity(), pin.SE3(np.eye(3), np.array([0.3, 0.0, 0.0])))
-
-
-def pendulum_urdf(damping=0.0, friction=0.0) -> str:
-    """A 1 kg bar, 1 m pivot-to-hand, swinging about x; ``<dynamics>`` on its joint."""
-    return f"""<robot name="pendulum">
-  <link name="base"/>
-  <link name="bar">
-    <inertial><origin xyz="0 0 -0.5"/><mass value="1.0"/>
-      <inertia ixx="0.01" iyy="0.01" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>
-  </link>
-  <link name="hand"/>
-  <joint name="swing" type="revolute">
-    <parent link="base"/><child link="bar"/><axis xyz="1 0 0"/>
-    <limit lower="-3" upper="3" effort="10" velocity="10"/>
-    <dynamics damping="{damping!r}" friction="{friction!r}"/>
-  </joint>
-  <joint name="wrist" type="fixed">
-    <parent link="bar"/><child link="hand"/><origin xyz="0 0 -0.5"/>
-  </joint>
-</robot>"""
-
-
-def pendulum_pair(damping=0.0, friction=0.0, angle=0.0, **kwargs) -> CooperativeSystem:
-    urdf = pendulum_urdf(damping, friction)
-    model = FlexibleModel.from_urdf(combine_urdfs([urdf, urdf], BASES)).model
-    q0 = np.full(2, angle)
-    obj = box_between_hands(model, q0, ("arm1_hand", "arm2_hand"), 0.5, (0.3, 0.05, 0.05))
-    return CooperativeSystem([urdf, urdf], BASES, ("hand", "hand"), obj, q0, **kwargs)
 
 
 def linear_model(system) -> tuple[float, float]:
@@ -77,7 +46,7 @@ DAMPING = 0.05  # [N m s/rad] per joint
 
 
 @pytest.fixture(scope="module")
-def damped():
+def damped(pendulum_pair):
     return pendulum_pair(DAMPING, 0.0, 0.05)
 
 
@@ -99,7 +68,7 @@ def test_damping_gives_the_linear_log_decrement(damped, method, dt):
     np.testing.assert_allclose(tr.q[:, 0], tr.q[:, 1], atol=1e-6)
 
 
-def test_damping_off_keeps_the_swing(damped):
+def test_damping_off_keeps_the_swing(damped, pendulum_pair):
     free = pendulum_pair(DAMPING, 0.0, 0.05, joint_dynamics=False)
     assert free.fmodel.joint_dynamics is None
     assert damped.fmodel.joint_dynamics is not None
@@ -109,7 +78,7 @@ def test_damping_off_keeps_the_swing(damped):
     np.testing.assert_allclose(pk[-1, 1], 0.05, rtol=2e-3)
 
 
-def test_generalized_force_holds_the_friction_torque(damped):
+def test_generalized_force_holds_the_friction_torque(damped, pendulum_pair):
     state = SystemState(damped, damped.q0, np.array([0.3, 0.3]))
     with_jd = generalized_force(state, np.zeros(2))
     free = pendulum_pair(DAMPING, 0.0, 0.05, joint_dynamics=False)
@@ -121,7 +90,7 @@ def test_generalized_force_holds_the_friction_torque(damped):
     assert fd1.ddq[0] < fd0.ddq[0]
 
 
-def test_coulomb_friction_stops_the_swing_inside_the_band():
+def test_coulomb_friction_stops_the_swing_inside_the_band(pendulum_pair):
     start = 0.2
     probe = pendulum_pair(0.0, 0.0, start)
     _, k = linear_model(probe)
@@ -155,7 +124,7 @@ def test_linearization_is_the_derivative():
 
 
 @pytest.mark.parametrize("attr", ["damping", "friction"])
-def test_negative_urdf_values_are_refused(attr):
+def test_negative_urdf_values_are_refused(attr, pendulum_urdf):
     kw = {"damping": 0.0, "friction": 0.0, attr: -0.1}
     with pytest.raises(URDFError, match=rf"'swing'.*{attr}.*-0\.1.*>= 0"):
         FlexibleModel.from_urdf(pendulum_urdf(**kw))
@@ -164,13 +133,13 @@ def test_negative_urdf_values_are_refused(attr):
         FlexibleModel.from_urdf(pendulum_urdf(**kw), joint_dynamics=False)
 
 
-def test_bad_band_is_refused():
+def test_bad_band_is_refused(pendulum_urdf):
     model = FlexibleModel.from_urdf(pendulum_urdf(0.1, 0.1)).model
     with pytest.raises(InvalidInputError, match="friction_band"):
         read_joint_dynamics(model, [0], velocity_band=0.0)
 
 
-def test_forward_dynamics_matches_the_free_flyer_reference():
+def test_forward_dynamics_matches_the_free_flyer_reference(pendulum_pair):
     """Damping and friction in ``forward_dynamics`` = ``pin.constraintDynamics`` with them."""
     from flexarm.reference import FreeFlyerReference
 

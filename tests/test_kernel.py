@@ -424,13 +424,38 @@ print("ok")
     assert proc.stdout.strip() == "ok"
 
 
-@needs_kernel
-def test_systems_the_kernel_does_not_cover_run_python_or_are_refused():
-    """URDF joint friction is not in the kernel: 'auto' runs Python, 'compiled' says why."""
-    from types import SimpleNamespace
+@pytest.fixture(scope="module")
+def with_friction(pendulum_pair):
+    """The welded pendulum pair (conftest) with URDF damping and Coulomb friction."""
+    return pendulum_pair(0.05, 0.3, 0.4)
 
-    with_friction = SimpleNamespace(fmodel=SimpleNamespace(joint_dynamics=object()))
-    assert "friction" in fk.unsupported(with_friction)
-    assert fk.use_kernel("auto", with_friction) is False
-    with pytest.raises(fk.KernelUnavailableError, match="friction"):
-        fk.use_kernel("compiled", with_friction)
+
+@needs_kernel
+def test_urdf_joint_friction_is_in_the_kernel(with_friction, pendulum_pair):
+    """Damping and tanh friction: implicit in the step, exact in the sensors (as Python)."""
+    system = with_friction
+    assert system.fmodel.joint_dynamics is not None and fk.use_kernel("auto", system)
+    fm = system.fmodel
+    rng = np.random.default_rng(12)
+    q = system.q0.copy()  # the grasp closes there (no springs to settle)
+    v = np.zeros(system.nv)
+    v[fm.theta_idx_v] = 2e-3 * np.array([1.0, 1.0])  # inside and across the tanh band
+    gain = np.array([0.8, 0.8])
+    command = 0.01 * rng.standard_normal(fm.n_theta)
+    integ = SemiImplicitEuler(system, 1e-3)
+    state = SystemState(system, q, v)
+    kern = fk.StepKernel(system, 1e-3)
+    kern.set_state(q, v)
+    sens = kern.sense(gain * (command - v[fm.theta_idx_v]))
+    fd = forward_dynamics(state, gain * (command - v[fm.theta_idx_v]))
+    np.testing.assert_allclose(sens.ddq, fd.ddq, rtol=0, atol=1e-9)
+    for _ in range(15):
+        integ.step(state, servo_gain=gain, velocity_command=command)
+    kern.advance(15, None, gain, command)
+    np.testing.assert_allclose(kern.q, state.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(kern.v, state.v, rtol=0, atol=1e-10)
+    # and the friction acts: without it the same period ends elsewhere
+    bare = fk.StepKernel(pendulum_pair(0.0, 0.0, 0.4), 1e-3)
+    bare.set_state(q, v)
+    bare.advance(15, None, gain, command)
+    assert np.max(np.abs(bare.v - kern.v)) > 1e-6

@@ -85,6 +85,12 @@ struct Config {
   double eps_abs = 1e-10;           // ProxSuite absolute tolerance
   double rank_tol = 1e-7;           // relative rank tolerance of the constraint rows
   int max_iter = 1000;              // ProxSuite iteration limit
+  // URDF joint dynamics of the actuated joints (flexarm.joint_dynamics; empty: none):
+  // tau_f = -c theta_dot - F_c tanh(theta_dot / v_b), implicit in the step
+  // (linearised about the current velocity, as SemiImplicitEuler).
+  Vector joint_damping;             // c [N m s/rad]
+  Vector joint_friction;            // F_c [N m]
+  double friction_band = 1e-3;      // v_b [rad/s]
   double object_mass = 0.0;         // [kg]
   Matrix3 object_inertia = Matrix3::Zero();            // about the CoM, object frame
   std::array<Vector3, 2> grasp_translations{};         // grasp points in the object frame [m]

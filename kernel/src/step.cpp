@@ -10,6 +10,8 @@
 // (actuated joints), both implicit; the bracketed dt^2 K only with
 // implicit_springs. The operations follow the Python code's order so that both
 // paths agree to rounding.
+#include <cmath>
+
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
@@ -113,6 +115,11 @@ struct StepKernel::Impl {
         cfg.K_ee.cols() != n_e || cfg.C_ee.rows() != n_e || cfg.C_ee.cols() != n_e ||
         cfg.e_rest.size() != n_e)
       throw InputError("K_ee, C_ee, e_rest and the index sets disagree in size");
+    if (cfg.joint_damping.size() != cfg.joint_friction.size() ||
+        (cfg.joint_damping.size() && cfg.joint_damping.size() != n_theta) ||
+        !(cfg.friction_band > 0.0))
+      throw InputError("joint_damping and joint_friction need one entry per actuated joint "
+                       "(or none), friction_band > 0");
     if (!(cfg.dt > 0.0) || !(cfg.beta >= 0.0) || !(cfg.eps_abs > 0.0) || cfg.max_iter < 1)
       throw InputError("dt, eps_abs must be > 0, beta >= 0, max_iter >= 1");
   }
@@ -182,6 +189,19 @@ struct StepKernel::Impl {
       for (long k = 0; k < n_theta; ++k) dvec(cfg.theta_idx_v[k]) += gain(k);
       if (command.size())
         for (long k = 0; k < n_theta; ++k) f(cfg.theta_idx_v[k]) += gain(k) * command(k);
+    }
+    if (cfg.joint_damping.size()) {
+      // JointDynamics.linearization about v: D = c + F_c/v_b sech^2, tau_0 + D v.
+      for (long k = 0; k < n_theta; ++k) {
+        const int i = cfg.theta_idx_v[k];
+        const double vk = v(i);
+        const double c = cfg.joint_damping(k), Fc = cfg.joint_friction(k);
+        const double th = std::tanh(vk / cfg.friction_band);
+        const double torque = -c * vk - Fc * th;
+        const double slope = c + (Fc / cfg.friction_band) * (1.0 - th * th);
+        dvec(i) += slope;
+        f(i) += torque + slope * vk;
+      }
     }
     H = M;
     H.diagonal() += dt * dvec;
@@ -260,6 +280,13 @@ void StepKernel::sense_into(const Vector& tau, Sensors& out) {
   spring -= s.cfg.C_ee * ve;
   for (long k = 0; k < s.n_e; ++k) f(s.cfg.e_idx_v[k]) += spring(k);
   for (long k = 0; k < s.n_theta; ++k) f(s.cfg.theta_idx_v[k]) += tau(k);
+  if (s.cfg.joint_damping.size())  // JointDynamics.torque at the current velocity
+    for (long k = 0; k < s.n_theta; ++k) {
+      const int i = s.cfg.theta_idx_v[k];
+      const double vk = s.v(i);
+      f(i) += -s.cfg.joint_damping(k) * vk -
+              s.cfg.joint_friction(k) * std::tanh(vk / s.cfg.friction_band);
+    }
   // A ddq = bias_2 - bias_1 (eq. 19)
   std::array<Vector6, 2> bias;
   s.bias_accelerations();
