@@ -340,6 +340,36 @@ def test_the_scenario_state_is_the_same_after_one_second(both_paths):
     assert fm.n_theta == gain.size
 
 
+@needs_kernel
+@pytest.mark.parametrize("name", ["beam", "beam2", "precise", "planar_grasp", "ur5_pair"])
+def test_every_variant_runs_the_scenario_like_python(request, name):
+    """1 s of the scenario (integral law) on each link model, the planar grasp and the
+    spatial UR5 pair: the reported columns to 1e-9 of scale, q and v to 1e-10."""
+    from flexarm.control import VelocityServo
+
+    system = request.getfixturevalue(name)
+    servo = None
+    if name == "ur5_pair":  # Lambda = 40 N m s/rad per joint (test_scenario's UR5 servo)
+        n = system.fmodel.n_theta
+        servo = VelocityServo(
+            np.full(n, 100.0), np.full(n, 0.2), np.full(n, 0.02), np.full(n, 1e-5)
+        )
+    runs = {
+        path: run_experiment(system, "integral", EXP_1S, servo=servo, kernel=path)
+        for path in ("python", "compiled")
+    }
+    py, ck = runs["python"], runs["compiled"]
+    # 1e-9 of scale: m and rad; the 10 N and 0.5 N m references for F_rx, F_ry and N_rz
+    scales = {4: EXP_1S.internal_force, 5: EXP_1S.internal_force, 6: EXP_1S.internal_moment}
+    for j in range(py.report.shape[1]):
+        floor = 1e-9 * scales.get(j, 1.0)
+        np.testing.assert_allclose(ck.report[:, j], py.report[:, j], rtol=1e-9, atol=floor)
+    np.testing.assert_allclose(ck.configurations, py.configurations, rtol=0, atol=1e-10)
+    scale = np.max(np.abs(py.command))
+    np.testing.assert_allclose(ck.command, py.command, rtol=0, atol=1e-9 * scale)
+    np.testing.assert_allclose(ck.theta_dot, py.theta_dot, rtol=0, atol=1e-10 * max(1.0, scale))
+
+
 # ------------------------------------------------------------- simulate
 @needs_kernel
 @pytest.mark.parametrize("with_torque", [False, True])
