@@ -8,8 +8,10 @@
 //
 // with D the structural damping C (deflection block) and the servo gains Lambda
 // (actuated joints), both implicit; the bracketed dt^2 K only with
-// implicit_springs. The operations follow the Python code's order so that both
-// paths agree to rounding.
+// implicit_springs. URDF joint friction tau_f(theta_dot) enters linearised about
+// the current velocity: D += dtau_f/dtheta_dot, f += tau_f + D theta_dot
+// (flexarm.joint_dynamics.JointDynamics.linearization). The operations follow
+// the Python code's order so that both paths agree to rounding.
 #include <cmath>
 
 #include <pinocchio/algorithm/crba.hpp>
