@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .cooperative import CooperativeSystem
+from .frames import frame_id
 from .model import FlexibleModel
 from .state import SystemState
 
@@ -63,7 +64,9 @@ class FreeFlyerReference:
         self.fmodel = arms
         cms = pin.StdVec_RigidConstraintModel()
         for i, arm in enumerate(system.arms):
-            frame = model.frames[model.getFrameId(system.model.frames[arm.hand_frame].name)]
+            # The same frame by name in the rebuilt model (a link/joint name clash
+            # resolves to the body frame, as when the system was built).
+            frame = model.frames[frame_id(model, system.model.frames[arm.hand_frame].name)]
             cm = pin.RigidConstraintModel(
                 pin.ContactType.CONTACT_6D,
                 model,
