@@ -1,0 +1,178 @@
+"""Rest operating points of the closed chain with the velocity servo (eqs. 31-32).
+
+An operating point is a posture on the constraint manifold held at rest
+(:math:`\\dot q = 0`, :math:`\\ddot q = 0`) under gravity, with an internal
+force :math:`f_{r0}` and the servo command
+:math:`\\dot\\theta_{c0} = \\Lambda^{-1}\\tau_0` that produces the holding
+torques :math:`\\tau_0`. :func:`rest_operating_point` finds one;
+:func:`flexarm.linearize.linearize` linearises about it.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg
+
+from .constraint import grasp_constraint
+from .cooperative import CooperativeSystem
+from .exceptions import ConvergenceError, InvalidInputError
+from .state import SystemState
+from .statics import closed_chain_equilibrium
+from .validation import as_finite_vector
+
+__all__ = ["OperatingPoint", "check_operating_point", "rest_operating_point"]
+
+
+class OperatingPoint(NamedTuple):
+    """A rest state of the closed chain with the servo (v = 0, ddq = 0).
+
+    Attributes:
+        q: Configuration on the constraint manifold [rad, m].
+        velocity_command: :math:`\\dot\\theta_{c0} = \\Lambda^{-1}\\tau_0` [rad/s].
+        joint_torques: Holding torques :math:`\\tau_0` [N m].
+        f_r: Internal force (multiplier, world-aligned, selected directions) [N, N m].
+        servo_gain: :math:`\\Lambda` [N m s/rad].
+    """
+
+    q: np.ndarray
+    velocity_command: np.ndarray
+    joint_torques: np.ndarray
+    f_r: np.ndarray
+    servo_gain: np.ndarray
+
+
+def _servo_gain(system, servo_gain) -> np.ndarray:
+    gain = as_finite_vector("servo_gain", servo_gain, system.fmodel.n_theta)
+    if np.any(gain <= 0):
+        raise InvalidInputError("servo_gain", gain, "positive gains [N m s/rad]")
+    return gain
+
+
+def _rest_residual(system, state: SystemState, f_r) -> np.ndarray:
+    fm = system.fmodel
+    con = grasp_constraint(state)
+    r_e = (state.nle - fm.spring_force(state.q, np.zeros(fm.nv)) + con.A.T @ f_r)[fm.e_idx_v]
+    return np.concatenate([r_e, con.error])
+
+
+def rest_operating_point(
+    system: CooperativeSystem,
+    servo_gain,
+    q=None,
+    internal_force=None,
+    tol: float = 1e-11,
+    max_iter: int = 50,
+    fd_step: float = 1e-7,
+) -> OperatingPoint:
+    """A rest posture under gravity, optionally with a prescribed internal force.
+
+    Without ``internal_force``: the joint angles of ``q`` are held and the
+    deflections and internal force follow (:func:`~flexarm.statics.closed_chain_equilibrium`).
+    With it: starting from that joint-held state, the joints are free too and a
+    Newton iteration (finite-difference Jacobian) solves the deflection rows of
+    eq. (21) at rest and the closure :math:`c(q) = 0` for :math:`(\\theta, e, f_r)`,
+    with :math:`f_r` as close as the equilibrium allows to
+    :math:`f_{r,d} = \\mathrm{diag}(R_a, R_a)\\,{}^af_{r,d}` (minimum-norm steps in the
+    null space of the equilibrium equations). Components the joints cannot
+    change at rest (e.g. the out-of-plane internal forces of a planar pair, which
+    its statics fixes) keep their equilibrium values. Either way
+    :math:`\\tau_0 = g_\\theta + A_\\theta^T f_r` and
+    :math:`\\dot\\theta_{c0} = \\tau_0/\\Lambda` (eq. 24 at rest).
+
+    Args:
+        system: The cooperative system.
+        servo_gain: :math:`\\Lambda` per joint [N m s/rad].
+        q: Starting posture (default ``system.q0``) [rad, m].
+        internal_force: Desired :math:`{}^af_r` in the object frame ``(6,)`` [N, N m];
+            met in the directions the joints can squeeze (see above).
+        tol: Tolerance on the residual [N] and closure [m].
+        max_iter: Iteration limit.
+        fd_step: Finite-difference step of the Jacobian [rad, m].
+
+    Raises:
+        ConvergenceError: no convergence.
+    """
+    fm = system.fmodel
+    gain = _servo_gain(system, servo_gain)
+    q = system.q0 if q is None else fm.check_q(q)
+    if internal_force is None:
+        eq = closed_chain_equilibrium(system, q, tol=tol, max_iter=max_iter)
+        return OperatingPoint(eq.q, eq.joint_torques / gain, eq.joint_torques, eq.f_r, gain)
+    f_obj = as_finite_vector("internal_force", internal_force, 6)
+    from .workspace import workspace_position
+
+    # Start from the joint-held statics, then let the joints move too.
+    q = closed_chain_equilibrium(system, q, tol=tol, max_iter=max_iter).q
+    state = SystemState(system, q)
+    Ra = workspace_position(state).rotation_absolute
+    f_r = np.concatenate([Ra @ f_obj[:3], Ra @ f_obj[3:]])[system.constrained_idx]
+    free = np.concatenate([fm.theta_idx_v, fm.e_idx_v])
+    zeros = np.zeros(fm.nv)
+    model = system.model
+    f_d, f_r = f_r, closed_chain_equilibrium(system, q, tol=tol, max_iter=max_iter).f_r
+    n_e, m, n_f = fm.n_e, f_r.size, free.size
+    for _ in range(max_iter):
+        state.update(q, zeros, check=False)
+        r = _rest_residual(system, state, f_r)
+        A_e = grasp_constraint(state).A[:, fm.e_idx_v]
+        J = np.zeros((r.size, n_f + m))
+        J[:n_e, n_f:] = A_e.T
+        for j, idx in enumerate(free):
+            dq = np.zeros(fm.nv)
+            dq[idx] = fd_step
+            state.update(pin.integrate(model, q, dq), zeros, check=False)
+            rp = _rest_residual(system, state, f_r)
+            state.update(pin.integrate(model, q, -dq), zeros, check=False)
+            J[:, j] = (rp - _rest_residual(system, state, f_r)) / (2 * fd_step)
+        # Newton step on the equilibrium; in its null space, f_r as close to f_d as it can be.
+        step = np.linalg.lstsq(J, -r, rcond=1e-12)[0]
+        norms = np.linalg.norm(J, axis=0)  # the columns differ by 1e5: scale them
+        scale = np.where(norms > 0, 1.0 / np.where(norms > 0, norms, 1.0), 1.0)
+        Z = scale[:, None] * scipy.linalg.null_space(J * scale, rcond=1e-10)
+        if Z.shape[1]:
+            w = np.linalg.lstsq(Z[n_f:], f_d - f_r - step[n_f:], rcond=1e-10)[0]
+            step = step + Z @ w
+        if np.max(np.abs(r)) < tol and np.max(np.abs(step[n_f:])) < tol:
+            break
+        dq = np.zeros(fm.nv)
+        dq[free] = step[:n_f]
+        q = pin.integrate(model, q, dq)
+        f_r = f_r + step[n_f:]
+    else:
+        raise ConvergenceError(
+            f"rest operating point did not converge in {max_iter} iterations "
+            f"(residual {np.max(np.abs(r)):.3e})"
+        )
+    state.update(q, zeros, check=False)
+    con = grasp_constraint(state)
+    tau0 = (state.nle + con.A.T @ f_r)[fm.theta_idx_v]
+    return OperatingPoint(q.copy(), tau0 / gain, tau0, f_r, gain)
+
+
+# ---------------------------------------------------------------- linearisation
+def check_operating_point(system, point: OperatingPoint, tol: float) -> OperatingPoint:
+    """``point`` validated for ``system``: on the constraint within ``tol`` [m, rad], at rest.
+
+    Raises:
+        InvalidInputError: naming ``point`` or the field of it that is wrong.
+    """
+    if not isinstance(point, OperatingPoint):
+        raise InvalidInputError("point", point, "an OperatingPoint")
+    fm = system.fmodel
+    q = fm.check_q(point.q, "point.q")
+    gain = _servo_gain(system, point.servo_gain)
+    u0 = as_finite_vector("point.velocity_command", point.velocity_command, fm.n_theta)
+    f_r = as_finite_vector("point.f_r", point.f_r, system.n_constraints)
+    state = SystemState(system, q)
+    err = float(np.max(np.abs(grasp_constraint(state).error), initial=0.0))
+    if err > tol:
+        raise InvalidInputError(
+            "point.q",
+            q,
+            f"a configuration on the constraint manifold (closure error <= {tol:g})",
+            f"closure error {err:.3e} m or rad",
+        )
+    return OperatingPoint(q, u0, gain * u0, f_r, gain)
