@@ -28,16 +28,15 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from lxml import etree
 
-from .exceptions import GraspError, InvalidInputError, SingularityError, URDFError
+from .exceptions import GraspError, InvalidInputError, SingularityError
 from .frames import frame_id
 from .joint_dynamics import DEFAULT_FRICTION_BAND
 from .joints import check_configuration
 from .model import FlexibleModel
-from .urdf_passthrough import MODELLED_ELEMENTS, rename_references
-from .urdf_swap import FLEXARM_TAG, _read_text
-from .validation import as_finite_matrix, check_positive
+from .rigid_object import RigidObject, box_between_hands
+from .urdf_combine import combine_urdfs
+from .validation import check_positive
 
 __all__ = [
     "DIRECTIONS",
@@ -55,58 +54,6 @@ DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
 #: Grasp models: ``"rigid"`` (the KKT weld of eqs. 15-22) or ``"compliant"``
 #: (a free object held by contact patches with friction, :mod:`flexarm.contact`).
 GRASPS = ("rigid", "compliant")
-
-
-@dataclass(frozen=True, eq=False)
-class RigidObject:
-    """The rigid object held by the two hands.
-
-    Attributes:
-        mass: Mass [kg].
-        inertia: Rotational inertia about the centre of mass, in the object
-            frame, ``(3, 3)`` [kg m^2].
-        placement: Pose of the object frame :math:`\\Sigma_a` (origin at the
-            centre of mass) in the world, ``transform_object_to_world``.
-        grasp_placements: Pose of each hand's grasp frame in the object frame,
-            ``(transform_grasp1_to_object, transform_grasp2_to_object)``.
-        size: Box dimensions for drawing [m], optional.
-    """
-
-    mass: float
-    inertia: np.ndarray
-    placement: pin.SE3
-    grasp_placements: tuple[pin.SE3, pin.SE3]
-    size: tuple[float, float, float] | None = None
-
-    def __post_init__(self):
-        object.__setattr__(self, "mass", check_positive("object.mass", self.mass))
-        inertia = as_finite_matrix("object.inertia", self.inertia, (3, 3))
-        if not np.allclose(inertia, inertia.T, atol=1e-12) or np.linalg.eigvalsh(inertia)[0] < 0:
-            raise InvalidInputError(
-                "object.inertia", inertia, "a symmetric positive semi-definite matrix [kg m^2]"
-            )
-        object.__setattr__(self, "inertia", inertia)
-        if not isinstance(self.placement, pin.SE3):
-            raise InvalidInputError("object.placement", self.placement, "a pinocchio.SE3")
-        if len(self.grasp_placements) != 2 or not all(
-            isinstance(g, pin.SE3) for g in self.grasp_placements
-        ):
-            raise InvalidInputError(
-                "object.grasp_placements", self.grasp_placements, "two pinocchio.SE3"
-            )
-
-    @classmethod
-    def box(cls, mass, size, placement, grasp_placements) -> RigidObject:
-        """A homogeneous box of ``size`` = (a, b, c) [m] and ``mass`` [kg]."""
-        a, b, c = (check_positive("object.size", s) for s in size)
-        m = check_positive("object.mass", mass)
-        inertia = m / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
-        return cls(m, inertia, placement, tuple(grasp_placements), (a, b, c))
-
-    @property
-    def spatial_inertia(self) -> pin.Inertia:
-        """The object's spatial inertia in its own frame."""
-        return pin.Inertia(self.mass, np.zeros(3), self.inertia)
 
 
 @dataclass(frozen=True)
@@ -132,117 +79,6 @@ class ArmInfo:
     e_idx_v: np.ndarray
     idx_v: np.ndarray
     idx_q: np.ndarray
-
-
-def _prefix_urdf(root: etree._Element, prefix: str) -> list[etree._Element]:
-    """Prefix every link, joint, material and flexarm name of a robot element.
-
-    Other top-level elements (``<transmission>``, ``<gazebo>``, ...) are kept
-    with their references to the arm's links and joints prefixed
-    (:func:`flexarm.urdf_passthrough.rename_references`).
-    """
-    out = []
-    renames = {
-        el.get("name"): prefix + el.get("name")
-        for el in root
-        if el.tag in ("link", "joint") and el.get("name")
-    }
-    for el in root:
-        if not isinstance(el.tag, str):
-            continue
-        if el.tag not in MODELLED_ELEMENTS:
-            out.append(rename_references(el, renames))
-            continue
-        el = etree.fromstring(etree.tostring(el))
-        if el.tag in ("link", "joint", "material"):
-            el.set("name", prefix + el.get("name"))
-        for sub in el.iter():
-            if not isinstance(sub.tag, str):
-                continue
-            if sub.tag in ("parent", "child") and sub.get("link"):
-                sub.set("link", prefix + sub.get("link"))
-            if sub.tag == "mimic" and sub.get("joint"):
-                sub.set("joint", prefix + sub.get("joint"))
-            if sub.tag == "material" and sub is not el and sub.get("name"):
-                sub.set("name", prefix + sub.get("name"))
-            if sub.tag in ("spring", "flexible_link"):
-                for key in ("joint", "link"):
-                    if sub.get(key):
-                        sub.set(key, prefix + sub.get(key))
-            if sub.tag == "coupling" and sub.get("joints"):
-                sub.set("joints", " ".join(prefix + j for j in sub.get("joints").split()))
-        if el.tag in ("link", "joint", "material", FLEXARM_TAG):
-            out.append(el)
-    return out
-
-
-def combine_urdfs(
-    urdfs: Sequence[str | Path],
-    base_placements: Sequence[pin.SE3],
-    prefixes: Sequence[str] = ("arm1_", "arm2_"),
-) -> str:
-    """One URDF holding several arms under a common ``world`` link.
-
-    Each arm's names get its prefix; arm *i*'s root link is fixed to ``world``
-    at ``base_placements[i]`` (``transform_base_to_world``).
-    """
-    robot = etree.Element("robot", name="cooperative")
-    etree.SubElement(robot, "link", name="world")
-    for urdf, base, prefix in zip(urdfs, base_placements, prefixes, strict=True):
-        text = _read_text(urdf)
-        try:
-            root = etree.fromstring(text.encode())
-        except etree.XMLSyntaxError as exc:
-            raise URDFError(f"arm URDF is not well-formed XML: {exc}") from exc
-        links = [el.get("name") for el in root.findall("link")]
-        children = {j.find("child").get("link") for j in root.findall("joint")}
-        roots = [n for n in links if n not in children]
-        if len(roots) != 1:
-            raise URDFError(f"arm URDF must have exactly one root link, has {roots}")
-        robot.extend(_prefix_urdf(root, prefix))
-        joint = etree.SubElement(robot, "joint", name=f"{prefix}base_joint", type="fixed")
-        etree.SubElement(joint, "parent", link="world")
-        etree.SubElement(joint, "child", link=prefix + roots[0])
-        xyz = " ".join(repr(float(x)) for x in base.translation)
-        rpy = " ".join(repr(float(x)) for x in pin.rpy.matrixToRpy(base.rotation))
-        etree.SubElement(joint, "origin", xyz=xyz, rpy=rpy)
-    # Merge the per-arm <flexarm> elements into one.
-    blocks = robot.findall(FLEXARM_TAG)
-    if blocks:
-        merged = etree.SubElement(robot, FLEXARM_TAG, version="1")
-        for b in blocks:
-            merged.extend(list(b))
-            robot.remove(b)
-    return etree.tostring(robot, pretty_print=True).decode()
-
-
-def box_between_hands(
-    model: pin.Model, q, hand_frames: Sequence[str], mass: float, size
-) -> RigidObject:
-    """A box held by the two hands at ``q``, its frame midway between them.
-
-    The object frame's x axis points from hand 1 to hand 2 (so
-    :math:`{}^aF_{rx} > 0` squeezes the box), its z axis is the world z made
-    orthogonal to x; the grasp placements are the hands' poses at ``q``.
-
-    Args:
-        model: A model holding both arms (e.g. ``FlexibleModel.from_urdf(combine_urdfs(...)).model``).
-        q: Its configuration [rad, m].
-        hand_frames: The two (prefixed) hand frame names.
-        mass: Box mass [kg].
-        size: Box dimensions [m].
-    """
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, q)
-    h1, h2 = (data.oMf[frame_id(model, name, "hand_frames")] for name in hand_frames)
-    x_axis = h2.translation - h1.translation
-    x_axis /= np.linalg.norm(x_axis)
-    z_axis = np.array([0.0, 0.0, 1.0]) - x_axis[2] * x_axis
-    z_axis /= np.linalg.norm(z_axis)
-    R = np.column_stack([x_axis, np.cross(z_axis, x_axis), z_axis])
-    placement = pin.SE3(R, 0.5 * (h1.translation + h2.translation))
-    grasps = (placement.inverse() * h1, placement.inverse() * h2)
-    return RigidObject.box(mass, size, placement, grasps)
 
 
 class CooperativeSystem:
