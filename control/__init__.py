@@ -20,11 +20,11 @@ from .linear_loop import (
 from .linear_plant import LinearPlant
 from .mode_plot import plot_mode_shapes
 from .posture import PostureTask, posture_task
+from .reproduce import reproduce
 from .scenario import (
     CSV_COLUMNS,
     Experiment,
     ExperimentResult,
-    reproduce,
     run_experiment,
     write_csv,
 )

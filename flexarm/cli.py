@@ -64,7 +64,7 @@ def _cmd_info(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    from .control.scenario import reproduce
+    from .control.reproduce import reproduce
 
     contact = None
     if args.grasp == "compliant":

@@ -251,9 +251,16 @@ class _Interrupted(Exception):
 
 
 def test_an_interrupted_sweep_resumes_without_recomputing(threaded, tmp_path, monkeypatch):
-    calls, interrupt_at = [], [3]
+    calls, interrupt_at, active = [], [3], [0]
 
     def interrupting(system, law, experiment):
+        active[0] += 1  # runs in flight on the worker thread (cancelling cannot stop one)
+        try:
+            return _interrupting(system, law, experiment)
+        finally:
+            active[0] -= 1
+
+    def _interrupting(system, law, experiment):
         calls.append(experiment.K_hp)
         if len(calls) == interrupt_at[0]:
             # Interrupt only once an earlier point is on disk: how far the other thread
@@ -275,10 +282,16 @@ def test_an_interrupted_sweep_resumes_without_recomputing(threaded, tmp_path, mo
     first = {json.loads(line)["values"][0][1] for line in journal}
     assert first and len(first) < 5 and first <= set(calls)
 
-    # A task the worker had already started when the sweep was interrupted runs on
-    # (cancelling cannot stop it): let it finish before counting the resumed sweep's runs.
-    deadline = time.monotonic() + 30.0
-    while any(threaded.processing().values()) and time.monotonic() < deadline:
+    # A task the worker had already started (or taken from its queue before the
+    # cancellation reached it) runs on: wait until the scheduler has nothing in
+    # flight and the worker has run nothing for 0.3 s before counting the resumed runs.
+    deadline, idle_since = time.monotonic() + 30.0, None
+    while time.monotonic() < deadline:
+        idle = active[0] == 0 and not any(threaded.processing().values())
+        now = time.monotonic()
+        idle_since = (idle_since or now) if idle else None
+        if idle_since is not None and now - idle_since > 0.3:
+            break
         time.sleep(0.01)
     calls.clear()
     interrupt_at[0] = None
