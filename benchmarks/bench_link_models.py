@@ -44,21 +44,15 @@ import pinocchio as pin  # noqa: E402
 
 from flexarm.adam.system import adam_system  # noqa: E402
 from flexarm.control import VelocityServo  # noqa: E402
+from flexarm.control.validate import MODELS  # noqa: E402
 from flexarm.dynamics import forward_dynamics  # noqa: E402
 from flexarm.integrator import SemiImplicitEuler  # noqa: E402
 from flexarm.kkt import KKTSolver  # noqa: E402
 from flexarm.state import SystemState  # noqa: E402
 from flexarm.statics import closed_chain_equilibrium  # noqa: E402
 
-#: (model, segments) timed; the first is the baseline.
-VARIANTS = (
-    ("paper", 10),
-    ("beam", 10),
-    ("beam2", 10),
-    ("precise", 5),
-    ("precise", 10),
-    ("precise", 20),
-)
+#: (model, segments) timed: those of ``flexarm validate``; the first (paper) is the baseline.
+VARIANTS = MODELS
 PHYSICS_STEP = 1e-3  # [s], the scenario's
 
 

@@ -15,8 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .cooperative import CooperativeSystem
-from .frames import frame_id
-from .model import FlexibleModel
+from .free_flyer import free_flyer_model
 from .state import SystemState
 
 __all__ = ["FreeFlyerReference", "ReferenceDynamics"]
@@ -50,23 +49,17 @@ class FreeFlyerReference:
 
     def __init__(self, system: CooperativeSystem, mu=1e-9, accuracy=1e-12, max_iter=100):
         self.system = system
-        arms = FlexibleModel.from_urdf(system.urdf, gravity=system.model.gravity.linear)
-        model = pin.Model(arms.model)  # a copy: the free-flyer is added to it
-        model.armature[: model.nv] = system.model.armature
-        self.n_arm_q, self.n_arm_v = model.nq, model.nv
+        ff = free_flyer_model(system)
+        model = ff.model
+        self.n_arm_q, self.n_arm_v = ff.arms.model.nq, ff.arms.model.nv
         obj = system.object
-        self.object_joint = model.addJoint(
-            0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object"
-        )
-        model.appendBodyToJoint(self.object_joint, obj.spatial_inertia, pin.SE3.Identity())
+        self.object_joint = ff.object_joint
         self.model = model
         self.data = model.createData()
-        self.fmodel = arms
+        self.fmodel = ff.arms
         cms = pin.StdVec_RigidConstraintModel()
-        for i, arm in enumerate(system.arms):
-            # The same frame by name in the rebuilt model (a link/joint name clash
-            # resolves to the body frame, as when the system was built).
-            frame = model.frames[frame_id(model, system.model.frames[arm.hand_frame].name)]
+        for i, hand in enumerate(ff.hand_frames):
+            frame = model.frames[hand]
             cm = pin.RigidConstraintModel(
                 pin.ContactType.CONTACT_6D,
                 model,

@@ -33,7 +33,7 @@ import pinocchio as pin
 
 from ..cooperative import CooperativeSystem
 from ..exceptions import InvalidInputError
-from ..model import FlexibleModel
+from ..free_flyer import free_flyer_model
 from .friction import patch_energy, patch_wrench
 from .patch import ContactParameters, ContactPatch, default_patches
 
@@ -79,18 +79,13 @@ class CompliantSystem:
         self.system = system
         self.params = params
         self.patches = patches
-        arms = FlexibleModel.from_urdf(system.urdf, gravity=system.model.gravity.linear)
-        model = pin.Model(arms.model)
-        model.armature[: model.nv] = system.model.armature
-        self.n_arm_q, self.n_arm_v = model.nq, model.nv
-        obj = system.object
-        self.object_joint = model.addJoint(
-            0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object"
-        )
-        model.appendBodyToJoint(self.object_joint, obj.spatial_inertia, pin.SE3.Identity())
+        ff = free_flyer_model(system)
+        model = ff.model
+        self.n_arm_q, self.n_arm_v = ff.arms.model.nq, ff.arms.model.nv
+        self.object_joint = ff.object_joint
         hand_patch, object_patch = [], []
         for i, (arm, patch) in enumerate(zip(system.arms, patches, strict=True)):
-            hand = model.frames[model.getFrameId(system.model.frames[arm.hand_frame].name)]
+            hand = model.frames[ff.hand_frames[i]]
             hand_patch.append(
                 model.addFrame(
                     pin.Frame(
@@ -111,13 +106,11 @@ class CompliantSystem:
                     )
                 )
             )
-        self.hand_frames = tuple(
-            model.getFrameId(system.model.frames[a.hand_frame].name) for a in system.arms
-        )
+        self.hand_frames = ff.hand_frames
         self.hand_patch_frames = tuple(hand_patch)
         self.object_patch_frames = tuple(object_patch)
         self.model = model
-        self.arms = arms  # springs, theta/e index sets (arm part of v)
+        self.arms = ff.arms  # springs, theta/e index sets (arm part of v)
 
     @property
     def nq(self) -> int:
