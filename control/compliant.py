@@ -47,14 +47,8 @@ from flexarm.statics import closed_chain_equilibrium
 from flexarm.validation import check_positive
 from flexarm.workspace import workspace_position
 
-from .scenario import (
-    CSV_COLUMNS,
-    Experiment,
-    ExperimentResult,
-    check_workspace,
-    reference_columns,
-    report_columns,
-)
+from .experiment import Experiment, check_workspace
+from .result import CSV_COLUMNS, ExperimentResult, reference_columns, report_columns
 from .servo import VelocityServo
 from .trajectory import QuinticTrajectory
 

@@ -30,6 +30,9 @@ from flexarm.state import SystemState
 from flexarm.validation import as_finite_vector
 from flexarm.workspace import workspace_position
 
+from .experiment import Experiment, check_workspace, theta_names
+from .posture import joint_angles
+from .result import ExperimentResult
 from .servo import VelocityServo
 from .trajectory import QuinticTrajectory
 
@@ -108,9 +111,6 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
     stepped once per control period. ``closure`` is the closure error of the
     reconstructed posture (second order in the motion).
     """
-    from .posture import joint_angles
-    from .scenario import Experiment, ExperimentResult, _theta_names, check_workspace
-
     exp = experiment or Experiment()
     servo = servo or VelocityServo.adam()
     gain = servo.gain
@@ -182,5 +182,5 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
         np.array(rows["cmd"]),
         np.array(rows["th"]),
         np.array(rows["thd"]),
-        _theta_names(system),
+        theta_names(system),
     )

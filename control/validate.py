@@ -31,8 +31,9 @@ import numpy as np
 
 from flexarm.adam.arm import adam_arm_model, adam_arm_specs
 from flexarm.adam.params import PARAMS, AdamParams
-from flexarm.links.clamped import clamped_link_model, clamped_link_reference, clamped_link_response
 from flexarm.mechanics import locked_joint_modes, static_equilibrium
+
+from .clamped import clamped_link_model, clamped_link_reference, clamped_link_response
 
 __all__ = [
     "MODELS",

@@ -24,6 +24,7 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yourdfpy
@@ -128,6 +129,30 @@ def _resolve_axes(spec: FlexibleLinkSpec, tip: np.ndarray) -> tuple[str, str]:
     return spec.axes
 
 
+@dataclasses.dataclass
+class _Build:
+    """The robot being split and what the splits have recorded so far."""
+
+    robot: object
+    links: dict
+    existing: set
+    records: list = dataclasses.field(default_factory=list)
+    couplings: list = dataclasses.field(default_factory=list)
+    link_rows: list = dataclasses.field(default_factory=list)
+
+
+class _Split(NamedTuple):
+    """Where one link is split: its child joint, masses [kg] and tip transform."""
+
+    spec: FlexibleLinkSpec
+    link: object
+    child: object
+    link_mass: float
+    tip_mass: float
+    child_origin: np.ndarray
+    T_tip: np.ndarray
+
+
 def make_flexible(
     urdf: str | Path,
     specs: Sequence[FlexibleLinkSpec],
@@ -154,6 +179,25 @@ def make_flexible(
         InvalidSpecError: a specification names an unknown link, a link with no
             (or several) child joints, or asks for more mass than the link has.
     """
+    specs = _checked_specs(specs, model, segments)
+    robot = copy.deepcopy(load_rigid_urdf(urdf).robot)
+    links = {link.name: link for link in robot.links}
+    build = _Build(robot, links, set(links) | {j.name for j in robot.joints})
+    for spec in specs:
+        split = _split_point(build, spec)
+        if split.spec.model == "paper":
+            _insert_springs(build, split)
+        else:
+            _insert_chain(build, split)
+        build.link_rows.append((split.spec, split.tip_mass))
+    out = _write_xml(build, urdf)
+    if output is not None:
+        Path(output).write_text(out)
+    return out
+
+
+def _checked_specs(specs, model, segments) -> list[FlexibleLinkSpec]:
+    """The specs with ``model``/``segments`` applied; distinct links, at least one."""
     specs = list(specs)
     for i, s in enumerate(specs):
         if not isinstance(s, FlexibleLinkSpec):
@@ -168,123 +212,121 @@ def make_flexible(
     names = [s.link for s in specs]
     if len(set(names)) != len(names):
         raise InvalidSpecError("link", names, "each link named once")
+    return specs
 
-    src = load_rigid_urdf(urdf)
-    robot = copy.deepcopy(src.robot)
-    links = {link.name: link for link in robot.links}
-    existing = set(links) | {j.name for j in robot.joints}
-    records: list[SpringRecord] = []
-    couplings: list[CouplingRecord] = []
-    link_rows = []
 
-    for spec in specs:
-        if spec.link not in links:
-            raise InvalidSpecError(
-                "link", spec.link, f"a link of {robot.name!r} (one of {', '.join(sorted(links))})"
-            )
-        children = [j for j in robot.joints if j.parent == spec.link]
-        if len(children) != 1:
-            raise InvalidSpecError(
-                "link",
-                spec.link,
-                "a link with exactly one child joint to split at",
-                f"it has {len(children)} child joints",
-            )
-        child = children[0]
-        link = links[spec.link]
-        link_mass = float(link.inertial.mass) if link.inertial is not None else 0.0
-        tip_mass = link_mass if spec.mass is None else spec.mass
-        if tip_mass <= 0.0:
-            raise InvalidSpecError(
-                "mass", spec.mass, f"a lumped mass > 0 [kg] (link {spec.link!r} has no URDF mass)"
-            )
-        if tip_mass > link_mass * (1.0 + 1e-12) + 1e-15:
-            raise InvalidSpecError(
-                "mass", tip_mass, f"at most the URDF mass of {spec.link!r}, {link_mass} kg"
-            )
-        child_origin = np.eye(4) if child.origin is None else np.asarray(child.origin, float)
-        tip = np.asarray(spec.tip if spec.tip is not None else child_origin[:3, 3], float)
-        T_tip = np.eye(4)
-        T_tip[:3, 3] = tip
-        axes = _resolve_axes(spec, tip)
-        if axes != spec.axes:
-            spec = dataclasses.replace(spec, axes=axes)
-        if spec.model != "paper":
-            geom = link_geometry(spec, tip, axes, _AXIS_VECTORS)
-            chain = build_chain(spec, geom, tip_mass)
-            new_names = [ld.name for ld in chain.links] + [jd.name for jd in chain.joints]
-            _check_clash(spec, new_names, existing)
-            existing |= set(new_names)
-            keep_rest_on_root(link, link_mass, tip_mass, chain.root_body)
-            robot.links += [urdf_link(ld) for ld in chain.links]
-            robot.joints += [urdf_joint(jd, spec.length) for jd in chain.joints]
-            child.parent = chain.tip_link
-            child.origin = np.linalg.solve(T_tip, child_origin)
-            for sd in chain.springs:
-                records.append(
-                    SpringRecord(sd.joint, spec.link, sd.axis, sd.stiffness, sd.damping, 0.0)
-                )
-            couplings += [
-                CouplingRecord((c.joint_a, c.joint_b), c.stiffness, c.damping)
-                for c in chain.couplings
-            ]
-            link_rows.append((spec, tip_mass))
-            continue
-
-        new_names = [spring_joint_name(spec.link, a) for a in spec.axes]
-        new_names += [f"{n}_link" for n in new_names[:1]] + [tip_link_name(spec.link)]
-        _check_clash(spec, new_names, existing)
-        existing |= set(new_names)
-
-        # Redistribute the mass: the rigid root keeps what is not lumped.
-        rest_mass = link_mass - tip_mass
-        if rest_mass <= 1e-12 * max(link_mass, 1.0):
-            link.inertial = None
-        else:
-            scale = rest_mass / link_mass
-            link.inertial = yourdfpy.Inertial(
-                origin=link.inertial.origin,
-                mass=rest_mass,
-                inertia=np.asarray(link.inertial.inertia, float) * scale,
-            )
-
-        mid_link = yourdfpy.Link(name=new_names[2])
-        tip_link = yourdfpy.Link(
-            name=new_names[3],
-            inertial=yourdfpy.Inertial(origin=np.eye(4), mass=tip_mass, inertia=np.zeros((3, 3))),
+def _split_point(build: _Build, spec: FlexibleLinkSpec) -> _Split:
+    """Check the link of ``spec`` and find its split: child joint, masses, tip, axes."""
+    robot, links = build.robot, build.links
+    if spec.link not in links:
+        raise InvalidSpecError(
+            "link", spec.link, f"a link of {robot.name!r} (one of {', '.join(sorted(links))})"
         )
-        limit = yourdfpy.Limit(effort=1e6, velocity=1e3, lower=-spec.length, upper=spec.length)
-        j0 = yourdfpy.Joint(
-            name=new_names[0],
+    children = [j for j in robot.joints if j.parent == spec.link]
+    if len(children) != 1:
+        raise InvalidSpecError(
+            "link",
+            spec.link,
+            "a link with exactly one child joint to split at",
+            f"it has {len(children)} child joints",
+        )
+    child = children[0]
+    link = links[spec.link]
+    link_mass = float(link.inertial.mass) if link.inertial is not None else 0.0
+    tip_mass = link_mass if spec.mass is None else spec.mass
+    if tip_mass <= 0.0:
+        raise InvalidSpecError(
+            "mass", spec.mass, f"a lumped mass > 0 [kg] (link {spec.link!r} has no URDF mass)"
+        )
+    if tip_mass > link_mass * (1.0 + 1e-12) + 1e-15:
+        raise InvalidSpecError(
+            "mass", tip_mass, f"at most the URDF mass of {spec.link!r}, {link_mass} kg"
+        )
+    child_origin = np.eye(4) if child.origin is None else np.asarray(child.origin, float)
+    tip = np.asarray(spec.tip if spec.tip is not None else child_origin[:3, 3], float)
+    T_tip = np.eye(4)
+    T_tip[:3, 3] = tip
+    axes = _resolve_axes(spec, tip)
+    if axes != spec.axes:
+        spec = dataclasses.replace(spec, axes=axes)
+    return _Split(spec, link, child, link_mass, tip_mass, child_origin, T_tip)
+
+
+def _insert_chain(build: _Build, split: _Split) -> None:
+    """The finer link models: the chain of :mod:`flexarm.links.chains` at the split."""
+    spec, tip = split.spec, split.T_tip[:3, 3]
+    geom = link_geometry(spec, tip, spec.axes, _AXIS_VECTORS)
+    chain = build_chain(spec, geom, split.tip_mass)
+    new_names = [ld.name for ld in chain.links] + [jd.name for jd in chain.joints]
+    _check_clash(spec, new_names, build.existing)
+    build.existing |= set(new_names)
+    keep_rest_on_root(split.link, split.link_mass, split.tip_mass, chain.root_body)
+    build.robot.links += [urdf_link(ld) for ld in chain.links]
+    build.robot.joints += [urdf_joint(jd, spec.length) for jd in chain.joints]
+    split.child.parent = chain.tip_link
+    split.child.origin = np.linalg.solve(split.T_tip, split.child_origin)
+    for sd in chain.springs:
+        build.records.append(
+            SpringRecord(sd.joint, spec.link, sd.axis, sd.stiffness, sd.damping, 0.0)
+        )
+    build.couplings += [
+        CouplingRecord((c.joint_a, c.joint_b), c.stiffness, c.damping) for c in chain.couplings
+    ]
+
+
+def _insert_springs(build: _Build, split: _Split) -> None:
+    """The paper's model (Fig. 5): two prismatic springs and the lumped tip mass."""
+    spec, link, link_mass, tip_mass = split.spec, split.link, split.link_mass, split.tip_mass
+    new_names = [spring_joint_name(spec.link, a) for a in spec.axes]
+    new_names += [f"{n}_link" for n in new_names[:1]] + [tip_link_name(spec.link)]
+    _check_clash(spec, new_names, build.existing)
+    build.existing |= set(new_names)
+    # Redistribute the mass: the rigid root keeps what is not lumped.
+    rest_mass = link_mass - tip_mass
+    if rest_mass <= 1e-12 * max(link_mass, 1.0):
+        link.inertial = None
+    else:
+        link.inertial = yourdfpy.Inertial(
+            origin=link.inertial.origin,
+            mass=rest_mass,
+            inertia=np.asarray(link.inertial.inertia, float) * (rest_mass / link_mass),
+        )
+    mid_link = yourdfpy.Link(name=new_names[2])
+    tip_link = yourdfpy.Link(
+        name=new_names[3],
+        inertial=yourdfpy.Inertial(origin=np.eye(4), mass=tip_mass, inertia=np.zeros((3, 3))),
+    )
+    limit = yourdfpy.Limit(effort=1e6, velocity=1e3, lower=-spec.length, upper=spec.length)
+    joints = [
+        yourdfpy.Joint(
+            name=new_names[k],
             type="prismatic",
-            parent=spec.link,
-            child=mid_link.name,
-            origin=T_tip,
-            axis=np.array(_AXIS_VECTORS[spec.axes[0]]),
+            parent=parent,
+            child=child,
+            origin=origin,
+            axis=np.array(_AXIS_VECTORS[spec.axes[k]]),
             limit=copy.deepcopy(limit),
         )
-        j1 = yourdfpy.Joint(
-            name=new_names[1],
-            type="prismatic",
-            parent=mid_link.name,
-            child=tip_link.name,
-            origin=np.eye(4),
-            axis=np.array(_AXIS_VECTORS[spec.axes[1]]),
-            limit=copy.deepcopy(limit),
+        for k, parent, child, origin in (
+            (0, spec.link, mid_link.name, split.T_tip),
+            (1, mid_link.name, tip_link.name, np.eye(4)),
         )
-        child.parent = tip_link.name
-        child.origin = np.linalg.solve(T_tip, child_origin)
-        robot.links += [mid_link, tip_link]
-        robot.joints += [j0, j1]
-        for axis, k in zip(spec.axes, spec.stiffness, strict=True):
-            damping = 2.0 * spec.damping_ratio * math.sqrt(k * tip_mass)
-            records.append(
-                SpringRecord(spring_joint_name(spec.link, axis), spec.link, axis, k, damping, 0.0)
-            )
-        link_rows.append((spec, tip_mass))
+    ]
+    split.child.parent = tip_link.name
+    split.child.origin = np.linalg.solve(split.T_tip, split.child_origin)
+    build.robot.links += [mid_link, tip_link]
+    build.robot.joints += joints
+    for axis, k in zip(spec.axes, spec.stiffness, strict=True):
+        damping = 2.0 * spec.damping_ratio * math.sqrt(k * tip_mass)
+        build.records.append(
+            SpringRecord(spring_joint_name(spec.link, axis), spec.link, axis, k, damping, 0.0)
+        )
 
+
+def _write_xml(build: _Build, urdf) -> str:
+    """The split robot as URDF text, with what yourdfpy dropped and the ``<flexarm>`` element."""
     text = yourdfpy.URDF(
-        robot=robot,
+        robot=build.robot,
         build_scene_graph=False,
         load_meshes=False,
         filename_handler=yourdfpy.filename_handler_null,
@@ -295,15 +337,12 @@ def make_flexible(
     # nothing, see urdf_passthrough); an input's own <flexarm> springs join the new element.
     source = etree.fromstring(_read_text(urdf).encode())
     carry_through(source, root)
-    element = flexarm_element(link_rows, records, couplings)
+    element = flexarm_element(build.link_rows, build.records, build.couplings)
     for old in source.findall(FLEXARM_TAG):
         element.extend(copy.deepcopy(c) for c in old if isinstance(c.tag, str))
     root.append(element)
     etree.indent(root, space="  ")
-    out = etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="utf-8").decode()
-    if output is not None:
-        Path(output).write_text(out)
-    return out
+    return etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="utf-8").decode()
 
 
 def _check_clash(spec, new_names, existing) -> None:

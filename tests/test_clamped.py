@@ -2,7 +2,7 @@
 
 ADAM's links 3 and 5 (Table 1: EI, GJ, elastic length, steel of the given
 diameter; tip mass = Table 1 mass minus the rod's own mass), built alone and
-clamped at the root of the elastic part (:mod:`flexarm.links.clamped`).
+clamped at the root of the elastic part (:mod:`flexarm.control.clamped`).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pinocchio as pin
 import pytest
 
 from flexarm.adam.arm import adam_arm_specs
-from flexarm.links.clamped import (
+from flexarm.control.clamped import (
     clamped_link_model,
     clamped_link_reference,
     clamped_link_response,

@@ -3,7 +3,8 @@
 ``paper`` is built by :mod:`flexarm.urdf_swap`; ``beam``, ``beam2`` and
 ``precise`` by :mod:`flexarm.links.chains`. :mod:`flexarm.links.beam_theory`
 holds the Euler–Bernoulli closed forms they are checked against and
-:mod:`flexarm.links.clamped` one clamped link in any model.
+:mod:`flexarm.control.clamped` (above this package: it builds models) one
+clamped link in any model.
 """
 
 from .beam_theory import (

@@ -5,8 +5,9 @@ alone (horizontal, along world x, clamped at its root, tip mass included) in any
 link model; :func:`clamped_link_response` measures on it what
 :mod:`flexarm.links.beam_theory` gives in closed form: the first bending
 frequency, the tip deflection under a tip force, the tip twist under a tip
-torque and the sag under gravity. ``flexarm validate`` and the tests compare
-the two.
+torque and the sag under gravity. ``flexarm validate``
+(:mod:`flexarm.control.validate`) and the tests compare the two. It builds
+models, so it sits above :mod:`flexarm.links` (which only describes the chains).
 """
 
 from __future__ import annotations
@@ -17,12 +18,17 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InvalidSpecError
-from ..mechanics import locked_joint_modes, static_equilibrium
-from ..model import FlexibleModel
-from ..spec import FlexibleLinkSpec
-from ..urdf_swap import make_flexible
-from .beam_theory import cantilever_first_frequency, gravity_sag, tip_deflection, tip_twist
+from flexarm.exceptions import InvalidSpecError
+from flexarm.links.beam_theory import (
+    cantilever_first_frequency,
+    gravity_sag,
+    tip_deflection,
+    tip_twist,
+)
+from flexarm.mechanics import locked_joint_modes, static_equilibrium
+from flexarm.model import FlexibleModel
+from flexarm.spec import FlexibleLinkSpec
+from flexarm.urdf_swap import make_flexible
 
 __all__ = [
     "ClampedLinkResponse",
