@@ -42,7 +42,11 @@ def _ur5_probe(ur5_pair, continuous: bool = False):
 
 
 def _independent_errors(model, frames, targets, q):
-    """Position/angle errors from a fresh FK (not the solver's data)."""
+    """Position [m] and angle [rad] errors from a fresh FK (not the solver's data).
+
+    The solver stops at 1e-10 in both; the tests accept 1e-9 (its tolerance plus the
+    rounding of another FK pass, a few ulp of the reach).
+    """
     data = model.createData()
     pin.forwardKinematics(model, data, q)
     out = []
@@ -51,7 +55,9 @@ def _independent_errors(model, frames, targets, q):
         out.append(
             (
                 np.linalg.norm(M.translation - T.translation),
-                np.arccos(np.clip((np.trace(T.rotation.T @ M.rotation) - 1) / 2, -1, 1)),
+                # The norm of log3 keeps its digits near 0; arccos((tr - 1)/2) loses
+                # half of them (one ulp of the trace is sqrt(2 eps) = 2.1e-8 rad).
+                np.linalg.norm(pin.log3(T.rotation.T @ M.rotation)),
             )
         )
     return np.array(out)

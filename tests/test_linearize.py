@@ -9,6 +9,7 @@ pair of flexible UR5s (spatial, full-rank weld, gravity on the joints).
 from __future__ import annotations
 
 import re
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -17,7 +18,7 @@ import pytest
 from flexarm import InvalidInputError, SingularityError
 from flexarm.adam.system import adam_system
 from flexarm.control.servo import VelocityServo
-from flexarm.dynamics import forward_dynamics
+from flexarm.dynamics import forward_dynamics, generalized_force
 from flexarm.kkt import KKTSolver
 from flexarm.linearize import (
     OperatingPoint,
@@ -28,7 +29,17 @@ from flexarm.linearize import (
 from flexarm.state import SystemState
 from flexarm.workspace import workspace_position
 
-H = 1e-5
+#: Finite-difference step in q [m, rad]: ddq is smooth but not polynomial in q,
+#: so the central difference has a truncation error h^2 |f'''| / 6 (estimated below).
+H_Q = 1e-5
+#: Step in v [m/s, rad/s] and in the command u [rad/s]: ddq is exactly quadratic in v
+#: (Coriolis, A-dot q-dot) and affine in u (servo, damping), so the central difference
+#: has no truncation error there and a large step only shrinks the rounding error.
+H_V = 1e-3
+#: KKT tolerance of the finite differences (ProxSuite absolute residual).
+FD_EPS_ABS = 1e-14
+#: Unit roundoff of float64.
+U = np.finfo(float).eps / 2
 
 
 def ur5_gain(system):
@@ -58,51 +69,85 @@ def ur5_rest(ur5_pair):
     return ur5_pair, point, linearize(ur5_pair, point)
 
 
-def fd_jacobians(system, point):
-    """Central differences of ddq(q0 + dq, v, u0 + du) of the nonlinear dynamics."""
+class FiniteDifferences(NamedTuple):
+    """Central differences of the nonlinear ddq and what bounds their error."""
+
+    A_vq: np.ndarray
+    A_vv: np.ndarray
+    B: np.ndarray
+    #: Richardson estimate of the truncation error of ``A_vq``: |D(2h) - D(h)| / 3.
+    truncation_vq: np.ndarray
+    #: Absolute error of one evaluation of ddq [m/s^2, rad/s^2].
+    eps_f: float
+    #: ||M^-1||_2 at the point [1/kg, 1/(kg m^2)].
+    M_inv_norm: float
+
+
+def fd_jacobians(system, point, h_q=H_Q, h_v=H_V) -> FiniteDifferences:
+    r"""Central differences of ddq(q0 + dq, v, u0 + du) of the nonlinear dynamics.
+
+    A central difference of a function evaluated to an absolute accuracy
+    :math:`\epsilon_f` errs by at most :math:`\epsilon_f/h + h^2|f'''|/6`.
+    :math:`\epsilon_f` is that of the KKT solve: its residual (``FD_EPS_ABS``) and
+    the rounding of the generalised forces it balances (``nv`` ulp of their largest
+    magnitude ``S``), both through :math:`\|M^{-1}\|_2`:
+    :math:`\epsilon_f = \|M^{-1}\|_2\,(\epsilon_{abs} + n_v u S)`. The truncation
+    term is zero in v and u and estimated in q by Richardson's |D(2h) - D(h)|/3.
+    """
     fm = system.fmodel
-    nv, th = system.nv, fm.theta_idx_v
+    nv, nu, th = system.nv, fm.n_theta, fm.theta_idx_v
     state = SystemState(system, point.q)
-    solver = KKTSolver(eps_abs=1e-14)
+    solver = KKTSolver(eps_abs=FD_EPS_ABS)
     gain, u0 = point.servo_gain, point.velocity_command
 
     def ddq(dq, v, du):
         state.update(pin.integrate(system.model, point.q, dq), v)
         return forward_dynamics(state, gain * (u0 + du - v[th]), solver).ddq
 
-    z, zu = np.zeros(nv), np.zeros(fm.n_theta)
-    A_vq = np.empty((nv, nv))
-    A_vv = np.empty((nv, nv))
-    B = np.empty((nv, fm.n_theta))
-    for j in range(nv):
-        e = np.zeros(nv)
-        e[j] = H
-        A_vq[:, j] = (ddq(e, z, zu) - ddq(-e, z, zu)) / (2 * H)
-        A_vv[:, j] = (ddq(z, e, zu) - ddq(z, -e, zu)) / (2 * H)
-    for j in range(fm.n_theta):
-        e = np.zeros(fm.n_theta)
-        e[j] = H
-        B[:, j] = (ddq(z, z, e) - ddq(z, z, -e)) / (2 * H)
-    return A_vq, A_vv, B
+    def column(j, slot, h):
+        args = [np.zeros(nv), np.zeros(nv), np.zeros(nu)]
+        args[slot] = np.zeros(nu if slot == 2 else nv)
+        args[slot][j] = h
+        minus = [-a if i == slot else a for i, a in enumerate(args)]
+        return (ddq(*args) - ddq(*minus)) / (2 * h)
+
+    A_vq = np.column_stack([column(j, 0, h_q) for j in range(nv)])
+    A_vq_2h = np.column_stack([column(j, 0, 2 * h_q) for j in range(nv)])
+    A_vv = np.column_stack([column(j, 1, h_v) for j in range(nv)])
+    B = np.column_stack([column(j, 2, h_v) for j in range(nu)])
+    state.update(point.q, np.zeros(nv))
+    M_inv_norm = np.linalg.norm(np.linalg.inv(state.M), 2)
+    force = generalized_force(state, point.joint_torques, True, False)
+    S = max(np.max(np.abs(force)), np.max(np.abs(point.joint_torques)))
+    eps_f = M_inv_norm * (FD_EPS_ABS + nv * U * S)
+    return FiniteDifferences(A_vq, A_vv, B, np.abs(A_vq_2h - A_vq) / 3, eps_f, M_inv_norm)
 
 
-def assert_close_not_tiny(actual, desired, rtol=1e-5, tiny=1e-6):
-    """Relative ``rtol`` on the entries above ``tiny`` times the largest one."""
-    scale = np.max(np.abs(desired))
-    big = np.abs(desired) > tiny * scale
-    assert big.sum() > 0
-    np.testing.assert_allclose(actual[big], desired[big], rtol=rtol)
-    np.testing.assert_allclose(actual[~big], desired[~big], atol=10 * tiny * scale)
+def fd_bounds(system, point, fd: FiniteDifferences) -> tuple[np.ndarray, float]:
+    r"""Error bounds of ``A_vq`` (per entry) and of ``A_vv``, ``B`` (one number).
+
+    ``A_vq``: :math:`\epsilon_f/h_q` plus twice the Richardson estimate of the
+    truncation, plus the rounding of the linearisation's own central difference of
+    :math:`A^T f_r` (step ``fd_step`` = 1e-6: :math:`n_v u |f_r| / h` through
+    :math:`\|M^{-1}\|`). ``A_vv`` and ``B``: :math:`\epsilon_f/h_v`.
+    """
+    lin_fd = fd.M_inv_norm * system.nv * U * np.max(np.abs(point.f_r), initial=0.0) / 1e-6
+    return fd.eps_f / H_Q + 2 * fd.truncation_vq + lin_fd, fd.eps_f / H_V
 
 
 @pytest.mark.parametrize("case", ["adam_squeezed", "ur5_rest", "beam2_squeezed"])
 def test_matches_finite_differences_of_nonlinear_dynamics(case, request):
+    """Every entry within the finite differences' own error bound (:func:`fd_bounds`)."""
     system, point, lin = request.getfixturevalue(case)
     nv = system.nv
-    A_vq, A_vv, B = fd_jacobians(system, point)
-    assert_close_not_tiny(lin.full.A[:nv, nv:], A_vq)
-    assert_close_not_tiny(lin.full.A[:nv, :nv], A_vv)
-    assert_close_not_tiny(lin.full.B[:nv], B)
+    fd = fd_jacobians(system, point)
+    bound_q, bound_v = fd_bounds(system, point, fd)
+    assert np.all(np.abs(lin.full.A[:nv, nv:] - fd.A_vq) <= bound_q)
+    assert np.all(np.abs(lin.full.A[:nv, :nv] - fd.A_vv) <= bound_v)
+    assert np.all(np.abs(lin.full.B[:nv] - fd.B) <= bound_v)
+    # The bounds are far below the entries compared, so the test has power.
+    assert np.max(bound_q) < 1e-5 * np.max(np.abs(fd.A_vq))
+    assert bound_v < 1e-6 * min(np.max(np.abs(fd.A_vv)), np.max(np.abs(fd.B)))
     np.testing.assert_array_equal(lin.full.A[nv:, :nv], np.eye(nv))
 
 
