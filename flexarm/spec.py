@@ -174,11 +174,14 @@ class FlexibleLinkSpec:
             raise InvalidSpecError(
                 "diameter", None, "a rod diameter [m] for the 'precise' model (rotary inertia)"
             )
-        if self.model == "beam2" and self.rod_mass_per_length == 0.0:
+        if self.model in ("beam", "beam2") and self.rod_mass_per_length == 0.0:
+            why = {"beam": "the rod's own mass", "beam2": "slope inertia"}[self.model]
             raise InvalidSpecError(
                 "mass_per_length",
                 None,
-                "rod data (diameter or mass_per_length) for the 'beam2' model (slope inertia)",
+                f"rod data (diameter or mass_per_length) for the {self.model!r} model ({why})",
+                "without it the rod would be massless with all of the mass at the tip, "
+                "which is not the documented model",
             )
         if self.diameter is not None:
             ei = STEEL_YOUNGS_MODULUS * math.pi * self.diameter**4 / 64.0

@@ -222,3 +222,42 @@ def test_table1_values(name):
     p = getattr(PARAMS, name)
     assert p.source.startswith("Table 1")
     np.testing.assert_allclose(p.value, TABLE1[name], rtol=1e-12)
+
+
+# ------------------------------------------------- every link model from the spec
+@pytest.mark.parametrize("model", ["paper", "beam", "beam2", "precise"])
+def test_the_shipped_spec_builds_every_link_model(model, tmp_path, flexarm_command):
+    """``make-flexible urdf/adam_arm.urdf --spec urdf/adam_arm_spec.toml --model M``.
+
+    The shipped spec carries Table 1's rods (copied from the paper above), the
+    flexible URDF keeps the rigid arm's total mass (each link's mass is only
+    redistributed), and it is the parameter file's model of the same name.
+    """
+    out = tmp_path / f"{model}.urdf"
+    proc = subprocess.run(
+        [
+            *flexarm_command,
+            "make-flexible",
+            "urdf/adam_arm.urdf",
+            "--spec",
+            "urdf/adam_arm_spec.toml",
+            "--model",
+            model,
+            "-o",
+            str(out),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    specs = load_specs(URDF_DIR / "adam_arm_spec.toml", model=model)
+    assert [s.diameter for s in specs] == [TABLE1["link3_diameter"], TABLE1["link5_diameter"]]
+    fm = FlexibleModel.from_urdf(out)
+    rigid = pin.buildModelFromUrdf(str(URDF_DIR / "adam_arm.urdf"))
+    total = sum(inertia.mass for inertia in rigid.inertias)
+    # Sum of a few masses of order 1 kg: rounding of the split, a few ulp.
+    assert sum(inertia.mass for inertia in fm.model.inertias) == pytest.approx(total, rel=1e-13)
+    assert [s.model for s in fm.links] == [model, model]
+    assert out.read_text() == adam_flexible_urdf(model=model)

@@ -308,12 +308,20 @@ def test_torsional_stiffness_default_for_a_round_section():
         ({"model": "timoshenko"}, "model", "'timoshenko'"),
         ({"model": "precise"}, "diameter", "None"),
         ({"model": "beam2"}, "mass_per_length", "None"),
+        ({"model": "beam"}, "mass_per_length", "None"),
     ],
 )
 def test_bad_rod_and_model_fields(overrides, field, shown):
     with pytest.raises(InvalidSpecError) as info:
         _spec(**overrides)
     _assert_names(info.value, field, shown)
+
+
+def test_a_beam_without_rod_data_says_why():
+    """Not the massless rod with all of the mass at the tip (another model) in silence."""
+    with pytest.raises(InvalidSpecError, match=r"rod data .* 'beam' model") as info:
+        _spec(model="beam")
+    assert "massless" in str(info.value)
 
 
 def test_a_diameter_far_from_ei_warns():

@@ -112,21 +112,18 @@ def adam_arm_specs(
 
     Args:
         params: The ADAM parameters.
-        model: Link model (:data:`flexarm.spec.LINK_MODELS`). The finer models
-            also get the rods' diameters (Table 1) and density (assumed steel).
+        model: Link model (:data:`flexarm.spec.LINK_MODELS`). Every model gets
+            the rods' diameters (Table 1) and density (assumed steel); the
+            paper model does not use them.
         segments: Segments per link of the ``precise`` model.
     """
     p = params
-    rod = {}
     specs = []
     for link in ("link3", "link5"):
-        if model != "paper":  # the paper model's URDF stays exactly as it was
-            rod = {
-                "diameter": p.value(f"{link}_diameter"),
-                "density": p.value("rod_density"),
-                "model": model,
-                "segments": segments,
-            }
+        # Every model carries the rods (the paper model's URDF does not record them).
+        rod = {"diameter": p.value(f"{link}_diameter"), "density": p.value("rod_density")}
+        if model != "paper":
+            rod.update(model=model, segments=segments)
         specs.append(
             FlexibleLinkSpec(
                 link=link,

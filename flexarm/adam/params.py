@@ -55,7 +55,8 @@ class AdamParams:
         "kg/m^3",
         "assumed, because the paper gives the material (SUP-6 spring steel, Table 1) but "
         "not its density; steel. With Table 1's diameters the rods weigh 0.374 kg (link 3) "
-        "and 0.243 kg (link 5)",
+        "and 0.243 kg (link 5). urdf/adam_arm_spec.toml carries the same diameters and density, "
+        "so that every link model builds from the shipped spec",
     )
     rod_tip_mass_rule: Param = _p(
         "Table 1 mass minus rod mass",
