@@ -22,9 +22,12 @@ controller's steady state: the target with ``law="integral"``,
 **Columns** (besides :data:`~flexarm.control.scenario.CSV_COLUMNS`):
 ``slip_1, slip_2``: tangential displacement of the box relative to each hand
 since ``t = 0`` [m]; ``F_n1, F_n2``: normal forces [N]; ``stick_1, stick_2``:
-1 while the contact sticks. The faces are unbounded: a slip beyond the box's
-Once a hand has slid off its face (the box's half-size from the contact
-point) the box is lost and the run ends at that sample.
+1 while the contact sticks; ``held``: 1 while both patches are on their hands'
+faces, 0 at the last sample of a run whose object was lost. Once a hand has
+slid off its face (the box's half-size from the contact point) the box is lost
+and the run ends at that sample: the run is shorter than ``duration``, its
+last row has ``held = 0``, Fig. 8's title says so and the summary
+(:mod:`flexarm.control.summary`) says "object LOST".
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.dynamics import forward_dynamics
 from flexarm.exceptions import InvalidInputError
 from flexarm.integrator import SemiImplicitEuler
+from flexarm.joints import limit_violations
 from flexarm.kkt import KKTSolver
 from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
@@ -60,7 +64,7 @@ __all__ = [
 ]
 
 #: Extra columns of a compliant run.
-COMPLIANT_COLUMNS = ("slip_1", "slip_2", "F_n1", "F_n2", "stick_1", "stick_2")
+COMPLIANT_COLUMNS = ("slip_1", "slip_2", "F_n1", "F_n2", "stick_1", "stick_2", "held")
 
 
 class CompliantExperimentResult(NamedTuple):
@@ -69,7 +73,7 @@ class CompliantExperimentResult(NamedTuple):
     Attributes:
         base: The usual :class:`~flexarm.control.scenario.ExperimentResult`
             (``closure``: distance between the two hand-carried object frames).
-        contact: The :data:`COMPLIANT_COLUMNS` per sample ``(N, 6)``.
+        contact: The :data:`COMPLIANT_COLUMNS` per sample ``(N, 7)``.
         object_position: The box's true centre, world frame ``(N, 3)`` [m]
             (for the rigid plant, the object frame carried by hand 1).
         object_rotation: Its rotation vector, world frame ``(N, 3)`` [rad].
@@ -188,7 +192,7 @@ def run_compliant_experiment(
     if progress:
         from tqdm import tqdm
 
-        iterator = tqdm(iterator, desc=f"reproduce [{law}, {plant}]", unit="sample")
+        iterator = tqdm(iterator, desc=f"{law} law, {plant} grasp", unit="sample")
     for k in iterator:
         t = k * exp.control_period
         if cstate is not None:
@@ -196,12 +200,13 @@ def run_compliant_experiment(
             cf = cstate.contact_forces()
             f_h = cf.f_h
             slip = np.linalg.norm(cstate.d[:, 1:3] - d0[:, 1:3], axis=1)
-            rows["c"].append([*slip, *cf.normal_force, *cf.stick.astype(float)])
+            held = float(cstate.on_face.all())
+            rows["c"].append([*slip, *cf.normal_force, *cf.stick.astype(float), held])
             T_obj = cstate.transform_object_to_world
         else:
             fd = forward_dynamics(rigid, gain * (command - rigid.v[th]), solver)
             f_h = fd.f_h
-            rows["c"].append([0.0, 0.0, np.nan, np.nan, 1.0, 1.0])
+            rows["c"].append([0.0, 0.0, np.nan, np.nan, 1.0, 1.0, 1.0])
             T_obj = rigid.transform_object_to_world[0]
         rows["p"].append(T_obj.translation.copy())
         rows["r"].append(pin.log3(T_obj.rotation))
@@ -240,6 +245,9 @@ def run_compliant_experiment(
         arr["cl"],
         reference_columns(arr["zd"], h_d, R0),
         arr["cmd"],
+        limit_violations=np.asarray(limit_violations(system.model, arr["q"], th), dtype=int),
+        configurations=arr["q"],
+        motion_target=arr["zd"],
     )
     return CompliantExperimentResult(base, arr["c"], arr["p"], arr["r"])
 

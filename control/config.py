@@ -30,8 +30,14 @@ servo and durations; optionally ``[output]``. See ``examples/*.toml``::
     law = "integral"
     ...
 
+    [grasp]                                       # optional; default model = "rigid"
+    model = "compliant"                           # the box held by friction
+    friction_coefficient = 0.2                    # ContactParameters fields [SI]
+
 Paths are relative to the file; ``example-robot-data:<path>`` is a path under
-example-robot-data's ``robots/`` folder. Every table accepts only its own keys:
+example-robot-data's ``robots/`` folder and ``flexarm:<path>`` one of
+flexarm's own files (``flexarm:urdf/adam_arm.urdf``, :mod:`flexarm.package_files`),
+so a configuration copied anywhere still finds them. Every table accepts only its own keys:
 an unknown key or a missing value raises
 :class:`~flexarm.exceptions.InvalidInputError` naming it (``arm[1].hand``).
 
@@ -52,10 +58,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from flexarm.contact.patch import ContactParameters
 from flexarm.exceptions import InvalidInputError
+from flexarm.package_files import PACKAGE_PREFIX, package_file
 from flexarm.spec import FlexibleLinkSpec, load_specs, specs_from_dicts
 
-from .scenario import Experiment
+from .experiment import Experiment
 
 try:  # Python >= 3.11
     import tomllib
@@ -74,12 +82,16 @@ __all__ = [
 ]
 
 ERD_PREFIX = "example-robot-data:"
-TOP_KEYS = ("name", "arm", "object", "task", "servo", "output")
+TOP_KEYS = ("name", "arm", "object", "task", "servo", "grasp", "output")
 ARM_KEYS = ("urdf", "spec", "link", "hand", "base", "q_guess", "locked")
 OBJECT_KEYS = ("mass", "size", "placement", "grasp")
 POSE_KEYS = ("xyz", "rpy")
 SERVO_KEYS = ("gear_ratio", "K_sp", "K_sv", "rotor_inertia")
 OUTPUT_KEYS = ("layout",)
+#: Grasp models of ``[grasp] model``.
+GRASP_MODELS = ("rigid", "compliant")
+#: Keys of ``[grasp]``: ``model`` and the :class:`~flexarm.contact.ContactParameters` fields.
+GRASP_KEYS = ("model", *(f.name for f in dataclasses.fields(ContactParameters)))
 LAYOUTS = ("generic", "paper")
 _EXPERIMENT_FIELDS = tuple(f.name for f in dataclasses.fields(Experiment))
 #: Keys of ``[task]``: the :class:`~flexarm.control.scenario.Experiment` fields, ``law``, ``gravity``.
@@ -156,6 +168,9 @@ class PairConfig:
             of the pair.
         layout: ``"generic"`` (any pair) or ``"paper"`` (ADAM's CSV columns
             and Fig. 8).
+        grasp: ``"rigid"`` (the hands welded to the object) or ``"compliant"``
+            (the object held by friction, :mod:`flexarm.contact`).
+        contact: The contact parameters of a compliant grasp (``None`` if rigid).
     """
 
     name: str
@@ -167,12 +182,16 @@ class PairConfig:
     gravity: tuple[float, float, float]
     servo: Mapping[str, Any]
     layout: str = "generic"
+    grasp: str = "rigid"
+    contact: ContactParameters | None = None
 
 
 def resolve_path(value, base_dir: Path, field: str) -> Path:
-    """A file path of the configuration: relative to ``base_dir``, or ``example-robot-data:...``."""
+    """A file path of the configuration: relative to ``base_dir``, ``example-robot-data:...`` or ``flexarm:...``."""
     if not isinstance(value, str) or not value:
         raise InvalidInputError(field, value, "a file path (string)")
+    if value.startswith(PACKAGE_PREFIX):
+        return package_file(value, field)
     if value.startswith(ERD_PREFIX):
         import cmeel
 
@@ -265,6 +284,13 @@ def _object(data) -> ObjectConfig:
     if min(size) <= 0:
         raise InvalidInputError("object.size", d["size"], "three sizes > 0 [m]")
     placement = d["placement"]
+    if d.get("grasp") in GRASP_MODELS:
+        raise InvalidInputError(
+            "object.grasp",
+            d["grasp"],
+            "the hands' grasp points (two pose tables)",
+            f"the grasp model goes in [grasp]: model = {d['grasp']!r}",
+        )
     if placement == "between_hands":
         if "grasp" in d:
             raise InvalidInputError(
@@ -323,6 +349,24 @@ def _servo(data) -> dict:
     return out
 
 
+def _grasp(data) -> tuple[str, ContactParameters | None]:
+    d = _table(data, "grasp", GRASP_KEYS)
+    model = d.pop("model", "rigid")
+    if model not in GRASP_MODELS:
+        raise InvalidInputError("grasp.model", model, f"one of {', '.join(GRASP_MODELS)}")
+    if model == "rigid":
+        if d:
+            key = sorted(d)[0]
+            raise InvalidInputError(
+                f"grasp.{key}", d[key], "no contact parameters with model = 'rigid'"
+            )
+        return model, None
+    try:
+        return model, ContactParameters(**d)
+    except InvalidInputError as exc:  # name the field as the file spells it
+        raise InvalidInputError(f"grasp.{exc.field}", exc.value, exc.expected) from exc
+
+
 def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> PairConfig:
     """A :class:`PairConfig` from parsed TOML (paths relative to ``base_dir``).
 
@@ -344,6 +388,7 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
     name = d.get("name", source.stem if source is not None else "pair")
     if not isinstance(name, str):
         raise InvalidInputError("name", name, "a string")
+    grasp, contact = _grasp(d.get("grasp", {}))
     return PairConfig(
         name=name,
         source=source,
@@ -354,6 +399,8 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
         gravity=gravity,
         servo=_servo(d["servo"]),
         layout=layout,
+        grasp=grasp,
+        contact=contact,
     )
 
 

@@ -134,7 +134,7 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
     h_d[11] = exp.internal_moment
     command = np.zeros(fm.n_theta)
     sel = system.constrained_idx
-    rows = {k: [] for k in ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd", "th", "thd")}
+    rows = {k: [] for k in ("t", "z", "h", "fr", "e", "rep", "cl", "ref", "cmd", "th", "thd", "zd")}
     for k in range(n_samples):
         t = k * exp.control_period
         q, v = plant.configuration()
@@ -162,6 +162,7 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
         rows["rep"].append([t, p_rep[0], p_rep[1], gamma, meas.h[6], meas.h[7], meas.h[11], *tip])
         rows["cl"].append(float(np.max(np.abs(state.closure_error()))))
         rows["ref"].append([(R0.T @ z_d[:3])[1], h_d[6], h_d[11]])
+        rows["zd"].append(z_d[:3].copy())
         rows["cmd"].append(out.velocity_command)
         rows["th"].append(joint_angles(system, q))
         rows["thd"].append(v[fm.theta_idx_v])
@@ -183,4 +184,5 @@ def run_linear_experiment(system, law, experiment, servo: VelocityServo | None =
         np.array(rows["th"]),
         np.array(rows["thd"]),
         theta_names(system),
+        motion_target=np.array(rows["zd"]),
     )

@@ -78,7 +78,7 @@ def run_nonlinear_experiment(
         integ,
         n_sub,
         compiled,
-        progress_label=f"reproduce [{law}]" if progress else None,
+        progress_label=f"{law} law" if progress else None,
     )
     return _result(system, law, desired, log, R0)
 

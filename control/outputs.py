@@ -9,7 +9,11 @@ The CSV (:func:`run_columns`, :func:`write_run_csv`) has
 * the internal force and moment in the object frame, all six components
   ``F_rx, F_ry, F_rz, N_rx, N_ry, N_rz`` [N, N m] (wrist sensors, eq. 5);
 * one ``delta_<spring joint>`` column per spring [m], in ``e`` order;
-* ``limit_violations``: the number of actuated joints outside their limits.
+* ``limit_violations``: the number of actuated joints outside their limits;
+* with the compliant grasp, then the columns of
+  :data:`~flexarm.control.compliant.COMPLIANT_COLUMNS` (slip [m], normal
+  forces [N], stick, and ``held``: 0 on the last row of a run whose object was
+  lost).
 
 The figure (:func:`plot_run`) has four task panels (position, orientation,
 internal force, internal moment) and one deflection panel per flexible link,
@@ -29,6 +33,7 @@ import pinocchio as pin
 from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError
 
+from .compliant import COMPLIANT_COLUMNS
 from .scenario import ExperimentResult
 
 __all__ = [
@@ -45,13 +50,16 @@ WRENCH_COLUMNS = ("F_rx", "F_ry", "F_rz", "N_rx", "N_ry", "N_rz")
 
 
 def run_columns(system: CooperativeSystem) -> tuple[str, ...]:
-    """Column names of the generic CSV of ``system``."""
+    """Column names of the generic CSV of ``system`` (and the compliant grasp's)."""
     springs = tuple(f"delta_{s.joint}" for s in system.fmodel.springs)
-    return ("t", *POSE_COLUMNS, *WRENCH_COLUMNS, *springs, "limit_violations")
+    extra = COMPLIANT_COLUMNS if getattr(system, "grasp", "rigid") == "compliant" else ()
+    return ("t", *POSE_COLUMNS, *WRENCH_COLUMNS, *springs, "limit_violations", *extra)
 
 
 def run_table(system: CooperativeSystem, result: ExperimentResult) -> np.ndarray:
     """The generic CSV's values, ``(N, len(run_columns(system)))``, SI units."""
+    extra = [result.contact] if hasattr(result, "contact") else []
+    result = getattr(result, "base", result)
     if result.limit_violations is None:
         raise InvalidInputError("result", result.law, "a result of run_experiment")
     if result.deflections.shape[1] != system.fmodel.n_e:
@@ -72,6 +80,7 @@ def run_table(system: CooperativeSystem, result: ExperimentResult) -> np.ndarray
             result.h[:, 6:12],
             result.deflections,
             result.limit_violations.astype(float),
+            *extra,
         ]
     )
 
@@ -82,8 +91,12 @@ def write_run_csv(system: CooperativeSystem, result: ExperimentResult, path: str
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(run_columns(system))
+        k = 13 + system.fmodel.n_e  # the limit_violations column, an integer
         for row in table:
-            w.writerow([*(repr(float(x)) for x in row[:-1]), int(row[-1])])
+            w.writerow(
+                [*(repr(float(x)) for x in row[:k]), int(row[k])]
+                + [repr(float(x)) for x in row[k + 1 :]]
+            )
 
 
 def _spring_groups(system: CooperativeSystem) -> list[tuple[str, list[int]]]:

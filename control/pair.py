@@ -29,6 +29,7 @@ from flexarm.urdf_swap import _read_text, make_flexible
 from .config import PairConfig, load_config
 from .scenario import ExperimentResult, run_experiment, write_csv
 from .servo import VelocityServo
+from .summary import RunSummary, summarize
 
 __all__ = ["Pair", "RunOutput", "build_pair", "run_pair"]
 
@@ -59,13 +60,15 @@ class RunOutput(NamedTuple):
 
     Attributes:
         pair: The pair.
-        result: The run.
+        result: The run (a ``CompliantExperimentResult`` with a compliant grasp).
         files: Written files by name (empty without ``out_dir``).
+        summary: Asked against reached (:mod:`flexarm.control.summary`).
     """
 
     pair: Pair
     result: ExperimentResult
     files: dict
+    summary: RunSummary
 
 
 def _servo_array(value, n_arm: tuple[int, int], key: str) -> np.ndarray:
@@ -137,6 +140,8 @@ def build_pair(config: PairConfig | str | Path) -> Pair:
         armature=armature,
         gravity=config.gravity,
         locked=locked,
+        grasp=config.grasp,
+        contact=config.contact,
     )
     return Pair(config, urdfs, grasp, system, servo)
 
@@ -173,8 +178,13 @@ def run_pair(
         out.mkdir(parents=True, exist_ok=True)
         files = {k: out / k for k in ("run.csv", "run.png", "pair.urdf", "playback.npz")}
         if config.layout == "paper":
-            write_csv(result, files["run.csv"])
-            plot_fig8({law: result}, files["run.png"])
+            if hasattr(result, "contact"):
+                from .compliant import write_compliant_csv
+
+                write_compliant_csv(result, files["run.csv"])
+            else:
+                write_csv(result, files["run.csv"])
+            plot_fig8({law: result}, files["run.png"], title=config.name)
         else:
             write_run_csv(pair.system, result, files["run.csv"])
             plot_run(
@@ -185,12 +195,13 @@ def run_pair(
             files[f"arm{i + 1}_flex.urdf"].write_text(text)
         files["pair.urdf"].write_text(pair.system.urdf)
         write_playback(pair, result, files["playback.npz"])
-    return RunOutput(pair, result, files)
+    return RunOutput(pair, result, files, summarize(pair.system, result, exp))
 
 
 def write_playback(pair: Pair, result: ExperimentResult, path: str | Path) -> None:
     """Save what ``flexarm view`` needs to play a run back (``.npz``)."""
     system = pair.system
+    result = getattr(result, "base", result)  # a compliant run: its arms' record
     fm = system.fmodel
     arm = system.arms[0]
     hand = system.model.frames[arm.hand_frame].name

@@ -33,15 +33,23 @@ SLIP_PANELS = (
 )
 
 
-def plot_fig8(results: dict, path: str | Path | None = None):
+#: Title of Fig. 8 when none is given (``flexarm reproduce``'s rigid nonlinear run).
+FIG8_TITLE = "ADAM pair, section-6 experiment (flexarm lumped model)"
+
+
+def plot_fig8(results: dict, path: str | Path | None = None, title: str | None = None):
     """Ten panels like the paper's Fig. 8; all runs overlaid (:data:`RUN_STYLES`), references dashed.
 
     Runs of the compliant grasp (:mod:`flexarm.control.compliant`) add a row
-    with :data:`SLIP_PANELS` (hand 2 dotted).
+    with :data:`SLIP_PANELS`: each run in its colour and line style, as in
+    the other panels, hand 2 with round markers, both in the panel's legend.
+    A run whose object was lost (its last ``held`` is 0) gets a vertical
+    line "object lost" on every panel and the title says so.
 
     Args:
         results: ``{label: ExperimentResult}``.
         path: PNG file to write (optional).
+        title: Figure title (default :data:`FIG8_TITLE`).
 
     Returns:
         The matplotlib figure.
@@ -67,10 +75,22 @@ def plot_fig8(results: dict, path: str | Path | None = None):
     ):
         for i, (name, r) in enumerate(results.items()):
             if hasattr(r, "contact"):
-                for col, style in zip(cols, ("-", ":"), strict=True):
-                    ax.plot(r.t, r.column(col), style, color=f"C{i}", lw=1.2, label=name)
+                for hand, col in enumerate(cols):
+                    ax.plot(
+                        r.t,
+                        r.column(col),
+                        color=f"C{i}",
+                        ls=RUN_STYLES[i % len(RUN_STYLES)],
+                        lw=2.4 if i == 0 else 1.3,
+                        marker="o" if hand else None,
+                        markevery=max(1, r.t.size // 12),
+                        ms=4,
+                        label=f"{name}, hand {hand + 1}",
+                        zorder=2 + i,
+                    )
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=7)
     for ax, (col, label, ref) in zip(axes.flat, FIG8_PANELS, strict=False):
         for i, (name, r) in enumerate(results.items()):
             # Where the runs coincide (positions, the yaw) the wide solid first run
@@ -101,11 +121,33 @@ def plot_fig8(results: dict, path: str | Path | None = None):
             lo, hi = ax.get_ylim()
             mid, half = 0.5 * (lo + hi), max(0.5 * (hi - lo), 0.5 * min_span[col])
             ax.set_ylim(mid - half, mid + half)
+    lost = _lost(results)
+    for ax in axes.flat:
+        for name, t_lost in lost:
+            ax.axvline(
+                t_lost,
+                color="r",
+                lw=0.8,
+                ls=(0, (1, 1)),
+                label=f"object lost ({name})" if ax is axes[0, 0] else None,
+            )
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
     axes[0, 0].legend(loc="best", fontsize=8)
-    fig.suptitle("ADAM pair, section-6 experiment (flexarm lumped model)")
+    title = FIG8_TITLE if title is None else title
+    if lost:
+        title += " - OBJECT LOST: " + ", ".join(f"{n} at t = {t:.3f} s" for n, t in lost)
+    fig.suptitle(title)
     fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=110)
     return fig
+
+
+def _lost(results: dict) -> list[tuple[str, float]]:
+    """``(label, time)`` of the runs whose object was lost (compliant grasp)."""
+    return [
+        (name, float(r.t[-1]))
+        for name, r in results.items()
+        if hasattr(r, "contact") and r.column("held")[-1] < 0.5
+    ]

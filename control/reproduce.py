@@ -9,11 +9,27 @@ Two runs write byte-identical files.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 from .result import write_csv
 from .scenario import Experiment, run_experiment
+from .summary import RunSummary, summarize
 
-__all__ = ["reproduce"]
+__all__ = ["ReproduceOutput", "reproduce"]
+
+
+class ReproduceOutput(NamedTuple):
+    """What :func:`reproduce` ran and wrote.
+
+    Attributes:
+        results: The two runs by law name (``ExperimentResult`` or ``CompliantExperimentResult``).
+        summaries: Their :class:`~flexarm.control.summary.RunSummary` by law name.
+        files: The written files by name.
+    """
+
+    results: dict
+    summaries: dict[str, RunSummary]
+    files: dict[str, Path]
 
 
 def reproduce(
@@ -28,12 +44,13 @@ def reproduce(
     contact=None,
     internal_force: float | None = None,
     internal_moment: float | None = None,
-) -> dict:
+    object_mass: float | None = None,
+) -> ReproduceOutput:
     """``flexarm reproduce``: both laws on ADAM, two CSV files and Fig. 8.
 
     Args:
         out_dir: Output folder.
-        progress: Progress bars and a summary.
+        progress: Progress bars (the command prints the summaries).
         experiment: Scenario parameters (default :class:`Experiment`).
         model: Link model of ADAM's links 3 and 5 (:mod:`flexarm.links`).
         segments: Segments per link of the ``precise`` model.
@@ -42,24 +59,25 @@ def reproduce(
             (:func:`joint_columns`) and write ``joints.png``.
         grasp: ``"rigid"`` (the KKT weld) or ``"compliant"`` (the box held by
             friction, :mod:`flexarm.control.compliant`; the CSVs get the slip,
-            normal-force and stick columns, Fig. 8 a slip row).
+            normal-force, stick and held columns, Fig. 8 a slip row).
         contact: :class:`flexarm.contact.ContactParameters` of a compliant grasp.
         internal_force: Desired :math:`{}^aF_{rx}` [N] (default: the experiment's).
         internal_moment: Desired :math:`{}^aN_{rz}` [N m] (default: the experiment's).
-
-    Returns:
-        The two :class:`ExperimentResult` (or ``CompliantExperimentResult``) by law name.
+        object_mass: Mass of the box [kg] (default: ``object_mass`` of
+            :mod:`flexarm.adam.params`, 0.5 kg).
     """
     import dataclasses
 
+    from flexarm.adam.params import PARAMS
     from flexarm.adam.system import adam_system
+    from flexarm.validation import check_positive
 
-    from .plotting import plot_fig8
+    from .plotting import FIG8_TITLE, plot_fig8
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    experiment = experiment or Experiment()
     if internal_force is not None or internal_moment is not None:
-        experiment = experiment or Experiment()
         experiment = dataclasses.replace(
             experiment,
             internal_force=experiment.internal_force if internal_force is None else internal_force,
@@ -67,34 +85,36 @@ def reproduce(
                 experiment.internal_moment if internal_moment is None else internal_moment
             ),
         )
-    system = adam_system(model=model, segments=segments, grasp=grasp, contact=contact)
-    results = {}
+    params = PARAMS
+    if object_mass is not None:
+        p = PARAMS.object_mass
+        value = check_positive("object_mass", object_mass)
+        params = dataclasses.replace(
+            PARAMS, object_mass=dataclasses.replace(p, value=value, source="--object-mass")
+        )
+    system = adam_system(params, model=model, segments=segments, grasp=grasp, contact=contact)
+    results, files = {}, {}
     for law in ("paper", "integral"):
         results[law] = run_experiment(system, law, experiment, progress=progress, plant=plant)
+        files[f"{law}.csv"] = out / f"{law}.csv"
         if grasp == "compliant":
             from .compliant import write_compliant_csv
 
-            write_compliant_csv(results[law], out / f"{law}.csv")
+            write_compliant_csv(results[law], files[f"{law}.csv"])
             continue
-        write_csv(results[law], out / f"{law}.csv", joints=joints)
-    plot_fig8(results, out / "fig8.png")
+        write_csv(results[law], files[f"{law}.csv"], joints=joints)
+    title = FIG8_TITLE
+    if plant == "linear":
+        title = "ADAM pair, section-6 experiment (linear ZOH plant, eq. 34)"
+    elif grasp == "compliant" or model != "paper" or object_mass is not None:
+        title = f"ADAM pair, section-6 experiment ({model} link model, {grasp} grasp"
+        title += f", {params.value('object_mass'):g} kg box)"
+    files["fig8.png"] = out / "fig8.png"
+    plot_fig8(results, files["fig8.png"], title=title)
     if joints:
         from .joint_plot import plot_joints
 
-        plot_joints(results, out / "joints.png")
-    if progress:
-        for law, r in results.items():
-            last = r.t >= r.t[-1] - 1.0
-            print(
-                f"{law:9s} last second: F_rx = {r.column('F_rx')[last].mean():7.3f} N, "
-                f"N_rz = {r.column('N_rz')[last].mean():6.4f} N m, "
-                f"y_a = {r.column('y_a')[-1]:.4f} m"
-                + (
-                    f", slip = {max(r.column('slip_1')[-1], r.column('slip_2')[-1]):.2e} m"
-                    f" at t = {r.t[-1]:.3f} s"
-                    if grasp == "compliant"
-                    else ""
-                )
-            )
-        print(f"wrote {out / 'paper.csv'}, {out / 'integral.csv'}, {out / 'fig8.png'}")
-    return results
+        files["joints.png"] = out / "joints.png"
+        plot_joints(results, files["joints.png"])
+    summaries = {law: summarize(system, r, experiment) for law, r in results.items()}
+    return ReproduceOutput(results, summaries, files)

@@ -7,8 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-import numpy as np
-
+from .cli_help import RUN_EPILOG, spec_keys_help
 from .exceptions import FlexarmError
 
 __all__ = ["main"]
@@ -54,12 +53,16 @@ def _cmd_info(args) -> int:
         print(f"  ... {fm.n_e} springs in all")
     eq = static_equilibrium(fm, q)
     sag = fm.tip_deflections(eq.q)
-    print("  gravity sag at the posture [mm]:", np.array2string(1e3 * sag, precision=3))
+    print("  gravity sag at the posture (tip deflection along each bending axis):")
+    for k, spec in enumerate(fm.links):
+        axes = spec.axes or ("y", "z")
+        print(
+            f"    {spec.link}: {axes[0]} {1e3 * sag[2 * k]:7.3f} mm, "
+            f"{axes[1]} {1e3 * sag[2 * k + 1]:7.3f} mm"
+        )
     modes = locked_joint_modes(fm, eq.q)
-    print(
-        "  locked-joint natural frequencies [Hz]:",
-        np.array2string(modes.frequencies[:8], precision=2),
-    )
+    freqs = ", ".join(f"{f:.2f} Hz" for f in modes.frequencies[:8])
+    print(f"  locked-joint natural frequencies: {freqs}")
     return 0
 
 
@@ -80,7 +83,7 @@ def _cmd_reproduce(args) -> int:
         from .exceptions import InvalidInputError
 
         raise InvalidInputError("--grasp", args.grasp, "'compliant' with --mu/--contact-stiffness")
-    reproduce(
+    done = reproduce(
         out_dir=Path(args.out),
         progress=not args.quiet,
         model=args.model,
@@ -91,7 +94,26 @@ def _cmd_reproduce(args) -> int:
         contact=contact,
         internal_force=args.internal_force,
         internal_moment=args.internal_moment,
+        object_mass=args.object_mass,
     )
+    return _report(done.summaries.values(), done.files.values())
+
+
+def _report(summaries, files) -> int:
+    """Print the summaries and the written files; the exit status (ended early or not)."""
+    from .control.summary import EXIT_ENDED_EARLY, format_summary
+
+    summaries = list(summaries)
+    for summary in summaries:
+        print(format_summary(summary))
+    print("wrote " + ", ".join(str(p) for p in files))
+    if any(s.ended_early for s in summaries):
+        print(
+            f"flexarm: a run ended early (exit status {EXIT_ENDED_EARLY}): "
+            + "; ".join(f"{s.law}: {s.reason}" for s in summaries if s.ended_early),
+            file=sys.stderr,
+        )
+        return EXIT_ENDED_EARLY
     return 0
 
 
@@ -148,32 +170,50 @@ def _add_model_options(p, default_model) -> None:
         "--model",
         choices=LINK_MODELS,
         default=default_model,
-        help="link model: paper (Fig. 5 lumped springs), beam (cantilever-consistent pivot), "
-        "beam2 (deflection and slope per plane), precise (segmented reference)"
-        + ("" if default_model is None else f" (default: {default_model})"),
+        help="link model of every flexible link: paper (the paper's two lumped springs, "
+        "Fig. 5), beam (cantilever-consistent pivot), beam2 (deflection and slope per "
+        "plane), precise (segmented reference) (default: "
+        + (
+            "each link's model in the spec, else paper)"
+            if default_model is None
+            else "%(default)s)"
+        ),
     )
     p.add_argument(
         "--segments",
         type=int,
         default=None if default_model is None else 10,
-        help="segments per link of the precise model (default: 10)",
+        help="rigid segments per link of the precise model, an integer >= 1 (default: "
+        + ("the spec's, else 10)" if default_model is None else "%(default)s)"),
     )
 
 
 def _cmd_run(args) -> int:
     from .control.pair import run_pair
 
-    out = run_pair(args.config, args.out, law=args.law, progress=not args.quiet)
-    n_bad = int(out.result.limit_violations.max(initial=0))
-    if n_bad:
-        k = int(out.result.limit_violations.astype(bool).sum())
+    if args.template:
+        from .control.template import config_template
+
+        print(config_template(), end="")
+        return 0
+    if args.config is None or args.out is None:
+        from .exceptions import InvalidInputError
+
+        missing = "CONFIG" if args.config is None else "--out"
+        raise InvalidInputError(missing, None, "a value (flexarm run CONFIG --out DIR)")
+    config = args.config
+    if config.startswith("flexarm:"):
+        from .package_files import package_file
+
+        config = package_file(config, "config")
+    out = run_pair(config, args.out, law=args.law, progress=not args.quiet)
+    if out.summary.limit_violations:
         print(
-            f"flexarm: warning: up to {n_bad} joint(s) left their limits, at {k} samples "
-            "(column limit_violations of run.csv)",
+            f"flexarm: warning: up to {out.summary.limit_violations} joint(s) left their "
+            f"limits, at {out.summary.limit_samples} samples (column limit_violations of run.csv)",
             file=sys.stderr,
         )
-    print("wrote " + ", ".join(str(p) for p in out.files.values()))
-    return 0
+    return _report([out.summary], out.files.values())
 
 
 def _cmd_view(args) -> int:
@@ -188,33 +228,6 @@ def _cmd_view(args) -> int:
         geometry=args.geometry,
     )
     return 0
-
-
-def _spec_keys_help() -> str:
-    """The spec file's keys, read from :class:`flexarm.spec.FlexibleLinkSpec` itself."""
-    import dataclasses
-    import inspect
-
-    from .spec import FlexibleLinkSpec
-
-    doc = inspect.getdoc(FlexibleLinkSpec) or ""
-    described = {}
-    current = None
-    for line in doc.split("Attributes:", 1)[-1].splitlines():
-        head = line.strip().split(":", 1)
-        if line.startswith("    ") and not line.startswith("        ") and len(head) == 2:
-            current = head[0].strip()
-            described[current] = head[1].strip()
-        elif current and line.strip():
-            described[current] += " " + line.strip()
-    fields = dataclasses.fields(FlexibleLinkSpec)
-    width = max(len(f.name) for f in fields) + 1
-    rows = []
-    for f in fields:
-        default = "required" if f.default is dataclasses.MISSING else f"default {f.default!r}"
-        rows.append(f"  {f.name:{width}s}({default}) {described.get(f.name, '')}")
-    rows.append(f"  {'EI':{width}s}shorthand for EI_y = EI_z = EI")
-    return "keys of each [[link]] table of the spec file:\n" + "\n".join(rows)
 
 
 def _cmd_sweep(args) -> int:
@@ -247,18 +260,30 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "make-flexible",
         help="write a flexible URDF from a rigid URDF and a TOML spec",
-        description="Split the links named in SPEC at the tip of their elastic part and "
-        "insert passive prismatic spring joints; the spring data travels inside the URDF.",
-        epilog=_spec_keys_help() + "\n\nexample: urdf/adam_arm_spec.toml",
+        description="Split the links named in SPEC at the tip of their elastic part and insert "
+        "the link model's passive spring joints there (paper: two prismatic springs; beam, "
+        "beam2, precise: the chains of docs/link-models.md); the spring data travels inside "
+        "the URDF.",
+        epilog=spec_keys_help() + "\n\nexample: urdf/adam_arm_spec.toml",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("urdf", help="rigid-arm URDF")
-    p.add_argument("--spec", required=True, help="TOML file with one [[link]] table per link")
+    p.add_argument("urdf", help="rigid-arm URDF (or flexarm:urdf/adam_arm.urdf)")
+    p.add_argument(
+        "--spec",
+        required=True,
+        help="TOML file with one [[link]] table per link (or flexarm:urdf/adam_arm_spec.toml)",
+    )
     p.add_argument("-o", "--output", required=True, help="flexible URDF to write")
     _add_model_options(p, None)
     p.set_defaults(func=_cmd_make_flexible)
 
-    p = sub.add_parser("info", help="print the ADAM arm's springs, sag and frequencies")
+    p = sub.add_parser(
+        "info",
+        help="print the ADAM arm's springs, sag and frequencies",
+        description="The springs (stiffness, damping) of one ADAM arm, its tip sag under "
+        "gravity at the experiment's posture [mm] and its locked-joint natural frequencies "
+        "[Hz].",
+    )
     _add_model_options(p, "paper")
     p.set_defaults(func=_cmd_info)
 
@@ -266,8 +291,12 @@ def build_parser() -> argparse.ArgumentParser:
         "reproduce",
         help="run the paper's section-6 experiment on ADAM (paper and integral laws)",
     )
-    p.add_argument("--out", default="results", help="output folder (default: results)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", default="results", help="output folder (default: %(default)s)")
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (the summary and the written files are still printed)",
+    )
     p.add_argument(
         "--joints",
         action="store_true",
@@ -279,24 +308,47 @@ def build_parser() -> argparse.ArgumentParser:
         "--plant",
         choices=("nonlinear", "linear"),
         default="nonlinear",
-        help="closed-chain dynamics (default) or the linear ZOH model of eq. 34",
+        help="nonlinear: the closed-chain dynamics; linear: the ZOH model of eq. 34 "
+        "(default: %(default)s)",
     )
     p.add_argument(
         "--grasp",
         choices=("rigid", "compliant"),
         default="rigid",
-        help="rigid: the hands welded to the box (default); compliant: the box a free body "
-        "held by friction (contact stiffness, Coulomb friction; adds slip columns)",
+        help="rigid: the hands welded to the box; compliant: the box a free body held by "
+        "friction (contact stiffness, Coulomb friction; adds the slip, F_n, stick and held "
+        "columns) (default: %(default)s)",
     )
-    p.add_argument("--mu", type=float, default=None, help="friction coefficient (default 0.2)")
+    p.add_argument(
+        "--mu",
+        type=float,
+        default=None,
+        help="Coulomb friction coefficient [-] of the compliant grasp (default: 0.2)",
+    )
     p.add_argument(
         "--contact-stiffness",
         type=float,
         default=None,
-        help="contact stiffness, normal and tangential [N/m] (default 1e4)",
+        help="contact stiffness of the compliant grasp, normal and tangential [N/m] (default: 1e4)",
     )
-    p.add_argument("--internal-force", type=float, default=None, help="desired F_rx [N] (10)")
-    p.add_argument("--internal-moment", type=float, default=None, help="desired N_rz [N m] (0.5)")
+    p.add_argument(
+        "--internal-force",
+        type=float,
+        default=None,
+        help="desired internal squeeze force F_rx [N] (default: 10)",
+    )
+    p.add_argument(
+        "--internal-moment",
+        type=float,
+        default=None,
+        help="desired internal moment N_rz [N m] (default: 0.5)",
+    )
+    p.add_argument(
+        "--object-mass",
+        type=float,
+        default=None,
+        help="mass of the held box [kg] (default: 0.5)",
+    )
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser(
@@ -304,7 +356,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="print the ADAM pair's modal table at rest (locked / servo / sampled loop)",
     )
     _add_model_options(p, "paper")
-    p.add_argument("--json", metavar="FILE", help="also write the table as JSON")
+    p.add_argument(
+        "--json", metavar="FILE", help="also write the table as JSON (default: not written)"
+    )
     p.set_defaults(func=_cmd_modes)
 
     p = sub.add_parser(
@@ -314,9 +368,11 @@ def build_parser() -> argparse.ArgumentParser:
         "arm's locked-joint frequencies and the section-6 experiment against the precise "
         "model with 20 segments. Prints the table, writes validate.csv and validate.png.",
     )
-    p.add_argument("--out", default="validation", help="output folder (default: validation)")
+    p.add_argument("--out", default="validation", help="output folder (default: %(default)s)")
     p.add_argument(
-        "--quick", action="store_true", help="run the experiment for 1.5 s instead of 6 s"
+        "--quick",
+        action="store_true",
+        help="run the experiment for 1.5 s instead of 6 s (default: off)",
     )
     p.set_defaults(func=_cmd_validate)
 
@@ -324,16 +380,34 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="build a pair from a TOML configuration and run its task",
         description="Build the two flexible arms, the object and the grasp of CONFIG, run the "
-        "task and write run.csv, run.png, the flexible URDFs and a playback for `flexarm view`.",
-        epilog="examples: examples/panda_pair.toml (two flexible Pandas from "
-        "example-robot-data), examples/ur5_pair.toml (two flexible UR5s), "
-        "examples/adam_pair.toml (the paper's ADAM pair; its run.csv is "
-        "`flexarm reproduce`'s paper.csv). The keys are described in flexarm.control.config.",
+        "task, print the summary (asked against reached) and write run.csv, run.png, the "
+        "flexible URDFs and a playback for `flexarm view`. Exit status 0, 2 on an input "
+        "error, 3 if the run ended early (the object lost).",
+        epilog=RUN_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("config", help="pair configuration (TOML), e.g. examples/panda_pair.toml")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--law", choices=("paper", "integral"), help="override the task's law")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "config",
+        nargs="?",
+        help="pair configuration (TOML), e.g. examples/panda_pair.toml or "
+        "flexarm:examples/adam_pair.toml",
+    )
+    p.add_argument("--out", help="output folder (required to run; no default)")
+    p.add_argument(
+        "--template",
+        action="store_true",
+        help="print an annotated configuration (every section and key, SI units) and exit",
+    )
+    p.add_argument(
+        "--law",
+        choices=("paper", "integral"),
+        help="override the task's law (default: the configuration's [task] law)",
+    )
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (the summary and the written files are still printed)",
+    )
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser(
@@ -343,15 +417,28 @@ def build_parser() -> argparse.ArgumentParser:
         "`flexarm run`) and play the run back, deflections exaggerated.",
     )
     p.add_argument("run_dir", help="folder written by `flexarm run`")
-    p.add_argument("--factor", type=float, default=20.0, help="deflection exaggeration")
-    p.add_argument("--host", default="127.0.0.1", help="address to listen on")
-    p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
-    p.add_argument("--speed", type=float, default=1.0, help="playback speed")
+    p.add_argument(
+        "--factor",
+        type=float,
+        default=20.0,
+        help="deflection magnification [-] (default: %(default)s)",
+    )
+    p.add_argument(
+        "--host", default="127.0.0.1", help="address to listen on (default: %(default)s)"
+    )
+    p.add_argument("--port", type=int, default=8080, help="TCP port (default: %(default)s)")
+    p.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        help="playback speed, simulated seconds per wall second [-] (default: %(default)s)",
+    )
     p.add_argument(
         "--geometry",
         choices=("visual", "collision"),
         default="visual",
-        help="draw the URDF's visual meshes (default) or its collision shapes (quicker)",
+        help="draw the URDF's visual meshes or its collision shapes (quicker) "
+        "(default: %(default)s)",
     )
     p.set_defaults(func=_cmd_view)
     p = sub.add_parser(
@@ -366,18 +453,34 @@ def build_parser() -> argparse.ArgumentParser:
         "--grid",
         action="append",
         metavar="NAME=VALUES",
-        help="an axis: NAME=v1,v2,... or NAME=start:stop:count (repeat for more axes)",
+        help="an axis: NAME=v1,v2,... or NAME=start:stop:count (repeat for more axes; "
+        "default: none, the single default point)",
     )
-    p.add_argument("--law", default="paper", help="paper or integral (default: paper)")
+    p.add_argument(
+        "--law",
+        default="paper",
+        choices=("paper", "integral"),
+        help="force law (default: %(default)s)",
+    )
     _add_model_options(p, "paper")
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers", type=int, help="worker processes of a local cluster (default: CPU count)"
     )
-    where.add_argument("--scheduler", help="address of a running Dask scheduler, tcp://host:port")
-    p.add_argument("--time-limit", type=float, default=120.0, help="wall-time bound per point [s]")
+    where.add_argument(
+        "--scheduler",
+        help="address of a running Dask scheduler, tcp://host:port (default: a local cluster)",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=120.0,
+        help="wall-time bound per point [s] (default: %(default)s)",
+    )
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--quiet", action="store_true", help="no progress bar (the result is still printed)"
+    )
     p.set_defaults(func=_cmd_sweep)
     return parser
 

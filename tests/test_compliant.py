@@ -110,13 +110,17 @@ def test_compliant_fig8_adds_the_slip_row(coulomb_runs):
 
 def test_reproduce_compliant_writes_the_extra_columns(tmp_path):
     out = tmp_path / "compliant"
-    assert main(["reproduce", "--grasp", "compliant", "--quiet", "--out", str(out)]) == 0
+    # The paper's 10 N (or 29 % of it) cannot hold 0.5 kg at mu 0.2: the box is lost and
+    # the command says so in its exit status (3: a run ended early).
+    assert main(["reproduce", "--grasp", "compliant", "--quiet", "--out", str(out)]) == 3
     for law in ("paper", "integral"):
         with open(out / f"{law}.csv") as fh:
             rows = list(csv.reader(fh))
         assert tuple(rows[0]) == CSV_COLUMNS + COMPLIANT_COLUMNS
         slip = np.array([float(r[rows[0].index("slip_1")]) for r in rows[1:]])
-        assert slip[-1] > 0.04  # the paper's 10 N (or 29 % of it) cannot hold 0.5 kg at mu 0.2
+        assert slip[-1] > 0.04
+        held = [float(r[rows[0].index("held")]) for r in rows[1:]]
+        assert held[-1] == 0.0 and set(held[:-1]) == {1.0}
     assert (out / "fig8.png").stat().st_size > 0
 
 

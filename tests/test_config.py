@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import re
 import subprocess
 from pathlib import Path
 
@@ -140,14 +141,94 @@ def test_missing_value_named(where, key, expected):
 
 
 def test_paths_relative_to_file(tmp_path):
-    """The ADAM file's ../urdf paths resolve from the file, not from the working directory."""
-    cfg = load_config(ADAM)
+    """A relative path resolves from the file, not from the working directory."""
+    text = ADAM.read_text().replace("flexarm:urdf/", "../urdf/")
+    beside = REPO / "examples" / "adam_pair.toml"
+    cfg = parse_config(tomllib.loads(text), beside.parent, beside)
     assert cfg.arms[0].urdf == (REPO / "urdf" / "adam_arm.urdf").resolve()
     moved = tmp_path / "adam.toml"
-    moved.write_text(ADAM.read_text())
+    moved.write_text(text)
     with pytest.raises(InvalidInputError) as err:
         load_config(moved)
     assert err.value.field == "arm[0].urdf"
+
+
+def test_flexarm_paths_travel(tmp_path):
+    """``flexarm:`` names flexarm's own files: an example copied anywhere still loads."""
+    moved = tmp_path / "elsewhere" / "adam.toml"
+    moved.parent.mkdir()
+    moved.write_text(ADAM.read_text())
+    cfg = load_config(moved)
+    assert cfg.arms[0].urdf.samefile(REPO / "urdf" / "adam_arm.urdf")
+    assert cfg.arms[1].links == load_config(ADAM).arms[1].links
+    bad = ADAM.read_text().replace("flexarm:urdf/adam_arm.urdf", "flexarm:urdf/nope.urdf", 1)
+    with pytest.raises(InvalidInputError, match=re.escape("flexarm:urdf/adam_arm.urdf")) as err:
+        parse_config(tomllib.loads(bad), tmp_path)
+    assert err.value.field == "arm[0].urdf" and err.value.value == "flexarm:urdf/nope.urdf"
+
+
+def test_grasp_section(tmp_path):
+    """``[grasp]``: the compliant model and its contact parameters reach the system."""
+    from flexarm.contact import ContactParameters
+
+    data = tomllib.loads(ADAM.read_text())
+    data["grasp"] = {"model": "compliant", "friction_coefficient": 0.5}
+    cfg = parse_config(data, REPO / "examples")
+    assert cfg.grasp == "compliant"
+    assert cfg.contact == ContactParameters(friction_coefficient=0.5)
+    assert parse_config(tomllib.loads(ADAM.read_text()), REPO / "examples").contact is None
+    for grasp, field in (
+        ({"model": "compliant", "friction_coefficient": -1.0}, "grasp.friction_coefficient"),
+        ({"model": "rigid", "normal_stiffness": 1e4}, "grasp.normal_stiffness"),
+        ({"model": "glued"}, "grasp.model"),
+        ({"mu": 0.2}, "grasp.mu"),
+    ):
+        data["grasp"] = grasp
+        with pytest.raises(InvalidInputError) as err:
+            parse_config(data, REPO / "examples")
+        assert err.value.field == field
+    data.pop("grasp")
+    data["object"]["grasp"] = "compliant"  # the grasp model in the wrong table
+    with pytest.raises(InvalidInputError, match=r"\[grasp\]") as err:
+        parse_config(data, REPO / "examples")
+    assert err.value.field == "object.grasp"
+
+
+def test_template_is_a_configuration_naming_every_key():
+    """``flexarm run --template`` parses, and names every key the parser accepts."""
+    from flexarm.cli_help import RUN_EPILOG
+    from flexarm.control import config as c
+    from flexarm.control.template import config_template
+
+    text = config_template()
+    cfg = parse_config(tomllib.loads(text), REPO)
+    assert cfg.grasp == "rigid" and cfg.layout == "paper"
+    written = set(re.findall(r"^#? ?([A-Za-z_]+) =", text, flags=re.M))
+    keys = {*c.TOP_KEYS, *c.ARM_KEYS, *c.OBJECT_KEYS, *c.TASK_KEYS, *c.SERVO_KEYS}
+    keys |= {*c.GRASP_KEYS, *c.OUTPUT_KEYS}
+    keys -= {"arm", "object", "task", "servo", "grasp", "output"}  # the tables themselves
+    assert keys - written - {"link"} == set()
+    listed = set(re.findall(r"[A-Za-z_]+", RUN_EPILOG))
+    assert keys - listed == set()
+
+
+def test_name_titles_the_paper_layout(tmp_path, monkeypatch):
+    """``name`` is the title of the paper layout's figure too (not the ADAM default)."""
+    from flexarm.control import plotting
+
+    titles = []
+    original = plotting.plot_fig8
+
+    def spy(results, path=None, title=None):
+        titles.append(title)
+        return original(results, path, title=title)
+
+    monkeypatch.setattr(plotting, "plot_fig8", spy)
+    data = tomllib.loads(ADAM.read_text())
+    data["name"] = "my own pair"
+    data["task"]["duration"] = 0.03
+    run_pair(parse_config(data, REPO / "examples"), tmp_path)
+    assert titles == ["my own pair"]
 
 
 def test_gravity_compensation_holds_pose():

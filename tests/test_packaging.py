@@ -101,3 +101,50 @@ def test_every_package_folder_is_listed_in_pyproject():
     for folder in (root / "flexarm").iterdir():
         if folder.is_dir() and any(folder.glob("*.py")):
             assert (folder / "__init__.py").exists(), folder
+
+
+def test_flexarm_paths_resolve_in_a_non_editable_layout(tmp_path):
+    """``flexarm:`` files are package data: a built package (no checkout) still has them.
+
+    setuptools' ``build_py`` lays the package out as a wheel installs it; every
+    ``flexarm:`` path of the examples and the template resolves inside it.
+    """
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    lib = tmp_path / "lib"
+    build = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from setuptools import setup; setup()",
+            "-q",
+            "build_py",
+            "--build-lib",
+            str(lib),
+        ],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert build.returncode == 0, build.stderr
+    texts = [p.read_text() for p in (root / "examples").glob("*.toml")]
+    texts.append((root / "control" / "template.py").read_text())
+    names = sorted({m for t in texts for m in re.findall(r'"(flexarm:[^"]+)"', t)})
+    assert "flexarm:urdf/adam_arm.urdf" in names
+    probe = (
+        "import sys; from flexarm.package_files import package_file as f; "
+        "print('\\n'.join(str(f(n)) for n in sys.argv[1:]))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", probe, *names],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(lib)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    found = [Path(line) for line in proc.stdout.split()]
+    assert all(p.is_file() and lib in p.parents for p in found), found

@@ -1,0 +1,172 @@
+"""What a run asked for against what it reached: the summary every command ends with.
+
+:func:`summarize` reads one run (:class:`~flexarm.control.result.ExperimentResult`
+or the compliant grasp's ``CompliantExperimentResult``) against its
+:class:`~flexarm.control.experiment.Experiment` and returns a frozen
+:class:`RunSummary`; :func:`format_summary` prints it, the same for
+``flexarm run`` and ``flexarm reproduce``:
+
+* the simulated time asked and reached, and why a run ended early (the object
+  lost: a contact patch left its hand's face);
+* the internal force and moment, mean over the last second reached, against
+  the target [N, N m];
+* the final object position error [m] and orientation error [rad] (the norm of
+  ``pin.log3`` of the rotation between the held orientation and the final one);
+* the peak tip deflection of each flexible link [m] (norm of its two tip
+  deflections, :meth:`~flexarm.model.FlexibleModel.tip_deflection_rows`);
+* the joint-limit violations, and with the compliant grasp the largest slip of
+  each hand [m] and whether the object was held to the end.
+
+The command's exit status is :data:`EXIT_ENDED_EARLY` when a run ended early.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from flexarm.cooperative import CooperativeSystem
+
+from .experiment import Experiment
+
+__all__ = ["EXIT_ENDED_EARLY", "RunSummary", "format_summary", "summarize"]
+
+#: Exit status of ``flexarm run`` / ``reproduce`` when a run ended before its duration
+#: (0: every run reached it; 2: an input error).
+EXIT_ENDED_EARLY = 3
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """One run, asked against reached.
+
+    Attributes:
+        law: Control law.
+        duration: Simulated time asked [s].
+        reached: Last sample time reached [s].
+        ended_early: The run stopped before ``duration``.
+        reason: Why it stopped early (empty otherwise).
+        window: Start and end of the averaging window of the wrench [s].
+        wrench_target: Desired internal force and moment ``(6,)`` [N, N m].
+        wrench_reached: Their mean over ``window`` ``(6,)`` [N, N m].
+        position_error: Final object position error [m].
+        orientation_error: Final object orientation error [rad].
+        peak_deflection: Peak tip deflection per flexible link name [m].
+        limit_violations: Most joints outside their limits at one sample.
+        limit_samples: Samples with at least one joint outside its limits.
+        slip: Largest slip of each hand [m] (compliant grasp; ``None`` otherwise).
+        held: The object was held to the end (always ``True`` for a rigid grasp).
+    """
+
+    law: str
+    duration: float
+    reached: float
+    ended_early: bool
+    reason: str
+    window: tuple[float, float]
+    wrench_target: tuple[float, ...]
+    wrench_reached: tuple[float, ...]
+    position_error: float
+    orientation_error: float
+    peak_deflection: dict
+    limit_violations: int
+    limit_samples: int
+    slip: tuple[float, float] | None
+    held: bool
+
+
+def _held(result) -> tuple[bool, str]:
+    if not hasattr(result, "contact"):
+        return True, ""
+    held = result.column("held")
+    if held[-1] > 0.5:
+        return True, ""
+    return False, f"object lost at t = {result.t[-1]:.3f} s (a contact patch left its hand's face)"
+
+
+def summarize(system: CooperativeSystem, result, experiment: Experiment) -> RunSummary:
+    """The :class:`RunSummary` of ``result``, a run of ``experiment`` on ``system``."""
+    base = getattr(result, "base", result)
+    t = base.t
+    held, reason = _held(result)
+    # One control period of slack: the last sample is at round(duration / period) periods.
+    early = t[-1] < experiment.duration - 0.5 * experiment.control_period
+    if early and not reason:
+        reason = f"stopped at t = {t[-1]:.3f} s"
+    last = t >= t[-1] - 1.0
+    reached = base.h[last, 6:12].mean(axis=0)
+    if hasattr(result, "object_position"):  # the compliant grasp: the box's own pose
+        p_end, R_end = result.object_position[-1], pin.exp3(result.object_rotation[-1])
+        R_0 = pin.exp3(result.object_rotation[0])
+    else:
+        p_end, R_end, R_0 = base.z[-1, :3], pin.exp3(base.z[-1, 3:6]), pin.exp3(base.z[0, 3:6])
+    target = base.motion_target[-1] if base.motion_target is not None else None
+    pos_err = float("nan") if target is None else float(np.linalg.norm(p_end - target))
+    rot_err = float(np.linalg.norm(pin.log3(R_0.T @ R_end)))
+    fm = system.fmodel
+    if base.configurations is not None:
+        tips = fm.tip_deflection_rows(base.configurations)
+    else:  # the linear plant: the report's tip deflections (ADAM layout)
+        tips = base.report[:, 7 : 7 + 2 * len(fm.links)]
+    peaks = np.linalg.norm(tips.reshape(len(t), -1, 2), axis=2).max(axis=0)
+    lv = base.limit_violations
+    slip = None
+    if hasattr(result, "contact"):
+        slip = (float(result.column("slip_1").max()), float(result.column("slip_2").max()))
+    return RunSummary(
+        law=base.law,
+        duration=float(experiment.duration),
+        reached=float(t[-1]),
+        ended_early=bool(early),
+        reason=reason,
+        window=(float(t[last][0]), float(t[-1])),
+        wrench_target=tuple(float(x) for x in experiment.internal_wrench()),
+        wrench_reached=tuple(float(x) for x in reached),
+        position_error=pos_err,
+        orientation_error=rot_err,
+        peak_deflection={s.link: float(p) for s, p in zip(fm.links, peaks, strict=True)},
+        limit_violations=0 if lv is None else int(np.max(lv, initial=0)),
+        limit_samples=0 if lv is None else int(np.count_nonzero(lv)),
+        slip=slip,
+        held=held,
+    )
+
+
+def _vec(x, digits=3) -> str:
+    return "[" + ", ".join(f"{v:.{digits}f}" for v in x) + "]"
+
+
+def format_summary(summary: RunSummary) -> str:
+    """The summary as the commands print it (several lines, units on every number)."""
+    s = summary
+    state = "ENDED EARLY: " + s.reason if s.ended_early else "ran to the end"
+    head = f"{s.law} law: {s.reached:.3f} s of {s.duration:.3f} s simulated, {state}"
+    if s.slip is not None:
+        held = "object HELD to the end" if s.held else "object LOST (dropped)"
+        head += f"; {held}"
+    window = f"mean over t = {s.window[0]:.3f}-{s.window[1]:.3f} s"
+    lines = [
+        head,
+        f"  internal force  F_r [N]:   asked {_vec(s.wrench_target[:3])}, "
+        f"reached {_vec(s.wrench_reached[:3])} ({window})",
+        f"  internal moment N_r [N m]: asked {_vec(s.wrench_target[3:], 4)}, "
+        f"reached {_vec(s.wrench_reached[3:], 4)}",
+        f"  final object pose error: {1e3 * s.position_error:.3f} mm, "
+        f"{s.orientation_error:.2e} rad",
+        "  peak tip deflection [mm]: "
+        + ", ".join(f"{k} {1e3 * v:.3f}" for k, v in s.peak_deflection.items()),
+    ]
+    if s.limit_violations:
+        lines.append(
+            f"  joint limits: up to {s.limit_violations} joint(s) outside, at "
+            f"{s.limit_samples} samples (column limit_violations)"
+        )
+    else:
+        lines.append("  joint limits: none violated")
+    if s.slip is not None:
+        lines.append(
+            f"  largest slip: hand 1 {1e3 * s.slip[0]:.3f} mm, hand 2 {1e3 * s.slip[1]:.3f} mm"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,61 @@
+"""The command line's help texts and ``flexarm info`` (flexarm.cli, flexarm.cli_help).
+
+Help reads as help: no Sphinx roles, double backticks or LaTeX backslashes in
+any ``--help``, and every option that takes a value states its default.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+
+import pytest
+
+from flexarm.cli import build_parser, main
+from flexarm.cli_help import plain_text
+
+MARKUP = re.compile(r"``|:[a-z]+:`|\\[a-zA-Z]")
+
+
+def _subparsers():
+    parser = build_parser()
+    (action,) = (a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+@pytest.mark.parametrize("name", sorted(_subparsers()))
+def test_help_has_no_markup_and_every_option_a_default(name):
+    sub = _subparsers()[name]
+    text = sub.format_help()
+    assert not MARKUP.search(text), MARKUP.search(text).group(0)
+    for action in sub._actions:
+        if action.option_strings and action.nargs != 0 and not action.required:
+            assert "default" in (action.help or ""), (name, action.dest)
+
+
+def test_plain_text_strips_roles_and_latex():
+    assert plain_text(":math:`c = 2\\zeta\\sqrt{k m}` [N s/m]") == "c = 2 zeta sqrt(k m) [N s/m]"
+    assert plain_text("one of :data:`LINK_MODELS`, ``None``") == (
+        "one of paper, beam, beam2, precise, None"
+    )
+
+
+def test_info_labels_every_number(capsys):
+    assert main(["info"]) == 0
+    out = capsys.readouterr().out
+    for line in out.splitlines()[1:]:
+        numbers = re.findall(r"-?\d+\.\d+", line)
+        units = re.findall(r"\d (mm|Hz|N/m|N s/m|N m/rad|N m s/rad)\b", line)
+        assert len(numbers) == len(units), line
+
+
+def test_run_template_prints_a_configuration(capsys):
+    from flexarm.control.template import config_template
+
+    assert main(["run", "--template"]) == 0
+    assert capsys.readouterr().out == config_template()
+
+
+def test_run_without_config_names_what_is_missing(capsys):
+    assert main(["run"]) == 2
+    assert "CONFIG" in capsys.readouterr().err
