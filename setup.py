@@ -7,6 +7,12 @@ wheels install in their cmeel prefix (``site-packages/cmeel.prefix``), with the
 compile definitions Pinocchio's CMake configuration exports. The extension is
 optional: if it does not compile, the install still succeeds and flexarm runs
 its Python path (``flexarm.kernel`` says so on import).
+
+**Compile once** (``kernel/build_cache.py``): the built library is kept under a
+key of everything that goes into it (sources, this file, flags, compiler,
+Python ABI, library path, the versions of pin/proxsuite/cmeel-*/pybind11), in
+``build/kernel-cache/`` (or ``$FLEXARM_KERNEL_CACHE``); a build with the same
+key copies it instead of compiling, any other key compiles anew.
 """
 
 from __future__ import annotations
@@ -88,4 +94,33 @@ kernel = Pybind11Extension(
     optional=True,
 )
 
-setup(ext_modules=[kernel], cmdclass={"build_ext": build_ext})
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE / "kernel"))
+import build_cache  # noqa: E402  (kernel/build_cache.py: standard library only)
+
+
+class CachedBuildExt(build_ext):
+    """``build_ext`` that reuses a library built from exactly the same inputs."""
+
+    def build_extension(self, ext):
+        root = build_cache.cache_root(HERE)
+        if root is None:
+            return super().build_extension(ext)
+        target = Path(self.get_ext_fullpath(ext.name))
+        compiler_so = getattr(self.compiler, "compiler_so", None) or ["c++"]
+        linker_so = getattr(self.compiler, "linker_so", None) or []
+        inputs = build_cache.kernel_inputs(HERE, ext, compiler_so, linker_so)
+        key = build_cache.kernel_key(inputs)
+        if build_cache.fetch(root, key, target):
+            print(f"flexarm: reusing the compiled kernel {root / key} (same inputs)", flush=True)
+            return None
+        super().build_extension(ext)
+        if target.is_file():
+            try:
+                build_cache.store(root, key, target, inputs)
+            except OSError as exc:  # a read-only source tree: no cache, same build
+                print(f"flexarm: kernel cache not written ({exc})", flush=True)
+        return None
+
+
+setup(ext_modules=[kernel], cmdclass={"build_ext": CachedBuildExt})

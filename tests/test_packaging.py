@@ -101,3 +101,30 @@ def test_every_package_folder_is_listed_in_pyproject():
     for folder in (root / "flexarm").iterdir():
         if folder.is_dir() and any(folder.glob("*.py")):
             assert (folder / "__init__.py").exists(), folder
+
+
+def _requirement_versions(requirements, name):
+    """Exact versions (``==``) pinned for ``name`` in a list of PEP 508 strings."""
+    out = []
+    for req in requirements:
+        head = req.split(";")[0].replace(" ", "")
+        if head.split("==")[0].split(">=")[0].split("~=")[0].lower() == name:
+            out.append(head.split("==", 1)[1] if "==" in head else head)
+    return out
+
+
+def test_runtime_pinocchio_is_the_one_the_kernel_is_built_against():
+    """pip can never pair the compiled kernel with another Pinocchio (issue 17, item 5).
+
+    The build requires ``pin==X`` and the runtime must require the same ``pin==X``;
+    the running Pinocchio is that version too (the installed kernel's own
+    ``PINOCCHIO_VERSION`` is checked at import by ``flexarm.kernel_path``).
+    """
+    tomllib = pytest.importorskip("tomllib")
+    import pinocchio
+
+    conf = tomllib.loads((REPO / "pyproject.toml").read_text())
+    built = _requirement_versions(conf["build-system"]["requires"], "pin")
+    runtime = _requirement_versions(conf["project"]["dependencies"], "pin")
+    assert len(built) == 1 and built == runtime, (built, runtime)
+    assert pinocchio.__version__ == built[0]
