@@ -116,9 +116,15 @@ def plot_run(
 ):
     """Figure of one or more runs of ``system``: task panels and one panel per flexible link.
 
+    Every panel has its legend to its right, outside the data: the components,
+    and the references dashed in the components' colours: the desired position
+    (from the run's ``motion_target``, in the initial object frame like the
+    measured one), the held initial orientation (0) and the target internal
+    force and moment. Deflections are in mm.
+
     Args:
         system: The pair.
-        results: ``{label: ExperimentResult}``.
+        results: ``{label: ExperimentResult}`` (or compliant results).
         title: Figure title (the configuration's name).
         path: PNG file to write (optional; no pyplot then).
         target_wrench: Desired internal force/moment ``(6,)`` [N, N m], drawn dashed.
@@ -129,18 +135,20 @@ def plot_run(
     groups = _spring_groups(system)
     n_panels = 4 + len(groups)
     n_rows = (n_panels + 1) // 2
-    size = (11, 2.3 * n_rows + 0.8)
+    size = (13, 2.3 * n_rows + 0.8)
     if path is not None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        fig = Figure(figsize=size)
+        fig = Figure(figsize=size, layout="constrained")
         FigureCanvasAgg(fig)
         axes = fig.subplots(n_rows, 2, sharex=True, squeeze=False)
     else:
         import matplotlib.pyplot as plt
 
-        fig, axes = plt.subplots(n_rows, 2, figsize=size, sharex=True, squeeze=False)
+        fig, axes = plt.subplots(
+            n_rows, 2, figsize=size, sharex=True, squeeze=False, layout="constrained"
+        )
     flat = axes.flat
     styles = ("-", "--", ":", "-.")
     tables = {label: run_table(system, r) for label, r in results.items()}
@@ -150,6 +158,11 @@ def plot_run(
         ("internal force [N]", slice(7, 10), ("F_rx", "F_ry", "F_rz")),
         ("internal moment [N m]", slice(10, 13), ("N_rx", "N_ry", "N_rz")),
     ]
+    first = getattr(next(iter(results.values())), "base", next(iter(results.values())))
+    references = {0: _desired_position(first), 1: np.zeros(3)}  # orientation held
+    if target_wrench is not None:
+        w = np.asarray(target_wrench, float)
+        references[2], references[3] = w[:3], w[3:]
     for p, (label, sl, names) in enumerate(specs):
         ax = next(flat)
         for i, (run, tab) in enumerate(tables.items()):
@@ -158,13 +171,16 @@ def plot_run(
                     tab[:, 0], tab[:, sl][:, c], styles[i % 4], color=f"C{c}", lw=1.2,
                     label=f"{name} ({run})" if len(tables) > 1 else name,
                 )  # fmt: skip
-        if p >= 2 and target_wrench is not None:
-            for c in range(3):
-                value = float(np.asarray(target_wrench)[3 * (p - 2) + c])
-                ax.axhline(value, color=f"C{c}", ls=(0, (1, 3)), lw=1.0)
+        ref = references.get(p)
+        if ref is not None:
+            t = first.t
+            for c, name in enumerate(names):
+                y = ref[:, c] if np.ndim(ref) == 2 else np.full_like(t, ref[c])
+                what = "desired" if p < 2 else "target"
+                ax.plot(t, y, color=f"C{c}", ls=(0, (4, 2)), lw=0.9, label=f"{name} {what}")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=7)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     for link, idx in groups:
         ax = next(flat)
         for i, tab in enumerate(tables.values()):
@@ -176,7 +192,7 @@ def plot_run(
                 )  # fmt: skip
         ax.set_ylabel(f"{link}\ndeflection [mm]")
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=7)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7)
     for ax in flat:
         ax.set_visible(False)
     for ax in axes[-1]:
@@ -185,7 +201,14 @@ def plot_run(
         axes[-2, 1].xaxis.set_tick_params(labelbottom=True)
         axes[-2, 1].set_xlabel("t [s]")
     fig.suptitle(title)
-    fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=100)
     return fig
+
+
+def _desired_position(result) -> np.ndarray | None:
+    """The desired object position in the initial object frame, ``(N, 3)`` [m] (or None)."""
+    if result.motion_target is None:
+        return None
+    R0 = pin.exp3(result.z[0, 3:6])
+    return (result.motion_target - result.z[0, :3]) @ R0

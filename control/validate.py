@@ -40,6 +40,7 @@ __all__ = [
     "ValidationRow",
     "arm_rows",
     "experiment_rows",
+    "plot_validation",
     "single_link_rows",
     "validate",
     "write_validation",
@@ -193,21 +194,34 @@ def write_validation(rows: list[ValidationRow], out_dir: str | Path) -> tuple[Pa
         w.writerow(ValidationRow._fields)
         for r in rows:
             w.writerow([*r[:4], repr(r.value), repr(r.reference), repr(r.error), r.unit])
-    _plot(rows, png_path)
+    plot_validation(rows, png_path)
     return csv_path, png_path
 
 
-def _plot(rows, path) -> None:
+def plot_validation(rows: list[ValidationRow], path: str | Path | None = None):
+    """``validate.png``: the errors of each section as bars, one colour per model.
+
+    The bars are :math:`|value/reference - 1|` on a log scale; the cost per
+    step is the same ratio against the ``paper`` model's cost. An error that is
+    exactly 0 draws no bar but a "0" at the axis floor; a quantity a model does
+    not have (twist without torsion) draws nothing. The dotted line is the
+    1 % mark, in the legend; each section's legend sits to the right of its
+    panel, outside the bars.
+
+    Returns:
+        The :class:`matplotlib.figure.Figure`.
+    """
     from matplotlib.figure import Figure
 
     sections = [s for s in ("link", "arm", "experiment") if any(r.section == s for r in rows)]
-    fig = Figure(figsize=(12, 3.6 * len(sections)), layout="constrained")
+    fig = Figure(figsize=(13, 3.6 * len(sections)), layout="constrained")
     axes = fig.subplots(len(sections), 1, squeeze=False)[:, 0]
     titles = {
         "link": "single clamped links vs Euler–Bernoulli closed forms",
         "arm": "ADAM arm, joints locked: natural frequencies vs precise (N = 20)",
         "experiment": "section-6 experiment (paper law) vs the finest precise model; cost vs paper",
     }
+    floor = 1e-7
     for ax, section in zip(axes, sections, strict=True):
         sub = [r for r in rows if r.section == section]
         cases = list(dict.fromkeys((r.case, r.quantity) for r in sub))
@@ -215,21 +229,31 @@ def _plot(rows, path) -> None:
         width = 0.8 / len(models)
         x = np.arange(len(cases))
         for i, m in enumerate(models):
-            err = [
-                next(
-                    (abs(r.error) for r in sub if (r.case, r.quantity) == c and r.model == m),
-                    np.nan,
-                )
-                for c in cases
-            ]
-            ax.bar(x + (i - len(models) / 2 + 0.5) * width, np.maximum(err, 1e-7), width, label=m)
+            err = np.array(
+                [
+                    next(
+                        (abs(r.error) for r in sub if (r.case, r.quantity) == c and r.model == m),
+                        np.nan,
+                    )
+                    for c in cases
+                ]
+            )
+            pos = x + (i - len(models) / 2 + 0.5) * width
+            shown = np.isfinite(err) & (err > 0)
+            ax.bar(pos[shown], np.maximum(err[shown], floor), width, label=m, color=f"C{i}")
+            for xz in pos[err == 0]:  # exact: no bar at the floor
+                ax.text(xz, floor, "0", ha="center", va="bottom", fontsize=7, color=f"C{i}")
         ax.set_yscale("log")
+        ax.set_ylim(bottom=floor)
         ax.set_xticks(x, [f"{c}\n{q}" for c, q in cases], fontsize=7, rotation=0)
-        ax.set_ylabel("|error| (ratio for cost)")
+        ax.set_xlabel("case and quantity [-]")
+        ax.set_ylabel("|value / reference − 1| [-]\n(cost: vs paper)")
         ax.set_title(titles[section], fontsize=10)
-        ax.axhline(0.01, color="k", lw=0.6, ls=":")
-        ax.legend(fontsize=7, ncol=len(models))
-    fig.savefig(path, dpi=110)
+        ax.axhline(0.01, color="k", lw=0.6, ls=":", label="1 %")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.005, 1.0))
+    if path is not None:
+        fig.savefig(path, dpi=110)
+    return fig
 
 
 def format_table(rows: list[ValidationRow]) -> str:

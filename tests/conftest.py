@@ -6,6 +6,7 @@ test files use them); everything else is module-scoped in its own file.
 
 from __future__ import annotations
 
+import re
 import shutil
 import sys
 import sysconfig
@@ -156,3 +157,89 @@ def pendulum_urdf():
 def pendulum_pair():
     """``pendulum_pair(damping, friction, angle [rad], **CooperativeSystem kwargs)``."""
     return _pendulum_pair
+
+
+class FigureChecks:
+    """Looks at a matplotlib figure object: legends over data, labels with units.
+
+    The data of an axes are its lines (densified between their points, so that a
+    line crossing a legend counts even if no sample falls in it), its bars and
+    other patches and its collections' offsets, in display coordinates after a
+    layout pass; what lies outside its axes is not drawn and does not count.
+    """
+
+    UNIT = re.compile(r"\[[^\]]+\]")
+
+    @staticmethod
+    def _data_points(ax) -> np.ndarray:
+        box = ax.get_window_extent()
+        pts = []
+        for line in ax.get_lines():
+            if not line.get_visible():
+                continue
+            xy = np.column_stack([line.get_xdata(orig=False), line.get_ydata(orig=False)])
+            xy = line.get_transform().transform(np.asarray(xy, float))
+            xy = xy[np.all(np.isfinite(xy), axis=1)]
+            if len(xy) > 1:  # 16 points per segment
+                s = np.linspace(0.0, 1.0, 16)[:, None, None]
+                xy = (xy[:-1] * (1 - s) + xy[1:] * s).reshape(-1, 2)
+            pts.append(xy)
+        for patch in ax.patches:
+            if patch.get_visible():
+                b = patch.get_window_extent()
+                if b.width > 0 and b.height > 0:
+                    gx, gy = np.meshgrid(np.linspace(b.x0, b.x1, 8), np.linspace(b.y0, b.y1, 8))
+                    pts.append(np.column_stack([gx.ravel(), gy.ravel()]))
+        for coll in ax.collections:
+            offsets = np.asarray(coll.get_offsets(), float)
+            if offsets.size and coll.get_visible():
+                pts.append(coll.get_offset_transform().transform(offsets))
+        if not pts:
+            return np.empty((0, 2))
+        xy = np.concatenate(pts)
+        inside = (xy[:, 0] >= box.x0) & (xy[:, 0] <= box.x1)
+        inside &= (xy[:, 1] >= box.y0) & (xy[:, 1] <= box.y1)
+        return xy[inside]
+
+    @classmethod
+    def legend_overlaps(cls, fig) -> list[str]:
+        """One entry per legend that covers plotted data of any axes of ``fig``."""
+        fig.draw_without_rendering()
+        legends = [ax.get_legend() for ax in fig.axes] + list(fig.legends)
+        legends = [lg for lg in legends if lg is not None and lg.get_visible()]
+        assert legends, "the figure has no legend"
+        bad = []
+        for lg in legends:
+            b = lg.get_window_extent()
+            for ax in fig.axes:
+                xy = cls._data_points(ax)
+                hit = (xy[:, 0] > b.x0) & (xy[:, 0] < b.x1) & (xy[:, 1] > b.y0) & (xy[:, 1] < b.y1)
+                if hit.any():
+                    labels = [t.get_text() for t in lg.get_texts()][:3]
+                    bad.append(f"legend {labels} covers data of axes {ax.get_ylabel()!r}")
+        return bad
+
+    @classmethod
+    def unlabelled(cls, fig) -> list[str]:
+        """Visible axes whose y label (or shown x label) lacks a name and a unit ``[..]``."""
+        bad = []
+        for ax in fig.axes:
+            if not ax.get_visible() or not ax.has_data():
+                continue
+            if not cls.UNIT.search(ax.get_ylabel()):
+                bad.append(f"y label {ax.get_ylabel()!r}")
+            shown = any(t.get_visible() and t.get_text() for t in ax.get_xticklabels())
+            if shown and not cls.UNIT.search(ax.get_xlabel()):
+                bad.append(f"x label {ax.get_xlabel()!r} under {ax.get_ylabel()!r}")
+        return bad
+
+    @staticmethod
+    def legend_labels(fig) -> list[str]:
+        legends = [ax.get_legend() for ax in fig.axes] + list(fig.legends)
+        return [t.get_text() for lg in legends if lg is not None for t in lg.get_texts()]
+
+
+@pytest.fixture(scope="session")
+def figure_checks() -> FigureChecks:
+    """:class:`FigureChecks` (legend over data, labels and units) for figure tests."""
+    return FigureChecks()

@@ -100,12 +100,25 @@ def test_the_glue_reproduces_run_experiment_on_the_rigid_plant(adam):
     np.testing.assert_array_equal(glue.base.report, ref.report)
 
 
-def test_compliant_fig8_adds_the_slip_row(coulomb_runs):
+def test_compliant_fig8_adds_the_slip_row(coulomb_runs, figure_checks):
     fig = plot_fig8({"+20 %": coulomb_runs[1.2], "-20 %": coulomb_runs[0.8]})
     assert len(fig.axes) == len(FIG8_PANELS) + len(SLIP_PANELS)
     assert fig.axes[-2].get_ylabel() == SLIP_PANELS[0][1]
     slip_line = fig.axes[-2].lines[0].get_ydata()
-    np.testing.assert_array_equal(slip_line, coulomb_runs[1.2].column("slip_1"))
+    np.testing.assert_array_equal(slip_line, 1e3 * coulomb_runs[1.2].column("slip_1"))  # mm
+    # The slip row keeps each run's colour and style; hand 2 has markers; both hands of
+    # both runs are drawn and named in the (one) legend, which covers no data.
+    for ax in fig.axes[-2:]:
+        runs = [ln for ln in ax.get_lines() if not ln.get_label().startswith("object lost")]
+        assert len(runs) == 4
+        styles = [(ln.get_color(), ln.get_linestyle(), ln.get_marker()) for ln in runs]
+        assert len(set(styles)) == 4
+        main = {(ln.get_color(), ln.get_linestyle()) for ln in fig.axes[0].get_lines()[:2]}
+        assert {(c, s) for c, s, _ in styles} == main
+    labels = figure_checks.legend_labels(fig)
+    assert {"+20 %", "-20 %", "+20 %, hand 2 (markers)", "-20 %, hand 2 (markers)"} <= set(labels)
+    assert figure_checks.legend_overlaps(fig) == []
+    assert figure_checks.unlabelled(fig) == []
 
 
 def test_reproduce_compliant_writes_the_extra_columns(tmp_path):

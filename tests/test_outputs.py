@@ -102,3 +102,32 @@ def test_fig8_layout_and_distinct_runs(adam):
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+def test_run_figure_shows_its_references_in_legends_that_cover_nothing(panda, figure_checks):
+    """The desired position and the force targets are drawn, named in the legends, and
+    the legends cover no data; every axis has a label with its unit."""
+    pair, r = panda
+    target = pair.config.experiment.internal_wrench()
+    fig = plot_run(pair.system, {"integral": r}, "t", target_wrench=target)
+    try:
+        assert figure_checks.legend_overlaps(fig) == []
+        assert figure_checks.unlabelled(fig) == []
+        labels = figure_checks.legend_labels(fig)
+        for name in ("x desired", "y desired", "z desired", "F_rx target", "N_rz target"):
+            assert name in labels
+        position = fig.axes[0]
+        desired = next(ln for ln in position.get_lines() if ln.get_label() == "y desired")
+        # The motion's target in the initial object frame (independent: the trajectory's
+        # end point is motion_distance along the motion direction).
+        exp = pair.config.experiment
+        direction = np.asarray(exp.motion_direction, float)
+        end = exp.motion_distance * direction / np.linalg.norm(direction)
+        if r.t[-1] >= exp.motion_duration:
+            np.testing.assert_allclose(desired.get_ydata()[-1], end[1], atol=1e-12)
+        force = next(ln for ln in fig.axes[2].get_lines() if ln.get_label() == "F_rx target")
+        np.testing.assert_array_equal(np.unique(force.get_ydata()), [target[0]])
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)

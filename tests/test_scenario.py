@@ -246,18 +246,23 @@ def test_two_runs_write_the_same_csv_layout_and_numbers(two_csv_runs):
     np.testing.assert_allclose(da, db, rtol=1e-9, atol=1e-9)
 
 
-def test_fig8_has_the_ten_panels(paper, integral):
+def test_fig8_has_the_ten_panels(paper, integral, figure_checks):
     fig = plot_fig8({"paper": paper, "integral": integral})
     try:
         assert len(fig.axes) == 10
-        for ax, (col, label, ref) in zip(fig.axes, FIG8_PANELS, strict=True):
+        for ax, (col, label, ref, scale) in zip(fig.axes, FIG8_PANELS, strict=True):
             assert ax.get_ylabel() == label
             lines = ax.get_lines()
-            np.testing.assert_array_equal(lines[0].get_ydata(), paper.column(col))
-            np.testing.assert_array_equal(lines[1].get_ydata(), integral.column(col))
+            np.testing.assert_array_equal(lines[0].get_ydata(), scale * paper.column(col))
+            np.testing.assert_array_equal(lines[1].get_ydata(), scale * integral.column(col))
             dashed = [ln for ln in lines if ln.get_linestyle() == "--"]
             if ref is not None:
                 np.testing.assert_array_equal(dashed[0].get_ydata(), paper.references[:, ref])
+        # Deflections in mm, as in the generic figure; one legend, covering nothing.
+        assert all("[mm]" in label for col, label, _, _ in FIG8_PANELS if col.startswith("delta"))
+        assert figure_checks.legend_overlaps(fig) == []
+        assert figure_checks.unlabelled(fig) == []
+        assert {"paper", "integral", "reference"} <= set(figure_checks.legend_labels(fig))
         # The paper's layout: left x_a, y_a, gamma_a; right F_rx, F_ry, N_rz; then delta_y.
         order = "x_a F_rx y_a F_ry gamma_a N_rz delta_y13 delta_y15 delta_y23 delta_y25"
         assert [panel[0] for panel in FIG8_PANELS] == order.split()

@@ -70,3 +70,31 @@ def test_table_has_every_error_and_its_files(tmp_path, arm):
 def test_cli_help_lists_validate(flexarm_command):
     out = subprocess.run([*flexarm_command, "validate", "--help"], capture_output=True, text=True)
     assert out.returncode == 0 and "--quick" in out.stdout and "precise" in out.stdout
+
+
+def test_validation_figure(figure_checks):
+    """Exact zeros draw no bar, the 1 % line is in the legend, legends cover no bar."""
+    from flexarm.control.validate import plot_validation
+
+    def row(section, case, quantity, model, error):
+        return ValidationRow(section, case, quantity, model, 1.0 + error, 1.0, error, "-")
+
+    rows = [
+        row("link", "link3", "f1", "paper", -0.23),
+        row("link", "link3", "f1", "precise20", 0.0),  # exact
+        row("link", "link3", "twist", "paper", float("nan")),  # no torsion
+        row("link", "link3", "twist", "precise20", 0.0),
+        row("arm", "straight", "f1", "paper", 0.3),
+        row("arm", "straight", "f1", "precise20", 0.0),
+        row("experiment", "paper law", "cost per step", "paper", 0.0),
+        row("experiment", "paper law", "cost per step", "precise20", 25.0),
+    ]
+    fig = plot_validation(rows)
+    drawn = [p.get_height() for ax in fig.axes for p in ax.patches]
+    np.testing.assert_array_equal(sorted(drawn), [0.23, 0.3, 25.0])  # no bar for 0, nan
+    zeros = [t for ax in fig.axes for t in ax.texts if t.get_text() == "0"]
+    assert len(zeros) == 4
+    assert "1 %" in figure_checks.legend_labels(fig)
+    assert figure_checks.legend_overlaps(fig) == []
+    assert figure_checks.unlabelled(fig) == []
+    assert all("− 1|" in ax.get_ylabel() and "ratio for" not in ax.get_ylabel() for ax in fig.axes)

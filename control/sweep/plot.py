@@ -10,6 +10,13 @@ at given values, e.g. the paper's choice ``{"K_hp": 0.4, "K_zp": 4.0}``.
 
 Metrics: ``"F_rx_error"`` is drawn as :math:`|F_{rx} - F_d| / |F_d|` in % of the
 target; any other metric column is drawn as it is.
+
+Names are typeset (``K_hp`` as :math:`K_{hp}`, ``object_mass`` as "object
+mass") with their units (from :class:`~flexarm.control.experiment.Experiment`'s
+docstring). The lines of the line plot differ in marker and line style as well
+as colour, the first drawn widest, so that equal lines stay visible; its y axis
+is on the right (the colour bar's label, the same text, is on the heat map's
+right). Legends sit outside the data.
 """
 
 from __future__ import annotations
@@ -23,16 +30,46 @@ from flexarm.exceptions import InvalidInputError
 
 from .metrics import METRIC_NAMES
 
-__all__ = ["check_metric", "metric_values", "plot_sweep"]
+__all__ = ["axis_label", "check_metric", "metric_values", "plot_sweep"]
 
 _LABELS = {
-    "F_rx_error": "|F_rx − F_d| [% of F_d]",
-    "F_rx_settling_time": "F_rx 2 % settling time [s]",
-    "F_rx_last": "F_rx, last second [N]",
-    "N_rz_last": "N_rz, last second [N m]",
+    "F_rx_error": "$|F_{rx} - F_d|$ [% of $F_d$]",
+    "F_rx_settling_time": "$F_{rx}$ 2 % settling time [s]",
+    "F_rx_last": "$F_{rx}$, last second [N]",
+    "N_rz_last": "$N_{rz}$, last second [N m]",
     "peak_deflection": "peak deflection [m]",
-    "F_rx_overshoot": "F_rx overshoot [-]",
+    "F_rx_overshoot": "$F_{rx}$ overshoot [-]",
 }
+#: Units of the grid names that are not Experiment fields.
+_UNITS = {"object_mass": "kg", "stiffness_scale": "-"}
+_MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+_LINESTYLES = ("-", "--", "-.", ":")
+
+
+def _unit(name: str) -> str:
+    """The unit of a grid name, from :class:`Experiment`'s docstring (``[1/s]``)."""
+    import inspect
+    import re
+
+    from ..experiment import Experiment
+
+    if name in _UNITS:
+        return _UNITS[name]
+    doc = inspect.getdoc(Experiment) or ""
+    m = re.search(rf"^\s*{re.escape(name)}:[^\[]*\[([^\]]+)\]", doc, flags=re.M)
+    return m.group(1) if m else "-"
+
+
+def axis_label(name: str, with_unit: bool = True) -> str:
+    """``K_hp`` -> ``$K_{hp}$ [-]``; ``object_mass`` -> ``object mass [kg]``."""
+    parts = name.split("_")
+    if len(parts) == 2 and len(parts[0]) == 1:
+        text = f"${parts[0]}_{{{parts[1]}}}$"
+    else:
+        text = " ".join(parts)
+    return f"{text} [{_unit(name)}]" if with_unit else text
+
+
 _PLOTTABLE = tuple(n for n in METRIC_NAMES if n not in ("stable", "reason"))
 
 
@@ -108,8 +145,8 @@ def plot_sweep(
             ax.scatter(iu + 0.5, ju + 0.5, marker="x", color="red", s=40, label="unstable")
         ax.set_xticks(np.arange(len(a0)) + 0.5, [f"{x:g}" for x in a0[order0]], rotation=45)
         ax.set_yticks(np.arange(len(a1)) + 0.5, [f"{x:g}" for x in a1[order1]])
-        ax.set_xlabel(names[0])
-        ax.set_ylabel(names[1])
+        ax.set_xlabel(axis_label(names[0]))
+        ax.set_ylabel(axis_label(names[1]))
         if mark and names[0] in mark and names[1] in mark:
             x = _position(a0[order0], mark[names[0]]) + 0.5
             y = _position(a1[order1], mark[names[1]]) + 0.5
@@ -124,12 +161,25 @@ def plot_sweep(
                 zorder=5,
             )
         if iu.size or mark:
-            ax.legend(loc="upper right", fontsize="small", framealpha=0.8)
-        series = [(f"{names[1]} = {a1[j]:g}", values[:, j], stable[:, j]) for j in order1[:8]]
+            ax.legend(loc="lower left", bbox_to_anchor=(0.0, 1.01), ncol=2, fontsize="small")
+        series = [
+            (f"{axis_label(names[1], False)} = {a1[j]:g}", values[:, j], stable[:, j])
+            for j in order1[:8]
+        ]
     else:
         series = [(None, values, stable)]
-    for name, y, st in series:
-        line_ax.plot(a0[order0], y[order0], marker="o", ms=3, label=name)
+    for k, (name, y, st) in enumerate(series):
+        line_ax.plot(
+            a0[order0],
+            y[order0],
+            marker=_MARKERS[k % len(_MARKERS)],
+            ls=_LINESTYLES[k % len(_LINESTYLES)],
+            ms=7 - 0.5 * k,
+            lw=2.6 - 0.25 * k,
+            mfc="none",
+            label=name,
+            zorder=2 + k,
+        )
         bad = a0[order0][~st[order0]]
         if bad.size:
             line_ax.scatter(
@@ -145,11 +195,14 @@ def plot_sweep(
     lo, hi = float(a0.min()), float(a0.max())
     pad = 0.05 * (hi - lo) if hi > lo else 0.5 * max(abs(lo), 1.0)
     line_ax.set_xlim(lo - pad, hi + pad)  # unstable ends of the axis stay in view
-    line_ax.set_xlabel(names[0])
+    line_ax.set_xlabel(axis_label(names[0]))
     line_ax.set_ylabel(label)
+    if two:  # the colour bar on the heat map's right carries the same label
+        line_ax.yaxis.set_label_position("right")
+        line_ax.yaxis.tick_right()
     line_ax.grid(True, alpha=0.3)
     if two or mark:
-        line_ax.legend(fontsize="small")
+        line_ax.legend(fontsize="small", loc="lower left", bbox_to_anchor=(0.0, 1.01), ncol=2)
     n_bad = int(np.sum(~sweep.column("stable").astype(bool)))
     fig.suptitle(
         title
