@@ -28,15 +28,9 @@ import sysconfig
 from importlib import metadata
 from pathlib import Path
 
-#: Distributions whose headers or libraries go into the extension.
-BUILD_DISTRIBUTIONS = (
-    "pin",
-    "libpinocchio",
-    "proxsuite",
-    "cmeel-eigen",
-    "cmeel-boost",
-    "pybind11",
-)
+#: Distributions in the build environment whose code goes into the extension
+#: besides the kernel-build pins of pyproject.toml (which all do).
+BASE_DISTRIBUTIONS = ("pybind11",)
 #: Environment variables that change what the compiler produces.
 COMPILER_ENVIRONMENT = ("CC", "CXX", "CFLAGS", "CXXFLAGS", "CPPFLAGS", "LDFLAGS")
 CACHE_ENV = "FLEXARM_KERNEL_CACHE"
@@ -63,6 +57,51 @@ def compiler_identity(command: list[str]) -> str:
     return f"{out.returncode}:{out.stdout.strip()}"
 
 
+def pinned_requirements(source_root: Path) -> list[str]:
+    """``[tool.flexarm.kernel-build] requires`` of ``pyproject.toml`` (exact pins)."""
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    conf = tomllib.loads((source_root / "pyproject.toml").read_text(encoding="utf-8"))
+    pins = list(conf["tool"]["flexarm"]["kernel-build"]["requires"])
+    for req in pins:
+        if "==" not in req or any(c in req for c in "<>~!*,;"):
+            raise ValueError(
+                f"kernel-build requirement {req!r} is not an exact pin (name==version)"
+            )
+    return pins
+
+
+def build_versions(source_root: Path) -> dict[str, str]:
+    """Version of every distribution that goes into the build.
+
+    The installed version where the distribution is installed (in the build
+    environment, or the running one with ``--no-build-isolation``), else its
+    exact pin: the version pip will install for the build.
+    """
+    out = {}
+    for req in pinned_requirements(source_root):
+        name, pinned = (part.strip() for part in req.split("==", 1))
+        installed = distribution_version(name)
+        out[name.lower()] = pinned if installed == "absent" else installed
+    for name in BASE_DISTRIBUTIONS:
+        out[name] = distribution_version(name)
+    return out
+
+
+def compiler_commands() -> tuple[list[str], list[str]]:
+    """The C/C++ compile and link commands setuptools' ``build_ext`` will use."""
+    from setuptools._distutils import ccompiler
+    from setuptools._distutils import sysconfig as dist_sysconfig
+
+    compiler = ccompiler.new_compiler()
+    dist_sysconfig.customize_compiler(compiler)
+    return list(getattr(compiler, "compiler_so", []) or []), list(
+        getattr(compiler, "linker_so", []) or []
+    )
+
+
 def source_digests(source_root: Path) -> dict[str, str]:
     """SHA-256 of every file under ``kernel/`` and of ``setup.py``, by relative path."""
     files = sorted(p for p in (source_root / "kernel").rglob("*") if p.is_file())
@@ -72,8 +111,9 @@ def source_digests(source_root: Path) -> dict[str, str]:
     return out
 
 
-def kernel_inputs(source_root: Path, ext, compiler_command, linker_command) -> dict:
+def kernel_inputs(source_root: Path, ext) -> dict:
     """Everything that goes into the built library, as a JSON-able dict."""
+    compiler_command, linker_command = compiler_commands()
     return {
         "files": source_digests(source_root),
         "compile_args": list(ext.extra_compile_args),
@@ -88,7 +128,7 @@ def kernel_inputs(source_root: Path, ext, compiler_command, linker_command) -> d
         "python": sys.version,
         "ext_suffix": sysconfig.get_config_var("EXT_SUFFIX"),
         "platform": sysconfig.get_platform(),
-        "versions": {name: distribution_version(name) for name in BUILD_DISTRIBUTIONS},
+        "versions": build_versions(source_root),
     }
 
 
@@ -105,22 +145,50 @@ def cache_root(source_root: Path) -> Path | None:
     return Path(where).expanduser() if where else source_root / "build" / "kernel-cache"
 
 
-def fetch(root: Path, key: str, target: Path) -> bool:
-    """Copy the cached library of ``key`` to ``target``; ``False`` if there is none.
+def library_name() -> str:
+    """File name of the built extension (``_kernel`` and this Python's ABI suffix)."""
+    return "_kernel" + sysconfig.get_config_var("EXT_SUFFIX")
 
-    An entry whose library's SHA-256 differs from its manifest is deleted.
+
+def valid_entry(root: Path, key: str, name: str) -> Path | None:
+    """The cache entry of ``key`` if its library matches its manifest, else ``None``.
+
+    An entry that does not match (damaged, or a manifest of another key) is deleted.
     """
     entry = root / key
-    cached, manifest = entry / target.name, entry / "manifest.json"
+    cached, manifest = entry / name, entry / "manifest.json"
     if not (cached.is_file() and manifest.is_file()):
-        return False
+        return None
     try:
         record = json.loads(manifest.read_text())
     except (OSError, ValueError):
         record = {}
     if record.get("key") != key or record.get("sha256") != _sha256(cached):
         shutil.rmtree(entry, ignore_errors=True)
+        return None
+    return entry
+
+
+def cached_entry(source_root: Path) -> Path | None:
+    """The cache entry of the kernel as this environment would build it, if present."""
+    root = cache_root(source_root)
+    if root is None:
+        return None
+    from kernel_extension import kernel_extension
+
+    key = kernel_key(kernel_inputs(source_root, kernel_extension()))
+    return valid_entry(root, key, library_name())
+
+
+def fetch(root: Path, key: str, target: Path) -> bool:
+    """Copy the cached library of ``key`` to ``target``; ``False`` if there is none.
+
+    An entry whose library's SHA-256 differs from its manifest is deleted.
+    """
+    entry = valid_entry(root, key, target.name)
+    if entry is None:
         return False
+    cached = entry / target.name
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = target.with_name(target.name + ".part")
     shutil.copy2(cached, staging)

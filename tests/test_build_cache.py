@@ -46,16 +46,17 @@ def tree(tmp_path):
         REPO / "kernel", tmp_path / "kernel", ignore=shutil.ignore_patterns("__pycache__")
     )
     shutil.copy2(REPO / "setup.py", tmp_path / "setup.py")
+    shutil.copy2(REPO / "pyproject.toml", tmp_path / "pyproject.toml")
     return tmp_path
 
 
-def _key(tree, ext=None, compiler=("c++",)):
-    return bc.kernel_key(bc.kernel_inputs(tree, ext or _ext(), list(compiler), []))
+def _key(tree, ext=None):
+    return bc.kernel_key(bc.kernel_inputs(tree, ext or _ext()))
 
 
 def test_same_inputs_same_key(tree):
     assert _key(tree) == _key(tree)
-    inputs = bc.kernel_inputs(tree, _ext(), ["c++"], [])
+    inputs = bc.kernel_inputs(tree, _ext())
     assert set(inputs["files"]) >= {"setup.py", "kernel/src/step.cpp", "kernel/bindings.cpp"}
 
 
@@ -90,19 +91,66 @@ def test_flags_change_the_key(tree, change):
 
 def test_versions_compiler_and_environment_change_the_key(tree, monkeypatch):
     before = _key(tree)
-    assert _key(tree, compiler=("clang++",)) != before
-    monkeypatch.setenv("CXXFLAGS", "-march=native")
+    monkeypatch.setenv("CC", "clang")
     assert _key(tree) != before
-    monkeypatch.delenv("CXXFLAGS")
+    monkeypatch.delenv("CC")
+    monkeypatch.setenv("CFLAGS", "-march=native")
+    assert _key(tree) != before
+    monkeypatch.delenv("CFLAGS")
+    assert _key(tree) == before
     real = bc.distribution_version
     monkeypatch.setattr(bc, "distribution_version", lambda n: "9.9.9" if n == "pin" else real(n))
     assert _key(tree) != before
 
 
-def test_missing_compiler_is_an_input_not_a_crash(tree):
-    ident = bc.compiler_identity(["/nonexistent/c++"])
-    assert ident.startswith("unavailable")
-    assert _key(tree, compiler=("/nonexistent/c++",)) != _key(tree)
+def test_a_changed_pin_changes_the_key(tree, monkeypatch):
+    """Before the build environment exists the key uses the pins; another pin, another key."""
+    real = bc.distribution_version
+    monkeypatch.setattr(
+        bc, "distribution_version", lambda n: real(n) if n == "pybind11" else "absent"
+    )
+    before = _key(tree)
+    assert bc.build_versions(tree)["pin"] == "4.1.0"
+    text = (tree / "pyproject.toml").read_text().replace('"proxsuite==0.8.0"', '"proxsuite==0.8.1"')
+    (tree / "pyproject.toml").write_text(text)
+    assert _key(tree) != before
+
+
+def test_kernel_build_requirements_are_exact_pins(tree):
+    pins = bc.pinned_requirements(tree)
+    assert {p.split("==")[0] for p in pins} >= {"pin", "proxsuite", "cmeel-eigen", "cmeel-boost"}
+    text = (tree / "pyproject.toml").read_text()
+    (tree / "pyproject.toml").write_text(
+        text.replace('"cmeel-boost==1.90.0"', '"cmeel-boost~=1.90"')
+    )
+    with pytest.raises(ValueError, match="not an exact pin"):
+        bc.pinned_requirements(tree)
+
+
+def test_missing_compiler_is_an_input_not_a_crash(tree, monkeypatch):
+    assert bc.compiler_identity(["/nonexistent/c++"]).startswith("unavailable")
+    before = _key(tree)
+    monkeypatch.setenv("CC", "/nonexistent/c++")
+    assert _key(tree) != before
+
+
+def test_the_backend_looks_up_what_setup_stores(tree):
+    """The key the backend computes before any build requirement is setup.py's key."""
+    import sys
+
+    sys.path.insert(0, str(REPO / "kernel"))
+    try:
+        from kernel_extension import kernel_extension
+    finally:
+        sys.path.remove(str(REPO / "kernel"))
+    key = bc.kernel_key(bc.kernel_inputs(tree, kernel_extension()))
+    built = tree / "lib" / bc.library_name()
+    built.parent.mkdir()
+    built.write_bytes(b"library")
+    assert bc.cached_entry(tree) is None
+    root = tree / "build" / "kernel-cache"
+    bc.store(root, key, built, {})
+    assert bc.cached_entry(tree) == root / key
 
 
 def test_store_then_fetch_gives_the_same_bytes(tmp_path):

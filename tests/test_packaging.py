@@ -116,7 +116,7 @@ def _requirement_versions(requirements, name):
 def test_runtime_pinocchio_is_the_one_the_kernel_is_built_against():
     """pip can never pair the compiled kernel with another Pinocchio (issue 17, item 5).
 
-    The build requires ``pin==X`` and the runtime must require the same ``pin==X``;
+    The kernel build requires ``pin==X`` (``[tool.flexarm.kernel-build]``) and the runtime must require the same ``pin==X``;
     the running Pinocchio is that version too (the installed kernel's own
     ``PINOCCHIO_VERSION`` is checked at import by ``flexarm.kernel_path``).
     """
@@ -124,7 +124,7 @@ def test_runtime_pinocchio_is_the_one_the_kernel_is_built_against():
     import pinocchio
 
     conf = tomllib.loads((REPO / "pyproject.toml").read_text())
-    built = _requirement_versions(conf["build-system"]["requires"], "pin")
+    built = _requirement_versions(conf["tool"]["flexarm"]["kernel-build"]["requires"], "pin")
     runtime = _requirement_versions(conf["project"]["dependencies"], "pin")
     assert len(built) == 1 and built == runtime, (built, runtime)
     assert pinocchio.__version__ == built[0]
