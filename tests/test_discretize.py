@@ -47,7 +47,8 @@ def test_matches_fine_step_integration_over_one_sample(adam_minimal):
 def test_scalar_formula():
     a, b, T = -3.0, 2.0, 0.2
     d = zoh([[a]], [[b]], T)
-    np.testing.assert_allclose(d.Phi[0, 0], np.exp(a * T), rtol=1e-14)
+    # expm (Pade, scaling and squaring) vs libm exp: other code, ~100 ulp.
+    np.testing.assert_allclose(d.Phi[0, 0], np.exp(a * T), rtol=100 * np.finfo(float).eps)
     np.testing.assert_allclose(d.Gamma[0, 0], (np.exp(a * T) - 1) / a * b, rtol=1e-13)
 
 

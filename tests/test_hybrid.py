@@ -150,11 +150,24 @@ def test_quintic_starts_and_ends_at_rest(quintic):
 
 
 def test_quintic_velocity_is_the_derivative_of_the_position(quintic):
+    r"""Central differences of p(t) within their own error bound.
+
+    :math:`p = p_0 + d\,s(\tau)`: ``s`` rounds to ~40 eps (its polynomial has terms
+    up to 31 for a value >= tau^3), so one evaluation of p errs by at most
+    :math:`\epsilon_p = \epsilon(|p_0| + |p_1| + 40|d|)` and the difference by
+    :math:`\epsilon_p/h`; the truncation is :math:`h^2|p^{(3)}|/6` with
+    :math:`|s^{(3)}| \le 60/T^3`. h = 1e-5 balances the two (~1e-9 m/s).
+    """
     q = quintic
-    h = 1e-6
+    h = 1e-5
+    d = np.abs(q.goal - q.start)
+    eps = np.finfo(float).eps
+    rounding = eps * (np.abs(q.start) + np.abs(q.goal) + 40 * d) / h
+    bound = rounding + h**2 / 6 * 60 / q.duration**3 * d
+    assert np.all(bound < 1e-8 * np.max(d) / q.duration)  # far below the speeds compared
     for t in np.linspace(q.t0 + 0.01, q.t0 + q.duration - 0.01, 23):
         fd = (q.position(t + h) - q.position(t - h)) / (2 * h)
-        np.testing.assert_allclose(q.velocity(t), fd, atol=1e-8)
+        assert np.all(np.abs(q.velocity(t) - fd) <= bound), (t, q.velocity(t) - fd, bound)
     # Straight line, peak speed 15/8 |goal - start| / T at mid-motion.
     d = q.goal - q.start
     mid = q.t0 + 0.5 * q.duration

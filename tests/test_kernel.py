@@ -33,6 +33,9 @@ from flexarm.kkt import KKTSolver, KKTSystem
 from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
 
+#: ~100 ulp of 1: the floor of a comparison between two code paths (C++ vs
+#: Python, Eigen vs BLAS) of a quantity of scale 1; multiply by the scale.
+ROUND = 100 * np.finfo(float).eps
 needs_kernel = pytest.mark.skipif(not fk.AVAILABLE, reason=f"no kernel: {fk.UNAVAILABLE_REASON}")
 EXP_1S = dataclasses.replace(Experiment(), duration=1.0)
 
@@ -100,7 +103,8 @@ def test_the_model_reaches_cpp_by_serialization_and_gives_pinocchios_terms(syste
     np.testing.assert_allclose(kern._k.mass_matrix(), M, rtol=0, atol=1e-12)
     np.testing.assert_allclose(kern._k.nonlinear_effects(), nle, rtol=0, atol=1e-10)
     st = SystemState(system, q, v)
-    np.testing.assert_allclose(kern.closure_error(), st.closure_error(), rtol=0, atol=1e-15)
+    # Differences of hand poses of scale 1 m / 1 rad from two FK codes: ROUND.
+    np.testing.assert_allclose(kern.closure_error(), st.closure_error(), rtol=0, atol=ROUND)
 
 
 # ------------------------------------------------------------- the step
@@ -125,7 +129,7 @@ def test_a_control_period_is_the_python_steps(system, implicit_springs):
     np.testing.assert_allclose(kern.q, state.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(kern.v, state.v, rtol=0, atol=1e-10)
     np.testing.assert_allclose(period.impulse, integ.last_impulse, rtol=0, atol=1e-10)
-    assert period.closure_max == pytest.approx(closure, rel=1e-6, abs=1e-15)
+    assert period.closure_max == pytest.approx(closure, rel=1e-6, abs=ROUND)  # 1 m scale
 
 
 @needs_kernel
@@ -177,15 +181,29 @@ def test_task_sample_is_the_controllers_measurement(adam):
     fd = forward_dynamics(state, tau)
     meas = ctrl.measure(state, fd.f_h)
     scale = max(1.0, np.max(np.abs(meas.h)))
-    np.testing.assert_allclose(z, meas.z, rtol=0, atol=1e-14)
+    # z, Ra and J are closed-form kinematics computed by C++ (Eigen, the kernel's
+    # flags) and by Python (Pinocchio's bindings, NumPy): different code paths, so
+    # ~100 ulp of each quantity's scale, never less (ROUND).
+    np.testing.assert_allclose(z, meas.z, rtol=0, atol=ROUND * max(1.0, np.max(np.abs(meas.z))))
     np.testing.assert_allclose(h, meas.h, rtol=0, atol=1e-9 * scale)
-    np.testing.assert_allclose(Ra, meas.rotation_object_to_world, rtol=0, atol=1e-15)
-    np.testing.assert_allclose(J, ctrl.task_jacobian(state), rtol=0, atol=1e-14)
+    np.testing.assert_allclose(Ra, meas.rotation_object_to_world, rtol=0, atol=ROUND)
+    J_py = ctrl.task_jacobian(state)
+    np.testing.assert_allclose(J, J_py, rtol=0, atol=ROUND * np.max(np.abs(J_py)))
     np.testing.assert_allclose(f_r, fd.f_r, rtol=0, atol=1e-9 * scale)
-    np.testing.assert_array_equal(q_k, q)
-    np.testing.assert_allclose((U * sv) @ Vt, J, rtol=0, atol=1e-14)
-    np.testing.assert_allclose(sv, np.linalg.svd(J, compute_uv=False), rtol=1e-13)
-    np.testing.assert_allclose(ctrl._pinv(J, (U, sv, Vt)), np.linalg.pinv(J), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(q_k, q)  # the state it was given, copied
+    # A backward-stable SVD (Eigen's here, LAPACK's in NumPy) is exact for J + dJ with
+    # ||dJ||_2 <= p(n) eps ||J||_2; by Weyl each singular value moves by at most
+    # ||dJ||_2, so both factorisations and the singular values agree to
+    # n ROUND sigma_max (absolute: a small sigma has no relative accuracy).
+    n_svd = min(J.shape)
+    svd_tol = n_svd * ROUND * sv[0]
+    np.testing.assert_allclose((U * sv) @ Vt, J, rtol=0, atol=svd_tol)
+    np.testing.assert_allclose(sv, np.linalg.svd(J, compute_uv=False), rtol=0, atol=svd_tol)
+    # The pseudo-inverse of J + dJ (same rank) moves by <= 2 ||J^+||^2 ||dJ||
+    # (Wedin): 2 svd_tol / sigma_min^2 here.
+    pinv_tol = 2 * svd_tol / sv[ctrl.rank - 1] ** 2
+    np.testing.assert_allclose(ctrl._pinv(J, (U, sv, Vt)), np.linalg.pinv(J), rtol=0, atol=pinv_tol)
+    assert pinv_tol < 1e-9 * np.max(np.abs(np.linalg.pinv(J)))  # still a strong check
 
 
 @needs_kernel
@@ -383,7 +401,9 @@ def test_simulate_runs_on_the_kernel_like_python(adam, with_torque):
     np.testing.assert_allclose(b.q, a.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(b.v, a.v, rtol=0, atol=1e-10)
     np.testing.assert_allclose(b.f_r, a.f_r, rtol=0, atol=1e-7 * max(1.0, np.abs(a.f_r).max()))
-    np.testing.assert_allclose(b.closure, a.closure, rtol=1e-6, atol=1e-15)
+    # The closure stays at rounding level here (~1e-15 m): both paths only have to
+    # agree to ~100 ulp of the 1 m reach, not on the rounding noise itself.
+    np.testing.assert_allclose(b.closure, a.closure, rtol=1e-6, atol=ROUND)
 
 
 # ------------------------------------------------------------- bad input
