@@ -9,6 +9,8 @@ import pytest
 from flexarm import FlexarmError, InvalidInputError
 from flexarm.kkt import KKTSolver, KKTSystem
 
+EPS = np.finfo(float).eps
+
 
 def _spd(rng, n, cond=50.0):
     Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
@@ -24,13 +26,22 @@ def _problem(rng, n, m, rank=None):
     return H, g, A, A @ x0  # b in the range of A
 
 
-def _check_kkt(sol, kkt, rtol=1e-8):
-    ref = np.linalg.solve(kkt.matrix(), kkt.rhs())
-    n = kkt.H.shape[0]
-    np.testing.assert_allclose(sol.x, ref[:n], rtol=rtol, atol=rtol * np.max(np.abs(ref[:n])))
-    np.testing.assert_allclose(
-        sol.multiplier, ref[n:], rtol=rtol, atol=rtol * np.max(np.abs(ref[n:]))
-    )
+def _check_kkt(sol, kkt):
+    r"""``sol`` against a dense LU solve of the (nonsingular) KKT matrix K, within
+    what ProxSuite's stopping test leaves: with :math:`z = [x; \lambda]` and its
+    residual :math:`r = K z - \mathrm{rhs}` (the solver stops at eps_abs = 1e-10 on
+    it, not at zero), :math:`z - z_{ref} = K^{-1} r`, so
+    :math:`|z - z_{ref}| \le \|K^{-1}\|_2 (\|r\|_2 + \rho)` where
+    :math:`\rho = N\,100\,\epsilon\,(\|K\|_2 \|z\|_2 + \|\mathrm{rhs}\|_2)`
+    covers the rounding of r itself and of the LU solve (N = n + m unknowns).
+    """
+    K, rhs = kkt.matrix(), kkt.rhs()
+    ref = np.linalg.solve(K, rhs)
+    z = np.concatenate([sol.x, sol.multiplier])
+    rho = z.size * 100 * EPS * (np.linalg.norm(K, 2) * np.linalg.norm(z) + np.linalg.norm(rhs))
+    bound = np.linalg.norm(np.linalg.inv(K), 2) * (np.linalg.norm(K @ z - rhs) + rho)
+    assert np.max(np.abs(z - ref)) <= bound
+    assert bound < 1e-6 * np.max(np.abs(ref))  # the check keeps its power
 
 
 @pytest.mark.parametrize("n, m", [(6, 1), (12, 5), (20, 6), (30, 12)])

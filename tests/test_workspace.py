@@ -29,6 +29,9 @@ from flexarm.workspace import (
 )
 
 N_STATES = 10
+#: ~100 ulp of 1: the floor of a comparison between two code paths (BLAS, Eigen,
+#: NumPy element-wise) of a quantity of scale 1; multiply by the scale.
+ROUND = 100 * np.finfo(float).eps
 
 
 def _states(system, seed, closed):
@@ -110,26 +113,35 @@ def test_stick_transport_matches_pinocchio():
         stick = rng.standard_normal(3)
         # Pinocchio: the same wrench about a point displaced by ``stick``.
         expected = pin.SE3(np.eye(3), stick).actInv(pin.Force(f_h)).vector
-        np.testing.assert_allclose(hand_to_stick(f_h, stick), expected, atol=1e-14)
-        np.testing.assert_allclose(stick_matrix(stick) @ f_h, expected, atol=1e-14)
-        np.testing.assert_allclose(stick_to_hand(expected, stick), f_h, atol=1e-14)
+        # Pinocchio (Eigen), NumPy's cross and a BLAS product: three codes, so ~100 ulp
+        # of the moment's scale |f| (1 + |stick|) [N m], not a few ulp.
+        tol = ROUND * np.max(np.abs(f_h)) * (1.0 + np.linalg.norm(stick))
+        np.testing.assert_allclose(hand_to_stick(f_h, stick), expected, atol=tol)
+        np.testing.assert_allclose(stick_matrix(stick) @ f_h, expected, atol=tol)
+        np.testing.assert_allclose(stick_to_hand(expected, stick), f_h, atol=tol)
 
 
 def test_matrices():
     rng = np.random.default_rng(5)
-    np.testing.assert_allclose(W_MATRIX @ W_PINV, np.eye(6), atol=1e-15)
-    np.testing.assert_allclose(W_MATRIX @ V_MATRIX, 0.0, atol=1e-15)
-    np.testing.assert_allclose(W_PINV, np.linalg.pinv(W_MATRIX), atol=1e-14)
+    # Entries 0, +-1/2, +-1: these products are exact in any summation order.
+    np.testing.assert_array_equal(W_MATRIX @ W_PINV, np.eye(6))
+    np.testing.assert_array_equal(W_MATRIX @ V_MATRIX, 0.0)
+    # LAPACK's SVD-based pinv: ~100 ulp of its scale (1).
+    np.testing.assert_allclose(W_PINV, np.linalg.pinv(W_MATRIX), atol=ROUND)
     for _ in range(5):
         f1, f2 = rng.standard_normal(6), rng.standard_normal(6)
         h = task_forces(f1, f2)
+        scale = max(np.max(np.abs(f1)), np.max(np.abs(f2)))  # [N, N m]
         np.testing.assert_allclose(h[:6], f1 + f2)  # eq. (3)
-        np.testing.assert_allclose(U_MATRIX @ h, np.concatenate([f1, f2]), atol=1e-14)
+        # A BLAS product against NumPy's element-wise sums: ~100 ulp of the scale.
+        np.testing.assert_allclose(U_MATRIX @ h, np.concatenate([f1, f2]), atol=ROUND * scale)
         # Eq. (4): f_b = W+ f_a + V f_r.
         np.testing.assert_allclose(W_PINV @ h[:6] + V_MATRIX @ h[6:], np.concatenate([f1, f2]))
         s1, s2 = rng.standard_normal(6), rng.standard_normal(6)
         np.testing.assert_allclose(
-            task_velocity(s1, s2), U_MATRIX.T @ np.concatenate([s1, s2]), atol=1e-14
+            task_velocity(s1, s2),
+            U_MATRIX.T @ np.concatenate([s1, s2]),
+            atol=ROUND * max(np.max(np.abs(s1)), np.max(np.abs(s2))),
         )
 
 
