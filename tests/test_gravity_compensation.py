@@ -24,8 +24,29 @@ def _controller(system, on):
     )
 
 
+def _energy_rounding(model, q) -> float:
+    r"""Bound on the rounding of Pinocchio's potential energy at ``q`` [J].
+
+    :math:`U = -\sum_i m_i\, g \cdot c_i`: each body's term rounds to a few ulp
+    of :math:`m_i |g| |c_i|`, and the sum to ``njoints`` ulp of their total.
+    """
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    g = np.linalg.norm(model.gravity.linear)
+    terms = [
+        model.inertias[i].mass * g * np.linalg.norm(data.oMi[i].act(model.inertias[i].lever))
+        for i in range(1, model.njoints)
+    ]
+    return 4 * model.njoints * np.finfo(float).eps * float(np.sum(terms))
+
+
 def test_feedforward_is_the_gradient_of_gravity_energy(ur5_pair):
-    """g_theta(q) against a central difference of the potential energy on the manifold."""
+    r"""g_theta(q) against a central difference of the potential energy on the manifold.
+
+    The difference errs by at most :math:`\epsilon_U/h` (the energy's rounding,
+    :func:`_energy_rounding`) plus its truncation :math:`h^2|U^{(3)}|/6`, estimated by
+    Richardson as :math:`|D(2h) - D(h)|/3` and counted twice.
+    """
     system = ur5_pair
     rng = np.random.default_rng(2)
     dv = np.zeros(system.nv)
@@ -34,15 +55,20 @@ def test_feedforward_is_the_gradient_of_gravity_energy(ur5_pair):
     state = SystemState(system, q)
     g = _controller(system, True).feedforward_torque(state)
     model, data = system.model, system.model.createData()
-    h = 1e-6
-    fd = []
-    for k in system.fmodel.theta_idx_v:
+    h = 1e-5
+
+    def central(k, step):
         e = np.zeros(system.nv)
-        e[k] = h
+        e[k] = step
         up = pin.computePotentialEnergy(model, data, pin.integrate(model, q, e))
         down = pin.computePotentialEnergy(model, data, pin.integrate(model, q, -e))
-        fd.append((up - down) / (2 * h))
-    np.testing.assert_allclose(g, fd, rtol=1e-6, atol=1e-6)
+        return (up - down) / (2 * step)
+
+    fd = np.array([central(k, h) for k in system.fmodel.theta_idx_v])
+    fd_2h = np.array([central(k, 2 * h) for k in system.fmodel.theta_idx_v])
+    bound = _energy_rounding(model, q) / h + 2 * np.abs(fd_2h - fd) / 3
+    assert np.all(np.abs(g - fd) <= bound), (g - fd, bound)
+    assert np.max(bound) < 1e-6 * np.abs(g).max()  # a strong check
     assert np.abs(g).max() > 1.0  # a 3-D arm carries gravity torque
     np.testing.assert_array_equal(_controller(system, False).feedforward_torque(state), 0.0)
 
