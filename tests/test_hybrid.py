@@ -156,7 +156,8 @@ def test_quintic_velocity_is_the_derivative_of_the_position(quintic):
     up to 31 for a value >= tau^3), so one evaluation of p errs by at most
     :math:`\epsilon_p = \epsilon(|p_0| + |p_1| + 40|d|)` and the difference by
     :math:`\epsilon_p/h`; the truncation is :math:`h^2|p^{(3)}|/6` with
-    :math:`|s^{(3)}| \le 60/T^3`. h = 1e-5 balances the two (~1e-9 m/s).
+    :math:`|s^{(3)}| \le 60/T^3`. h = 1e-5 balances the two (~1e-9 m/s). The
+    steps t +- h themselves round to one ulp of t: a relative error ulp(t)/h.
     """
     q = quintic
     h = 1e-5
@@ -167,7 +168,9 @@ def test_quintic_velocity_is_the_derivative_of_the_position(quintic):
     assert np.all(bound < 1e-8 * np.max(d) / q.duration)  # far below the speeds compared
     for t in np.linspace(q.t0 + 0.01, q.t0 + q.duration - 0.01, 23):
         fd = (q.position(t + h) - q.position(t - h)) / (2 * h)
-        assert np.all(np.abs(q.velocity(t) - fd) <= bound), (t, q.velocity(t) - fd, bound)
+        v = q.velocity(t)
+        step = np.abs(v) * eps * (t + h) / h
+        assert np.all(np.abs(v - fd) <= bound + step), (t, v - fd, bound)
     # Straight line, peak speed 15/8 |goal - start| / T at mid-motion.
     d = q.goal - q.start
     mid = q.t0 + 0.5 * q.duration

@@ -150,17 +150,30 @@ def test_spring_energy_is_half_sum_k_e2(fm):
 
 
 def test_spring_force_is_minus_gradient_of_energy(fm):
+    r"""-K e against central differences of :math:`\tfrac12 e^T K e`.
+
+    The energy is quadratic, so the central difference has no truncation error;
+    only the energy's rounding remains, at most :math:`n_e` ulp of
+    :math:`\tfrac12 |e|^T |K| |e|` at each of the two points, hence a bound of
+    that over h, plus the rounding of the step itself (q + h is h to one ulp of q:
+    a relative error ulp(q)/h of the derivative).
+    """
     rng = np.random.default_rng(3)
     q = _random_q(fm, rng)
     force = fm.spring_force(q, np.zeros(fm.nv))
     h = 1e-6
+    e = np.abs(q[fm.e_idx_q] - fm.e_rest) + h
+    K_ee = np.abs(fm.K[np.ix_(fm.e_idx_v, fm.e_idx_v)])
+    eps = np.finfo(float).eps
+    bound = fm.n_e * eps * 0.5 * float(e @ K_ee @ e) / h + np.abs(force) * eps * np.abs(q) / h
+    assert np.max(bound) < 1e-9 * np.max(np.abs(force))  # the check keeps its power
     grad = np.zeros(fm.nv)
     for iq, iv in zip(fm.e_idx_q, fm.e_idx_v, strict=True):
         qp, qm = q.copy(), q.copy()
         qp[iq] += h
         qm[iq] -= h
         grad[iv] = (fm.spring_energy(qp) - fm.spring_energy(qm)) / (2 * h)
-    np.testing.assert_allclose(force, -grad, rtol=1e-7, atol=1e-9)
+    assert np.all(np.abs(force + grad) <= bound), (np.max(np.abs(force + grad)), bound)
     np.testing.assert_array_equal(force[fm.theta_idx_v], 0.0)
 
 
