@@ -29,7 +29,9 @@ QUICK=(
     tests/test_dynamics.py tests/test_modes.py tests/test_mechanics.py
     tests/test_link_chains.py tests/test_discretize.py tests/test_contact.py
     tests/test_compliant.py tests/test_kkt.py tests/test_integrator.py
-    tests/test_beam_theory.py tests/test_linear_plant.py
+    tests/test_beam_theory.py tests/test_linear_plant.py tests/test_workspace.py
+    tests/test_hybrid.py tests/test_gravity_compensation.py tests/test_model.py
+    tests/test_sample_loop.py tests/test_scenario.py
 )
 
 # name | environment assignment(s) | what the probe must show
