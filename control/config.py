@@ -54,6 +54,7 @@ import pinocchio as pin
 
 from flexarm.exceptions import InvalidInputError
 from flexarm.spec import FlexibleLinkSpec, load_specs, specs_from_dicts
+from flexarm.validation import read_text_file
 
 from .scenario import Experiment
 
@@ -182,6 +183,8 @@ def resolve_path(value, base_dir: Path, field: str) -> Path:
         path = Path(value)
         if not path.is_absolute():
             path = (base_dir / path).resolve()
+    if path.is_dir():
+        raise InvalidInputError(field, value, "a file, not a folder", str(path))
     if not path.is_file():
         raise InvalidInputError(field, value, "an existing file", f"not found: {path}")
     return path
@@ -364,11 +367,10 @@ def load_config(path: str | Path) -> PairConfig:
         InvalidInputError: unreadable file or invalid TOML (field ``config``),
             or any error of :func:`parse_config`.
     """
+    text = read_text_file("config", path, "a TOML configuration file")
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise InvalidInputError("config", str(path), "a readable TOML file", str(exc)) from exc
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InvalidInputError("config", str(path), "valid TOML", str(exc)) from exc
     return parse_config(data, path.resolve().parent, path.resolve())

@@ -17,7 +17,9 @@ __all__ = ["main"]
 def _cmd_make_flexible(args) -> int:
     from .spec import load_specs
     from .urdf_swap import make_flexible
+    from .validation import check_output_file
 
+    check_output_file("--output", args.output)
     specs = load_specs(args.spec, model=args.model, segments=args.segments)
     make_flexible(args.urdf, specs, output=args.output)
     from .model import FlexibleModel
@@ -65,6 +67,7 @@ def _cmd_info(args) -> int:
 
 def _cmd_reproduce(args) -> int:
     from .control.reproduce import reproduce
+    from .validation import check_output_dir
 
     contact = None
     if args.grasp == "compliant":
@@ -81,7 +84,7 @@ def _cmd_reproduce(args) -> int:
 
         raise InvalidInputError("--grasp", args.grasp, "'compliant' with --mu/--contact-stiffness")
     reproduce(
-        out_dir=Path(args.out),
+        out_dir=check_output_dir("--out", args.out),
         progress=not args.quiet,
         model=args.model,
         segments=args.segments,
@@ -100,7 +103,10 @@ def _cmd_modes(args) -> int:
 
     from .adam.system import adam_system
     from .control.linear_loop import modal_analysis
+    from .validation import check_output_file
 
+    if args.json:
+        check_output_file("--json", args.json)
     analysis = modal_analysis(adam_system(model=args.model, segments=args.segments))
     titles = {
         "locked": "joints locked",
@@ -135,9 +141,10 @@ def _cmd_modes(args) -> int:
 def _cmd_validate(args) -> int:
     from .control.scenario import Experiment
     from .control.validate import validate
+    from .validation import check_output_dir
 
     experiment = Experiment(duration=1.5) if args.quick else None
-    validate(out_dir=Path(args.out), experiment=experiment)
+    validate(out_dir=check_output_dir("--out", args.out), experiment=experiment)
     return 0
 
 
@@ -162,8 +169,11 @@ def _add_model_options(p, default_model) -> None:
 
 def _cmd_run(args) -> int:
     from .control.pair import run_pair
+    from .validation import check_output_dir
 
-    out = run_pair(args.config, args.out, law=args.law, progress=not args.quiet)
+    out = run_pair(
+        args.config, check_output_dir("--out", args.out), law=args.law, progress=not args.quiet
+    )
     n_bad = int(out.result.limit_violations.max(initial=0))
     if n_bad:
         k = int(out.result.limit_violations.astype(bool).sum())
@@ -219,10 +229,11 @@ def _spec_keys_help() -> str:
 
 def _cmd_sweep(args) -> int:
     from .control.sweep import StabilityBounds, run_sweep
+    from .validation import check_output_dir
 
     result = run_sweep(
         args.grid or [],
-        args.out,
+        check_output_dir("--out", args.out),
         law=args.law,
         model=args.model,
         segments=args.segments,
@@ -382,14 +393,53 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _user_error(exc: BaseException) -> str | None:
+    """The one-line message of an error the user caused, ``None`` for flexarm's own bugs."""
+    if isinstance(exc, FlexarmError):
+        return str(exc)
+    if isinstance(exc, UnicodeError):
+        return f"a file is not UTF-8 text: {exc}"
+    if isinstance(exc, OSError):
+        where = f" {exc.filename!r}" if exc.filename else ""
+        return f"cannot access{where}: {exc.strerror or exc}"
+    if isinstance(exc, MemoryError):
+        return "out of memory (the model, run or grid is too large for this machine)"
+    return None
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    name = "warning" if issubclass(category, UserWarning) else category.__name__
+    print(f"flexarm: {name}: {_one_line(message)}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
-    """Entry point of the ``flexarm`` command."""
+    """Entry point of the ``flexarm`` command.
+
+    Every error a user can cause (a :class:`~flexarm.exceptions.FlexarmError`,
+    a file-system or decoding error, running out of memory) ends as one line
+    ``flexarm: error: ...`` on stderr and exit status 2; warnings are one line
+    each. A traceback means a bug of flexarm.
+    """
     args = build_parser().parse_args(argv)
+    import warnings
+
+    shown = warnings.showwarning
+    warnings.showwarning = _show_warning
     try:
         return args.func(args)
-    except FlexarmError as exc:
-        print(f"flexarm: error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print("flexarm: interrupted", file=sys.stderr)
+        return 130
+    except (FlexarmError, OSError, UnicodeError, MemoryError) as exc:
+        message = _user_error(exc)
+        print(f"flexarm: error: {_one_line(message)}", file=sys.stderr)
         return 2
+    finally:
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":  # pragma: no cover

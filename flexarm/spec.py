@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import FlexarmWarning, InvalidSpecError
-from .validation import check_positive
+from .validation import check_positive, read_text_file
 
 try:  # Python >= 3.11
     import tomllib
@@ -293,11 +293,10 @@ def load_specs(path: str | Path, model: str | None = None, segments: int | None 
         InvalidSpecError: unreadable file, unknown top-level key or field, or a
             field with a bad value.
     """
+    text = read_text_file("spec file", path, "a TOML spec file", InvalidSpecError)
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise InvalidSpecError("spec file", str(path), "a readable TOML file", str(exc)) from exc
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InvalidSpecError("spec file", str(path), "valid TOML", str(exc)) from exc
     unknown = sorted(set(data) - {"link", "model", "segments"})

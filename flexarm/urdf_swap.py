@@ -22,7 +22,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +42,7 @@ from .links.chains import build_chain, link_geometry
 from .links.urdf import keep_rest_on_root, urdf_joint, urdf_link
 from .spec import LINK_MODELS, FlexibleLinkSpec
 from .urdf_passthrough import carry_through
+from .validation import check_output_file
 
 __all__ = [
     "FLEXARM_TAG",
@@ -154,6 +155,12 @@ def make_flexible(
         InvalidSpecError: a specification names an unknown link, a link with no
             (or several) child joints, or asks for more mass than the link has.
     """
+    if isinstance(specs, FlexibleLinkSpec):
+        specs = [specs]
+    if isinstance(specs, str | bytes) or not isinstance(specs, Iterable):
+        raise InvalidSpecError("specs", specs, "a list of FlexibleLinkSpec")
+    if output is not None:
+        check_output_file("output", output)
     specs = list(specs)
     for i, s in enumerate(specs):
         if not isinstance(s, FlexibleLinkSpec):
@@ -302,7 +309,7 @@ def make_flexible(
     etree.indent(root, space="  ")
     out = etree.tostring(root, pretty_print=True, xml_declaration=True, encoding="utf-8").decode()
     if output is not None:
-        Path(output).write_text(out)
+        check_output_file("output", output).write_text(out, encoding="utf-8")
     return out
 
 
@@ -332,10 +339,20 @@ def _check_structure(root, label: str) -> None:
 def _read_text(urdf: str | Path) -> str:
     if isinstance(urdf, Path) or (isinstance(urdf, str) and not urdf.lstrip().startswith("<")):
         path = Path(urdf)
+        if path.is_dir():
+            raise URDFError(f"URDF {str(path)!r} is a folder, not a URDF file")
+        if not path.exists():
+            raise URDFError(f"URDF {str(path)!r} not found")
         try:
-            return path.read_text()
+            data = path.read_bytes()
         except OSError as exc:
-            raise URDFError(f"cannot read URDF {str(path)!r}: {exc}") from exc
+            raise URDFError(f"cannot read URDF {str(path)!r}: {exc.strerror or exc}") from exc
+        try:
+            return data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise URDFError(
+                f"URDF {str(path)!r} is not UTF-8 text (undecodable byte at offset {exc.start})"
+            ) from exc
     if isinstance(urdf, str):
         return urdf
     raise URDFError(f"expected a URDF path or XML text, got {type(urdf).__name__}")
