@@ -56,6 +56,7 @@ from flexarm.exceptions import InvalidInputError
 from flexarm.spec import FlexibleLinkSpec, load_specs, specs_from_dicts
 from flexarm.validation import read_text_file
 
+from .experiment_checks import prefixed
 from .scenario import Experiment
 
 try:  # Python >= 3.11
@@ -69,6 +70,7 @@ __all__ = [
     "ArmConfig",
     "ObjectConfig",
     "PairConfig",
+    "check_hand_frame",
     "load_config",
     "parse_config",
     "resolve_path",
@@ -168,6 +170,25 @@ class PairConfig:
     gravity: tuple[float, float, float]
     servo: Mapping[str, Any]
     layout: str = "generic"
+
+
+def check_hand_frame(model: pin.Model, prefix: str, hand: str, field: str) -> None:
+    """Raise naming ``field`` (``arm[0].hand``) if arm ``prefix`` has no frame ``hand``.
+
+    The message lists the closest frame names of that arm (as written in its
+    URDF, without the prefix) and, if few, all of them.
+    """
+    import difflib
+
+    names = sorted({f.name[len(prefix) :] for f in model.frames if f.name.startswith(prefix)})
+    if hand in names:
+        return
+    close = difflib.get_close_matches(hand, names, n=5, cutoff=0.5)
+    hint = f"did you mean {', '.join(repr(c) for c in close)}? " if close else ""
+    listed = ", ".join(names) if len(names) <= 40 else ", ".join(names[:40]) + ", ..."
+    raise InvalidInputError(
+        field, hand, "a link or frame name of the arm's URDF", hint + f"frames: {listed}"
+    )
 
 
 def resolve_path(value, base_dir: Path, field: str) -> Path:
@@ -309,9 +330,12 @@ def _task(data):
             raise InvalidInputError(f"task.{key}", value, "a number")
         else:
             d[key] = float(value)
-    exp = Experiment(**d)
-    exp.internal_wrench()  # validates the force/moment forms
-    exp.steps_per_sample()
+    try:
+        exp = Experiment(**d)
+        exp.internal_wrench()  # validates the force/moment forms
+        exp.steps_per_sample()
+    except InvalidInputError as exc:
+        raise prefixed(exc, "task") from exc
     return law, exp, gravity
 
 

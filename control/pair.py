@@ -26,7 +26,7 @@ from flexarm.joints import set_joint_values
 from flexarm.model import FlexibleModel
 from flexarm.urdf_swap import _read_text, make_flexible
 
-from .config import PairConfig, load_config
+from .config import PairConfig, check_hand_frame, load_config
 from .scenario import ExperimentResult, run_experiment, write_csv
 from .servo import VelocityServo
 
@@ -109,6 +109,8 @@ def build_pair(config: PairConfig | str | Path) -> Pair:
         for n, v in arm.q_guess.items()
     }
     q_guess = set_joint_values(model, probe.neutral(), guess, "q_guess")
+    for i, (p, arm) in enumerate(zip(PREFIXES, config.arms, strict=True)):
+        check_hand_frame(model, p, arm.hand, f"arm[{i}].hand")
     hands = [p + arm.hand for p, arm in zip(PREFIXES, config.arms, strict=True)]
     ob = config.object
     if ob.placement is None:

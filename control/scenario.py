@@ -34,6 +34,7 @@ from flexarm.statics import closed_chain_equilibrium
 from flexarm.validation import check_positive
 from flexarm.workspace import workspace_position
 
+from .experiment_checks import check_experiment, check_run_inputs, guard_keywords
 from .hybrid import SymmetricHybridController
 from .posture import joint_angles
 from .result import (
@@ -65,6 +66,7 @@ __all__ = [
 PLANTS = ("nonlinear", "linear")
 
 
+@guard_keywords
 @dataclass(frozen=True)
 class Experiment:
     """Parameters of the section-6 experiment (defaults: :mod:`flexarm.adam.params`).
@@ -114,6 +116,10 @@ class Experiment:
     motion_direction: tuple = (0.0, 1.0, 0.0)
     gravity_compensation: bool = False
     velocity_feedforward: bool = False
+
+    def __post_init__(self):
+        for name, value in check_experiment(self).items():
+            object.__setattr__(self, name, value)
 
     def internal_wrench(self) -> np.ndarray:
         """:math:`[{}^aF_r; {}^aN_r]` desired, ``(6,)`` [N, N m], from the two fields."""
@@ -254,7 +260,8 @@ def run_experiment(
         from flexarm.adam.system import adam_system
 
         system = adam_system()
-    exp = experiment or Experiment()
+    exp = Experiment() if experiment is None else experiment
+    check_run_inputs(system, law, exp, servo)
     if getattr(system, "grasp", "rigid") == "compliant":
         if plant != "nonlinear":
             raise InvalidInputError("plant", plant, "'nonlinear' with a compliant grasp")

@@ -393,6 +393,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_size_options(args) -> None:
+    """``--segments`` in range, and the ADAM model it asks for within the machine's memory."""
+    from .sizes import MAX_SEGMENTS, check_pair_size
+    from .validation import check_integer
+
+    if getattr(args, "segments", None) is None:
+        return
+    check_integer("--segments", args.segments, 1, MAX_SEGMENTS)
+    if args.command in ("info", "reproduce", "modes", "sweep") and args.model:
+        arm = args.command == "info"
+        check_pair_size("--segments", args.model, args.segments, 2 if arm else 4, 3 if arm else 6)
+
+
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
@@ -430,6 +443,7 @@ def main(argv=None) -> int:
     shown = warnings.showwarning
     warnings.showwarning = _show_warning
     try:
+        _check_size_options(args)
         return args.func(args)
     except KeyboardInterrupt:
         print("flexarm: interrupted", file=sys.stderr)

@@ -38,12 +38,14 @@ class InvalidInputError(FlexarmError, ValueError):
         field: Name of the offending argument or field.
         value: The value received (possibly abbreviated).
         expected: Human-readable description of what was expected.
+        detail: Further explanation (may be empty).
     """
 
     def __init__(self, field: str, value: Any, expected: str, detail: str = ""):
         self.field = field
         self.value = value
         self.expected = expected
+        self.detail = detail
         shown = _abbreviate(value)
         message = f"{field}: got {shown}, expected {expected}"
         if detail:

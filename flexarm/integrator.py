@@ -41,7 +41,7 @@ import pinocchio as pin
 from .constraint import grasp_constraint
 from .cooperative import CooperativeSystem
 from .dynamics import forward_dynamics
-from .exceptions import ConvergenceError, InvalidInputError
+from .exceptions import ConvergenceError, InvalidInputError, SolverError
 from .kernel import kernel_trajectory, use_kernel
 from .kkt import KKTSolver, KKTSystem
 from .state import SystemState
@@ -187,6 +187,8 @@ class SemiImplicitEuler:
         solver=None,
         implicit_springs: bool | None = None,
     ):
+        if not isinstance(system, CooperativeSystem):
+            raise InvalidInputError("system", system, "a CooperativeSystem")
         self.system = system
         self.dt = check_positive("dt", dt)
         self.beta = check_positive("beta", beta, allow_zero=True)
@@ -253,7 +255,12 @@ class SemiImplicitEuler:
             H += self._H_extra
         con = grasp_constraint(state)
         kkt = KKTSystem(H, -(state.M @ state.v + dt * f), con.A, (-self.beta / dt) * con.error)
-        sol = self.solver.solve(kkt, check=False)
+        try:
+            sol = self.solver.solve(kkt, check=False)
+        except SolverError as exc:
+            raise SolverError(
+                f"{exc} {_drivers(state, tau, servo_gain, velocity_command)}"
+            ) from exc
         v_next = sol.x
         q_next = pin.integrate(state.model, state.q, v_next * dt)
         self.last_impulse = sol.multiplier
@@ -279,6 +286,19 @@ class SemiImplicitEuler:
                 )
             velocity_command = as_finite_vector("velocity_command", velocity_command, n)
         return tau, servo_gain, velocity_command
+
+
+def _drivers(state, tau, servo_gain, velocity_command) -> str:
+    """Which inputs drove a failed step, by size (for the solver's error message)."""
+    parts = [f"|q| = {np.max(np.abs(state.q)):.3g}", f"|v| = {np.max(np.abs(state.v)):.3g}"]
+    for name, x in (
+        ("tau", tau),
+        ("servo_gain", servo_gain),
+        ("velocity_command", velocity_command),
+    ):
+        if x is not None:
+            parts.append(f"|{name}| = {np.max(np.abs(x), initial=0.0):.3g}")
+    return "(step inputs: largest " + ", ".join(parts) + ")"
 
 
 def project_to_constraint(state: SystemState, tol: float = 1e-12, max_iter: int = 20) -> None:

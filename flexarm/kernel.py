@@ -288,7 +288,12 @@ class StepKernel:
                 n, none if tau is None else tau, gain, cmd
             )
         except _ext.KernelSolverError as exc:
-            raise SolverError(str(exc)) from None
+            sizes = ", ".join(
+                f"|{k}| = {np.max(np.abs(x), initial=0.0):.3g}"
+                for k, x in (("tau", tau), ("servo_gain", gain), ("velocity_command", cmd))
+                if x is not None and np.size(x)
+            )
+            raise SolverError(f"{exc} (period inputs: largest {sizes or 'none'})") from None
         except (_ext.KernelInputError, TypeError) as exc:
             raise InvalidInputError("advance", (n, tau, servo_gain), str(exc)) from None
         f_r = np.zeros(6)
@@ -311,7 +316,12 @@ class StepKernel:
         try:
             return self._k.advance(n, none if tau is None else tau, gain, cmd)[0]
         except _ext.KernelSolverError as exc:
-            raise SolverError(str(exc)) from None
+            sizes = ", ".join(
+                f"|{k}| = {np.max(np.abs(x), initial=0.0):.3g}"
+                for k, x in (("tau", tau), ("servo_gain", gain), ("velocity_command", cmd))
+                if x is not None and np.size(x)
+            )
+            raise SolverError(f"{exc} (period inputs: largest {sizes or 'none'})") from None
         except (_ext.KernelInputError, TypeError) as exc:
             raise InvalidInputError("advance", (n, tau, servo_gain), str(exc)) from None
 

@@ -27,6 +27,7 @@ from .joint_dynamics import (
     read_joint_dynamics,
 )
 from .joints import lock_joints
+from .sizes import MAX_URDF_JOINTS, check_fits, data_bytes
 from .spec import FlexibleLinkSpec
 from .urdf_swap import _read_text
 from .validation import as_finite_vector
@@ -139,10 +140,22 @@ class FlexibleModel:
         text = _read_text(urdf)
         specs, records, couplings = read_flexarm_element(text)
         check_dynamics_elements(text)
+        n_joints = text.count("<joint")
+        if n_joints > MAX_URDF_JOINTS:
+            raise URDFError(
+                f"the URDF has {n_joints} joints, more than {MAX_URDF_JOINTS} (Pinocchio's "
+                "parser recurses once per joint and crashes on much deeper chains)"
+            )
         try:
             model = pin.buildModelFromXML(text)
         except Exception as exc:
             raise URDFError(f"Pinocchio cannot build a model from the URDF: {exc}") from exc
+        check_fits(
+            "urdf",
+            f"a URDF of nv = {model.nv}",
+            data_bytes(model.nv, model.njoints),
+            f"one Pinocchio data object of this model (64 nv^3 bytes, nv = {model.nv})",
+        )
         if locked:
             model = lock_joints(model, locked)
         if gravity is not None:

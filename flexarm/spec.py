@@ -33,7 +33,8 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import FlexarmWarning, InvalidSpecError
-from .validation import check_positive, read_text_file
+from .sizes import MAX_SEGMENTS
+from .validation import MAX_MAGNITUDE, check_integer, check_positive, read_text_file
 
 try:  # Python >= 3.11
     import tomllib
@@ -57,6 +58,11 @@ LINK_MODELS = ("paper", "beam", "beam2", "precise")
 #: Rod density when only a diameter is given [kg/m^3]: steel. An assumption
 #: (ADAM's links are SUP-6 spring steel, Table 1, whose density is that of steel).
 DEFAULT_DENSITY = 7850.0
+
+#: Range of the elastic length [m]: below 0.1 mm ``3EI/l^3`` leaves any
+#: physical range (and underflows for tiny ``l``); above 1 km no arm is meant.
+MIN_LENGTH = 1e-4
+MAX_LENGTH = 1e3
 
 #: Young's modulus of steel [Pa], only used to warn when a diameter and an EI
 #: disagree by more than 10x (a likely unit slip).
@@ -116,7 +122,10 @@ class FlexibleLinkSpec:
         if not isinstance(self.link, str) or not self.link:
             raise InvalidSpecError("link", self.link, "a non-empty link name")
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731
-        set_("length", check_positive("length", self.length, InvalidSpecError))
+        length = check_positive("length", self.length, InvalidSpecError, high=MAX_LENGTH)
+        if length < MIN_LENGTH:
+            raise InvalidSpecError("length", self.length, f"a length >= {MIN_LENGTH:g} m")
+        set_("length", length)
         set_("EI_y", check_positive("EI_y", self.EI_y, InvalidSpecError))
         ei_z = self.EI_y if self.EI_z is None else self.EI_z
         set_("EI_z", check_positive("EI_z", ei_z, InvalidSpecError))
@@ -142,6 +151,14 @@ class FlexibleLinkSpec:
                 raise InvalidSpecError("axes", self.axes, "two different axes out of 'x', 'y', 'z'")
             set_("axes", axes)
         self._check_rod(set_)
+        for name, k in zip(("EI_y", "EI_z"), self.stiffness, strict=True):
+            if not k <= MAX_MAGNITUDE:
+                raise InvalidSpecError(
+                    name,
+                    getattr(self, name),
+                    f"a stiffness 3 {name}/length^3 <= {MAX_MAGNITUDE:g} N/m",
+                    f"got {k:.3g} N/m with length = {self.length:g} m",
+                )
         if self.tip is not None:
             try:
                 tip = tuple(float(t) for t in self.tip)
@@ -154,10 +171,9 @@ class FlexibleLinkSpec:
     def _check_rod(self, set_) -> None:
         if self.model not in LINK_MODELS:
             raise InvalidSpecError("model", self.model, f"one of {', '.join(LINK_MODELS)}")
-        seg = self.segments
-        if isinstance(seg, bool) or not isinstance(seg, int | float) or seg != int(seg) or seg < 1:
-            raise InvalidSpecError("segments", seg, "an integer >= 1")
-        set_("segments", int(seg))
+        set_(
+            "segments", check_integer("segments", self.segments, 1, MAX_SEGMENTS, InvalidSpecError)
+        )
         for name in ("diameter", "density", "mass_per_length"):
             if getattr(self, name) is not None:
                 set_(name, check_positive(name, getattr(self, name), InvalidSpecError))
@@ -260,7 +276,15 @@ def specs_from_dicts(entries: Iterable[Mapping[str, Any]], source: str = "spec")
         missing = [k for k in ("link", "length", "EI_y") if k not in data]
         if missing:
             raise InvalidSpecError(f"{source}[{i}].{missing[0]}", None, "a value (field missing)")
-        specs.append(FlexibleLinkSpec(**data))
+        try:
+            specs.append(FlexibleLinkSpec(**data))
+        except InvalidSpecError as exc:
+            if exc.field.startswith(source):
+                raise
+            field = "EI" if "EI" in entry and exc.field in ("EI_y", "EI_z") else exc.field
+            raise InvalidSpecError(
+                f"{source}[{i}].{field}", exc.value, exc.expected, exc.detail
+            ) from exc
     names = [s.link for s in specs]
     dup = {n for n in names if names.count(n) > 1}
     if dup:

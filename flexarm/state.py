@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .cooperative import CooperativeSystem
+from .exceptions import InvalidInputError
 
 __all__ = ["SystemState"]
 
@@ -49,6 +50,8 @@ class SystemState:
     """
 
     def __init__(self, system: CooperativeSystem, q=None, v=None):
+        if not isinstance(system, CooperativeSystem):
+            raise InvalidInputError("system", system, "a CooperativeSystem")
         self.system = system
         self.model = system.model
         self.data = self.model.createData()

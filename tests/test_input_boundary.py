@@ -127,3 +127,226 @@ def test_python_api_output_errors(tmp_path):
 def test_flexarm_errors_are_value_errors():
     """Sanity of the hierarchy the tests rely on."""
     assert issubclass(InvalidInputError, FlexarmError)
+
+
+# ------------------------------------------------------------------ sizes before allocation
+GiB = 2**30
+
+
+@pytest.fixture
+def memory_8gib(monkeypatch):
+    """The machine's available memory pinned to 8 GiB, so the refusals do not depend on it."""
+    import flexarm.sizes
+
+    monkeypatch.setattr(flexarm.sizes, "available_memory", lambda: 8 * GiB)
+
+
+def test_data_bytes_is_the_cubic_tensors_of_pinocchio_data():
+    """64 nv^3 (eight nv^3 tensors of doubles) dominates once nv is in the hundreds."""
+    from flexarm.sizes import data_bytes
+
+    for nv in (126, 246, 726):
+        assert 64 * nv**3 <= data_bytes(nv) <= 1.2 * 64 * nv**3
+
+
+def test_segments_1000_refused_before_pinocchio(capsys):
+    err = cli_error(capsys, ["reproduce", "--model", "precise", "--segments", 1000, "--quiet"])
+    assert "--segments" in err and "<= 200" in err
+
+
+@pytest.mark.parametrize("segments", [60, 100, 200])
+def test_segments_too_large_for_memory(memory_8gib, segments, capsys):
+    from flexarm.adam.system import adam_system
+
+    with pytest.raises(InvalidInputError) as err:
+        adam_system(model="precise", segments=segments)
+    assert err.value.field == "segments"
+    assert "GiB" in str(err.value) and "8 GiB available" in str(err.value)
+    err = cli_error(capsys, ["modes", "--model", "precise", "--segments", segments])
+    assert "--segments" in err and "8 GiB available" in err
+
+
+def test_nv_estimate_matches_the_built_pair():
+    """The refusal's nv is the pair's (paper: 2 per link, precise: 3 per segment)."""
+    from flexarm.adam.system import adam_system
+    from flexarm.sizes import check_pair_size
+
+    for model, segments in (("paper", 10), ("precise", 2)):
+        nv = adam_system(model=model, segments=segments).nv
+        estimate = check_pair_size("segments", model, segments)
+        assert nv <= estimate <= nv + 4  # +1 torsion coordinate per link at most
+
+
+def test_tiny_steps_refused():
+    from flexarm.control import Experiment
+
+    with pytest.raises(InvalidInputError) as err:
+        Experiment(control_period=1e-9, physics_step=1e-9, duration=0.3)
+    assert err.value.field == "control_period"
+
+
+def test_long_run_refused_with_estimate(memory_8gib, adam_pair):
+    from flexarm.control import Experiment, run_experiment
+
+    with pytest.raises(InvalidInputError) as err:
+        run_experiment(adam_pair, "paper", Experiment(duration=1e9))
+    assert err.value.field == "duration" and "GiB available" in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "grid, field",
+    [
+        (["K_hp=0:1:1000000000"], "grid"),
+        (["K_hp=0:1:3000", "K_zp=1:9:3000"], "grid"),
+        (["K_hp=0:inf:3"], "grid"),
+        (["K_hp=nan"], "K_hp"),
+    ],
+)
+def test_grid_sizes_checked_before_allocation(tmp_path, grid, field):
+    from flexarm.control.sweep import run_sweep
+
+    with pytest.raises(InvalidInputError) as err:
+        run_sweep(grid, tmp_path, progress=False)
+    assert err.value.field == field
+
+
+# ------------------------------------------------------------------ fields named as written
+@pytest.fixture(scope="module")
+def adam_pair():
+    from flexarm.adam.system import adam_system
+
+    return adam_system()
+
+
+def _adam_config(tmp_path, **task):
+    """The shipped ADAM configuration with ``[task]`` keys replaced (TOML values)."""
+    import re
+
+    text = ADAM_PAIR.read_text().replace('"../urdf/', f'"{REPO}/urdf/')
+    for key, value in task.items():
+        text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {value}", text)
+        assert n == 1, key
+    path = tmp_path / "pair.toml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(
+    "key, value",
+    [
+        ("duration", "-1"),
+        ("duration", "nan"),
+        ("duration", "inf"),
+        ("duration", '"6"'),
+        ("duration", "0"),
+        ("internal_force", '"ten"'),
+        ("baumgarte_beta", "-1"),
+        ("motion_duration", "0"),
+        ("K_hp", "1e300"),
+    ],
+)
+def test_config_task_fields_named(tmp_path, key, value):
+    from flexarm.control.config import load_config
+
+    with pytest.raises(InvalidInputError) as err:
+        load_config(_adam_config(tmp_path, **{key: value}))
+    assert err.value.field == f"task.{key}"
+
+
+def test_hand_frame_typo_named_with_candidates(tmp_path, capsys):
+    path = _adam_config(tmp_path)
+    path.write_text(path.read_text().replace('hand = "grasp"', 'hand = "grsap"', 1))
+    err = cli_error(capsys, ["run", path, "--out", tmp_path / "out", "--quiet"])
+    assert "arm[0].hand" in err and "'grsap'" in err and "did you mean 'grasp'" in err
+    assert "arm1_" not in err and "hand_frames" not in err
+
+
+@pytest.mark.parametrize(
+    "entry, field",
+    [
+        ({"length": 1e300}, "link[0].length"),
+        ({"length": 1e-300}, "link[0].length"),
+        ({"segments": float("nan")}, "link[0].segments"),
+        ({"EI": 1e308}, "link[0].EI"),
+        ({"EI": 1e12, "length": 1e-4}, "link[0].EI"),
+        ({"length": "0.359"}, "link[0].length"),
+        ({"mass": True}, "link[0].mass"),
+    ],
+)
+def test_spec_fields_named(entry, field):
+    from flexarm.exceptions import InvalidSpecError
+    from flexarm.spec import specs_from_dicts
+
+    data = {"link": "link3", "length": 0.359, "EI": 288.1, **entry}
+    with pytest.raises(InvalidSpecError) as err:
+        specs_from_dicts([data], source="link")
+    assert err.value.field == field
+
+
+def test_spec_ei_1e308_cli_exit_2(tmp_path, capsys):
+    spec = tmp_path / "s.toml"
+    spec.write_text('[[link]]\nlink = "link3"\nlength = 0.359\nEI = 1e308\n')
+    err = cli_error(capsys, ["make-flexible", ARM, "--spec", spec, "-o", tmp_path / "x.urdf"])
+    assert "link[0].EI" in err
+    assert not (tmp_path / "x.urdf").exists()
+
+
+@pytest.mark.parametrize(
+    "fields, name",
+    [
+        ({"duration": -1}, "duration"),
+        ({"duration": float("nan")}, "duration"),
+        ({"duration": float("inf")}, "duration"),
+        ({"duration": "6"}, "duration"),
+        ({"duration": 0}, "duration"),
+        ({"internal_force": "ten"}, "internal_force"),
+        ({"baumgarte_beta": -1}, "baumgarte_beta"),
+        ({"motion_duration": -3}, "motion_duration"),
+        ({"foo": 1}, "foo"),
+        ({"gravity_compensation": "yes"}, "gravity_compensation"),
+        ({"motion_direction": (0, 0, 0)}, "motion_direction"),
+    ],
+)
+def test_experiment_fields_named(fields, name):
+    from flexarm.control import Experiment
+
+    with pytest.raises(InvalidInputError) as err:
+        Experiment(**fields)
+    assert err.value.field == name
+
+
+def test_wrong_types_in_the_python_api(adam_pair):
+    import numpy as np
+
+    from flexarm.control import run_experiment
+    from flexarm.integrator import SemiImplicitEuler
+    from flexarm.state import SystemState
+
+    cases = [
+        (lambda: SystemState(None), "system"),
+        (lambda: run_experiment(adam_pair, experiment="fast"), "experiment"),
+        (lambda: run_experiment("adam"), "system"),
+        (lambda: run_experiment(adam_pair, law=3), "law"),
+        (lambda: SemiImplicitEuler(None, 1e-3), "system"),
+    ]
+    q0 = adam_pair.q0
+    for bad in (np.stack([q0, q0]), q0 + 0j, np.full(q0.size, 1e300), q0.astype(str)):
+        cases.append((lambda b=bad: SystemState(adam_pair, b), "q"))
+    cases.append((lambda: SystemState(adam_pair, q0, np.full(adam_pair.nv, 1e300)), "v"))
+    for call, field in cases:
+        with pytest.raises(InvalidInputError) as err:
+            call()
+        assert err.value.field == field
+
+
+def test_absurd_torque_solver_error_names_the_input(adam_pair):
+    import numpy as np
+
+    from flexarm.exceptions import SolverError
+    from flexarm.integrator import SemiImplicitEuler
+    from flexarm.state import SystemState
+
+    state = SystemState(adam_pair)
+    with pytest.raises(SolverError) as err:
+        SemiImplicitEuler(adam_pair, 1e-3).step(state, tau=np.full(6, 1e12))
+    assert "|tau| = 1e+12" in str(err.value)

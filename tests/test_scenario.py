@@ -185,23 +185,25 @@ def test_swapping_S_swaps_position_and_force_directions(short_runs):
 
 # -------------------------------------------------------------- bad inputs
 @pytest.mark.parametrize(
-    "law, exp",
+    "law, fields",
     [
-        ("paper", Experiment(motion_distance=2.0)),  # outside the arms' reach
-        ("paper", Experiment(control_period=0.0155)),  # not a multiple of 1 ms
-        ("paper", Experiment(physics_step=0.0)),
-        ("paper", Experiment(K_hp=-0.4)),
-        ("integral", Experiment(K_i=-1.0)),
-        ("paper", Experiment(K_zp=np.full(3, 4.0))),
-        ("paper", Experiment(selection=(0.5,) * 12)),
-        ("lqr", Experiment()),
+        ("paper", {"motion_distance": 2.0}),  # outside the arms' reach
+        ("paper", {"control_period": 0.0155}),  # not a multiple of 1 ms
+        ("paper", {"physics_step": 0.0}),
+        ("paper", {"K_hp": -0.4}),
+        ("integral", {"K_i": -1.0}),
+        ("paper", {"K_zp": np.full(3, 4.0)}),
+        ("paper", {"selection": (0.5,) * 12}),
+        ("lqr", {}),
     ],
     ids=["workspace", "sample-time", "step", "K_hp", "K_i", "K_zp", "selection", "law"],
 )
-def test_bad_experiment_raises_a_flexarm_error(pair, law, exp):
+def test_bad_experiment_raises_a_flexarm_error(pair, law, fields):
+    """Raised where the value enters: building the Experiment, or the run for the rest."""
     with pytest.raises(InvalidInputError) as info:
-        run_experiment(pair, law, exp)
+        run_experiment(pair, law, Experiment(**fields))
     assert isinstance(info.value, FlexarmError)
+    assert info.value.field == next(iter(fields), "law") or fields == {"motion_distance": 2.0}
 
 
 def test_workspace_error_names_the_trajectory(pair):

@@ -30,6 +30,7 @@ from ..scenario import Experiment
 __all__ = [
     "EXPERIMENT_NAMES",
     "GRID_NAMES",
+    "MAX_GRID_POINTS",
     "MODEL_NAMES",
     "GridAxis",
     "SweepGrid",
@@ -45,6 +46,13 @@ EXPERIMENT_NAMES = tuple(
 MODEL_NAMES = ("object_mass", "stiffness_scale")
 #: Every name a grid axis may have.
 GRID_NAMES = EXPERIMENT_NAMES + MODEL_NAMES
+
+#: Most points of one sweep: each point is a full run (about 0.1 s of CPU for the
+#: 6 s paper run on the compiled kernel, 1 s on the Python path), so 1e5 points
+#: are hours to a day on two cores; a larger map is better split into several
+#: sweeps (each with its own resumable journal). Checked before any value list
+#: or point is made (a ``start:stop:1e9`` range asked NumPy for 7.45 GiB).
+MAX_GRID_POINTS = 100_000
 
 # Names whose values must be > 0 (all others must be >= 0).
 _POSITIVE = {
@@ -93,6 +101,10 @@ class GridAxis:
             raise InvalidInputError("grid", self.name, f"a name among {', '.join(GRID_NAMES)}")
         if isinstance(self.values, str | bytes) or not isinstance(self.values, Iterable):
             raise InvalidInputError(self.name, self.values, "a sequence of numbers")
+        if hasattr(self.values, "__len__") and len(self.values) > MAX_GRID_POINTS:
+            raise InvalidInputError(
+                self.name, f"{len(self.values)} values", f"at most {MAX_GRID_POINTS} values"
+            )
         values = tuple(check_grid_value(self.name, v) for v in self.values)
         if not values:
             raise InvalidInputError(self.name, self.values, "at least one value")
@@ -118,6 +130,14 @@ class SweepGrid:
         names = [a.name for a in axes]
         if len(set(names)) != len(names):
             raise InvalidInputError("grid", names, "each name at most once")
+        n_points = math.prod(len(a.values) for a in axes)
+        if n_points > MAX_GRID_POINTS:
+            shape = " x ".join(str(len(a.values)) for a in axes)
+            raise InvalidInputError(
+                "grid",
+                f"{shape} = {n_points} points",
+                f"at most {MAX_GRID_POINTS} points (MAX_GRID_POINTS; split the sweep)",
+            )
         object.__setattr__(self, "axes", axes)
 
     @classmethod
@@ -181,6 +201,12 @@ def parse_axis(text: str) -> GridAxis:
             ) from exc
         if count < 1:
             raise InvalidInputError("grid", text, "a range count >= 1")
+        if count > MAX_GRID_POINTS:
+            raise InvalidInputError(
+                "grid", text, f"a range count <= {MAX_GRID_POINTS} (MAX_GRID_POINTS)"
+            )
+        if not (math.isfinite(start) and math.isfinite(stop)):
+            raise InvalidInputError("grid", text, f"{name}=start:stop:count with finite numbers")
         values = np.linspace(start, stop, count).tolist() if count > 1 else [start]
         return GridAxis(name, tuple(values))
     values = []

@@ -9,6 +9,8 @@ import pinocchio as pin
 
 from ..cooperative import DIRECTIONS, CooperativeSystem, box_between_hands, combine_urdfs
 from ..model import FlexibleModel
+from ..sizes import MAX_SEGMENTS, check_pair_size
+from ..validation import check_integer
 from .arm import adam_arm_armature, adam_flexible_urdf
 from .params import PARAMS, AdamParams
 
@@ -51,6 +53,7 @@ def adam_system(
     ``grasp`` and ``contact`` are passed to :class:`CooperativeSystem`
     (``grasp="compliant"``: the box held by friction, :mod:`flexarm.contact`).
     """
+    check_pair_size("segments", model, check_integer("segments", segments, 1, MAX_SEGMENTS))
     urdf = adam_flexible_urdf(params, model, segments)
     bases = [pin.SE3(np.eye(3), np.asarray(p, float)) for p in params.value("base_positions")]
     armature = {**adam_arm_armature(params, "arm1_"), **adam_arm_armature(params, "arm2_")}
