@@ -120,8 +120,8 @@ def check_run_inputs(system, law, experiment, servo) -> None:
     from flexarm.cooperative import CooperativeSystem
     from flexarm.sizes import check_fits, run_bytes
 
+    from .experiment import Experiment
     from .hybrid import LAWS
-    from .scenario import Experiment
     from .servo import VelocityServo
 
     if not isinstance(system, CooperativeSystem):
