@@ -16,13 +16,15 @@ SI units throughout. :func:`read_flexarm_element` reads it back.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
 from lxml import etree
 
-from .exceptions import URDFError
+from .exceptions import InvalidSpecError, URDFError
 from .spec import FlexibleLinkSpec
+from .validation import MAX_MAGNITUDE
 
 __all__ = [
     "FLEXARM_TAG",
@@ -129,6 +131,22 @@ def flexarm_element(link_rows, records, couplings=()) -> etree._Element:
     return el
 
 
+def _attr(a, key: str, where: str, default, low: float | None = None) -> float:
+    """Attribute ``key`` of ``a`` as a finite float (>= ``low``), else ``ValueError``."""
+    if key not in a and default is not None:
+        return float(default)
+    text = a[key]
+    try:
+        x = float(text)
+    except ValueError:
+        raise ValueError(f"{where} {key}={text!r} is not a number") from None
+    if not math.isfinite(x) or abs(x) > MAX_MAGNITUDE:
+        raise ValueError(f"{where} {key}={text!r}, expected a finite number <= {MAX_MAGNITUDE:g}")
+    if low is not None and x < low:
+        raise ValueError(f"{where} {key}={text!r}, expected >= {low:g}")
+    return x
+
+
 class FlexarmElement(NamedTuple):
     """The contents of a ``<flexarm>`` element.
 
@@ -186,25 +204,29 @@ def read_flexarm_element(xml: str) -> FlexarmElement:
                 specs.append(FlexibleLinkSpec(**kwargs))
             for sp in el.findall("spring"):
                 a = sp.attrib
+                where = f"<spring joint={a.get('joint')!r}>"
                 records.append(
                     SpringRecord(
                         a["joint"],
                         a.get("link", ""),
                         a.get("axis", ""),
-                        float(a["stiffness"]),
-                        float(a.get("damping", 0.0)),
-                        float(a.get("rest", 0.0)),
+                        _attr(a, "stiffness", where, None, low=0.0),
+                        _attr(a, "damping", where, 0.0, low=0.0),
+                        _attr(a, "rest", where, 0.0),
                     )
                 )
             for cp in el.findall("coupling"):
                 joints = tuple(cp.attrib["joints"].split())
                 if len(joints) != 2:
                     raise ValueError(f"coupling needs two joints, has {joints}")
+                where = f"<coupling joints={cp.attrib['joints']!r}>"
                 couplings.append(
                     CouplingRecord(
-                        joints, float(cp.attrib["stiffness"]), float(cp.attrib.get("damping", 0.0))
+                        joints,
+                        _attr(cp.attrib, "stiffness", where, None),
+                        _attr(cp.attrib, "damping", where, 0.0),
                     )
                 )
-        except (KeyError, ValueError) as exc:
-            raise URDFError(f"malformed <{FLEXARM_TAG}> element: {exc!r}") from exc
+        except (KeyError, ValueError, InvalidSpecError) as exc:
+            raise URDFError(f"malformed <{FLEXARM_TAG}> element: {exc}") from exc
     return FlexarmElement(specs, records, couplings)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from lxml import etree
 
 from .exceptions import InvalidInputError, URDFError
 from .flexarm_element import CouplingRecord, SpringRecord, read_flexarm_element
@@ -29,10 +30,30 @@ from .joint_dynamics import (
 from .joints import lock_joints
 from .sizes import MAX_URDF_JOINTS, check_fits, data_bytes
 from .spec import FlexibleLinkSpec
-from .urdf_swap import _read_text
+from .urdf_check import check_urdf_tree
+from .urdf_swap import _label, _read_text
 from .validation import as_finite_vector
 
 __all__ = ["FlexibleModel", "Spring"]
+
+
+def _check_semidefinite(K: np.ndarray, C: np.ndarray, e_idx_v: np.ndarray) -> None:
+    """Refuse spring data whose ``K_ee`` or ``C_ee`` is not positive semi-definite.
+
+    Such springs (a coupling larger than the diagonal) would feed energy into
+    the arm. Tolerance: 1e-9 of the block's largest entry times its size (the
+    rounding of the written decimals and of the eigenvalue solver).
+    """
+    for name, matrix in (("stiffness", K), ("damping", C)):
+        block = matrix[np.ix_(e_idx_v, e_idx_v)]
+        if block.size == 0:
+            continue
+        low = float(np.linalg.eigvalsh(block)[0])
+        if low < -1e-9 * block.shape[0] * float(np.max(np.abs(block))):
+            raise URDFError(
+                f"<flexarm> {name} matrix of the springs is not positive semi-definite "
+                f"(smallest eigenvalue {low:.4g}): check the <spring> and <coupling> values"
+            )
 
 
 @dataclass(frozen=True)
@@ -139,6 +160,7 @@ class FlexibleModel:
         """
         text = _read_text(urdf)
         specs, records, couplings = read_flexarm_element(text)
+        check_urdf_tree(etree.fromstring(text.encode()), _label(urdf))
         check_dynamics_elements(text)
         n_joints = text.count("<joint")
         if n_joints > MAX_URDF_JOINTS:
@@ -222,6 +244,7 @@ class FlexibleModel:
             a, b = (by_joint[j].idx_v for j in c.joints)
             K[a, b] = K[b, a] = c.stiffness
             C[a, b] = C[b, a] = c.damping
+        _check_semidefinite(K, C, e_idx_v)
         L = np.zeros((model.nv, theta.size))
         L[theta, np.arange(theta.size)] = 1.0
         return cls(

@@ -42,6 +42,7 @@ from .flexarm_element import (
 from .links.chains import build_chain, link_geometry
 from .links.urdf import keep_rest_on_root, urdf_joint, urdf_link
 from .spec import LINK_MODELS, FlexibleLinkSpec
+from .urdf_check import check_urdf_tree
 from .urdf_passthrough import carry_through
 from .validation import check_output_file
 
@@ -82,6 +83,7 @@ def load_rigid_urdf(urdf: str | Path) -> yourdfpy.URDF:
     except etree.XMLSyntaxError as exc:
         raise URDFError(f"{_label(urdf)} is not well-formed XML: {exc}") from exc
     _check_structure(root, _label(urdf))
+    check_urdf_tree(root, _label(urdf))
     try:
         import io
 

@@ -350,3 +350,76 @@ def test_absurd_torque_solver_error_names_the_input(adam_pair):
     with pytest.raises(SolverError) as err:
         SemiImplicitEuler(adam_pair, 1e-3).step(state, tau=np.full(6, 1e12))
     assert "|tau| = 1e+12" in str(err.value)
+
+
+# ------------------------------------------------------------------ loaded URDFs validated
+FLEX = REPO / "urdf" / "adam_arm_flex.urdf"
+
+
+def _edited(text: str, old: str, new: str) -> str:
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+def _first_spring_stiffness(text: str) -> str:
+    import re
+
+    return re.search(r'<spring [^>]*stiffness="([^"]+)"', text).group(0)
+
+
+@pytest.mark.parametrize("value", ["nan", "-5", "inf", "abc"])
+def test_flexarm_spring_data_refused(value):
+    from flexarm.model import FlexibleModel
+
+    text = FLEX.read_text()
+    spring = _first_spring_stiffness(text)
+    bad = spring.rsplit('stiffness="', 1)[0] + f'stiffness="{value}"'
+    with pytest.raises(URDFError) as err:
+        FlexibleModel.from_urdf(_edited(text, spring, bad))
+    assert "stiffness" in str(err.value) and value in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "old, new, words",
+    [
+        ('<mass value="', '<mass value="abc', ["mass", "abc"]),
+        ('<mass value="', '<mass value="-', ["mass", ">= 0"]),
+        ('ixx="', 'ixx="nan', ["ixx"]),
+        ('ixx="', 'ixx="-', ["positive semi-definite"]),
+    ],
+)
+def test_masses_and_inertias_refused(old, new, words):
+    from flexarm.model import FlexibleModel
+    from flexarm.urdf_swap import load_rigid_urdf
+
+    text = _edited(ARM.read_text(), old, new)
+    for load in (FlexibleModel.from_urdf, load_rigid_urdf):
+        with pytest.raises(URDFError) as err:
+            load(text)
+        assert all(w in str(err.value) for w in words), str(err.value)
+
+
+def test_inertia_triangle_inequality():
+    """Moments (1, 1, 3) kg m^2: positive, but no rigid body has them."""
+    import re
+
+    from flexarm.model import FlexibleModel
+
+    text = ARM.read_text()
+    inertia = re.search(r"<inertia [^>]*/>", text).group(0)
+    bad = '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="3"/>'
+    with pytest.raises(URDFError) as err:
+        FlexibleModel.from_urdf(text.replace(inertia, bad, 1))
+    assert "triangle" in str(err.value)
+
+
+def test_joint_to_missing_child_refused(tmp_path, capsys):
+    import re
+
+    text = ARM.read_text()
+    child = re.search(r'<child link="([^"]+)"/>', text).group(0)
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(text.replace(child, '<child link="nowhere"/>', 1))
+    err = cli_error(capsys, ["make-flexible", bad, "--spec", SPEC, "-o", tmp_path / "x.urdf"])
+    assert "'nowhere'" in err and "names no link" in err
+    assert not (tmp_path / "x.urdf").exists()
