@@ -7,9 +7,10 @@ the operating system, so an interrupted sweep loses at most the points that
 were running. A new sweep in the same folder reuses every journal entry whose
 identity matches one of its points (except points stopped by the wall-time
 bound, which run again) and computes only the others; entries of
-other sweeps stay in the journal untouched, and a torn last line (the process
-killed while writing) is ignored. Floats are written with ``repr`` and read
-back exactly.
+other sweeps stay in the journal untouched. A torn last line (the process
+killed while writing) is cut before the next record is appended, and an
+unreadable or mistyped line is skipped with a warning naming its line number
+(see :class:`Journal`). Floats are written with ``repr`` and read back exactly.
 
 ``sweep.csv`` holds one row per point of the grid, in grid order: the grid
 values, ``law``, ``model``, the :data:`~flexarm.control.sweep.metrics.METRIC_NAMES`
@@ -21,8 +22,12 @@ from __future__ import annotations
 import csv
 import json
 import os
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
+
+from flexarm.exceptions import FlexarmWarning
+from flexarm.validation import check_output_dir
 
 from .metrics import METRIC_NAMES, PointMetrics
 from .runner import TIMEOUT_REASON, PointResult
@@ -44,13 +49,30 @@ CSV_NAME = "sweep.csv"
 class Journal:
     """The append-only record of finished points in ``directory``.
 
+    A journal never loses a finished point:
+
+    * **records are atomic**: each is one ``os.write`` of one whole line to a
+      file opened with ``O_APPEND``, then ``fsync``; a process killed in the
+      middle leaves at most a torn last line;
+    * **a torn tail is cut** before the first append of a new sweep (the
+      bytes after the last newline; if they hold a whole record, it is kept
+      and terminated instead), so the next record never lands on a fragment;
+    * **unreadable or mistyped lines are skipped** with a
+      :class:`~flexarm.exceptions.FlexarmWarning` naming the line number (bad
+      JSON, non-UTF-8 bytes, a missing key, a value of the wrong type); the
+      point they held runs again.
+
     Args:
         directory: The sweep's output folder (created if missing).
+
+    Raises:
+        InvalidInputError: ``directory`` is a file or cannot be created.
     """
 
     def __init__(self, directory: str | Path):
-        self.path = Path(directory) / JOURNAL_NAME
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        folder = check_output_dir("out_dir", directory)
+        self.path = folder / JOURNAL_NAME
+        self._repaired = False
 
     def load(self) -> dict[str, tuple[PointMetrics, float]]:
         """Finished points by identity: ``(metrics, wall_time)``; the last entry wins.
@@ -60,31 +82,100 @@ class Journal:
         done: dict[str, tuple[PointMetrics, float]] = {}
         if not self.path.is_file():
             return done
-        with open(self.path, encoding="utf-8") as fh:
-            for line in fh:
-                try:
-                    entry = json.loads(line)
-                    metrics = PointMetrics(**entry["metrics"])
-                    if metrics.reason.startswith(TIMEOUT_REASON):
-                        continue  # stopped by the wall-time bound: run it again
-                    done[entry["id"]] = (metrics, float(entry["wall_time"]))
-                except (ValueError, KeyError, TypeError):
-                    continue  # a torn line from an interrupted write
+        data = self.path.read_bytes()
+        lines = data.split(b"\n")
+        for number, raw in enumerate(lines, start=1):
+            if not raw.strip():
+                continue
+            torn = number == len(lines)  # no newline after it
+            try:
+                key, metrics, wall = _parse_entry(raw)
+            except ValueError as exc:
+                if not torn:
+                    warnings.warn(
+                        f"{self.path}: line {number} skipped ({exc}); its point runs again",
+                        FlexarmWarning,
+                        stacklevel=2,
+                    )
+                continue
+            if metrics.reason.startswith(TIMEOUT_REASON):
+                continue  # stopped by the wall-time bound: run it again
+            done[key] = (metrics, wall)
         return done
 
+    def repair(self) -> None:
+        """Cut a torn tail (bytes after the last newline), or terminate it if it is whole."""
+        self._repaired = True
+        if not self.path.is_file():
+            return
+        with open(self.path, "rb+") as fh:
+            data = fh.read()
+            if not data or data.endswith(b"\n"):
+                return
+            cut = data.rfind(b"\n") + 1
+            try:
+                _parse_entry(data[cut:])
+            except ValueError:
+                fh.truncate(cut)
+            else:
+                fh.seek(0, os.SEEK_END)
+                fh.write(b"\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+
     def append(self, result: PointResult) -> None:
-        """Record one finished point and flush it to the operating system."""
+        """Record one finished point: one atomic write of one line, flushed to disk."""
+        if not self._repaired:
+            self.repair()
         entry = {
             "id": result.point.identity(),
             "values": [list(v) for v in result.point.values],
             "metrics": result.metrics._asdict(),
             "wall_time": result.wall_time,
         }
-        line = json.dumps(entry) + "\n"
-        with open(self.path, "a", encoding="utf-8") as fh:
-            fh.write(line)
-            fh.flush()
-            os.fsync(fh.fileno())
+        line = (json.dumps(entry) + "\n").encode("utf-8")
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            written = os.write(fd, line)
+            if written != len(line):  # pragma: no cover - a full disk
+                raise OSError(f"short write to {self.path}: {written} of {len(line)} bytes")
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+_FLOAT_METRICS = tuple(n for n in METRIC_NAMES if n not in ("stable", "reason"))
+
+
+def _parse_entry(raw: bytes) -> tuple[str, PointMetrics, float]:
+    """``(identity, metrics, wall_time)`` of one journal line; ``ValueError`` says what is wrong."""
+    try:
+        entry = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"not UTF-8 text at byte {exc.start}") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"not JSON: {exc.msg} at column {exc.colno}") from None
+    if not isinstance(entry, dict):
+        raise ValueError("not a JSON object")
+    key, metrics, wall = entry.get("id"), entry.get("metrics"), entry.get("wall_time")
+    if not isinstance(key, str):
+        raise ValueError("'id' is not a string")
+    if not isinstance(metrics, dict) or set(metrics) != set(METRIC_NAMES):
+        raise ValueError(f"'metrics' is not an object with the keys {', '.join(METRIC_NAMES)}")
+    for name in _FLOAT_METRICS:
+        value = metrics[name]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ValueError(f"metrics.{name} = {value!r} is not a number")
+    if not isinstance(metrics["stable"], bool):
+        raise ValueError(f"metrics.stable = {metrics['stable']!r} is not true/false")
+    if not isinstance(metrics["reason"], str):
+        raise ValueError(f"metrics.reason = {metrics['reason']!r} is not a string")
+    if isinstance(wall, bool) or not isinstance(wall, int | float) or not wall >= 0:
+        raise ValueError(f"wall_time = {wall!r} is not a number >= 0")
+    values = {
+        n: metrics[n] if n in ("stable", "reason") else float(metrics[n]) for n in METRIC_NAMES
+    }
+    return key, PointMetrics(**values), float(wall)
 
 
 def sweep_columns(names: Sequence[str]) -> tuple[str, ...]:
