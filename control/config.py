@@ -54,7 +54,9 @@ import pinocchio as pin
 
 from flexarm.exceptions import InvalidInputError
 from flexarm.spec import FlexibleLinkSpec, load_specs, specs_from_dicts
+from flexarm.validation import read_text_file
 
+from .experiment_checks import prefixed
 from .scenario import Experiment
 
 try:  # Python >= 3.11
@@ -68,6 +70,7 @@ __all__ = [
     "ArmConfig",
     "ObjectConfig",
     "PairConfig",
+    "check_hand_frame",
     "load_config",
     "parse_config",
     "resolve_path",
@@ -169,6 +172,25 @@ class PairConfig:
     layout: str = "generic"
 
 
+def check_hand_frame(model: pin.Model, prefix: str, hand: str, field: str) -> None:
+    """Raise naming ``field`` (``arm[0].hand``) if arm ``prefix`` has no frame ``hand``.
+
+    The message lists the closest frame names of that arm (as written in its
+    URDF, without the prefix) and, if few, all of them.
+    """
+    import difflib
+
+    names = sorted({f.name[len(prefix) :] for f in model.frames if f.name.startswith(prefix)})
+    if hand in names:
+        return
+    close = difflib.get_close_matches(hand, names, n=5, cutoff=0.5)
+    hint = f"did you mean {', '.join(repr(c) for c in close)}? " if close else ""
+    listed = ", ".join(names) if len(names) <= 40 else ", ".join(names[:40]) + ", ..."
+    raise InvalidInputError(
+        field, hand, "a link or frame name of the arm's URDF", hint + f"frames: {listed}"
+    )
+
+
 def resolve_path(value, base_dir: Path, field: str) -> Path:
     """A file path of the configuration: relative to ``base_dir``, or ``example-robot-data:...``."""
     if not isinstance(value, str) or not value:
@@ -182,6 +204,8 @@ def resolve_path(value, base_dir: Path, field: str) -> Path:
         path = Path(value)
         if not path.is_absolute():
             path = (base_dir / path).resolve()
+    if path.is_dir():
+        raise InvalidInputError(field, value, "a file, not a folder", str(path))
     if not path.is_file():
         raise InvalidInputError(field, value, "an existing file", f"not found: {path}")
     return path
@@ -306,9 +330,12 @@ def _task(data):
             raise InvalidInputError(f"task.{key}", value, "a number")
         else:
             d[key] = float(value)
-    exp = Experiment(**d)
-    exp.internal_wrench()  # validates the force/moment forms
-    exp.steps_per_sample()
+    try:
+        exp = Experiment(**d)
+        exp.internal_wrench()  # validates the force/moment forms
+        exp.steps_per_sample()
+    except InvalidInputError as exc:
+        raise prefixed(exc, "task") from exc
     return law, exp, gravity
 
 
@@ -364,11 +391,10 @@ def load_config(path: str | Path) -> PairConfig:
         InvalidInputError: unreadable file or invalid TOML (field ``config``),
             or any error of :func:`parse_config`.
     """
+    text = read_text_file("config", path, "a TOML configuration file")
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise InvalidInputError("config", str(path), "a readable TOML file", str(exc)) from exc
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InvalidInputError("config", str(path), "valid TOML", str(exc)) from exc
     return parse_config(data, path.resolve().parent, path.resolve())

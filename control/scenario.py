@@ -30,6 +30,7 @@ from flexarm.exceptions import InvalidInputError
 
 from .compliant import run_compliant_experiment
 from .experiment import GENERIC_FIELDS, PLANTS, Experiment, check_workspace
+from .experiment_checks import check_run_inputs
 from .linear_plant import run_linear_experiment
 from .nonlinear_plant import run_nonlinear_experiment
 from .result import (
@@ -96,7 +97,8 @@ def run_experiment(
         from flexarm.adam.system import adam_system
 
         system = adam_system()
-    exp = experiment or Experiment()
+    exp = Experiment() if experiment is None else experiment
+    check_run_inputs(system, law, exp, servo)
     if getattr(system, "grasp", "rigid") == "compliant":
         if plant != "nonlinear":
             raise InvalidInputError("plant", plant, "'nonlinear' with a compliant grasp")
