@@ -42,6 +42,9 @@ from .result import (
 )
 from .servo import VelocityServo
 
+# check_run_inputs (below) checks the dispatch's own arguments: it lives with the
+# dispatch, above Experiment (flexarm.control.experiment_checks sits below it).
+
 __all__ = [
     "CSV_COLUMNS",
     "PLANTS",
@@ -96,7 +99,8 @@ def run_experiment(
         from flexarm.adam.system import adam_system
 
         system = adam_system()
-    exp = experiment or Experiment()
+    exp = Experiment() if experiment is None else experiment
+    check_run_inputs(system, law, exp, servo)
     if getattr(system, "grasp", "rigid") == "compliant":
         if plant != "nonlinear":
             raise InvalidInputError("plant", plant, "'nonlinear' with a compliant grasp")
@@ -110,3 +114,34 @@ def run_experiment(
 
         return run_linear_experiment(system, law, exp, servo)
     return run_nonlinear_experiment(system, law, exp, servo, progress, kernel)
+
+
+def check_run_inputs(system, law, experiment, servo) -> None:
+    """Types of :func:`~flexarm.control.run_experiment`'s arguments and the run's memory.
+
+    Raises:
+        InvalidInputError: a ``system`` that is no
+            :class:`~flexarm.cooperative.CooperativeSystem`, an ``experiment``
+            that is no ``Experiment``, an unknown ``law``, a ``servo`` that is no
+            :class:`~flexarm.control.servo.VelocityServo`, or a run whose record
+            (``duration / control_period`` samples) would not fit in memory.
+    """
+    from flexarm.sizes import check_fits, run_bytes
+
+    from .hybrid import LAWS
+
+    if not isinstance(system, CooperativeSystem):
+        raise InvalidInputError("system", system, "a CooperativeSystem (or None: ADAM)")
+    if not isinstance(experiment, Experiment):
+        raise InvalidInputError("experiment", experiment, "an Experiment (or None: the paper's)")
+    if not isinstance(law, str) or law not in LAWS:
+        raise InvalidInputError("law", law, f"one of {LAWS}")
+    if servo is not None and not isinstance(servo, VelocityServo):
+        raise InvalidInputError("servo", servo, "a VelocityServo (or None: ADAM's)")
+    n_samples = round(experiment.duration / experiment.control_period) + 1
+    check_fits(
+        "duration",
+        experiment.duration,
+        run_bytes(n_samples, system.nq, system.fmodel.n_theta),
+        f"the record of {n_samples} control samples",
+    )

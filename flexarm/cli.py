@@ -16,7 +16,9 @@ __all__ = ["main"]
 def _cmd_make_flexible(args) -> int:
     from .spec import load_specs
     from .urdf_swap import make_flexible
+    from .validation import check_output_file
 
+    check_output_file("--output", args.output)
     specs = load_specs(args.spec, model=args.model, segments=args.segments)
     make_flexible(args.urdf, specs, output=args.output)
     from .model import FlexibleModel
@@ -68,6 +70,7 @@ def _cmd_info(args) -> int:
 
 def _cmd_reproduce(args) -> int:
     from .control.reproduce import reproduce
+    from .validation import check_output_dir
 
     contact = None
     if args.grasp == "compliant":
@@ -84,7 +87,7 @@ def _cmd_reproduce(args) -> int:
 
         raise InvalidInputError("--grasp", args.grasp, "'compliant' with --mu/--contact-stiffness")
     done = reproduce(
-        out_dir=Path(args.out),
+        out_dir=check_output_dir("--out", args.out),
         progress=not args.quiet,
         model=args.model,
         segments=args.segments,
@@ -122,7 +125,10 @@ def _cmd_modes(args) -> int:
 
     from .adam.system import adam_system
     from .control.linear_loop import modal_analysis
+    from .validation import check_output_file
 
+    if args.json:
+        check_output_file("--json", args.json)
     analysis = modal_analysis(adam_system(model=args.model, segments=args.segments))
     titles = {
         "locked": "joints locked",
@@ -157,9 +163,10 @@ def _cmd_modes(args) -> int:
 def _cmd_validate(args) -> int:
     from .control.scenario import Experiment
     from .control.validate import validate
+    from .validation import check_output_dir
 
     experiment = Experiment(duration=1.5) if args.quick else None
-    validate(out_dir=Path(args.out), experiment=experiment)
+    validate(out_dir=check_output_dir("--out", args.out), experiment=experiment)
     return 0
 
 
@@ -190,6 +197,7 @@ def _add_model_options(p, default_model) -> None:
 
 def _cmd_run(args) -> int:
     from .control.pair import run_pair
+    from .validation import check_output_dir
 
     if args.template:
         from .control.template import config_template
@@ -206,7 +214,9 @@ def _cmd_run(args) -> int:
         from .package_files import package_file
 
         config = package_file(config, "config")
-    out = run_pair(config, args.out, law=args.law, progress=not args.quiet)
+    out = run_pair(
+        config, check_output_dir("--out", args.out), law=args.law, progress=not args.quiet
+    )
     if out.summary.limit_violations:
         print(
             f"flexarm: warning: up to {out.summary.limit_violations} joint(s) left their "
@@ -232,10 +242,11 @@ def _cmd_view(args) -> int:
 
 def _cmd_sweep(args) -> int:
     from .control.sweep import StabilityBounds, run_sweep
+    from .validation import check_output_dir
 
     result = run_sweep(
         args.grid or [],
-        args.out,
+        check_output_dir("--out", args.out),
         law=args.law,
         model=args.model,
         segments=args.segments,
@@ -485,14 +496,67 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _check_size_options(args) -> None:
+    """``--segments`` in range, and the ADAM model it asks for within the machine's memory."""
+    from .sizes import MAX_SEGMENTS, check_pair_size
+    from .validation import check_integer
+
+    if getattr(args, "segments", None) is None:
+        return
+    check_integer("--segments", args.segments, 1, MAX_SEGMENTS)
+    if args.command in ("info", "reproduce", "modes", "sweep") and args.model:
+        arm = args.command == "info"
+        check_pair_size("--segments", args.model, args.segments, 2 if arm else 4, 3 if arm else 6)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def _user_error(exc: BaseException) -> str | None:
+    """The one-line message of an error the user caused, ``None`` for flexarm's own bugs."""
+    if isinstance(exc, FlexarmError):
+        return str(exc)
+    if isinstance(exc, UnicodeError):
+        return f"a file is not UTF-8 text: {exc}"
+    if isinstance(exc, OSError):
+        where = f" {exc.filename!r}" if exc.filename else ""
+        return f"cannot access{where}: {exc.strerror or exc}"
+    if isinstance(exc, MemoryError):
+        return "out of memory (the model, run or grid is too large for this machine)"
+    return None
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    name = "warning" if issubclass(category, UserWarning) else category.__name__
+    print(f"flexarm: {name}: {_one_line(message)}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
-    """Entry point of the ``flexarm`` command."""
+    """Entry point of the ``flexarm`` command.
+
+    Every error a user can cause (a :class:`~flexarm.exceptions.FlexarmError`,
+    a file-system or decoding error, running out of memory) ends as one line
+    ``flexarm: error: ...`` on stderr and exit status 2; warnings are one line
+    each. A traceback means a bug of flexarm.
+    """
     args = build_parser().parse_args(argv)
+    import warnings
+
+    shown = warnings.showwarning
+    warnings.showwarning = _show_warning
     try:
+        _check_size_options(args)
         return args.func(args)
-    except FlexarmError as exc:
-        print(f"flexarm: error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print("flexarm: interrupted", file=sys.stderr)
+        return 130
+    except (FlexarmError, OSError, UnicodeError, MemoryError) as exc:
+        message = _user_error(exc)
+        print(f"flexarm: error: {_one_line(message)}", file=sys.stderr)
         return 2
+    finally:
+        warnings.showwarning = shown
 
 
 if __name__ == "__main__":  # pragma: no cover
