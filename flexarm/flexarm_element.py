@@ -103,6 +103,8 @@ def flexarm_element(link_rows, records, couplings=()) -> etree._Element:
             attrs["model"] = spec.model
             if spec.model == "precise":
                 attrs["segments"] = str(spec.segments)
+            if spec.torsion:
+                attrs["torsion"] = "true"
             for key in ("diameter", "density", "mass_per_length"):
                 if getattr(spec, key) is not None:
                     attrs[key] = repr(getattr(spec, key))
@@ -180,6 +182,10 @@ def read_flexarm_element(xml: str) -> FlexarmElement:
                     kwargs["model"] = a["model"]
                 if "segments" in a:
                     kwargs["segments"] = int(a["segments"])
+                if "torsion" in a:
+                    if a["torsion"] not in ("true", "false"):
+                        raise ValueError(f"torsion must be 'true' or 'false', is {a['torsion']!r}")
+                    kwargs["torsion"] = a["torsion"] == "true"
                 for key in ("diameter", "density", "mass_per_length"):
                     if key in a:
                         kwargs[key] = float(a[key])

@@ -44,6 +44,7 @@ __all__ = [
     "DEFAULT_DENSITY",
     "LINK_MODELS",
     "STEEL_YOUNGS_MODULUS",
+    "TORSION_MODELS",
     "FlexibleLinkSpec",
     "load_specs",
     "specs_from_dicts",
@@ -53,6 +54,9 @@ _AXES = ("x", "y", "z")
 
 #: The link models (see :mod:`flexarm.links`).
 LINK_MODELS = ("paper", "beam", "beam2", "precise")
+
+#: The link models that take ``torsion = true`` (``precise`` always twists).
+TORSION_MODELS = ("beam", "beam2")
 
 #: Rod density when only a diameter is given [kg/m^3]: steel. An assumption
 #: (ADAM's links are SUP-6 spring steel, Table 1, whose density is that of steel).
@@ -95,6 +99,11 @@ class FlexibleLinkSpec:
             when ``diameter`` is given.
         mass_per_length: Mass of the rod per length [kg/m]; overrides
             ``density`` (``diameter`` then only sets the rotary inertia).
+        torsion: Give a ``"beam"`` or ``"beam2"`` link a twist coordinate: a
+            passive revolute joint about the link axis at the elastic tip,
+            stiffness :math:`GJ/l` [N m/rad] (default ``False``; needs
+            ``diameter`` for the rod's polar inertia). ``"precise"`` always
+            twists; ``"paper"`` has no twist coordinate.
     """
 
     link: str
@@ -111,6 +120,7 @@ class FlexibleLinkSpec:
     diameter: float | None = None
     density: float | None = None
     mass_per_length: float | None = None
+    torsion: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.link, str) or not self.link:
@@ -174,6 +184,7 @@ class FlexibleLinkSpec:
             raise InvalidSpecError(
                 "diameter", None, "a rod diameter [m] for the 'precise' model (rotary inertia)"
             )
+        self._check_torsion()
         if self.model == "beam2" and self.rod_mass_per_length == 0.0:
             raise InvalidSpecError(
                 "mass_per_length",
@@ -193,6 +204,28 @@ class FlexibleLinkSpec:
                         stacklevel=4,
                     )
                     break
+
+    def _check_torsion(self) -> None:
+        if not isinstance(self.torsion, bool):
+            raise InvalidSpecError("torsion", self.torsion, "true or false")
+        if not self.torsion or self.model == "precise":
+            return
+        if self.model not in TORSION_MODELS:
+            raise InvalidSpecError(
+                "torsion",
+                self.torsion,
+                f"false for the {self.model!r} model (a twist coordinate exists for "
+                f"{' and '.join(repr(m) for m in TORSION_MODELS)}; 'precise' always twists)",
+            )
+        if self.diameter is None:
+            raise InvalidSpecError(
+                "diameter", None, "a rod diameter [m] for torsion = true (polar inertia)"
+            )
+
+    @property
+    def twists(self) -> bool:
+        """Whether the link model has a twist coordinate (``precise``, or ``torsion``)."""
+        return self.model == "precise" or (self.torsion and self.model in TORSION_MODELS)
 
     @property
     def section_area(self) -> float:
@@ -231,6 +264,8 @@ class FlexibleLinkSpec:
 
 
 _FIELD_NAMES = tuple(f.name for f in fields(FlexibleLinkSpec))
+#: Top-level keys of a spec file that set a default for every link.
+_DEFAULT_KEYS = ("model", "segments", "torsion")
 
 
 def specs_from_dicts(entries: Iterable[Mapping[str, Any]], source: str = "spec") -> list:
@@ -268,13 +303,19 @@ def specs_from_dicts(entries: Iterable[Mapping[str, Any]], source: str = "spec")
     return specs
 
 
-def load_specs(path: str | Path, model: str | None = None, segments: int | None = None) -> list:
+def load_specs(
+    path: str | Path,
+    model: str | None = None,
+    segments: int | None = None,
+    torsion: bool | None = None,
+) -> list:
     """Read flexible-link specifications from a TOML file.
 
-    The file holds optional top-level ``model`` and ``segments`` keys (defaults
-    for every link) and one ``[[link]]`` table per flexible link::
+    The file holds optional top-level ``model``, ``segments`` and ``torsion``
+    keys (defaults for every link) and one ``[[link]]`` table per flexible link::
 
         model = "beam"      # optional: paper (default), beam, beam2, precise
+        torsion = true      # optional: a twist coordinate for beam / beam2
 
         [[link]]
         link = "link3"      # URDF link name
@@ -288,6 +329,7 @@ def load_specs(path: str | Path, model: str | None = None, segments: int | None 
         path: The TOML file.
         model: If given, overrides every link's model (the ``--model`` option).
         segments: If given, overrides every link's ``segments``.
+        torsion: If given, overrides every link's ``torsion`` (the ``--torsion`` option).
 
     Raises:
         InvalidSpecError: unreadable file, unknown top-level key or field, or a
@@ -300,15 +342,18 @@ def load_specs(path: str | Path, model: str | None = None, segments: int | None 
         raise InvalidSpecError("spec file", str(path), "a readable TOML file", str(exc)) from exc
     except tomllib.TOMLDecodeError as exc:
         raise InvalidSpecError("spec file", str(path), "valid TOML", str(exc)) from exc
-    unknown = sorted(set(data) - {"link", "model", "segments"})
+    unknown = sorted(set(data) - {"link", *_DEFAULT_KEYS})
     if unknown:
         raise InvalidSpecError(
-            unknown[0], data[unknown[0]], "only model, segments and [[link]] tables at top level"
+            unknown[0],
+            data[unknown[0]],
+            "only model, segments, torsion and [[link]] tables at top level",
         )
     links = data.get("link", [])
     if not isinstance(links, list) or not links:
         raise InvalidSpecError("link", links, "one or more [[link]] tables")
-    defaults = {k: data[k] for k in ("model", "segments") if k in data}
-    overrides = {k: v for k, v in (("model", model), ("segments", segments)) if v is not None}
+    defaults = {k: data[k] for k in _DEFAULT_KEYS if k in data}
+    given = (("model", model), ("segments", segments), ("torsion", torsion))
+    overrides = {k: v for k, v in given if v is not None}
     entries = [{**defaults, **e, **overrides} if isinstance(e, Mapping) else e for e in links]
     return specs_from_dicts(entries, source="link")

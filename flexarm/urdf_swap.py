@@ -134,6 +134,7 @@ def make_flexible(
     output: str | Path | None = None,
     model: str | None = None,
     segments: int | None = None,
+    torsion: bool | None = None,
 ) -> str:
     """Write the flexible version of a rigid-arm URDF.
 
@@ -145,6 +146,8 @@ def make_flexible(
         model: If given, the link model of every link (one of
             :data:`~flexarm.spec.LINK_MODELS`), overriding the specs' own.
         segments: If given, the ``precise`` model's segment count for every link.
+        torsion: If given, every link's ``torsion`` (a twist coordinate for the
+            ``beam`` and ``beam2`` models, see :class:`~flexarm.spec.FlexibleLinkSpec`).
 
     Returns:
         The flexible URDF as XML text.
@@ -160,7 +163,8 @@ def make_flexible(
             raise InvalidSpecError(f"specs[{i}]", s, "a FlexibleLinkSpec")
     if model is not None and model not in LINK_MODELS:
         raise InvalidSpecError("model", model, f"one of {', '.join(LINK_MODELS)}")
-    overrides = {k: v for k, v in (("model", model), ("segments", segments)) if v is not None}
+    given = (("model", model), ("segments", segments), ("torsion", torsion))
+    overrides = {k: v for k, v in given if v is not None}
     if overrides:
         specs = [dataclasses.replace(s, **overrides) for s in specs]
     if not specs:

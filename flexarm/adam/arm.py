@@ -106,7 +106,7 @@ def adam_rigid_urdf(params: AdamParams = PARAMS) -> str:
 
 
 def adam_arm_specs(
-    params: AdamParams = PARAMS, model: str = "paper", segments: int = 10
+    params: AdamParams = PARAMS, model: str = "paper", segments: int = 10, torsion: bool = False
 ) -> list[FlexibleLinkSpec]:
     """The two flexible links of one ADAM arm (Table 1).
 
@@ -115,6 +115,7 @@ def adam_arm_specs(
         model: Link model (:data:`flexarm.spec.LINK_MODELS`). The finer models
             also get the rods' diameters (Table 1) and density (assumed steel).
         segments: Segments per link of the ``precise`` model.
+        torsion: Give ``beam`` / ``beam2`` links a twist coordinate (GJ of Table 1).
     """
     p = params
     rod = {}
@@ -127,6 +128,8 @@ def adam_arm_specs(
                 "model": model,
                 "segments": segments,
             }
+            if torsion:
+                rod["torsion"] = True
         specs.append(
             FlexibleLinkSpec(
                 link=link,
@@ -143,10 +146,11 @@ def adam_arm_specs(
 
 
 def adam_flexible_urdf(
-    params: AdamParams = PARAMS, model: str = "paper", segments: int = 10
+    params: AdamParams = PARAMS, model: str = "paper", segments: int = 10, torsion: bool = False
 ) -> str:
     """The flexible ADAM arm URDF (``model="paper"``: what ``urdf/adam_arm_flex.urdf`` holds)."""
-    return make_flexible(adam_rigid_urdf(params), adam_arm_specs(params, model, segments))
+    specs = adam_arm_specs(params, model, segments, torsion)
+    return make_flexible(adam_rigid_urdf(params), specs)
 
 
 def adam_arm_armature(params: AdamParams = PARAMS, prefix: str = "") -> dict[str, float]:
@@ -158,7 +162,11 @@ def adam_arm_armature(params: AdamParams = PARAMS, prefix: str = "") -> dict[str
 
 
 def adam_arm_model(
-    params: AdamParams = PARAMS, flexible: bool = True, model: str = "paper", segments: int = 10
+    params: AdamParams = PARAMS,
+    flexible: bool = True,
+    model: str = "paper",
+    segments: int = 10,
+    torsion: bool = False,
 ) -> FlexibleModel:
     """One ADAM arm as a :class:`FlexibleModel`, with motor armature and gravity.
 
@@ -167,8 +175,13 @@ def adam_arm_model(
         flexible: ``False`` gives the rigid arm.
         model: Link model of links 3 and 5.
         segments: Segments per link of the ``precise`` model.
+        torsion: Twist coordinates for ``beam`` / ``beam2`` links.
     """
-    urdf = adam_flexible_urdf(params, model, segments) if flexible else adam_rigid_urdf(params)
+    urdf = (
+        adam_flexible_urdf(params, model, segments, torsion)
+        if flexible
+        else adam_rigid_urdf(params)
+    )
     return FlexibleModel.from_urdf(
         urdf, armature=adam_arm_armature(params), gravity=params.value("gravity")
     )

@@ -37,11 +37,14 @@ def adam_system(
     segments: int = 10,
     grasp: str = "rigid",
     contact=None,
+    torsion: bool = False,
 ) -> CooperativeSystem:
     """Two ADAM arms side by side holding the box of the parameter file.
 
     ``model`` and ``segments`` choose the link model of links 3 and 5
     (:mod:`flexarm.links`); the default is the paper's lumped model.
+    ``torsion=True`` gives ``beam`` / ``beam2`` links a twist coordinate
+    (:class:`~flexarm.spec.FlexibleLinkSpec`'s ``torsion``).
 
     The object frame :math:`\\Sigma_a` sits at the box centre, midway between the
     hands, with its x axis from hand 1 (the ``+y`` arm) towards hand 2 and z up,
@@ -51,7 +54,7 @@ def adam_system(
     ``grasp`` and ``contact`` are passed to :class:`CooperativeSystem`
     (``grasp="compliant"``: the box held by friction, :mod:`flexarm.contact`).
     """
-    urdf = adam_flexible_urdf(params, model, segments)
+    urdf = adam_flexible_urdf(params, model, segments, torsion)
     bases = [pin.SE3(np.eye(3), np.asarray(p, float)) for p in params.value("base_positions")]
     armature = {**adam_arm_armature(params, "arm1_"), **adam_arm_armature(params, "arm2_")}
 

@@ -1,10 +1,12 @@
-"""Closed forms for a clamped (cantilever) Euler–Bernoulli rod with a tip mass.
+"""Closed forms for a clamped (cantilever) Euler–Bernoulli rod with a tip mass, and its torsion.
 
 These are the independent references the link models are checked against
 (:mod:`flexarm.links.chains`, ``flexarm validate``). The rod has bending
 stiffness :math:`EI` [N m^2], torsional stiffness :math:`GJ` [N m^2], mass per
 length :math:`\\rho A` [kg/m] and length :math:`l` [m]; a point mass
-:math:`m_t` [kg] (no rotary inertia) sits at its free end.
+:math:`m_t` [kg] (no rotary inertia) sits at its free end; in torsion
+(:func:`shaft_torsion_frequency`) a disk of rotary inertia :math:`J_t`
+[kg m^2] about the rod axis.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ __all__ = [
     "cantilever_first_frequency",
     "cantilever_first_torsion_frequency",
     "gravity_sag",
+    "shaft_torsion_frequency",
     "tip_deflection",
     "tip_slope",
     "tip_twist",
@@ -81,6 +84,57 @@ def cantilever_first_torsion_frequency(
     rip = check_positive("polar_inertia_per_length", polar_inertia_per_length)
     length = check_positive("length", length)
     return math.sqrt(GJ / rip) / (4.0 * length)
+
+
+def shaft_torsion_frequency(
+    GJ: float, polar_inertia_per_length: float, length: float, tip_inertia: float = 0.0
+) -> float:
+    """First torsion frequency of a clamped shaft with a disk at its free end [Hz].
+
+    Saint-Venant torsion :math:`GJ\\,\\theta'' = \\rho I_p\\,\\ddot\\theta` with
+    :math:`\\theta(0) = 0` and, at the disk of rotary inertia :math:`J_t`,
+    :math:`GJ\\,\\theta'(l) = -J_t\\,\\ddot\\theta(l)`. With
+    :math:`\\theta = \\sin(kx)\\,e^{i\\omega t}`, :math:`k = \\omega\\sqrt{\\rho I_p/GJ}`,
+    the end condition is the frequency equation
+
+    .. math::
+
+        \\lambda \\tan\\lambda = \\frac{\\rho I_p\\, l}{J_t}, \\qquad \\lambda = k l
+        \\in (0, \\tfrac{\\pi}{2}], \\qquad
+        \\omega = \\frac{\\lambda}{l}\\sqrt{\\frac{GJ}{\\rho I_p}}.
+
+    :math:`J_t = 0` gives :math:`\\lambda = \\pi/2` (the free end,
+    :func:`cantilever_first_torsion_frequency`); a massless shaft
+    (:math:`\\rho I_p = 0`) gives the spring–disk value :math:`\\sqrt{GJ/(l J_t)}`.
+
+    Args:
+        GJ: Torsional stiffness [N m^2].
+        polar_inertia_per_length: :math:`\\rho I_p` [kg m] (>= 0; a round rod: :math:`\\rho A d^2/8`).
+        length: Shaft length [m].
+        tip_inertia: Rotary inertia :math:`J_t` of the disk about the shaft axis [kg m^2] (>= 0).
+    """
+    GJ = check_positive("GJ", GJ)
+    rip = check_positive("polar_inertia_per_length", polar_inertia_per_length, allow_zero=True)
+    length = check_positive("length", length)
+    j_t = check_positive("tip_inertia", tip_inertia, allow_zero=True)
+    if rip == 0.0:
+        if j_t == 0.0:
+            raise InvalidInputError("tip_inertia", j_t, "> 0 for a massless shaft [kg m^2]")
+        return math.sqrt(GJ / (length * j_t)) / (2.0 * math.pi)
+    if j_t == 0.0:
+        lam = 0.5 * math.pi
+    else:
+        ratio = rip * length / j_t
+        # lambda sin(lambda) - ratio cos(lambda) = 0: the same root, without tan's pole.
+        lam = brentq(
+            lambda x: x * math.sin(x) - ratio * math.cos(x),
+            0.0,
+            0.5 * math.pi,
+            xtol=1e-15,
+            rtol=1e-15,
+            maxiter=200,
+        )
+    return lam / length * math.sqrt(GJ / rip) / (2.0 * math.pi)
 
 
 def tip_deflection(force: float, EI: float, length: float) -> float:
