@@ -28,6 +28,7 @@ def reproduce(
     contact=None,
     internal_force: float | None = None,
     internal_moment: float | None = None,
+    torsion: bool = False,
 ) -> dict:
     """``flexarm reproduce``: both laws on ADAM, two CSV files and Fig. 8.
 
@@ -46,6 +47,7 @@ def reproduce(
         contact: :class:`flexarm.contact.ContactParameters` of a compliant grasp.
         internal_force: Desired :math:`{}^aF_{rx}` [N] (default: the experiment's).
         internal_moment: Desired :math:`{}^aN_{rz}` [N m] (default: the experiment's).
+        torsion: Twist coordinates for ``beam`` / ``beam2`` links (``--torsion``).
 
     Returns:
         The two :class:`ExperimentResult` (or ``CompliantExperimentResult``) by law name.
@@ -67,7 +69,9 @@ def reproduce(
                 experiment.internal_moment if internal_moment is None else internal_moment
             ),
         )
-    system = adam_system(model=model, segments=segments, grasp=grasp, contact=contact)
+    system = adam_system(
+        model=model, segments=segments, grasp=grasp, contact=contact, torsion=torsion
+    )
     results = {}
     for law in ("paper", "integral"):
         results[law] = run_experiment(system, law, experiment, progress=progress, plant=plant)

@@ -1,17 +1,24 @@
 """``flexarm validate``: every link model against beam theory and the precise model.
 
-Three sections, for ``paper``, ``beam``, ``beam2`` and ``precise`` with
-N = 5, 10, 20 segments (:mod:`flexarm.links`):
+Three sections, for ``paper``, ``beam`` and ``beam2`` (each of these two also
+with ``torsion``, labelled ``beam+torsion``, ``beam2+torsion``) and ``precise``
+with N = 5, 10, 20 segments (:mod:`flexarm.links`):
 
 1. **Single clamped links** (ADAM links 3 and 5, steel rods of Table 1's
    diameters, tip mass = Table 1 mass minus the rod's): first bending frequency
    against the exact Euler–Bernoulli frequency equation with a tip mass, tip
    deflection under 10 N against :math:`Fl^3/3EI`, gravity sag against the
    closed form for distributed plus tip mass, tip twist under 1 N m against
-   :math:`Tl/GJ` (the lumped models have no torsion: error -100 %).
+   :math:`Tl/GJ` (models without a twist coordinate: error -100 %), first
+   torsion frequency against the clamped shaft's (NaN without torsion).
 2. **The ADAM arm with its joints locked**, straight (all joints 0) and at the
-   experiment's posture: the first four natural frequencies, each model's error
-   against ``precise`` with N = 20.
+   experiment's posture: the first four modes of ``precise`` with N = 20, each
+   paired with the mode of the same character in every model
+   (:func:`flexarm.modes.match_modes`: strain-energy shares per link, in-plane,
+   out-of-plane, twist), not with the mode of the same rank. Rows ``f<k>``: the
+   paired mode's frequency against the reference's; rows ``f<k> overlap``: how
+   alike their characters are (1: the same split); rows ``f<k> <link> twist``:
+   the paired mode's twist share of each link against the reference's.
 3. **The section-6 experiment** (paper law) with each model: peak tip
    deflections, :math:`{}^aF_{rx}` in the last second and the cost per physics
    step, errors against ``precise`` with N = 20.
@@ -33,10 +40,13 @@ from flexarm.adam.arm import adam_arm_model, adam_arm_specs
 from flexarm.adam.params import PARAMS, AdamParams
 from flexarm.links.clamped import clamped_link_model, clamped_link_reference, clamped_link_response
 from flexarm.mechanics import locked_joint_modes, static_equilibrium
+from flexarm.modes import match_modes, mode_character
 
 __all__ = [
     "MODELS",
+    "LinkVariant",
     "ValidationRow",
+    "arm_modes",
     "arm_rows",
     "experiment_rows",
     "single_link_rows",
@@ -44,16 +54,43 @@ __all__ = [
     "write_validation",
 ]
 
-#: (model, segments) compared by ``flexarm validate``; the last one is the reference.
+
+class LinkVariant(NamedTuple):
+    """A link model of the comparison: model name, ``precise`` segments, twist coordinate."""
+
+    model: str
+    segments: int = 10
+    torsion: bool = False
+
+    @property
+    def label(self) -> str:
+        """``precise20``, ``beam2+torsion``, ``paper``."""
+        if self.model == "precise":
+            return f"precise{self.segments}"
+        return f"{self.model}+torsion" if self.torsion else self.model
+
+
+#: The link variants compared by ``flexarm validate``; the last one is the reference.
 MODELS = (
-    ("paper", 10),
-    ("beam", 10),
-    ("beam2", 10),
-    ("precise", 5),
-    ("precise", 10),
-    ("precise", 20),
+    LinkVariant("paper"),
+    LinkVariant("beam"),
+    LinkVariant("beam", torsion=True),
+    LinkVariant("beam2"),
+    LinkVariant("beam2", torsion=True),
+    LinkVariant("precise", 5),
+    LinkVariant("precise", 10),
+    LinkVariant("precise", 20),
 )
-_REFERENCE = ("precise", 20)
+_REFERENCE = LinkVariant("precise", 20)
+#: Extra modes of each model searched for the partners of the reference's.
+_SPARE_MODES = 4
+#: Twist share of a reference mode from which its twist rows are written [-].
+_TWIST_ROW = 0.05
+
+
+def _variant(v) -> LinkVariant:
+    """A :class:`LinkVariant` from one, or from a ``(model, segments[, torsion])`` tuple."""
+    return v if isinstance(v, LinkVariant) else LinkVariant(*v)
 
 
 class ValidationRow(NamedTuple):
@@ -80,10 +117,6 @@ class ValidationRow(NamedTuple):
     unit: str
 
 
-def _label(model: str, segments: int) -> str:
-    return f"{model}{segments}" if model == "precise" else model
-
-
 def _row(section, case, quantity, label, value, reference, unit) -> ValidationRow:
     err = value / reference - 1.0 if reference != 0.0 else float("nan")
     return ValidationRow(
@@ -94,52 +127,79 @@ def _row(section, case, quantity, label, value, reference, unit) -> ValidationRo
 def single_link_rows(params: AdamParams = PARAMS, models=MODELS) -> list[ValidationRow]:
     """Section 1: single clamped links against the Euler–Bernoulli closed forms."""
     rows = []
-    units = {"frequency": "Hz", "tip_deflection": "m", "tip_twist": "rad", "sag": "m"}
+    units = {
+        "frequency": "Hz",
+        "tip_deflection": "m",
+        "tip_twist": "rad",
+        "sag": "m",
+        "torsion_frequency": "Hz",
+    }
     for spec in adam_arm_specs(params, model="precise"):
         ref = clamped_link_reference(spec)
-        for model, n in models:
-            got = clamped_link_response(clamped_link_model(spec, model, n))
+        for v in map(_variant, models):
+            got = clamped_link_response(clamped_link_model(spec, v.model, v.segments, v.torsion))
             for key, unit in units.items():
                 rows.append(
                     _row(
-                        "link",
-                        spec.link,
-                        key,
-                        _label(model, n),
-                        getattr(got, key),
-                        getattr(ref, key),
-                        unit,
+                        "link", spec.link, key, v.label, getattr(got, key), getattr(ref, key), unit
                     )
                 )
     return rows
 
 
-def _arm_frequencies(model, n, posture, params, count=4):
-    fm = adam_arm_model(params, model=model, segments=n)
+def arm_modes(variant, posture, params: AdamParams = PARAMS, count: int = 4):
+    """The arm's first ``count`` locked-joint modes at ``posture``: frequencies [Hz] and character.
+
+    Args:
+        variant: A :class:`LinkVariant` (or ``(model, segments[, torsion])``).
+        posture: Joint angles [rad]; the deflections are at gravity equilibrium.
+        params: ADAM parameters.
+        count: Number of modes.
+
+    Returns:
+        ``(frequencies, character)`` (:class:`flexarm.modes.ModeCharacter`).
+    """
+    v = _variant(variant)
+    fm = adam_arm_model(params, model=v.model, segments=v.segments, torsion=v.torsion)
     q = fm.neutral()
     q[fm.theta_idx_v] = posture
     q = static_equilibrium(fm, q).q
-    return locked_joint_modes(fm, q).frequencies[:count]
+    modes = locked_joint_modes(fm, q)
+    char = mode_character(fm, modes.shapes[:, :count], q)
+    return modes.frequencies[:count], char
 
 
 def arm_rows(params: AdamParams = PARAMS, models=MODELS, count: int = 4) -> list[ValidationRow]:
-    """Section 2: the arm's first locked-joint frequencies against ``precise`` N = 20.
+    """Section 2: the arm's first locked-joint modes against ``precise`` N = 20, by character.
 
     Postures: straight (joints at 0) and the experiment's (arm 1 of the pair),
-    each at its gravity equilibrium.
+    each at its gravity equilibrium. Each of the reference's first ``count``
+    modes is paired with a mode of the model (out of its first ``count + 4``) by
+    :func:`flexarm.modes.match_modes`.
     """
     postures = {"straight": np.zeros(3), "posture": np.asarray(params.value("posture_arm1"))}
     rows = []
     for case, posture in postures.items():
-        ref = _arm_frequencies(*_REFERENCE, posture, params, count)
-        for model, n in models:
-            f = (
-                ref
-                if (model, n) == _REFERENCE
-                else _arm_frequencies(model, n, posture, params, count)
-            )
-            for k in range(count):
-                rows.append(_row("arm", case, f"f{k + 1}", _label(model, n), f[k], ref[k], "Hz"))
+        f_ref, c_ref = arm_modes(_REFERENCE, posture, params, count)
+        for v in map(_variant, models):
+            if v == _REFERENCE:
+                f, c = f_ref, c_ref
+            else:
+                f, c = arm_modes(v, posture, params, count + _SPARE_MODES)
+            if v == _REFERENCE:
+                index, overlap = np.arange(len(f_ref)), np.ones(len(f_ref))
+            else:
+                index, overlap = match_modes(c_ref, c, f_ref, f)
+            for k, (i, ov) in enumerate(zip(index, overlap, strict=True)):
+                name = f"f{k + 1}"
+                rows.append(_row("arm", case, name, v.label, f[i], f_ref[k], "Hz"))
+                rows.append(_row("arm", case, f"{name} overlap", v.label, ov, 1.0, "-"))
+                for link in c_ref.links:
+                    ref = c_ref.share(k, link, "twist")
+                    if ref < _TWIST_ROW:
+                        continue
+                    got = c.share(i, link, "twist") if link in c.links else 0.0
+                    rows.append(_row("arm", case, f"{name} {link} twist", v.label, got, ref, "-"))
     return rows
 
 
@@ -159,22 +219,22 @@ def experiment_rows(
 
     exp = experiment or Experiment()
     measured = {}
-    for model, n in models:
-        system = adam_system(params, model=model, segments=n)
+    for v in map(_variant, models):
+        system = adam_system(params, model=v.model, segments=v.segments, torsion=v.torsion)
         start = time.perf_counter()
         r = run_experiment(system, "paper", exp, progress=progress)
         wall = time.perf_counter() - start
         steps = (len(r.t) - 1) * exp.steps_per_sample()
         last = r.t >= r.t[-1] - 1.0
         peaks = np.max(np.abs(r.report[:, 7:]), axis=0)
-        measured[(model, n)] = (peaks, float(r.column("F_rx")[last].mean()), wall / steps)
-    precise = [k for k in measured if k[0] == "precise"]
-    ref_key = max(precise, key=lambda k: k[1]) if precise else next(reversed(measured))
+        measured[v] = (peaks, float(r.column("F_rx")[last].mean()), wall / steps)
+    precise = [k for k in measured if k.model == "precise"]
+    ref_key = max(precise, key=lambda k: k.segments) if precise else next(reversed(measured))
     ref = measured[ref_key]
-    base = measured.get(("paper", 10), next(iter(measured.values())))
+    base = measured.get(LinkVariant("paper"), next(iter(measured.values())))
     rows = []
-    for (model, n), (peaks, frx, cost) in measured.items():
-        label = _label(model, n)
+    for v, (peaks, frx, cost) in measured.items():
+        label = v.label
         for col, p, p_ref in zip(CSV_COLUMNS[7:], peaks, ref[0], strict=True):
             rows.append(_row("experiment", "paper law", f"peak |{col}|", label, p, p_ref, "m"))
         rows.append(_row("experiment", "paper law", "F_rx last 1 s", label, frx, ref[1], "N"))
@@ -234,11 +294,11 @@ def _plot(rows, path) -> None:
 def format_table(rows: list[ValidationRow]) -> str:
     """The table as fixed-width text (errors in %)."""
     lines = [
-        f"{'section':10s} {'case':10s} {'quantity':18s} {'model':10s} {'value':>13s} {'reference':>13s} {'error %':>9s}"
+        f"{'section':10s} {'case':10s} {'quantity':18s} {'model':13s} {'value':>13s} {'reference':>13s} {'error %':>9s}"
     ]
     for r in rows:
         lines.append(
-            f"{r.section:10s} {r.case:10s} {r.quantity:18s} {r.model:10s} "
+            f"{r.section:10s} {r.case:10s} {r.quantity:18s} {r.model:13s} "
             f"{r.value:13.6g} {r.reference:13.6g} {100 * r.error:9.3f}"
         )
     return "\n".join(lines)
@@ -250,6 +310,7 @@ def validate(
     experiment=None,
     sections=("link", "arm", "experiment"),
     progress: bool = True,
+    torsion_only: bool = False,
 ) -> list[ValidationRow]:
     """``flexarm validate``: build the table, print it, write CSV and PNG.
 
@@ -259,14 +320,18 @@ def validate(
         experiment: Scenario of section 3 (default: the full 6 s experiment).
         sections: Which sections to compute.
         progress: Print the table.
+        torsion_only: Only the variants with a twist coordinate (``--torsion``).
     """
+    models = (
+        tuple(v for v in MODELS if v.torsion or v.model == "precise") if torsion_only else MODELS
+    )
     rows = []
     if "link" in sections:
-        rows += single_link_rows(params)
+        rows += single_link_rows(params, models)
     if "arm" in sections:
-        rows += arm_rows(params)
+        rows += arm_rows(params, models)
     if "experiment" in sections:
-        rows += experiment_rows(params, experiment=experiment)
+        rows += experiment_rows(params, models, experiment=experiment)
     write_validation(rows, out_dir)
     if progress:
         print(format_table(rows))

@@ -13,12 +13,19 @@ from .exceptions import FlexarmError
 
 __all__ = ["main"]
 
+_TORSION_HELP = (
+    "give beam / beam2 links a twist coordinate (a revolute joint about the link axis, "
+    "stiffness GJ/l)"
+)
+
 
 def _cmd_make_flexible(args) -> int:
     from .spec import load_specs
     from .urdf_swap import make_flexible
 
-    specs = load_specs(args.spec, model=args.model, segments=args.segments)
+    specs = load_specs(
+        args.spec, model=args.model, segments=args.segments, torsion=args.torsion or None
+    )
     make_flexible(args.urdf, specs, output=args.output)
     from .model import FlexibleModel
 
@@ -91,6 +98,7 @@ def _cmd_reproduce(args) -> int:
         contact=contact,
         internal_force=args.internal_force,
         internal_moment=args.internal_moment,
+        torsion=args.torsion,
     )
     return 0
 
@@ -137,7 +145,7 @@ def _cmd_validate(args) -> int:
     from .control.validate import validate
 
     experiment = Experiment(duration=1.5) if args.quick else None
-    validate(out_dir=Path(args.out), experiment=experiment)
+    validate(out_dir=Path(args.out), experiment=experiment, torsion_only=args.torsion)
     return 0
 
 
@@ -158,6 +166,10 @@ def _add_model_options(p, default_model) -> None:
         default=None if default_model is None else 10,
         help="segments per link of the precise model (default: 10)",
     )
+
+
+def _add_torsion_option(p, what: str) -> None:
+    p.add_argument("--torsion", action="store_true", help=what)
 
 
 def _cmd_run(args) -> int:
@@ -230,6 +242,7 @@ def _cmd_sweep(args) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         progress=not args.quiet,
+        torsion=args.torsion,
     )
     n_bad = sum(not r.metrics.stable for r in result.points)
     print(
@@ -256,6 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--spec", required=True, help="TOML file with one [[link]] table per link")
     p.add_argument("-o", "--output", required=True, help="flexible URDF to write")
     _add_model_options(p, None)
+    _add_torsion_option(p, _TORSION_HELP + " (overrides the spec file's)")
     p.set_defaults(func=_cmd_make_flexible)
 
     p = sub.add_parser("info", help="print the ADAM arm's springs, sag and frequencies")
@@ -297,6 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--internal-force", type=float, default=None, help="desired F_rx [N] (10)")
     p.add_argument("--internal-moment", type=float, default=None, help="desired N_rz [N m] (0.5)")
+    _add_torsion_option(p, _TORSION_HELP)
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser(
@@ -317,6 +332,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="validation", help="output folder (default: validation)")
     p.add_argument(
         "--quick", action="store_true", help="run the experiment for 1.5 s instead of 6 s"
+    )
+    _add_torsion_option(
+        p,
+        "compare only the models with a twist coordinate (beam and beam2 with torsion, "
+        "precise); by default every model, with and without torsion",
     )
     p.set_defaults(func=_cmd_validate)
 
@@ -378,6 +398,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, default=120.0, help="wall-time bound per point [s]")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_torsion_option(p, _TORSION_HELP)
     p.set_defaults(func=_cmd_sweep)
     return parser
 

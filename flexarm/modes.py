@@ -333,6 +333,8 @@ def mode_character(fmodel, shapes, q=None) -> ModeCharacter:
 
 #: Weight of :math:`|\\ln(f/f_{ref})|` against the overlap in :func:`match_modes` [-].
 FREQUENCY_WEIGHT = 0.02
+#: Weight of the overlap over links and kinds in :func:`match_modes` [-].
+LINK_WEIGHT = 0.005
 
 
 def _frequencies(name: str, value, n: int) -> np.ndarray:
@@ -340,6 +342,11 @@ def _frequencies(name: str, value, n: int) -> np.ndarray:
     if f.shape != (n,) or not np.all(np.isfinite(f)) or np.any(f <= 0.0):
         raise InvalidInputError(name, value, f"{n} finite frequencies > 0 [Hz], one per mode")
     return f
+
+
+def _overlap(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:math:`\\sum\\min(p, q)` of every row of ``a`` with every row of ``b``."""
+    return np.minimum(a[:, None, :], b[None, :, :]).sum(axis=2)
 
 
 def match_modes(
@@ -350,41 +357,48 @@ def match_modes(
 ):
     """Pair each reference mode with a different mode of ``other`` of the closest character.
 
-    The overlap of two modes is :math:`\\sum \\min(p, q)` over their shares (1:
-    the same split, 0: nothing in common); the pairing maximises the total
-    overlap (:func:`scipy.optimize.linear_sum_assignment`) less
-    :data:`FREQUENCY_WEIGHT` :math:`|\\ln(f/f_{ref})|` when both frequency lists
-    are given, so that modes of the same split (two in-plane modes of an arm,
-    in and out of phase) go to the nearer frequency. Links are matched by name;
-    a link ``other`` lacks counts as zero.
+    The overlap of two splits is :math:`\\sum \\min(p, q)` (1: the same split,
+    0: nothing in common). The pairing (:func:`scipy.optimize.linear_sum_assignment`)
+    maximises, in this order of weight: the overlap of the kinds (in-plane,
+    out-of-plane, twist, summed over the links); less :data:`FREQUENCY_WEIGHT`
+    :math:`|\\ln(f/f_{ref})|` when both frequency lists are given, so that modes of
+    the same kind (an arm's in-plane modes, in and out of phase) go to the nearer
+    frequency; plus :data:`LINK_WEIGHT` times the overlap of the full split over
+    links and kinds. The kinds come first because a coarse model can put a
+    mode's energy in the wrong link (``paper`` at the straight posture) while
+    still bending it the right way. Links are matched by name; a link ``other``
+    lacks counts as zero.
 
     Args:
         reference: Characters of the reference modes.
-        other: Characters of the modes to pair with them.
+        other: Characters of the modes to pair with them (at least as many).
         reference_frequencies: Their frequencies [Hz] (optional, with the next).
         other_frequencies: Frequencies of ``other``'s modes [Hz].
 
     Returns:
         ``(index, overlap)``: for each reference mode the index of its partner in
-        ``other`` (``-1`` if ``other`` has fewer modes) and their overlap [-].
+        ``other`` and the overlap of their full splits [-].
+
+    Raises:
+        InvalidInputError: ``other`` has fewer modes than ``reference``, or bad frequencies.
     """
     from scipy.optimize import linear_sum_assignment
 
+    n_ref, n_other = len(reference.shares), len(other.shares)
+    if n_other < n_ref:
+        raise InvalidInputError("other", n_other, f"at least {n_ref} modes to pair with")
     pos = {name: k for k, name in enumerate(other.links)}
-    aligned = np.zeros((other.shares.shape[0], len(reference.links), 3))
+    aligned = np.zeros((n_other, len(reference.links), 3))
     for k, name in enumerate(reference.links):
         if name in pos:
             aligned[:, k] = other.shares[:, pos[name]]
-    a = reference.shares.reshape(len(reference.shares), -1)
-    b = aligned.reshape(len(aligned), -1)
-    overlap = np.minimum(a[:, None, :], b[None, :, :]).sum(axis=2)
-    cost = -overlap
+    full = _overlap(reference.shares.reshape(n_ref, -1), aligned.reshape(n_other, -1))
+    cost = -_overlap(reference.shares.sum(axis=1), other.shares.sum(axis=1)) - LINK_WEIGHT * full
     if reference_frequencies is not None and other_frequencies is not None:
-        f_r = _frequencies("reference_frequencies", reference_frequencies, len(a))
-        f_o = _frequencies("other_frequencies", other_frequencies, len(b))
+        f_r = _frequencies("reference_frequencies", reference_frequencies, n_ref)
+        f_o = _frequencies("other_frequencies", other_frequencies, n_other)
         cost = cost + FREQUENCY_WEIGHT * np.abs(np.log(f_o[None, :] / f_r[:, None]))
     rows, cols = linear_sum_assignment(cost)
-    index = -np.ones(len(a), dtype=int)
+    index = np.empty(n_ref, dtype=int)
     index[rows] = cols
-    value = np.array([overlap[i, j] if j >= 0 else 0.0 for i, j in enumerate(index)])
-    return index, value
+    return index, full[np.arange(n_ref), index]

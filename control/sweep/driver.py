@@ -149,6 +149,7 @@ def run_sweep(
     progress: bool = True,
     plot: bool = True,
     metric: str = "F_rx_error",
+    torsion: bool = False,
 ) -> SweepResult:
     """Run every point of ``grid`` and write ``sweep.csv`` and ``sweep.png`` to ``out_dir``.
 
@@ -158,6 +159,7 @@ def run_sweep(
         law: ``"paper"`` or ``"integral"``.
         model: Link model variant: ``"paper"``, ``"beam"``, ``"beam2"`` or ``"precise"``.
         segments: Segments per link of the ``"precise"`` model.
+        torsion: Twist coordinates of ``"beam"`` / ``"beam2"`` links.
         experiment: Values of the parameters the grid does not vary (default
             :class:`Experiment`, the paper's section 6).
         bounds: Stability and wall-time bounds.
@@ -181,7 +183,9 @@ def run_sweep(
         )
     if workers is not None:
         workers = _check_workers(workers)
-    points = [make_point(v, law, model, experiment, bounds, segments) for v in grid.points()]
+    points = [
+        make_point(v, law, model, experiment, bounds, segments, torsion) for v in grid.points()
+    ]
     if plot:
         from .plot import check_metric
 

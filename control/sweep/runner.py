@@ -73,10 +73,13 @@ class SweepPoint:
         exp["selection"] = [float(x) for x in exp["selection"]]
         bounds = dataclasses.asdict(self.bounds)
         del bounds["max_wall_time"]
+        model = dataclasses.asdict(self.model)
+        if not model["torsion"]:  # journals written before torsion existed stay valid
+            del model["torsion"]
         return json.dumps(
             {
                 "law": self.law,
-                "model": dataclasses.asdict(self.model),
+                "model": model,
                 "experiment": exp,
                 "bounds": bounds,
             },
@@ -91,6 +94,7 @@ def make_point(
     experiment: Experiment | None = None,
     bounds: StabilityBounds | None = None,
     segments: int = 10,
+    torsion: bool = False,
 ) -> SweepPoint:
     """A validated :class:`SweepPoint`: ``experiment`` and the default model with ``values`` set.
 
@@ -121,7 +125,7 @@ def make_point(
     return SweepPoint(
         tuple((str(k), float(v)) for k, v in values.items()),
         law,
-        ModelKey(model, segments=segments, **model_changes),
+        ModelKey(model, segments=segments, torsion=torsion, **model_changes),
         exp,
         bounds or StabilityBounds(),
     )

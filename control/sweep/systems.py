@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from flexarm.adam.params import PARAMS, AdamParams
 from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError
-from flexarm.spec import LINK_MODELS
+from flexarm.spec import LINK_MODELS, TORSION_MODELS
 from flexarm.validation import check_positive
 
 __all__ = [
@@ -52,12 +52,14 @@ class ModelKey:
         stiffness_scale: Factor on ``EI`` and ``GJ`` of the flexible links [-].
         segments: Rigid segments per link of the ``"precise"`` model (set to the
             default 10 for the other variants, which do not use it).
+        torsion: Twist coordinates of ``"beam"`` / ``"beam2"`` links (``--torsion``).
     """
 
     model: str = "paper"
     object_mass: float = PARAMS.value("object_mass")
     stiffness_scale: float = 1.0
     segments: int = _DEFAULT_SEGMENTS
+    torsion: bool = False
 
     def __post_init__(self):
         if self.model not in MODEL_VARIANTS:
@@ -67,6 +69,14 @@ class ModelKey:
             raise InvalidInputError("segments", seg, "an integer >= 1")
         if self.model != "precise":
             object.__setattr__(self, "segments", _DEFAULT_SEGMENTS)
+        if not isinstance(self.torsion, bool) or (
+            self.torsion and self.model not in (*TORSION_MODELS, "precise")
+        ):
+            raise InvalidInputError(
+                "torsion", self.torsion, f"true only with a model among {TORSION_MODELS}"
+            )
+        if self.model == "precise":  # always twists
+            object.__setattr__(self, "torsion", False)
         object.__setattr__(self, "object_mass", check_positive("object_mass", self.object_mass))
         object.__setattr__(
             self, "stiffness_scale", check_positive("stiffness_scale", self.stiffness_scale)
@@ -100,7 +110,9 @@ def build_system(key: ModelKey) -> CooperativeSystem:
     """A new ADAM pair for ``key`` (no cache)."""
     from flexarm.adam.system import adam_system
 
-    return adam_system(adam_params_for(key), model=key.model, segments=key.segments)
+    return adam_system(
+        adam_params_for(key), model=key.model, segments=key.segments, torsion=key.torsion
+    )
 
 
 _CACHE: dict[ModelKey, CooperativeSystem] = {}

@@ -128,8 +128,7 @@ def adam_arm_specs(
                 "model": model,
                 "segments": segments,
             }
-            if torsion:
-                rod["torsion"] = True
+
         specs.append(
             FlexibleLinkSpec(
                 link=link,
@@ -140,6 +139,7 @@ def adam_arm_specs(
                 mass=p.value(f"{link}_mass"),
                 damping_ratio=p.value("damping_ratio"),
                 **rod,
+                **({"torsion": True} if torsion else {}),
             )
         )
     return specs

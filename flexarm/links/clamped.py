@@ -22,7 +22,15 @@ from ..mechanics import locked_joint_modes, static_equilibrium
 from ..model import FlexibleModel
 from ..spec import FlexibleLinkSpec
 from ..urdf_swap import make_flexible
-from .beam_theory import cantilever_first_frequency, gravity_sag, tip_deflection, tip_twist
+from ..modes import mode_character
+from ..validation import check_positive
+from .beam_theory import (
+    cantilever_first_frequency,
+    gravity_sag,
+    shaft_torsion_frequency,
+    tip_deflection,
+    tip_twist,
+)
 
 __all__ = [
     "ClampedLinkResponse",
@@ -42,6 +50,8 @@ class ClampedLinkResponse(NamedTuple):
         sag: Tip sag under gravity [m].
         force: The tip force [N].
         torque: The tip torque [N m].
+        torsion_frequency: First torsion frequency [Hz]: the lowest mode with
+            most of its strain energy in twist (NaN for models without torsion).
     """
 
     frequency: float
@@ -50,10 +60,19 @@ class ClampedLinkResponse(NamedTuple):
     sag: float
     force: float
     torque: float
+    torsion_frequency: float = float("nan")
 
 
-def _urdf(spec: FlexibleLinkSpec, mass: float) -> str:
+def _urdf(spec: FlexibleLinkSpec, mass: float, tip_inertia: float = 0.0) -> str:
     l = spec.length
+    disk = (
+        ""
+        if tip_inertia == 0.0
+        else f"""
+    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0"/>
+      <inertia ixx="{tip_inertia!r}" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+  """
+    )
     return f"""<?xml version="1.0"?>
 <robot name="clamped_{spec.link}">
   <link name="clamp"/>
@@ -69,13 +88,17 @@ def _urdf(spec: FlexibleLinkSpec, mass: float) -> str:
     <parent link="{spec.link}"/><child link="end"/>
     <origin xyz="{l!r} 0 0" rpy="0 0 0"/>
   </joint>
-  <link name="end"/>
+  <link name="end">{disk}</link>
 </robot>
 """
 
 
 def clamped_link_model(
-    spec: FlexibleLinkSpec, model: str | None = None, segments: int | None = None
+    spec: FlexibleLinkSpec,
+    model: str | None = None,
+    segments: int | None = None,
+    torsion: bool | None = None,
+    tip_inertia: float = 0.0,
 ) -> FlexibleModel:
     """The elastic part of ``spec`` alone, along x, clamped at its root.
 
@@ -86,7 +109,11 @@ def clamped_link_model(
         spec: The link (its ``tip`` is ignored: the elastic part is the link).
         model: Link model (default: the spec's).
         segments: Segments of the ``precise`` model (default: the spec's).
+        torsion: Twist coordinate of ``beam`` / ``beam2`` (default: the spec's).
+        tip_inertia: Rotary inertia about the link axis (x) of a massless disk
+            at the tip [kg m^2] (>= 0; it adds no mass and no bending inertia).
     """
+    tip_inertia = check_positive("tip_inertia", tip_inertia, allow_zero=True)
     if spec.mass is None:
         raise InvalidSpecError(
             "mass", None, "the elastic part's mass [kg] (a clamped link has no URDF mass)"
@@ -96,8 +123,10 @@ def clamped_link_model(
         over["model"] = model
     if segments is not None:
         over["segments"] = segments
+    if torsion is not None:
+        over["torsion"] = torsion
     spec = dataclasses.replace(spec, **over)
-    return FlexibleModel.from_urdf(make_flexible(_urdf(spec, spec.mass), [spec]))
+    return FlexibleModel.from_urdf(make_flexible(_urdf(spec, spec.mass, tip_inertia), [spec]))
 
 
 def clamped_link_response(
@@ -129,18 +158,35 @@ def clamped_link_response(
     twist = float(pin.log3(tip_pose(q).rotation)[0])
     q = static_equilibrium(fm, q0).q
     sag = float(p0[2] - tip_pose(q).translation[2])
-    freq = float(locked_joint_modes(fm, q0).frequencies[0])
-    return ClampedLinkResponse(freq, deflection, twist, sag, float(force), float(torque))
+    modes = locked_joint_modes(fm, q0)
+    twist_share = mode_character(fm, modes.shapes, q0).shares[:, 0, 2]
+    torsional = np.flatnonzero(twist_share > 0.5)
+    f_t = float(modes.frequencies[torsional[0]]) if torsional.size else float("nan")
+    freq = float(modes.frequencies[0])
+    return ClampedLinkResponse(freq, deflection, twist, sag, float(force), float(torque), f_t)
 
 
 def clamped_link_reference(
-    spec: FlexibleLinkSpec, force: float = 10.0, torque: float = 1.0, g: float = 9.81
+    spec: FlexibleLinkSpec,
+    force: float = 10.0,
+    torque: float = 1.0,
+    g: float = 9.81,
+    tip_inertia: float = 0.0,
 ) -> ClampedLinkResponse:
     """The closed forms of :mod:`flexarm.links.beam_theory` for the same link.
 
     The rod carries :math:`\\rho A` per length; the rest of ``spec.mass`` is
-    the tip point mass. Deflection and frequency use ``EI_y``.
+    the tip point mass. Deflection and frequency use ``EI_y``; the torsion
+    frequency is :func:`~flexarm.links.beam_theory.shaft_torsion_frequency` with
+    the rod's :math:`\\rho I_p = \\rho A d^2/8` and the disk ``tip_inertia``
+    [kg m^2] (NaN without a diameter).
     """
+    rip = spec.rod_mass_per_length * (spec.diameter or 0.0) ** 2 / 8.0
+    f_t = (
+        shaft_torsion_frequency(spec.torsional_stiffness, rip, spec.length, tip_inertia)
+        if rip > 0.0 or tip_inertia > 0.0
+        else float("nan")
+    )
     rho_a = spec.rod_mass_per_length
     m_tip = spec.mass - spec.rod_mass
     return ClampedLinkResponse(
@@ -150,4 +196,5 @@ def clamped_link_reference(
         gravity_sag(spec.EI_z, rho_a, spec.length, m_tip, g),
         float(force),
         float(torque),
+        f_t,
     )
