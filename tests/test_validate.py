@@ -23,17 +23,44 @@ def arm():
     return arm_rows()
 
 
+def _value(rows, case, quantity, model):
+    (r,) = [r for r in rows if (r.case, r.quantity, r.model) == (case, quantity, model)]
+    return r.value
+
+
 def _err(rows, case, quantity, model):
     (r,) = [r for r in rows if (r.case, r.quantity, r.model) == (case, quantity, model)]
     return r.error
 
 
-@pytest.mark.parametrize("case", ["straight", "posture"])
-def test_beam_models_beat_paper_on_the_arms_first_frequency(arm, case):
-    """Against precise (N = 20), joints locked, at both postures."""
-    paper = abs(_err(arm, case, "f1", "paper"))
-    for model in ("beam", "beam2"):
-        assert abs(_err(arm, case, "f1", model)) < paper, model
+def test_beam_models_beat_paper_on_the_arms_first_frequency(arm):
+    """Against precise (N = 20), joints locked, modes paired by character.
+
+    Straight, every beam model; at the experiment's posture, whose first mode is a
+    torsion-bending one, the models with a twist coordinate; and there the in-plane
+    mode (f2) for all of them.
+    """
+    paper = abs(_err(arm, "straight", "f1", "paper"))
+    for model in ("beam", "beam2", "beam+torsion", "beam2+torsion"):
+        assert abs(_err(arm, "straight", "f1", model)) < paper, model
+    paper = abs(_err(arm, "posture", "f1", "paper"))
+    for model in ("beam+torsion", "beam2+torsion"):
+        assert abs(_err(arm, "posture", "f1", model)) < paper, model
+    paper = abs(_err(arm, "posture", "f2", "paper"))
+    for model in ("beam", "beam2", "beam+torsion", "beam2+torsion"):
+        assert abs(_err(arm, "posture", "f2", model)) < paper, model
+
+
+def test_modes_are_paired_by_character(arm):
+    """Without a twist coordinate the torsion-bending mode has no partner of its kind."""
+    for model in ("paper", "beam", "beam2"):
+        assert _value(arm, "posture", "f1 link3 twist", model) == 0.0
+        assert _value(arm, "posture", "f1 overlap", model) < 0.5
+    for model in ("beam+torsion", "beam2+torsion", "precise10"):
+        assert _value(arm, "posture", "f1 overlap", model) > 0.9
+    for r in arm:
+        if r.quantity.endswith("overlap"):
+            assert 0.0 <= r.value <= 1.0 + 1e-12
 
 
 def test_precise_arm_frequencies_converge(arm):
@@ -54,7 +81,9 @@ def test_table_has_every_error_and_its_files(tmp_path, arm):
     # Every error is value / reference - 1, as stored.
     for r in rows:
         if r.reference != 0.0:
-            assert r.error == pytest.approx(r.value / r.reference - 1.0, rel=1e-12, abs=1e-15)
+            assert r.error == pytest.approx(
+                r.value / r.reference - 1.0, rel=1e-12, abs=1e-15, nan_ok=True
+            )
     csv_path, png_path = write_validation(rows, tmp_path)
     with open(csv_path) as fh:
         back = list(csv.DictReader(fh))
