@@ -108,8 +108,15 @@ def _cmd_modes(args) -> int:
 
     from .adam.system import adam_system
     from .control.linear_loop import modal_analysis
+    from .modes import mode_character
 
-    analysis = modal_analysis(adam_system(model=args.model, segments=args.segments))
+    system = adam_system(model=args.model, segments=args.segments)
+    analysis = modal_analysis(system)
+    q0 = analysis.linearization.point.q
+    chars = {
+        t.case: mode_character(system.fmodel, t.shapes, q0)
+        for t in (analysis.locked, analysis.servo, analysis.loop)
+    }
     titles = {
         "locked": "joints locked",
         "servo": "servo loop closed, controller off",
@@ -119,14 +126,15 @@ def _cmd_modes(args) -> int:
     for table in (analysis.locked, analysis.servo, analysis.loop):
         print(f"\n{titles[table.case]}")
         head = f"  {'mode':>4s}  {'f [Hz]':>12s}  {'zeta':>10s}  kind"
-        print(head + ("        |z|" if table.magnitudes is not None else ""))
+        head += "        |z|" if table.magnitudes is not None else ""
+        print(head + "  strain energy (in-plane, out-of-plane bending, twist)")
         for i, (f, zeta, kind) in enumerate(
             zip(table.frequencies, table.damping_ratios, table.kinds, strict=True)
         ):
             line = f"  {i + 1:4d}  {f:12.6g}  {zeta:10.5f}  {kind:11s}"
             if table.magnitudes is not None:
                 line += f"  {table.magnitudes[i]:.6f}"
-            print(line)
+            print(line + "  " + chars[table.case].label(i))
     print(f"\nsampled loop spectral radius: {analysis.loop_spectral_radius:.6f}")
     if args.json:
         data = {
@@ -135,6 +143,9 @@ def _cmd_modes(args) -> int:
             "segments": args.segments,
             **analysis.to_dict(),
         }
+        for case, char in chars.items():
+            for i, row in enumerate(data[case]["modes"]):
+                row["character"] = char.to_dict(i)
         Path(args.json).write_text(json.dumps(data, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0

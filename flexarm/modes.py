@@ -232,6 +232,13 @@ class ModeCharacter(NamedTuple):
             raise InvalidInputError("kind", kind, f"one of {', '.join(CHARACTER_KINDS)}")
         return float(self.shares[mode, self.links.index(link), CHARACTER_KINDS.index(kind)])
 
+    def to_dict(self, mode: int) -> dict:
+        """``{link: {kind: share}}`` of mode ``mode`` (JSON-ready)."""
+        return {
+            link: {kind: float(self.shares[mode, k, c]) for c, kind in enumerate(CHARACTER_KINDS)}
+            for k, link in enumerate(self.links)
+        }
+
     def label(self, mode: int, least: float = 0.1) -> str:
         """``"link3 twist 63 %, link5 out-of-plane 34 %"``: the shares of at least ``least``."""
         flat = [

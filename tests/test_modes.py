@@ -223,6 +223,12 @@ def test_cli_modes_json_matches_function(tmp_path, capsys, model):
     f1 = ref.locked.frequencies[0]
     assert f"{f1:.4g}"[:5] in stdout
     assert "joints locked" in stdout and "sampled loop" in stdout
+    # Each locked mode's character: strain-energy shares of every link, summing to 1.
+    for row in data["locked"]["modes"]:
+        char = row["character"]
+        assert set(char) == {f"arm{a}_link{k}" for a in (1, 2) for k in (3, 5)}
+        assert sum(sum(kinds.values()) for kinds in char.values()) == pytest.approx(1.0, abs=1e-12)
+    assert "out-of-plane" in stdout and "in-plane" in stdout
 
 
 def test_cli_modes_rejects_unknown_model(capsys):
