@@ -1,8 +1,9 @@
 """Cost of one physics step of the ADAM pair for each link model, relative to ``paper``.
 
-Variants: ``paper``, ``beam``, ``beam2`` and ``precise`` with N = 5, 10, 20
-segments (:mod:`flexarm.links`), each built by ``adam_system(model=...,
-segments=...)``. Two figures per variant, both measured in the same run:
+Variants: ``paper``, ``beam``, ``beam+torsion``, ``beam2``, ``beam2+torsion``
+and ``precise`` with N = 5, 10, 20 segments (:mod:`flexarm.links`; those of
+``flexarm validate``), each built by ``adam_system(model=..., segments=...,
+torsion=...)``. Two figures per variant, both measured in the same run:
 
 * **step**: one :class:`flexarm.integrator.SemiImplicitEuler` step at the
   scenario's 1 ms with the velocity servos (``servo_gain``, a constant
@@ -51,14 +52,9 @@ from flexarm.kkt import KKTSolver  # noqa: E402
 from flexarm.state import SystemState  # noqa: E402
 from flexarm.statics import closed_chain_equilibrium  # noqa: E402
 
-#: (model, segments) timed: those of ``flexarm validate``; the first (paper) is the baseline.
+#: Link variants timed: those of ``flexarm validate``; the first (paper) is the baseline.
 VARIANTS = MODELS
 PHYSICS_STEP = 1e-3  # [s], the scenario's
-
-
-def label(model: str, segments: int) -> str:
-    """``precise10`` for the segmented model, the model name otherwise."""
-    return f"{model}{segments}" if model == "precise" else model
 
 
 def load() -> str:
@@ -70,9 +66,11 @@ def load() -> str:
 class Variant:
     """One link model of the ADAM pair, ready to be timed."""
 
-    def __init__(self, model: str, segments: int, gain: np.ndarray):
-        self.name = label(model, segments)
-        self.system = adam_system(model=model, segments=segments)
+    def __init__(self, variant, gain: np.ndarray):
+        self.name = variant.label
+        self.system = adam_system(
+            model=variant.model, segments=variant.segments, torsion=variant.torsion
+        )
         fm = self.system.fmodel
         self.q0 = closed_chain_equilibrium(self.system).q
         self.v0 = np.zeros(self.system.nv)
@@ -130,7 +128,7 @@ def main(argv=None) -> int:
     load_before = load()
 
     gain = VelocityServo.adam().gain
-    variants = [Variant(m, n, gain) for m, n in VARIANTS]
+    variants = [Variant(v, gain) for v in VARIANTS]
     base = variants[0].name
     step = summary(interleaved(variants, "steps", args.steps, args.rounds), base)
     # Loop-closure error after the last round of steps (a sanity check of the runs).
@@ -151,13 +149,13 @@ def main(argv=None) -> int:
         "fd: update + forward_dynamics"
     )
     print(
-        f"  {'model':10s} {'nv':>4s} {'implicit K':>10s} {'step us':>9s} {'x paper':>8s} "
+        f"  {'model':13s} {'nv':>4s} {'implicit K':>10s} {'step us':>9s} {'x paper':>8s} "
         f"{'fd us':>9s} {'x paper':>8s} {'closure m':>10s}"
     )
     for var in variants:
         (t_s, r_s), (t_f, r_f) = step[var.name], fd[var.name]
         print(
-            f"  {var.name:10s} {var.system.nv:4d} {var.integ.implicit_springs!s:>10s} "
+            f"  {var.name:13s} {var.system.nv:4d} {var.integ.implicit_springs!s:>10s} "
             f"{t_s:9.0f} {r_s:8.2f} {t_f:9.0f} {r_f:8.2f} {drift[var.name]:10.1e}"
         )
     print(f"before: {load_before}")
