@@ -1,8 +1,8 @@
 """``flexarm validate``: every link model against beam theory and the precise model.
 
-Three sections, for ``paper``, ``beam`` and ``beam2`` (each of these two also
-with ``torsion``, labelled ``beam+torsion``, ``beam2+torsion``) and ``precise``
-with N = 5, 10, 20 segments (:mod:`flexarm.links`):
+Three sections, for ``paper``, ``beam``, ``beam2`` and ``beam2c`` (each of
+these three also with ``torsion``, labelled ``beam+torsion``, ...) and
+``precise`` with N = 5, 10, 20 segments (:mod:`flexarm.links`):
 
 1. **Single clamped links** (ADAM links 3 and 5, steel rods of Table 1's
    diameters, tip mass = Table 1 mass minus the rod's): first bending frequency
@@ -77,6 +77,8 @@ MODELS = (
     LinkVariant("beam", torsion=True),
     LinkVariant("beam2"),
     LinkVariant("beam2", torsion=True),
+    LinkVariant("beam2c"),
+    LinkVariant("beam2c", torsion=True),
     LinkVariant("precise", 5),
     LinkVariant("precise", 10),
     LinkVariant("precise", 20),

@@ -53,10 +53,10 @@ __all__ = [
 _AXES = ("x", "y", "z")
 
 #: The link models (see :mod:`flexarm.links`).
-LINK_MODELS = ("paper", "beam", "beam2", "precise")
+LINK_MODELS = ("paper", "beam", "beam2", "beam2c", "precise")
 
 #: The link models that take ``torsion = true`` (``precise`` always twists).
-TORSION_MODELS = ("beam", "beam2")
+TORSION_MODELS = ("beam", "beam2", "beam2c")
 
 #: Rod density when only a diameter is given [kg/m^3]: steel. An assumption
 #: (ADAM's links are SUP-6 spring steel, Table 1, whose density is that of steel).
@@ -185,11 +185,12 @@ class FlexibleLinkSpec:
                 "diameter", None, "a rod diameter [m] for the 'precise' model (rotary inertia)"
             )
         self._check_torsion()
-        if self.model == "beam2" and self.rod_mass_per_length == 0.0:
+        if self.model in ("beam2", "beam2c") and self.rod_mass_per_length == 0.0:
             raise InvalidSpecError(
                 "mass_per_length",
                 None,
-                "rod data (diameter or mass_per_length) for the 'beam2' model (slope inertia)",
+                f"rod data (diameter or mass_per_length) for the {self.model!r} model "
+                "(slope inertia)",
             )
         if self.diameter is not None:
             ei = STEEL_YOUNGS_MODULUS * math.pi * self.diameter**4 / 64.0

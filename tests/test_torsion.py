@@ -22,8 +22,8 @@ from flexarm.adam.params import PARAMS
 from flexarm.control.validate import LinkVariant, arm_modes
 from flexarm.exceptions import InvalidInputError, InvalidSpecError
 from flexarm.links.beam_theory import cantilever_first_torsion_frequency, shaft_torsion_frequency
-from flexarm.links.chains import RAYLEIGH_TWIST_SHARE
 from flexarm.links.clamped import clamped_link_model, clamped_link_reference, clamped_link_response
+from flexarm.links.twist import RAYLEIGH_TWIST_SHARE
 from flexarm.mechanics import locked_joint_modes
 from flexarm.model import FlexibleModel
 from flexarm.modes import ModeCharacter, match_modes, mode_character

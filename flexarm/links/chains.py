@@ -66,17 +66,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import InvalidSpecError
-from ..spec import FlexibleLinkSpec
-from .beam_theory import (
-    cantilever_first_frequency,
-    cantilever_first_torsion_frequency,
-    shaft_torsion_frequency,
-)
+from ..spec import TORSION_MODELS, FlexibleLinkSpec
+from .beam_theory import cantilever_first_frequency, cantilever_first_torsion_frequency
 from .bodies import Body, point_mass, uniform_rod
 
 __all__ = [
     "RAYLEIGH_TIP_SHARE",
-    "RAYLEIGH_TWIST_SHARE",
     "CouplingDef",
     "JointDef",
     "LinkChain",
@@ -89,9 +84,6 @@ __all__ = [
 
 #: Share of a uniform cantilever's mass that its first (static) mode puts at the tip.
 RAYLEIGH_TIP_SHARE = 33.0 / 140.0
-
-#: Share of a clamped rod's polar inertia that its static twist mode (linear in x) puts at the tip.
-RAYLEIGH_TWIST_SHARE = 1.0 / 3.0
 
 #: Limit of a passive revolute spring joint [rad]; the URDF needs one.
 _REVOLUTE_LIMIT = 0.5 * math.pi
@@ -245,9 +237,11 @@ def build_chain(spec: FlexibleLinkSpec, geom: LinkGeometry, elastic_mass: float)
             f"link {spec.link!r}: the rod is heavier than the link",
         )
     m_point = max(m_point, 0.0)
-    builders = {"beam": _beam, "beam2": _beam2, "precise": _precise}
+    from .chord import beam2c
+
+    builders = {"beam": _beam, "beam2": _beam2, "beam2c": beam2c, "precise": _precise}
     if spec.model not in builders:
-        raise InvalidSpecError("model", spec.model, "'beam', 'beam2' or 'precise' here")
+        raise InvalidSpecError("model", spec.model, f"one of {', '.join(builders)} here")
     radius = 0.0 if spec.diameter is None else 0.5 * spec.diameter
     rod = uniform_rod(m_rod, geom.root, geom.direction, spec.length, radius)
     EIs = (spec.EI_y, spec.EI_z)
@@ -256,8 +250,10 @@ def build_chain(spec: FlexibleLinkSpec, geom: LinkGeometry, elastic_mass: float)
         omega = _omega_bending(spec, EI, m_point)
         betas.append(2.0 * spec.damping_ratio / omega)
     chain = builders[spec.model](spec, geom, rod, m_point, radius, EIs, betas)
-    if spec.torsion and spec.model in ("beam", "beam2"):
-        chain = _with_twist(spec, geom, chain, rod)
+    if spec.torsion and spec.model in TORSION_MODELS:
+        from .twist import with_twist
+
+        chain = with_twist(spec, geom, chain, rod)
     return chain
 
 
@@ -286,47 +282,6 @@ def _beam(spec, geom, rod, m_point, radius, EIs, betas) -> LinkChain:
         for j, a, EI, beta in zip(j_names, geom.labels, EIs, betas, strict=True)
     )
     return LinkChain(links, joints, springs, (), root_body, tip)
-
-
-def _with_twist(spec, geom, chain: LinkChain, rod: Body) -> LinkChain:
-    """``chain`` with a twist joint about :math:`d` between its last joint's link and the tip.
-
-    The tip link moves, with the outboard arm, on a passive revolute joint about
-    the link axis at the elastic tip, stiffness :math:`GJ/l`; the tip body gains
-    :data:`RAYLEIGH_TWIST_SHARE` of the rod's polar inertia (the rod's own polar
-    inertia in the tip body of ``beam2`` is replaced by it) and the root keeps the
-    rest. The tip (and every outboard point on the axis) keeps its position.
-    """
-    l, d = spec.length, geom.direction
-    dd = np.outer(d, d)
-    polar = float(d @ rod.inertia @ d)  # rho I_p l [kg m^2]
-    *links, tip = chain.links
-    *joints, last = chain.joints
-    # The tip body's own polar inertia about d (beam2's share has some): set it to the twist share.
-    own = float(d @ tip.body.inertia @ d)
-    share = Body(0.0, tip.body.com, (RAYLEIGH_TWIST_SHARE * polar - own) * dd)
-    tip_body = tip.body + share
-    root_body = chain.root_body - Body(0.0, geom.tip, share.inertia)
-    name = f"{spec.link}_twist"
-    if last.type == "fixed":  # beam: the fixed tip joint becomes the twist joint
-        twist = JointDef(name, "revolute", last.parent, last.child, last.origin, d)
-        new_links = (*links, LinkDef(tip.name, tip_body))
-    else:  # beam2: the last slope joint now ends on an intermediate link
-        mid = f"{last.name}_link"
-        joints.append(JointDef(last.name, last.type, last.parent, mid, last.origin, last.axis))
-        twist = JointDef(name, "revolute", mid, tip.name, np.eye(4), d)
-        new_links = (*links, LinkDef(mid, None), LinkDef(tip.name, tip_body))
-    omega_t = 2.0 * math.pi * shaft_torsion_frequency(spec.torsional_stiffness, polar / l, l, 0.0)
-    k_t = spec.torsional_stiffness / l
-    spring = SpringDef(name, "twist", k_t, 2.0 * spec.damping_ratio / omega_t * k_t)
-    return LinkChain(
-        new_links,
-        (*joints, twist),
-        (*chain.springs, spring),
-        chain.couplings,
-        root_body,
-        chain.tip_link,
-    )
 
 
 def _beam2(spec, geom, rod, m_point, radius, EIs, betas) -> LinkChain:

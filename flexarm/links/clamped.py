@@ -20,9 +20,9 @@ import pinocchio as pin
 from ..exceptions import InvalidSpecError
 from ..mechanics import locked_joint_modes, static_equilibrium
 from ..model import FlexibleModel
+from ..modes import mode_character
 from ..spec import FlexibleLinkSpec
 from ..urdf_swap import make_flexible
-from ..modes import mode_character
 from ..validation import check_positive
 from .beam_theory import (
     cantilever_first_frequency,
