@@ -185,12 +185,19 @@ class FlexibleLinkSpec:
                 "diameter", None, "a rod diameter [m] for the 'precise' model (rotary inertia)"
             )
         self._check_torsion()
-        if self.model in ("beam2", "beam2c") and self.rod_mass_per_length == 0.0:
+        if self.model in ("beam", "beam2", "beam2c") and self.rod_mass_per_length == 0.0:
+            why = {
+                "beam": "the rod's own mass",
+                "beam2": "slope inertia",
+                "beam2c": "slope inertia",
+            }
             raise InvalidSpecError(
                 "mass_per_length",
                 None,
                 f"rod data (diameter or mass_per_length) for the {self.model!r} model "
-                "(slope inertia)",
+                f"({why[self.model]})",
+                "without it the rod would be massless with all of the mass at the tip, "
+                "which is not the documented model",
             )
         if self.diameter is not None:
             ei = STEEL_YOUNGS_MODULUS * math.pi * self.diameter**4 / 64.0

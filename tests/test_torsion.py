@@ -19,10 +19,14 @@ import scipy.linalg
 
 from flexarm.adam.arm import adam_arm_model, adam_arm_specs
 from flexarm.adam.params import PARAMS
+from flexarm.control.clamped import (
+    clamped_link_model,
+    clamped_link_reference,
+    clamped_link_response,
+)
 from flexarm.control.validate import LinkVariant, arm_modes
 from flexarm.exceptions import InvalidInputError, InvalidSpecError
 from flexarm.links.beam_theory import cantilever_first_torsion_frequency, shaft_torsion_frequency
-from flexarm.links.clamped import clamped_link_model, clamped_link_reference, clamped_link_response
 from flexarm.links.twist import RAYLEIGH_TWIST_SHARE
 from flexarm.mechanics import locked_joint_modes
 from flexarm.model import FlexibleModel

@@ -69,6 +69,7 @@ from ..exceptions import InvalidSpecError
 from ..spec import TORSION_MODELS, FlexibleLinkSpec
 from .beam_theory import cantilever_first_frequency, cantilever_first_torsion_frequency
 from .bodies import Body, point_mass, uniform_rod
+from .parts import CouplingDef, JointDef, LinkChain, LinkDef, SpringDef
 
 __all__ = [
     "RAYLEIGH_TIP_SHARE",
@@ -140,68 +141,6 @@ def link_geometry(spec: FlexibleLinkSpec, tip, axes: tuple[str, str], vectors) -
         b = e - (e @ d) * d
         bend.append(b / np.linalg.norm(b))
     return LinkGeometry(spec.length, tip, d, np.array(bend), tuple(axes))
-
-
-@dataclass(frozen=True, eq=False)
-class LinkDef:
-    """A new link. ``body`` is in the link's own frame (``None``: massless)."""
-
-    name: str
-    body: Body | None
-
-
-@dataclass(frozen=True, eq=False)
-class JointDef:
-    """A new joint. ``origin`` is ``transform_child_to_parent`` (4×4)."""
-
-    name: str
-    type: str
-    parent: str
-    child: str
-    origin: np.ndarray
-    axis: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class SpringDef:
-    """A spring on one passive joint: stiffness [N/m or N m/rad], damping [N s/m or N m s/rad]."""
-
-    joint: str
-    axis: str
-    stiffness: float
-    damping: float
-
-
-@dataclass(frozen=True)
-class CouplingDef:
-    """An off-diagonal stiffness/damping entry between two spring joints (symmetric)."""
-
-    joint_a: str
-    joint_b: str
-    stiffness: float
-    damping: float
-
-
-@dataclass(frozen=True, eq=False)
-class LinkChain:
-    """What replaces one elastic part.
-
-    Attributes:
-        links: New links, in the order they are written.
-        joints: New joints; the first one's parent is the flexible link.
-        springs: One per passive joint.
-        couplings: Off-diagonal stiffness entries (``beam2``).
-        root_body: Rod share kept on the rigid root link (link frame), or ``None``.
-        tip_link: Name of the link at the elastic tip (frame at :math:`p_t`, the
-            root link's orientation); the original child joint attaches there.
-    """
-
-    links: tuple[LinkDef, ...]
-    joints: tuple[JointDef, ...]
-    springs: tuple[SpringDef, ...]
-    couplings: tuple[CouplingDef, ...]
-    root_body: Body | None
-    tip_link: str
 
 
 def _translation(p) -> np.ndarray:

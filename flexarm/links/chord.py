@@ -49,7 +49,7 @@ from __future__ import annotations
 import numpy as np
 
 from .bodies import Body, point_mass
-from .chains import CouplingDef, JointDef, LinkChain, LinkDef, SpringDef
+from .parts import CouplingDef, JointDef, LinkChain, LinkDef, SpringDef
 
 __all__ = ["CHORD_POSITION", "CHORD_SHARE", "TIP_OFFSET", "TIP_SHARE", "beam2c"]
 

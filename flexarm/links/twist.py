@@ -30,7 +30,7 @@ import numpy as np
 
 from .beam_theory import shaft_torsion_frequency
 from .bodies import Body
-from .chains import JointDef, LinkChain, LinkDef, SpringDef
+from .parts import JointDef, LinkChain, LinkDef, SpringDef
 
 __all__ = ["RAYLEIGH_TWIST_SHARE", "with_twist"]
 
