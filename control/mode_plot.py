@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError
-from flexarm.modes import ModalTable
+from flexarm.modes import ModalTable, mode_character
 from flexarm.validation import check_positive
 
 __all__ = ["chain_points", "mode_scale", "plot_mode_shapes"]
@@ -67,6 +67,9 @@ def plot_mode_shapes(
 ):
     """One row per mode: top view (x-y) and side view (x-z), rest dashed, deformed solid.
 
+    Each panel's title gives the mode's frequency, damping ratio and character
+    (strain-energy shares of 20 % and more, :func:`flexarm.modes.mode_character`).
+
     Args:
         system: The cooperative system.
         q0: The posture the modes were computed at [rad, m].
@@ -94,6 +97,7 @@ def plot_mode_shapes(
 
         fig = plt.figure(figsize=(8, 2.4 * len(keep)))
     rest = chain_points(system, q0)
+    character = mode_character(system.fmodel, table.shapes, q0)
     for row, i in enumerate(keep):
         shape = np.real(table.shapes[:, i])
         alpha = mode_scale(system, q0, shape, amplitude)
@@ -113,8 +117,8 @@ def plot_mode_shapes(
                 ax.set_aspect("equal", adjustable="datalim")
             ax.set_title(
                 f"{table.case} mode {i + 1}: {table.frequencies[i]:.4g} Hz, "
-                f"zeta = {table.damping_ratios[i]:.3f}",
-                fontsize=8,
+                f"zeta = {table.damping_ratios[i]:.3f}\n{character.label(i, 0.2)}",
+                fontsize=7,
             )
     fig.tight_layout()
     if path is not None:

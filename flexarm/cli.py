@@ -14,8 +14,8 @@ from .exceptions import FlexarmError
 __all__ = ["main"]
 
 _TORSION_HELP = (
-    "give beam / beam2 links a twist coordinate (a revolute joint about the link axis, "
-    "stiffness GJ/l)"
+    "give beam / beam2 / beam2c links a twist coordinate (a revolute joint about the link "
+    "axis, stiffness GJ/l)"
 )
 
 
@@ -168,7 +168,8 @@ def _add_model_options(p, default_model) -> None:
         choices=LINK_MODELS,
         default=default_model,
         help="link model: paper (Fig. 5 lumped springs), beam (cantilever-consistent pivot), "
-        "beam2 (deflection and slope per plane), precise (segmented reference)"
+        "beam2 (deflection and slope per plane), beam2c (beam2's stiffness on a chord, "
+        "better second mode), precise (segmented reference)"
         + ("" if default_model is None else f" (default: {default_model})"),
     )
     p.add_argument(
@@ -335,7 +336,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "validate",
-        help="compare the link models (paper, beam, beam2, precise) with beam theory",
+        help="compare the link models (paper, beam, beam2, beam2c, with and without torsion, "
+        "precise) with beam theory",
         description="Single clamped links against Euler-Bernoulli closed forms, the ADAM "
         "arm's locked-joint frequencies and the section-6 experiment against the precise "
         "model with 20 segments. Prints the table, writes validate.csv and validate.png.",

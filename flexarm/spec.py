@@ -9,14 +9,16 @@ passive prismatic joint with the cantilever stiffness
 
     k = \\frac{3\\,EI}{l^3} \\quad [\\mathrm{N/m}].
 
-Torsion (``GJ``) is recorded for reference models but is not a degree of freedom
-of the lumped model: the paper's ``e`` vector holds only the two bending
-deflections of each link.
+Torsion (``GJ``) is not a degree of freedom of the paper's model: its ``e``
+vector holds only the two bending deflections of each link. ``precise`` always
+twists, and ``torsion = true`` gives ``beam``, ``beam2`` and ``beam2c`` links a
+twist joint (:mod:`flexarm.links.twist`).
 
 Beyond the paper, a link may choose a finer **link model** (``model``, see
 :mod:`flexarm.links`): ``"paper"`` (the default, above), ``"beam"`` (two
 coordinates, cantilever-consistent tip slope), ``"beam2"`` (four coordinates,
-deflection and slope per plane) or ``"precise"`` (``segments`` rigid segments
+deflection and slope per plane), ``"beam2c"`` (the same stiffness on a chord,
+:mod:`flexarm.links.chord`) or ``"precise"`` (``segments`` rigid segments
 joined by bending and twisting revolute springs). The beam models use the rod
 data: ``diameter`` [m] with ``density`` [kg/m^3], or ``mass_per_length``
 [kg/m]; the rod's own mass :math:`\\rho A l` is then distributed along the
@@ -99,7 +101,7 @@ class FlexibleLinkSpec:
             when ``diameter`` is given.
         mass_per_length: Mass of the rod per length [kg/m]; overrides
             ``density`` (``diameter`` then only sets the rotary inertia).
-        torsion: Give a ``"beam"`` or ``"beam2"`` link a twist coordinate: a
+        torsion: Give a ``"beam"``, ``"beam2"`` or ``"beam2c"`` link a twist coordinate: a
             passive revolute joint about the link axis at the elastic tip,
             stiffness :math:`GJ/l` [N m/rad] (default ``False``; needs
             ``diameter`` for the rod's polar inertia). ``"precise"`` always
@@ -322,8 +324,8 @@ def load_specs(
     The file holds optional top-level ``model``, ``segments`` and ``torsion``
     keys (defaults for every link) and one ``[[link]]`` table per flexible link::
 
-        model = "beam"      # optional: paper (default), beam, beam2, precise
-        torsion = true      # optional: a twist coordinate for beam / beam2
+        model = "beam"      # optional: paper (default), beam, beam2, beam2c, precise
+        torsion = true      # optional: a twist coordinate for beam / beam2 / beam2c
 
         [[link]]
         link = "link3"      # URDF link name

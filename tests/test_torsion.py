@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import subprocess
 
 import numpy as np
 import pinocchio as pin
 import pytest
 import scipy.linalg
 
-from flexarm.adam.arm import adam_arm_model, adam_arm_specs
+from flexarm.adam.arm import REPO_URDF_DIR, adam_arm_model, adam_arm_specs
 from flexarm.adam.params import PARAMS
 from flexarm.control.clamped import (
     clamped_link_model,
@@ -316,24 +315,62 @@ def test_beam2_torsion_straight_first_frequency(reference, beam2_torsion):
 # ---------------------------------------------------------------- command line
 
 
-def test_make_flexible_torsion_flag(tmp_path, flexarm_command):
+def test_make_flexible_torsion_flag(tmp_path, capsys):
+    from flexarm.cli import main
+
     spec = tmp_path / "spec.toml"
     spec.write_text(
         '[[link]]\nlink = "link3"\nlength = 0.359\nEI = 288.1\nGJ = 224.32\nmass = 0.7\n'
         "diameter = 0.013\n"
     )
     out = tmp_path / "flex.urdf"
-    cmd = [*flexarm_command, "make-flexible", "urdf/adam_arm.urdf", "--spec", str(spec)]
-    run = subprocess.run(
-        [*cmd, "-o", str(out), "--model", "beam2", "--torsion"], capture_output=True, text=True
-    )
-    assert run.returncode == 0, run.stderr
+    urdf = str(REPO_URDF_DIR / "adam_arm.urdf")
+    cmd = ["make-flexible", urdf, "--spec", str(spec), "-o", str(out)]
+    assert main([*cmd, "--model", "beam2", "--torsion"]) == 0
     fm = FlexibleModel.from_urdf(out)
     assert [s.axis for s in fm.springs].count("twist") == 1
-    bad = subprocess.run([*cmd, "-o", str(out), "--torsion"], capture_output=True, text=True)
-    assert bad.returncode == 2 and "torsion" in bad.stderr
+    assert main([*cmd, "--torsion"]) == 2  # the paper model has no twist coordinate
+    assert "torsion" in capsys.readouterr().err
 
 
 def test_adam_arm_torsion_needs_a_beam_model():
     with pytest.raises(InvalidSpecError, match="torsion"):
         adam_arm_model(model="paper", torsion=True)
+
+
+def test_reproduce_torsion_with_the_paper_model_is_refused():
+    from flexarm.cli import main
+
+    assert main(["reproduce", "--torsion", "--quiet", "--out", "unused"]) == 2
+
+
+def test_sweep_model_key_torsion():
+    from flexarm.control.sweep.runner import make_point
+    from flexarm.control.sweep.systems import ModelKey
+
+    assert ModelKey("beam2", torsion=True).torsion is True
+    assert ModelKey("precise", torsion=True).torsion is False  # precise always twists
+    with pytest.raises(InvalidInputError, match="torsion"):
+        ModelKey("paper", torsion=True)
+    with pytest.raises(InvalidInputError, match="torsion"):
+        ModelKey("beam2", torsion=1)
+    # A journal written before torsion existed keeps its keys: no "torsion" without torsion.
+    plain = make_point({"K_hp": 0.4}, model="beam2")
+    twisted = make_point({"K_hp": 0.4}, model="beam2", torsion=True)
+    assert "torsion" not in plain.identity() and '"torsion": true' in twisted.identity()
+
+
+def test_validate_torsion_only_keeps_the_twisting_models(tmp_path):
+    from flexarm.control.validate import validate
+
+    rows = validate(tmp_path, sections=("link",), progress=False, torsion_only=True)
+    assert {r.model for r in rows} == {
+        "beam+torsion",
+        "beam2+torsion",
+        "beam2c+torsion",
+        "precise5",
+        "precise10",
+        "precise20",
+    }
+    twist = [r for r in rows if r.quantity == "tip_twist"]
+    assert all(abs(r.error) < STATIC_RTOL for r in twist)

@@ -1,8 +1,10 @@
 """Link models of a flexible link: from the paper's lumped springs to a precise beam.
 
 ``paper`` is built by :mod:`flexarm.urdf_swap`; ``beam``, ``beam2`` and
-``precise`` by :mod:`flexarm.links.chains`. :mod:`flexarm.links.beam_theory`
-holds the Euler–Bernoulli closed forms they are checked against and
+``precise`` by :mod:`flexarm.links.chains`, ``beam2c`` by
+:mod:`flexarm.links.chord`, the twist joint of ``torsion = true`` by
+:mod:`flexarm.links.twist` (all made of the parts of :mod:`flexarm.links.parts`).
+:mod:`flexarm.links.beam_theory` holds the Euler–Bernoulli closed forms they are checked against and
 :mod:`flexarm.control.clamped` (above this package: it builds models) one
 clamped link in any model.
 """
@@ -11,6 +13,7 @@ from .beam_theory import (
     cantilever_first_frequency,
     cantilever_first_torsion_frequency,
     gravity_sag,
+    shaft_torsion_frequency,
     tip_deflection,
     tip_slope,
     tip_twist,
@@ -28,6 +31,7 @@ __all__ = [
     "gravity_sag",
     "link_geometry",
     "point_mass",
+    "shaft_torsion_frequency",
     "tip_deflection",
     "tip_slope",
     "tip_twist",

@@ -50,6 +50,15 @@ described here. The other models:
     midpoint placement makes the tip compliance converge as :math:`1/(4N^2)`
     and the twist and tip-moment compliances exact for every N.
 
+``"beam2c"`` (:mod:`flexarm.links.chord`)
+    ``beam2``'s stiffness on a chord (a revolute joint at the elastic root and a
+    slope joint at the tip), with a rod-mass split that keeps the element's
+    root–tip mass coupling.
+
+``torsion = true`` adds a twist joint about :math:`d` at the tip to ``beam``,
+``beam2`` and ``beam2c`` (:mod:`flexarm.links.twist`: :math:`GJ/l`, a third of
+the rod's polar inertia on the tip).
+
 In every model the part of the rod that is not moved to the tip stays on the
 rigid root as one body chosen so that the undeformed link keeps exactly the
 rod's mass, centre of mass and inertia. Structural damping is stiffness
