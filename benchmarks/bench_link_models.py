@@ -149,13 +149,13 @@ def main(argv=None) -> int:
         "fd: update + forward_dynamics"
     )
     print(
-        f"  {'model':13s} {'nv':>4s} {'implicit K':>10s} {'step us':>9s} {'x paper':>8s} "
+        f"  {'model':14s} {'nv':>4s} {'implicit K':>10s} {'step us':>9s} {'x paper':>8s} "
         f"{'fd us':>9s} {'x paper':>8s} {'closure m':>10s}"
     )
     for var in variants:
         (t_s, r_s), (t_f, r_f) = step[var.name], fd[var.name]
         print(
-            f"  {var.name:13s} {var.system.nv:4d} {var.integ.implicit_springs!s:>10s} "
+            f"  {var.name:14s} {var.system.nv:4d} {var.integ.implicit_springs!s:>10s} "
             f"{t_s:9.0f} {r_s:8.2f} {t_f:9.0f} {r_f:8.2f} {drift[var.name]:10.1e}"
         )
     print(f"before: {load_before}")
