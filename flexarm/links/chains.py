@@ -50,6 +50,15 @@ described here. The other models:
     midpoint placement makes the tip compliance converge as :math:`1/(4N^2)`
     and the twist and tip-moment compliances exact for every N.
 
+``"beam2c"`` (:mod:`flexarm.links.chord`)
+    ``beam2``'s stiffness on a chord (a revolute joint at the elastic root and a
+    slope joint at the tip), with a rod-mass split that keeps the element's
+    root–tip mass coupling.
+
+``torsion = true`` adds a twist joint about :math:`d` at the tip to ``beam``,
+``beam2`` and ``beam2c`` (:mod:`flexarm.links.twist`: :math:`GJ/l`, a third of
+the rod's polar inertia on the tip).
+
 In every model the part of the rod that is not moved to the tip stays on the
 rigid root as one body chosen so that the undeformed link keeps exactly the
 rod's mass, centre of mass and inertia. Structural damping is stiffness
@@ -66,9 +75,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import InvalidSpecError
-from ..spec import FlexibleLinkSpec
+from ..spec import TORSION_MODELS, FlexibleLinkSpec
 from .beam_theory import cantilever_first_frequency, cantilever_first_torsion_frequency
 from .bodies import Body, point_mass, uniform_rod
+from .parts import CouplingDef, JointDef, LinkChain, LinkDef, SpringDef
 
 __all__ = [
     "RAYLEIGH_TIP_SHARE",
@@ -142,68 +152,6 @@ def link_geometry(spec: FlexibleLinkSpec, tip, axes: tuple[str, str], vectors) -
     return LinkGeometry(spec.length, tip, d, np.array(bend), tuple(axes))
 
 
-@dataclass(frozen=True, eq=False)
-class LinkDef:
-    """A new link. ``body`` is in the link's own frame (``None``: massless)."""
-
-    name: str
-    body: Body | None
-
-
-@dataclass(frozen=True, eq=False)
-class JointDef:
-    """A new joint. ``origin`` is ``transform_child_to_parent`` (4×4)."""
-
-    name: str
-    type: str
-    parent: str
-    child: str
-    origin: np.ndarray
-    axis: np.ndarray | None = None
-
-
-@dataclass(frozen=True)
-class SpringDef:
-    """A spring on one passive joint: stiffness [N/m or N m/rad], damping [N s/m or N m s/rad]."""
-
-    joint: str
-    axis: str
-    stiffness: float
-    damping: float
-
-
-@dataclass(frozen=True)
-class CouplingDef:
-    """An off-diagonal stiffness/damping entry between two spring joints (symmetric)."""
-
-    joint_a: str
-    joint_b: str
-    stiffness: float
-    damping: float
-
-
-@dataclass(frozen=True, eq=False)
-class LinkChain:
-    """What replaces one elastic part.
-
-    Attributes:
-        links: New links, in the order they are written.
-        joints: New joints; the first one's parent is the flexible link.
-        springs: One per passive joint.
-        couplings: Off-diagonal stiffness entries (``beam2``).
-        root_body: Rod share kept on the rigid root link (link frame), or ``None``.
-        tip_link: Name of the link at the elastic tip (frame at :math:`p_t`, the
-            root link's orientation); the original child joint attaches there.
-    """
-
-    links: tuple[LinkDef, ...]
-    joints: tuple[JointDef, ...]
-    springs: tuple[SpringDef, ...]
-    couplings: tuple[CouplingDef, ...]
-    root_body: Body | None
-    tip_link: str
-
-
 def _translation(p) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = p
@@ -237,9 +185,11 @@ def build_chain(spec: FlexibleLinkSpec, geom: LinkGeometry, elastic_mass: float)
             f"link {spec.link!r}: the rod is heavier than the link",
         )
     m_point = max(m_point, 0.0)
-    builders = {"beam": _beam, "beam2": _beam2, "precise": _precise}
+    from .chord import beam2c
+
+    builders = {"beam": _beam, "beam2": _beam2, "beam2c": beam2c, "precise": _precise}
     if spec.model not in builders:
-        raise InvalidSpecError("model", spec.model, "'beam', 'beam2' or 'precise' here")
+        raise InvalidSpecError("model", spec.model, f"one of {', '.join(builders)} here")
     radius = 0.0 if spec.diameter is None else 0.5 * spec.diameter
     rod = uniform_rod(m_rod, geom.root, geom.direction, spec.length, radius)
     EIs = (spec.EI_y, spec.EI_z)
@@ -247,7 +197,12 @@ def build_chain(spec: FlexibleLinkSpec, geom: LinkGeometry, elastic_mass: float)
     for EI in EIs:
         omega = _omega_bending(spec, EI, m_point)
         betas.append(2.0 * spec.damping_ratio / omega)
-    return builders[spec.model](spec, geom, rod, m_point, radius, EIs, betas)
+    chain = builders[spec.model](spec, geom, rod, m_point, radius, EIs, betas)
+    if spec.torsion and spec.model in TORSION_MODELS:
+        from .twist import with_twist
+
+        chain = with_twist(spec, geom, chain, rod)
+    return chain
 
 
 def _beam(spec, geom, rod, m_point, radius, EIs, betas) -> LinkChain:
