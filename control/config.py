@@ -82,8 +82,11 @@ SERVO_KEYS = ("gear_ratio", "K_sp", "K_sv", "rotor_inertia")
 OUTPUT_KEYS = ("layout",)
 LAYOUTS = ("generic", "paper")
 _EXPERIMENT_FIELDS = tuple(f.name for f in dataclasses.fields(Experiment))
-#: Keys of ``[task]``: the :class:`~flexarm.control.scenario.Experiment` fields, ``law``, ``gravity``.
-TASK_KEYS = ("law", "gravity", *_EXPERIMENT_FIELDS)
+#: Keys of ``[task]``: the :class:`~flexarm.control.scenario.Experiment` fields, ``law``,
+#: ``gravity``, ``controller`` (:mod:`flexarm.control.controllers`) and ``joint_dynamics``.
+TASK_KEYS = ("law", "gravity", "controller", "joint_dynamics", *_EXPERIMENT_FIELDS)
+#: Boolean keys of ``[task]``.
+_TASK_BOOLS = ("gravity_compensation", "velocity_feedforward", "friction_feedforward")
 _TASK_REQUIRED = (
     "law",
     "duration",
@@ -156,6 +159,11 @@ class PairConfig:
             of the pair.
         layout: ``"generic"`` (any pair) or ``"paper"`` (ADAM's CSV columns
             and Fig. 8).
+        controller: ``[task] controller``: a name of
+            :data:`flexarm.control.controllers.CONTROLLERS` or
+            ``"package.module:factory"``; ``None``: the hybrid law ``law``.
+        joint_dynamics: ``[task] joint_dynamics``: apply the URDFs' joint
+            damping and Coulomb friction (default ``true``).
     """
 
     name: str
@@ -167,6 +175,8 @@ class PairConfig:
     gravity: tuple[float, float, float]
     servo: Mapping[str, Any]
     layout: str = "generic"
+    controller: str | None = None
+    joint_dynamics: bool = True
 
 
 def resolve_path(value, base_dir: Path, field: str) -> Path:
@@ -290,6 +300,14 @@ def _task(data):
     if law == "integral" and "K_i" not in d:
         raise InvalidInputError("task.K_i", None, "a value (the integral law needs K_i)")
     gravity = _vector(d.pop("gravity", (0.0, 0.0, -9.81)), "task.gravity", 3)
+    controller = d.pop("controller", None)
+    if controller is not None and (not isinstance(controller, str) or not controller):
+        raise InvalidInputError(
+            "task.controller", controller, "a controller name or 'package.module:factory'"
+        )
+    joint_dynamics = d.pop("joint_dynamics", True)
+    if not isinstance(joint_dynamics, bool):
+        raise InvalidInputError("task.joint_dynamics", joint_dynamics, "true or false")
     for key in ("selection", "motion_direction"):
         if key in d:
             d[key] = tuple(_vector(d[key], f"task.{key}", 12 if key == "selection" else 3))
@@ -299,7 +317,7 @@ def _task(data):
     for key, value in d.items():
         if key in ("selection", "motion_direction", "internal_force", "internal_moment"):
             continue
-        if key in ("gravity_compensation", "velocity_feedforward"):
+        if key in _TASK_BOOLS:
             if not isinstance(value, bool):
                 raise InvalidInputError(f"task.{key}", value, "true or false")
         elif isinstance(value, bool) or not isinstance(value, int | float):
@@ -309,7 +327,7 @@ def _task(data):
     exp = Experiment(**d)
     exp.internal_wrench()  # validates the force/moment forms
     exp.steps_per_sample()
-    return law, exp, gravity
+    return law, exp, gravity, controller, joint_dynamics
 
 
 def _servo(data) -> dict:
@@ -336,7 +354,7 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
     if not isinstance(arms, list) or len(arms) != 2:
         raise InvalidInputError("arm", arms, "exactly two [[arm]] tables")
     arm_cfgs = tuple(_arm(a, f"arm[{i}]", base_dir) for i, a in enumerate(arms))
-    law, exp, gravity = _task(d["task"])
+    law, exp, gravity, controller, joint_dynamics = _task(d["task"])
     output = _table(d.get("output", {}), "output", OUTPUT_KEYS)
     layout = output.get("layout", "generic")
     if layout not in LAYOUTS:
@@ -354,6 +372,8 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
         gravity=gravity,
         servo=_servo(d["servo"]),
         layout=layout,
+        controller=controller,
+        joint_dynamics=joint_dynamics,
     )
 
 

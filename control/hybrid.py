@@ -70,34 +70,14 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError, SingularityError
 from flexarm.state import SystemState
 from flexarm.validation import as_finite_matrix, as_finite_vector, check_positive
-from flexarm.workspace import (
-    U_MATRIX,
-    hand_to_stick,
-    task_forces,
-    virtual_sticks,
-    workspace_position,
-)
 
 from .base import Controller
+from .law import ControlSample, LawOutput, TaskMeasurement, measure_task, task_jacobian
 from .posture import posture_task
 
 __all__ = ["ControlOutput", "SymmetricHybridController", "TaskMeasurement"]
 
 LAWS = ("paper", "integral")
-
-
-class TaskMeasurement(NamedTuple):
-    """Task-space quantities at one sample.
-
-    Attributes:
-        z: :math:`[{}^0p_a; {}^ap_r]`, ``(12,)`` [m, rad].
-        h: :math:`[{}^0f_a; {}^af_r]`, ``(12,)`` [N, N m].
-        rotation_object_to_world: :math:`R_a`.
-    """
-
-    z: np.ndarray
-    h: np.ndarray
-    rotation_object_to_world: np.ndarray
 
 
 class ControlOutput(NamedTuple):
@@ -237,6 +217,34 @@ class SymmetricHybridController(Controller):
     def reset(self) -> None:
         self._xi[:] = 0.0
 
+    # ------------------------------------------------------- law interface
+    @property
+    def needs_state(self) -> bool:
+        """The posture task and gravity compensation read the sampled state."""
+        return self.posture is not None or self.gravity_compensation
+
+    def sample_torque(self, state: SystemState) -> np.ndarray | None:
+        """:math:`g_\\theta(q)` with gravity compensation, else ``None`` (:mod:`flexarm.control.law`)."""
+        return self.feedforward_torque(state) if self.gravity_compensation else None
+
+    def command(self, sample: ControlSample) -> LawOutput:
+        """Eqs. (27)-(29) on a :class:`~flexarm.control.law.ControlSample` (the scenario loop's call).
+
+        The output of the sample is kept as :attr:`last_output`.
+        """
+        out = self.update_measured(
+            sample.measurement,
+            sample.task_jacobian,
+            sample.z_desired,
+            sample.h_desired,
+            sample.z_desired_velocity,
+            check=False,
+            task_svd=sample.task_svd,
+            state=sample.state,
+        )
+        self.last_output = out
+        return LawOutput(out.velocity_command)
+
     @property
     def integral_state(self) -> np.ndarray:
         """:math:`\\xi`, the integrated force error [N s, N m s]."""
@@ -262,14 +270,7 @@ class SymmetricHybridController(Controller):
             state: The state.
             rotation_object_to_world: :math:`R_a` if already known (else computed).
         """
-        Jb = np.vstack([state.J_object[0][:, self._theta], state.J_object[1][:, self._theta]])
-        J = U_MATRIX.T @ Jb
-        Ra = rotation_object_to_world
-        if Ra is None:
-            Ra = workspace_position(state).rotation_absolute
-        J[6:9] = Ra.T @ J[6:9]
-        J[9:12] = Ra.T @ J[9:12]
-        return J
+        return task_jacobian(state, rotation_object_to_world)
 
     def measure(self, state: SystemState, hand_wrenches) -> TaskMeasurement:
         """Task vectors :math:`z` and :math:`h` from the state and the wrist sensors.
@@ -279,19 +280,7 @@ class SymmetricHybridController(Controller):
             hand_wrenches: Wrench each hand exerts on the object, world-aligned at the
                 hand frame, ``(2, 6)`` [N, N m].
         """
-        f_h = np.asarray(hand_wrenches, dtype=float)
-        if f_h.shape != (2, 6) or not np.all(np.isfinite(f_h)):
-            raise InvalidInputError("hand_wrenches", f_h, "a finite (2, 6) array [N, N m]")
-        sticks = virtual_sticks(state)
-        f_b = [hand_to_stick(f_h[i], sticks[i]) for i in range(2)]
-        h = task_forces(f_b[0], f_b[1])
-        wp = workspace_position(state)
-        Ra = wp.rotation_absolute
-        z = wp.z.copy()
-        for sl in (slice(6, 9), slice(9, 12)):
-            h[sl] = Ra.T @ h[sl]
-            z[sl] = Ra.T @ z[sl]
-        return TaskMeasurement(z, h, Ra)
+        return measure_task(state, hand_wrenches)
 
     def _pinv(self, J: np.ndarray, svd=None) -> np.ndarray:
         U, s, Vt = np.linalg.svd(J, full_matrices=False) if svd is None else svd

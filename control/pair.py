@@ -137,6 +137,7 @@ def build_pair(config: PairConfig | str | Path) -> Pair:
         armature=armature,
         gravity=config.gravity,
         locked=locked,
+        joint_dynamics=config.joint_dynamics,
     )
     return Pair(config, urdfs, grasp, system, servo)
 
@@ -166,7 +167,10 @@ def run_pair(
     pair = build_pair(config)
     law = law or config.law
     exp = replace(config.experiment, **experiment_overrides)
-    result = run_experiment(pair.system, law, exp, servo=pair.servo, progress=progress)
+    result = run_experiment(
+        pair.system, law, exp, servo=pair.servo, progress=progress, controller=config.controller
+    )
+    law = result.law
     files = {}
     if out_dir is not None:
         out = Path(out_dir)

@@ -222,6 +222,7 @@ def run_experiment(
     progress: bool = False,
     plant: str = "nonlinear",
     kernel: bool | str | None = None,
+    controller=None,
 ) -> ExperimentResult:
     """Run the section-6 experiment.
 
@@ -239,6 +240,11 @@ def run_experiment(
             wrist-sensor solve and the task vectors on
             :class:`flexarm.kernel.StepKernel` (same scheme, same results to
             rounding) or on the Python path (the nonlinear plant only).
+        controller: The control law, replacing the hybrid law ``law`` names:
+            a law object (:mod:`flexarm.control.law`), a factory
+            ``f(system, servo_gain, experiment, law)`` returning one, or the name
+            of a built-in (:data:`flexarm.control.controllers.CONTROLLERS`);
+            ``None``: the hybrid law ``law`` (eqs. 27-29). Nonlinear rigid plant only.
 
     A system built with ``grasp="compliant"`` runs
     :func:`flexarm.control.compliant.run_compliant_experiment` (defaults) and
@@ -255,6 +261,12 @@ def run_experiment(
 
         system = adam_system()
     exp = experiment or Experiment()
+    if controller is not None and (
+        plant != "nonlinear" or getattr(system, "grasp", "rigid") == "compliant"
+    ):
+        raise InvalidInputError(
+            "controller", controller, "None (the hybrid law) on the linear or compliant plant"
+        )
     if getattr(system, "grasp", "rigid") == "compliant":
         if plant != "nonlinear":
             raise InvalidInputError("plant", plant, "'nonlinear' with a compliant grasp")
@@ -275,7 +287,15 @@ def run_experiment(
     servo = servo or VelocityServo.adam()
     servo.check_system(system)
     gain = servo.gain
-    ctrl = exp.controller(system, gain, law)
+    if controller is None:
+        ctrl = exp.controller(system, gain, law)
+    else:
+        from .controllers import make_controller
+
+        ctrl = make_controller(controller, system, gain, exp, law)
+        law = getattr(ctrl, "name", None) or (
+            controller if isinstance(controller, str) else type(ctrl).__name__
+        )
     direction = np.asarray(exp.motion_direction, dtype=float)
     if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
         raise InvalidInputError("motion_direction", exp.motion_direction, "a non-zero 3-vector")
