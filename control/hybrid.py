@@ -92,6 +92,10 @@ class ControlOutput(NamedTuple):
         h_error: :math:`h_d - h` [N, N m].
         posture_part: The null-space posture rate of :mod:`flexarm.control.posture`
             [rad/s] (``None`` when the task is off; it is in ``velocity_command``).
+        task_rate: :math:`S K_{zp} e_z` (with the optional :math:`S\\dot z_d` and
+            :math:`S K_{zi}\\zeta`), the task velocity the position part maps [m/s, rad/s].
+        feedforward_torque: Friction feed-forward over the next period
+            ``(n_theta,)`` [N m] (``None`` when off).
     """
 
     velocity_command: np.ndarray
@@ -101,6 +105,8 @@ class ControlOutput(NamedTuple):
     z_error: np.ndarray
     h_error: np.ndarray
     posture_part: np.ndarray | None = None
+    task_rate: np.ndarray | None = None
+    feedforward_torque: np.ndarray | None = None
 
 
 def _diag12(name: str, value, allow_zero=True) -> np.ndarray:
@@ -154,6 +160,12 @@ class SymmetricHybridController(Controller):
             joint angles of ``system.q0`` (the grasp configuration).
         gravity_compensation: :meth:`feedforward_torque` returns
             :math:`g_\\theta(q)` (else zeros); see the module docstring.
+        friction_feedforward: Add the URDF joint friction at the command,
+            :math:`c\\,\\dot\\theta_c + F_c\\tanh(\\dot\\theta_c/v_b)`, to the servo torque.
+        K_zi: Integral gain [1/s] on the position-controlled directions
+            (scalar, 12-vector or diagonal; 0: off).
+        K_zi_limit: Anti-windup: the largest task rate [m/s, rad/s] the
+            integral may add per direction (:math:`|K_{zi}\\zeta| \\le` it).
     """
 
     def __init__(
@@ -172,6 +184,9 @@ class SymmetricHybridController(Controller):
         posture_gain=None,
         nominal_posture=None,
         gravity_compensation: bool = False,
+        friction_feedforward: bool = False,
+        K_zi=0.0,
+        K_zi_limit: float = 0.05,
     ):
         self.system = system
         n = system.fmodel.n_theta
@@ -213,9 +228,19 @@ class SymmetricHybridController(Controller):
         self.posture = task if task.active else None
         self.gravity_compensation = bool(gravity_compensation)
         self._gravity_data = system.model.createData()
+        jd = system.fmodel.joint_dynamics
+        self.friction = jd if friction_feedforward and jd is not None else None
+        self.K_zi = _diag12("K_zi", K_zi) * self.selection
+        self.K_zi_limit = check_positive("K_zi_limit", K_zi_limit)
+        self._zeta = np.zeros(12)
+        self._zeta_hold = False  # conditional integration (the QP law sets it)
+        with np.errstate(divide="ignore"):
+            self._zeta_max = np.where(self.K_zi > 0, self.K_zi_limit / self.K_zi, 0.0)
 
     def reset(self) -> None:
         self._xi[:] = 0.0
+        self._zeta[:] = 0.0
+        self._zeta_hold = False
 
     # ------------------------------------------------------- law interface
     @property
@@ -243,7 +268,7 @@ class SymmetricHybridController(Controller):
             state=sample.state,
         )
         self.last_output = out
-        return LawOutput(out.velocity_command)
+        return LawOutput(out.velocity_command, out.feedforward_torque)
 
     @property
     def integral_state(self) -> np.ndarray:
@@ -368,15 +393,30 @@ class SymmetricHybridController(Controller):
             task_rate = task_rate + self.selection * as_finite_vector(
                 "z_desired_velocity", z_desired_velocity, 12
             )
+        if self.K_zi.any():  # integral on the position directions, clamped (anti-windup)
+            if not self._zeta_hold:
+                zeta = self._zeta + self.control_period * self.selection * ez
+                np.clip(zeta, -self._zeta_max, self._zeta_max, out=self._zeta)
+            task_rate = task_rate + self.K_zi * self._zeta
         theta_z = J_pinv @ task_rate
         force = self._force_gain * eh  # (I - S) K_hp e_h
         if self.law == "integral":
             self._xi += self._xi_gain * eh
             force = force + self._integral_gain * self._xi
         theta_h = (J.T @ force) / self.servo_gain
+        theta_n = None
         if self.posture is None:
-            return ControlOutput(theta_z + theta_h, theta_z, theta_h, meas, ez, eh)
-        if state is None:
-            raise InvalidInputError("state", state, "the sampled state (the posture task needs it)")
-        theta_n = self.posture.rate(state)
-        return ControlOutput(theta_z + theta_h + theta_n, theta_z, theta_h, meas, ez, eh, theta_n)
+            cmd = theta_z + theta_h
+        else:
+            if state is None:
+                raise InvalidInputError(
+                    "state", state, "the sampled state (the posture task needs it)"
+                )
+            theta_n = self.posture.rate(state)
+            cmd = theta_z + theta_h + theta_n
+        ff = self.friction_torque(cmd)
+        return ControlOutput(cmd, theta_z, theta_h, meas, ez, eh, theta_n, task_rate, ff)
+
+    def friction_torque(self, velocity_command) -> np.ndarray | None:
+        """The friction feed-forward at ``velocity_command`` [rad/s], or ``None`` when off [N m]."""
+        return None if self.friction is None else -self.friction.torque(velocity_command)

@@ -56,11 +56,13 @@ __all__ = [
     "ControlSample",
     "JointLimits",
     "LawOutput",
+    "LimitExcursions",
     "SampledLaw",
     "TaskMeasurement",
     "as_law_output",
     "check_law",
     "hand_wrenches_from_task",
+    "limit_excursions",
     "measure_task",
     "task_jacobian",
 ]
@@ -313,4 +315,35 @@ def hand_wrenches_from_task(state: SystemState, h, rotation_absolute) -> np.ndar
     sticks = virtual_sticks(state)
     return np.array(
         [stick_to_hand(0.5 * f_a + f_r, sticks[0]), stick_to_hand(0.5 * f_a - f_r, sticks[1])]
+    )
+
+
+class LimitExcursions(NamedTuple):
+    """How far a run's joints left their limits, per actuated joint.
+
+    Attributes:
+        position_count: Samples with the joint outside its position limits ``(n,)``.
+        position_depth: Largest distance beyond them ``(n,)`` [rad or m] (0: never).
+        velocity_count: Samples with :math:`|\\dot\\theta|` above its limit ``(n,)``.
+        velocity_depth: Largest excess of :math:`|\\dot\\theta|` ``(n,)`` [rad/s or m/s].
+    """
+
+    position_count: np.ndarray
+    position_depth: np.ndarray
+    velocity_count: np.ndarray
+    velocity_depth: np.ndarray
+
+
+def limit_excursions(limits: JointLimits, theta, theta_dot) -> LimitExcursions:
+    """Count and depth of the excursions of ``theta`` ``(N, n)`` [rad] and ``theta_dot`` [rad/s]."""
+    th = np.atleast_2d(np.asarray(theta, dtype=float))
+    thd = np.atleast_2d(np.asarray(theta_dot, dtype=float))
+    over = np.maximum(th - limits.upper, limits.lower - th)
+    over = np.where(np.isfinite(over), over, -np.inf)
+    fast = np.abs(thd) - limits.velocity
+    return LimitExcursions(
+        np.count_nonzero(over > 0, axis=0),
+        np.maximum(over.max(axis=0, initial=-np.inf), 0.0),
+        np.count_nonzero(fast > 0, axis=0),
+        np.maximum(fast.max(axis=0, initial=-np.inf), 0.0),
     )

@@ -58,6 +58,11 @@ class ExperimentResult(NamedTuple):
             at each sample ``(N,)`` (:func:`flexarm.joints.limit_violations`).
         configurations: ``q`` at each sample ``(N, nq)`` (for playback).
         motion_target: Desired object position at each sample, world ``(N, 3)`` [m].
+        law_log: Per-sample quantities the control law recorded (its ``log()``,
+            :mod:`flexarm.control.law`), such as the QP law's active bounds and
+            task-rate error; ``None`` for a law without one.
+        feedforward_torque: The law's feed-forward torque of each sample
+            ``(N, n_theta)`` [N m] (zeros where it gave none), or ``None``.
     """
 
     law: str
@@ -76,6 +81,8 @@ class ExperimentResult(NamedTuple):
     limit_violations: np.ndarray | None = None
     configurations: np.ndarray | None = None
     motion_target: np.ndarray | None = None
+    law_log: dict | None = None
+    feedforward_torque: np.ndarray | None = None
 
     def column(self, name: str) -> np.ndarray:
         """One CSV column by name."""

@@ -92,6 +92,10 @@ class Experiment:
             in the paper (ADAM's vertical joints carry no gravity torque).
         velocity_feedforward: Add the motion's velocity :math:`\\dot z_d` to the
             position law (not in the paper; off by default).
+        friction_feedforward: Add the URDF joint friction at the command to the
+            servo torque (:class:`~flexarm.control.hybrid.SymmetricHybridController`).
+        K_zi: Integral gain on the position-controlled directions [1/s] (0: off).
+        K_zi_limit: Its anti-windup bound on the added task rate [m/s, rad/s].
 
     ``internal_force`` and ``internal_moment`` are either a number (the paper's
     :math:`{}^aF_{rx}` and :math:`{}^aN_{rz}`) or three components in the
@@ -114,6 +118,9 @@ class Experiment:
     motion_direction: tuple = (0.0, 1.0, 0.0)
     gravity_compensation: bool = False
     velocity_feedforward: bool = False
+    friction_feedforward: bool = False
+    K_zi: float = 0.0
+    K_zi_limit: float = 0.05
 
     def internal_wrench(self) -> np.ndarray:
         """:math:`[{}^aF_r; {}^aN_r]` desired, ``(6,)`` [N, N m], from the two fields."""
@@ -134,7 +141,13 @@ class Experiment:
         return out
 
     def controller(
-        self, system: CooperativeSystem, servo_gain, law: str = "paper", K_hp=None
+        self,
+        system: CooperativeSystem,
+        servo_gain,
+        law: str = "paper",
+        K_hp=None,
+        cls=SymmetricHybridController,
+        **options,
     ) -> SymmetricHybridController:
         """The hybrid controller (eqs. 26–30) with this experiment's gains and options.
 
@@ -143,8 +156,11 @@ class Experiment:
             servo_gain: Velocity-servo gains :math:`\\Lambda` ``(n_theta,)`` [N m s/rad].
             law: ``"paper"`` or ``"integral"``.
             K_hp: Force gain [-] replacing :attr:`K_hp` (root loci, sweeps).
+            cls: The controller class (a subclass of the hybrid controller, such
+                as :class:`~flexarm.control.qp_law.QPHybridController`).
+            **options: Further arguments of ``cls``.
         """
-        return SymmetricHybridController(
+        return cls(
             system,
             servo_gain,
             self.selection,
@@ -156,6 +172,10 @@ class Experiment:
             posture_gain=self.posture_gain,
             gravity_compensation=self.gravity_compensation,
             velocity_feedforward=self.velocity_feedforward,
+            friction_feedforward=self.friction_feedforward,
+            K_zi=self.K_zi,
+            K_zi_limit=self.K_zi_limit,
+            **options,
         )
 
     def steps_per_sample(self) -> int:
@@ -174,7 +194,13 @@ class Experiment:
 
 
 #: Experiment fields beyond the paper's scenario (nonlinear plant only).
-_GENERIC_FIELDS = ("motion_direction", "gravity_compensation", "velocity_feedforward")
+_GENERIC_FIELDS = (
+    "motion_direction",
+    "gravity_compensation",
+    "velocity_feedforward",
+    "friction_feedforward",
+    "K_zi",
+)
 
 
 def check_workspace(system: CooperativeSystem, trajectory: QuinticTrajectory, q) -> None:
@@ -327,10 +353,11 @@ def run_experiment(
         compiled,
         progress_label=f"reproduce [{law}]" if progress else None,
     )
-    return _result(system, law, desired, log, R0)
+    law_log = ctrl.log() if callable(getattr(ctrl, "log", None)) else None
+    return _result(system, law, desired, log, R0, law_log)
 
 
-def _result(system, law, desired, log, R0) -> ExperimentResult:
+def _result(system, law, desired, log, R0, law_log=None) -> ExperimentResult:
     """The :class:`ExperimentResult` of a run from its record (all samples at once)."""
     fm = system.fmodel
     Ra = log.rotation_absolute
@@ -362,6 +389,8 @@ def _result(system, law, desired, log, R0) -> ExperimentResult:
         np.asarray(limit_violations(system.model, log.q, fm.theta_idx_v), dtype=int),
         log.q,
         desired.z[:, :3].copy(),
+        law_log,
+        log.torque,
     )
 
 

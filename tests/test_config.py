@@ -28,6 +28,9 @@ REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((REPO / "examples").glob("*.toml"))
 PANDA = REPO / "examples" / "panda_pair.toml"
 ADAM = REPO / "examples" / "adam_pair.toml"
+#: Examples whose task is reachable (panda_limits.toml drives its joints to their
+#: limits on purpose, where the QP law gives up task error: tests/test_qp_law.py).
+TASK_EXAMPLES = [p for p in EXAMPLES if p.stem != "panda_limits"]
 
 
 def test_examples_shipped():
@@ -42,7 +45,7 @@ def panda_run():
     return run_pair(PANDA)
 
 
-@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", TASK_EXAMPLES, ids=lambda p: p.stem)
 def test_example_integral_law_meets_task(path, panda_run):
     """Integral law: internal force within 5 % of the target over the last second, object
     within 5 mm of its motion over the whole run (positions from the sampled state)."""

@@ -1,0 +1,322 @@
+"""The symmetric hybrid law with the joint limits inside: one ProxSuite QP per sample.
+
+:class:`QPHybridController` computes, at each sample, the pseudo-inverse
+hybrid law's command :math:`c` (eqs. 27-29 with its options, posture task
+included: :class:`~flexarm.control.hybrid.SymmetricHybridController`) and then
+the joint command :math:`\\dot\\theta_c = x` closest to it in the metric of the
+task,
+
+.. math::
+
+    \\min_x\\; \\tfrac12 (x - c)^T H (x - c), \\qquad
+    H = J_{D\\theta}^T J_{D\\theta} + w\\,\\sigma_1^2\\,P, \\qquad
+    l \\le x \\le u
+
+with :math:`P = I - J^{+}J` the projector on the null space of
+:math:`J_{D\\theta}` (the SVD truncated to the controller's rank) and
+:math:`w` ``posture_weight`` (relative to :math:`\\sigma_1^2`, the largest
+squared singular value): the task velocity :math:`J x` is kept first, the
+null-space posture task at the lower weight. Expanded, the objective is
+:math:`\\tfrac12\\|J x - (S K_{zp} e_z + J\\dot\\theta_h)\\|^2 + \\tfrac w2
+\\|P(x - \\dot\\theta_h - \\dot\\theta_n)\\|^2` up to a constant: the hybrid
+law's task velocity and posture rate. :math:`H` is positive definite, and
+when no bound is active the minimiser is :math:`x = c`, the pseudo-inverse
+law's command (to the QP tolerance).
+
+The bounds, per actuated joint (URDF limits, :class:`~flexarm.control.law.JointLimits`):
+
+* velocity: :math:`|x| \\le (1 - m_v)\\,\\dot\\theta_{max}` (``velocity_margin`` :math:`m_v`);
+* position, as a velocity bound over the next sample:
+  :math:`k_p(\\theta_{min} + m_p - \\theta)/T_s \\le x \\le k_p(\\theta_{max} - m_p - \\theta)/T_s`
+  (``position_margin`` :math:`m_p` [rad], ``position_gain`` :math:`k_p`);
+* effort (``effort_limits=True``): the servo torque of eq. (24) with the
+  feed-forward, :math:`|\\Lambda(x - \\dot\\theta) + g_\\theta| \\le \\tau_{max}`.
+
+*Decisions.* Where they conflict, the position and velocity bounds win over
+the effort bound (the box is made consistent before the solve, so the QP is
+always feasible). An infeasible task therefore never breaks a bound: the task
+velocity error :math:`\\|J(x - c)\\|` grows instead, and :meth:`log` reports
+it per sample with the active bounds. The ``K_zi`` integral (anti-windup) is
+held while a bound is active. The friction feed-forward is evaluated at the
+QP's command.
+
+Build, then solve: :meth:`QPHybridController.build` returns the sample's
+:class:`LimitQP` (``H``, ``g``, bounds and where each comes from);
+:meth:`QPHybridController.solve` solves it with one dense ProxSuite QP, created
+once and updated each sample, warm-started from the previous solution.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from flexarm._proxsuite import proxsuite
+from flexarm.exceptions import InvalidInputError
+from flexarm.validation import check_positive
+
+from .hybrid import SymmetricHybridController
+from .law import ControlSample, JointLimits, LawOutput
+
+__all__ = ["BOUND_KINDS", "LOG_COLUMNS", "LimitQP", "LimitSolution", "QPHybridController"]
+
+#: Where each bound of :class:`LimitQP` comes from.
+BOUND_KINDS = ("none", "velocity", "position", "effort")
+#: Columns of :meth:`QPHybridController.log`.
+_LOG_NAMES = (
+    "task_rate_error",
+    "active_bounds",
+    "qp_iterations",
+    "qp_solved",
+    "pose_error",
+    "command_change",
+    "qp_accuracy",
+)
+LOG_COLUMNS = _LOG_NAMES
+#: Bound used for a joint without any limit [rad/s].
+UNBOUNDED_RATE = 1e6
+
+
+class LimitQP(NamedTuple):
+    """The QP of one sample (see the module docstring).
+
+    Attributes:
+        H: Hessian ``(n, n)``.
+        g: Linear term :math:`-Hc` ``(n,)``.
+        lower: :math:`l` ``(n,)`` [rad/s].
+        upper: :math:`u` ``(n,)`` [rad/s].
+        lower_kind: Index in :data:`BOUND_KINDS` of each lower bound's source.
+        upper_kind: The same for the upper bounds.
+        unconstrained: :math:`c`, the pseudo-inverse law's command [rad/s].
+        task_jacobian: :math:`J_{D\\theta}` of the sample.
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    lower_kind: np.ndarray
+    upper_kind: np.ndarray
+    unconstrained: np.ndarray
+    task_jacobian: np.ndarray
+
+
+class LimitSolution(NamedTuple):
+    """The solved QP of one sample.
+
+    Attributes:
+        x: The joint command :math:`\\dot\\theta_c` [rad/s].
+        active: Joints at a bound (box multiplier non-zero) ``(n,)`` bool.
+        task_rate_error: :math:`\\|J(x - c)\\|`, the task velocity given up
+            [m/s and rad/s mixed, the task's own metric].
+        iterations: ProxSuite iterations.
+        solved: Whether ProxSuite reached its tolerance (else ``x`` is ``c``
+            clipped into the box).
+    """
+
+    x: np.ndarray
+    active: np.ndarray
+    task_rate_error: float
+    iterations: int
+    solved: bool
+
+
+class QPHybridController(SymmetricHybridController):
+    """The hybrid law with the URDF joint limits as QP bounds (module docstring).
+
+    Args:
+        *args: As :class:`~flexarm.control.hybrid.SymmetricHybridController`.
+        posture_weight: :math:`w`, the null-space weight relative to :math:`\\sigma_1^2` [-].
+        velocity_margin: :math:`m_v`, fraction of the velocity limit kept free [-].
+        position_margin: :math:`m_p` [rad or m] kept from each position limit.
+        position_gain: :math:`k_p` in (0, 1] [-].
+        effort_limits: Bound the servo torque by the URDF effort limits.
+        internal_weight: Weight of the internal (relative) task rows against the
+            absolute ones [-]: at a bound, the object's pose gives way, not the grasp.
+        eps_abs: ProxSuite's absolute tolerance.
+        **kwargs: As :class:`~flexarm.control.hybrid.SymmetricHybridController`.
+    """
+
+    name = "qp"
+
+    def __init__(
+        self,
+        *args,
+        posture_weight: float = 1e-2,
+        velocity_margin: float = 0.15,
+        position_margin: float = 0.05,
+        position_gain: float = 0.5,
+        effort_limits: bool = False,
+        internal_weight: float = 100.0,
+        eps_abs: float = 1e-10,
+        **kwargs,
+    ):
+        super().__init__(*args, **kwargs)
+        self.internal_weight = check_positive("internal_weight", internal_weight)
+        self._row_weights = np.r_[np.ones(6), np.full(6, self.internal_weight)]
+        self.posture_weight = check_positive("posture_weight", posture_weight)
+        if not 0.0 <= velocity_margin < 1.0:
+            raise InvalidInputError("velocity_margin", velocity_margin, "a fraction in [0, 1)")
+        self.velocity_margin = float(velocity_margin)
+        self.position_margin = check_positive("position_margin", position_margin, allow_zero=True)
+        if not 0.0 < position_gain <= 1.0:
+            raise InvalidInputError("position_gain", position_gain, "a gain in (0, 1]")
+        self.position_gain = float(position_gain)
+        self.effort_limits = bool(effort_limits)
+        self.eps_abs = check_positive("eps_abs", eps_abs)
+        self.limits = JointLimits.from_system(self.system)
+        n = self.servo_gain.size
+        qp = proxsuite.proxqp.dense.QP(n, 0, 0, True)
+        qp.settings.eps_abs = self.eps_abs
+        qp.settings.eps_rel = 0.0
+        qp.settings.verbose = False
+        # Set before init (ProxSuite 0.8 crashes if it changes after).
+        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        self._qp = qp
+        self._qp_ready = False
+        self.last_qp: LimitQP | None = None
+        self.last_solution: LimitSolution | None = None
+        self._rows: list = []
+
+    @classmethod
+    def from_experiment(cls, system, servo_gain, experiment, law: str = "paper", **options):
+        """The QP law with an :class:`~flexarm.control.scenario.Experiment`'s gains and options."""
+        return experiment.controller(system, servo_gain, law, cls=cls, **options)
+
+    def reset(self) -> None:
+        super().reset()
+        self._rows = []
+        self._qp_ready = False
+
+    # ------------------------------------------------------------------ build
+    def bounds(self, theta, theta_dot, sample_torque=None) -> tuple:
+        """``(lower, upper, lower_kind, upper_kind)`` of the sample (module docstring).
+
+        Args:
+            theta: Joint angles ``(n,)`` [rad].
+            theta_dot: Joint rates ``(n,)`` [rad/s].
+            sample_torque: :math:`g_\\theta` (or ``None``) [N m], for the effort bound.
+        """
+        lim = self.limits
+        vmax = np.minimum((1.0 - self.velocity_margin) * lim.velocity, UNBOUNDED_RATE)
+        kind = np.where(np.isfinite(lim.velocity), 1, 0)
+        k = self.position_gain / self.control_period
+        with np.errstate(invalid="ignore"):  # -inf - theta for unbounded joints
+            p_lo = k * (lim.lower + self.position_margin - theta)
+            p_hi = k * (lim.upper - self.position_margin - theta)
+        lo, hi = np.maximum(-vmax, p_lo), np.minimum(vmax, p_hi)
+        lo_kind = np.where(p_lo > -vmax, 2, kind)
+        hi_kind = np.where(p_hi < vmax, 2, kind)
+        lo, hi = np.minimum(lo, vmax), np.maximum(hi, -vmax)  # beyond a limit: back at vmax
+        if self.effort_limits:
+            g = 0.0 if sample_torque is None else sample_torque
+            e_lo = theta_dot + (-lim.effort - g) / self.servo_gain
+            e_hi = theta_dot + (lim.effort - g) / self.servo_gain
+            # The effort box gives way where it leaves [lo, hi]: the nearest point of it.
+            new_lo = np.clip(np.maximum(lo, e_lo), lo, hi)
+            new_hi = np.clip(np.minimum(hi, e_hi), new_lo, hi)
+            lo_kind = np.where(new_lo > lo, 3, lo_kind)
+            hi_kind = np.where(new_hi < hi, 3, hi_kind)
+            lo, hi = new_lo, new_hi
+        return lo, hi, lo_kind, hi_kind
+
+    def build(self, sample: ControlSample, unconstrained) -> LimitQP:
+        """The QP of a sample around the pseudo-inverse command ``unconstrained`` [rad/s]."""
+        J = sample.task_jacobian
+        _, s, Vt = (
+            np.linalg.svd(J, full_matrices=False) if sample.task_svd is None else sample.task_svd
+        )
+        r = self.rank
+        Vr = Vt[:r]
+        n = J.shape[1]
+        w = self.posture_weight * s[0] * s[0]
+        WJ = self._row_weights[:, None] * J
+        H = WJ.T @ WJ + w * (np.eye(n) - Vr.T @ Vr)
+        H = np.ascontiguousarray(0.5 * (H + H.T))
+        c = np.asarray(unconstrained, dtype=float)
+        pre = None
+        if self.effort_limits and self.gravity_compensation and sample.state is not None:
+            pre = self.feedforward_torque(sample.state)
+        lo, hi, lo_kind, hi_kind = self.bounds(sample.theta, sample.theta_dot, pre)
+        lo, hi = np.ascontiguousarray(lo), np.ascontiguousarray(hi)
+        return LimitQP(H, -(H @ c), lo, hi, lo_kind, hi_kind, c, J)
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, problem: LimitQP) -> LimitSolution:
+        """Solve ``problem`` (warm-started from the previous sample)."""
+        qp = self._qp
+        if not self._qp_ready:
+            qp.init(
+                problem.H, problem.g, None, None, None, None, None, problem.lower, problem.upper
+            )
+            self._qp_ready = True
+        else:
+            qp.update(H=problem.H, g=problem.g, l_box=problem.lower, u_box=problem.upper)
+        qp.solve()
+        res = qp.results
+        solved = res.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+        if solved:
+            x = np.clip(np.array(res.x), problem.lower, problem.upper)
+            z = np.array(res.z)[-x.size :]
+            scale = max(1.0, float(np.max(np.abs(problem.g))))
+            active = np.abs(z) > 1e3 * self.eps_abs * scale
+        else:
+            x = np.clip(problem.unconstrained, problem.lower, problem.upper)
+            active = (x == problem.lower) | (x == problem.upper)
+        err = float(np.linalg.norm(problem.task_jacobian @ (x - problem.unconstrained)))
+        return LimitSolution(x, active, err, int(res.info.iter), bool(solved))
+
+    def accuracy(self, problem: LimitQP) -> float:
+        """Bound on :math:`\\max|x - x^*|` [rad/s] from ProxSuite's tolerance.
+
+        A dual residual :math:`\\|Hx + g + z\\|_\\infty \\le \\epsilon` gives, with no
+        active bound, :math:`\\|x - c\\|_2 \\le \\sqrt n\\,\\epsilon/\\lambda_{min}(H)`.
+        """
+        lam = float(np.linalg.eigvalsh(problem.H)[0])
+        return float(np.sqrt(problem.H.shape[0]) * self.eps_abs / lam)
+
+    # ------------------------------------------------------------------ law
+    def command(self, sample: ControlSample) -> LawOutput:
+        """The pseudo-inverse law's command, then the QP (module docstring)."""
+        out = self.update_measured(
+            sample.measurement,
+            sample.task_jacobian,
+            sample.z_desired,
+            sample.h_desired,
+            sample.z_desired_velocity,
+            check=False,
+            task_svd=sample.task_svd,
+            state=sample.state,
+        )
+        self.last_output = out
+        problem = self.build(sample, out.velocity_command)
+        sol = self.solve(problem)
+        self.last_qp, self.last_solution = problem, sol
+        self._zeta_hold = bool(sol.active.any())
+        pose_error = float(np.linalg.norm(self.selection * out.z_error))
+        change = float(np.max(np.abs(sol.x - problem.unconstrained)))
+        self._rows.append(
+            (
+                sol.task_rate_error,
+                int(sol.active.sum()),
+                sol.iterations,
+                sol.solved,
+                pose_error,
+                change,
+                self.accuracy(problem),
+            )
+        )
+        return LawOutput(sol.x, self.friction_torque(sol.x))
+
+    def log(self) -> dict:
+        """Per-sample record of the run (:data:`LOG_COLUMNS`).
+
+        ``task_rate_error`` (:attr:`LimitSolution.task_rate_error`), ``active_bounds``
+        (count), ``qp_iterations``, ``qp_solved``, ``pose_error``
+        (:math:`\\|S e_z\\|` at the sample [m and rad mixed]), ``command_change``
+        (:math:`\\max|x - c|` [rad/s]) and ``qp_accuracy`` (:meth:`accuracy`).
+        """
+        names = _LOG_NAMES
+        cols = list(zip(*self._rows, strict=True)) if self._rows else [()] * len(names)
+        return {name: np.array(col) for name, col in zip(names, cols, strict=True)}

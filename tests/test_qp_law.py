@@ -1,0 +1,202 @@
+"""The QP law (flexarm.control.qp_law) on the limit scenario examples/panda_limits.toml.
+
+Two flexible Pandas carry a box fast enough that, under the pseudo-inverse
+hybrid law, arm 1's wrist (panda_joint7) passes its position limit and both
+elbows (panda_joint4) their velocity limit. The QP law must keep every joint
+inside its URDF limits at every physics step (recorded by wrapping the
+integrator's step on the Python path), give the pseudo-inverse command where no
+bound is active (to the accuracy ProxSuite's tolerance guarantees), and report
+the task error it accepts instead.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import pytest
+
+from flexarm import kernel as fk
+from flexarm.control import run_experiment
+from flexarm.control import scenario as scenario_module
+from flexarm.control.law import JointLimits, limit_excursions
+from flexarm.control.pair import build_pair
+from flexarm.control.posture import joint_angles
+from flexarm.control.qp_law import BOUND_KINDS, QPHybridController
+from flexarm.exceptions import InvalidInputError
+from flexarm.integrator import SemiImplicitEuler
+from flexarm.joints import LIMIT_TOLERANCE
+
+LIMITS_TOML = Path(__file__).resolve().parents[1] / "examples" / "panda_limits.toml"
+
+
+class RecordingEuler(SemiImplicitEuler):
+    """The scenario's integrator, recording the actuated joints after every step."""
+
+    trace: ClassVar[list] = []
+
+    def step(self, state, *args, **kwargs):
+        out = super().step(state, *args, **kwargs)
+        fm = state.system.fmodel
+        RecordingEuler.trace.append(
+            (joint_angles(state.system, state.q), state.v[fm.theta_idx_v].copy())
+        )
+        return out
+
+
+@pytest.fixture(scope="module")
+def pair():
+    return build_pair(LIMITS_TOML)
+
+
+@pytest.fixture(scope="module")
+def limits(pair):
+    return JointLimits.from_system(pair.system)
+
+
+def _run(pair, controller, kernel="auto"):
+    cfg = pair.config
+    return run_experiment(
+        pair.system, cfg.law, cfg.experiment, servo=pair.servo, controller=controller, kernel=kernel
+    )
+
+
+@pytest.fixture(scope="module")
+def pinv_run(pair):
+    return _run(pair, None)
+
+
+@pytest.fixture(scope="module")
+def qp_steps(pair):
+    """The QP law on the Python path, with every physics step recorded."""
+    mp = pytest.MonkeyPatch()
+    RecordingEuler.trace = []
+    mp.setattr(scenario_module, "SemiImplicitEuler", RecordingEuler)
+    try:
+        result = _run(pair, "qp", kernel="python")
+    finally:
+        mp.undo()
+    theta, theta_dot = (np.array(x) for x in zip(*RecordingEuler.trace, strict=True))
+    return result, theta, theta_dot
+
+
+def test_the_example_runs_the_qp_law(pair):
+    assert pair.config.controller == "qp"
+
+
+def test_the_pseudo_inverse_law_leaves_position_and_velocity_limits(pinv_run, limits):
+    ex = limit_excursions(limits, pinv_run.theta, pinv_run.theta_dot)
+    j7 = limits.names.index("arm1_panda_joint7")
+    assert ex.position_count[j7] > 0 and ex.position_depth[j7] > 0.05  # [rad]
+    j4 = [limits.names.index(f"arm{i}_panda_joint4") for i in (1, 2)]
+    assert np.all(ex.velocity_count[j4] > 0) and np.all(ex.velocity_depth[j4] > 0.5)  # [rad/s]
+    assert pinv_run.limit_violations.max() >= 1  # what the run reports
+
+
+def test_the_qp_law_never_leaves_a_limit_at_any_physics_step(qp_steps, limits, pair):
+    result, theta, theta_dot = qp_steps
+    n_sub = pair.config.experiment.steps_per_sample()
+    assert theta.shape[0] == (result.t.size - 1) * n_sub
+    ex = limit_excursions(limits, theta, theta_dot)
+    assert np.all(ex.position_depth <= LIMIT_TOLERANCE), ex.position_depth
+    assert not ex.velocity_count.any(), ex.velocity_depth
+    assert result.limit_violations.max() == 0
+
+
+def test_the_qp_law_reports_the_task_error_it_accepts(qp_steps, pinv_run):
+    result = qp_steps[0]
+    log = result.law_log
+    assert log["qp_solved"].all()
+    bound = log["active_bounds"] > 0
+    assert bound.any()
+    # Where a bound is active the task velocity gives way, and the pose error grows
+    # beyond the pseudo-inverse law's.
+    assert np.all(log["task_rate_error"][bound] > 0)
+    pinv_err = np.linalg.norm(pinv_run.z[:, :3] - pinv_run.motion_target, axis=1)
+    qp_err = np.linalg.norm(result.z[:, :3] - result.motion_target, axis=1)
+    assert qp_err.max() > 2.0 * pinv_err.max()
+
+
+def test_without_an_active_bound_the_qp_gives_the_pseudo_inverse_command(qp_steps):
+    log = qp_steps[0].law_log
+    free = log["active_bounds"] == 0
+    assert free.sum() > 10
+    # ProxSuite's tolerance bounds the difference (QPHybridController.accuracy), and
+    # the issue asks for 1e-8 rad/s.
+    assert np.all(log["command_change"][free] <= log["qp_accuracy"][free])
+    assert np.all(log["command_change"][free] <= 1e-8)
+
+
+def test_the_internal_force_holds_after_the_motion(qp_steps, pair):
+    result = qp_steps[0]
+    target = pair.config.experiment.internal_wrench()[:3]
+    late = result.t >= 1.2
+    err = np.linalg.norm(result.h[late, 6:9] - target, axis=1)
+    assert err.max() < 0.02 * np.linalg.norm(target)
+
+
+def test_both_paths_run_the_qp_law_alike(qp_steps, pair):
+    if not fk.AVAILABLE:
+        pytest.skip(f"no kernel: {fk.UNAVAILABLE_REASON}")
+    py = qp_steps[0]
+    ck = _run(pair, "qp", kernel="compiled")
+    # Paths agree to rounding per step; the QP's active set is the same, and the
+    # commands agree to the QP's tolerance amplified by the loop.
+    np.testing.assert_array_equal(ck.law_log["active_bounds"], py.law_log["active_bounds"])
+    np.testing.assert_allclose(ck.z, py.z, rtol=0, atol=1e-7)
+    np.testing.assert_allclose(ck.command, py.command, rtol=0, atol=1e-6)
+
+
+def test_the_qp_is_an_inspectable_object(pair, limits):
+    cfg = pair.config
+    ctrl = QPHybridController.from_experiment(pair.system, pair.servo.gain, cfg.experiment, cfg.law)
+    theta = joint_angles(pair.system, pair.system.q0)
+    j7 = limits.names.index("arm1_panda_joint7")
+    theta[j7] = limits.upper[j7] - 0.01  # inside the margin: must move back
+    lo, hi, _, hi_kind = ctrl.bounds(theta, np.zeros(theta.size))
+    assert hi[j7] < 0 and BOUND_KINDS[hi_kind[j7]] == "position"
+    vmax = (1 - ctrl.velocity_margin) * limits.velocity
+    np.testing.assert_array_less(-vmax - 1e-15, lo)
+    np.testing.assert_array_less(hi, vmax + 1e-15)
+    others = np.arange(theta.size) != j7
+    assert np.all(lo[others] <= 0) and np.all(hi[others] >= 0)
+    with pytest.raises(InvalidInputError, match="velocity_margin"):
+        QPHybridController.from_experiment(
+            pair.system, pair.servo.gain, cfg.experiment, cfg.law, velocity_margin=1.0
+        )
+    with pytest.raises(InvalidInputError, match="position_gain"):
+        QPHybridController.from_experiment(
+            pair.system, pair.servo.gain, cfg.experiment, cfg.law, position_gain=0.0
+        )
+
+
+def test_the_effort_bound_limits_the_servo_torque(pair, limits):
+    cfg = pair.config
+    ctrl = QPHybridController.from_experiment(
+        pair.system, pair.servo.gain, cfg.experiment, cfg.law, effort_limits=True
+    )
+    rng = np.random.default_rng(1)
+    theta = joint_angles(pair.system, pair.system.q0)
+    theta_dot = rng.uniform(-0.5, 0.5, theta.size)
+    g = rng.uniform(-5, 5, theta.size)
+    lo, hi, _, _ = ctrl.bounds(theta, theta_dot, g)
+    gain = pair.servo.gain
+    # Within the velocity/position box, the servo torque of each bound is within effort.
+    for x in (lo, hi):
+        tau = gain * (x - theta_dot) + g
+        inside = np.abs(tau) <= limits.effort * (1 + 1e-12)
+        at_box = (x == -(1 - ctrl.velocity_margin) * limits.velocity) | (
+            x == (1 - ctrl.velocity_margin) * limits.velocity
+        )
+        assert np.all(inside | at_box)
+    assert np.all(lo <= hi)
+
+
+def test_a_configuration_names_the_controller(pair):
+    bad = dataclasses.replace(pair.config, controller="nope")
+    with pytest.raises(InvalidInputError, match="controller"):
+        run_experiment(
+            pair.system, bad.law, bad.experiment, servo=pair.servo, controller=bad.controller
+        )
