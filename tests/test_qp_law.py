@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 from flexarm import kernel as fk
+from flexarm.control import nonlinear_plant as plant_module
 from flexarm.control import run_experiment
-from flexarm.control import scenario as scenario_module
 from flexarm.control.law import JointLimits, limit_excursions
 from flexarm.control.pair import build_pair
 from flexarm.control.posture import joint_angles
@@ -73,7 +73,7 @@ def qp_steps(pair):
     """The QP law on the Python path, with every physics step recorded."""
     mp = pytest.MonkeyPatch()
     RecordingEuler.trace = []
-    mp.setattr(scenario_module, "SemiImplicitEuler", RecordingEuler)
+    mp.setattr(plant_module, "SemiImplicitEuler", RecordingEuler)
     try:
         result = _run(pair, "qp", kernel="python")
     finally:
