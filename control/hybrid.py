@@ -160,8 +160,10 @@ class SymmetricHybridController(Controller):
             joint angles of ``system.q0`` (the grasp configuration).
         gravity_compensation: :meth:`feedforward_torque` returns
             :math:`g_\\theta(q)` (else zeros); see the module docstring.
-        friction_feedforward: Add the URDF joint friction at the command,
-            :math:`c\\,\\dot\\theta_c + F_c\\tanh(\\dot\\theta_c/v_b)`, to the servo torque.
+        friction_feedforward: Add the URDF joint friction at the commanded
+            motion :math:`v = \\dot\\theta_z + \\dot\\theta_n` (the position and posture
+            parts; the force part asks for a torque, not a motion),
+            :math:`c\\,v + F_c\\tanh(v/v_b)`, to the servo torque.
         K_zi: Integral gain [1/s] on the position-controlled directions
             (scalar, 12-vector or diagonal; 0: off).
         K_zi_limit: Anti-windup: the largest task rate [m/s, rad/s] the
@@ -414,9 +416,13 @@ class SymmetricHybridController(Controller):
                 )
             theta_n = self.posture.rate(state)
             cmd = theta_z + theta_h + theta_n
-        ff = self.friction_torque(cmd)
+        ff = self.friction_torque(theta_z if theta_n is None else theta_z + theta_n)
         return ControlOutput(cmd, theta_z, theta_h, meas, ez, eh, theta_n, task_rate, ff)
 
-    def friction_torque(self, velocity_command) -> np.ndarray | None:
-        """The friction feed-forward at ``velocity_command`` [rad/s], or ``None`` when off [N m]."""
-        return None if self.friction is None else -self.friction.torque(velocity_command)
+    def friction_torque(self, motion_rate) -> np.ndarray | None:
+        """The friction feed-forward at the commanded motion ``motion_rate`` [rad/s] [N m].
+
+        :math:`c\\,v + F_c\\tanh(v/v_b)` with the URDF's values
+        (:mod:`flexarm.joint_dynamics`), or ``None`` when off.
+        """
+        return None if self.friction is None else -self.friction.torque(motion_rate)

@@ -38,7 +38,7 @@ always feasible). An infeasible task therefore never breaks a bound: the task
 velocity error :math:`\\|J(x - c)\\|` grows instead, and :meth:`log` reports
 it per sample with the active bounds. The ``K_zi`` integral (anti-windup) is
 held while a bound is active. The friction feed-forward is evaluated at the
-QP's command.
+QP's command less the force part, :math:`x - \\dot\\theta_h`.
 
 Build, then solve: :meth:`QPHybridController.build` returns the sample's
 :class:`LimitQP` (``H``, ``g``, bounds and where each comes from);
@@ -307,7 +307,7 @@ class QPHybridController(SymmetricHybridController):
                 self.accuracy(problem),
             )
         )
-        return LawOutput(sol.x, self.friction_torque(sol.x))
+        return LawOutput(sol.x, self.friction_torque(sol.x - out.force_part))
 
     def log(self) -> dict:
         """Per-sample record of the run (:data:`LOG_COLUMNS`).

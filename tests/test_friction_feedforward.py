@@ -1,0 +1,151 @@
+"""Friction that does not stall the task: feed-forward, K_zi, and the joint-dynamics switch.
+
+Two flexible UR5s (examples/ur5_pair.toml) with 1 N m of Coulomb friction and
+viscous damping 10/10/5/5/2/2 N m s/rad on every joint (written into a copy of
+the URDF). The same pair with the URDF's joint dynamics switched off is the
+reference that reaches the target; friction makes the P-only task loop stop
+short; the model-based feed-forward and the K_zi integral bring the object back
+to within 1 mm and 2 mrad, the internal wrench within 1 % of its target.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from flexarm import kernel as fk
+from flexarm.control import Experiment, run_experiment
+from flexarm.control.config import parse_config, resolve_path, tomllib
+from flexarm.control.pair import build_pair
+from flexarm.exceptions import InvalidInputError
+from flexarm.state import SystemState
+from flexarm.statics import closed_chain_equilibrium
+
+REPO = Path(__file__).resolve().parents[1]
+DAMPING = (10.0, 10.0, 5.0, 5.0, 2.0, 2.0)  # [N m s/rad]
+FRICTION = 1.0  # [N m]
+
+
+@pytest.fixture(scope="module")
+def config_data(tmp_path_factory):
+    src = resolve_path("example-robot-data:ur_description/urdf/ur5_robot.urdf", REPO, "urdf")
+    values = iter(DAMPING)
+    text = re.sub(
+        r'<dynamics damping="0.0" friction="0.0"/>',
+        lambda m: f'<dynamics damping="{next(values)}" friction="{FRICTION}"/>',
+        src.read_text(),
+    )
+    urdf = tmp_path_factory.mktemp("ur5") / "ur5_friction.urdf"
+    urdf.write_text(text)
+    data = tomllib.loads((REPO / "examples" / "ur5_pair.toml").read_text())
+    data["arm"] = [dict(a, urdf=str(urdf)) for a in data["arm"]]
+    return data
+
+
+def _run(data, kernel="auto", **task):
+    d = dict(data, task=dict(data["task"], **task))
+    cfg = parse_config(d, REPO / "examples")
+    pair = build_pair(cfg)
+    result = run_experiment(pair.system, cfg.law, cfg.experiment, servo=pair.servo, kernel=kernel)
+    return pair, cfg, result
+
+
+def _final_errors(cfg, result):
+    """Position [m] and orientation [rad] error at the end; internal wrench error per part."""
+    e_p = np.linalg.norm(result.z[-1, :3] - result.motion_target[-1])
+    e_r = np.linalg.norm(pin.log3(pin.exp3(result.z[-1, 3:6]) @ pin.exp3(result.z[0, 3:6]).T))
+    target = cfg.experiment.internal_wrench()
+    e_f = np.linalg.norm(result.h[-1, 6:9] - target[:3]) / np.linalg.norm(target[:3])
+    e_m = np.linalg.norm(result.h[-1, 9:12] - target[3:]) / np.linalg.norm(target[3:])
+    return e_p, e_r, e_f, e_m
+
+
+@pytest.fixture(scope="module")
+def runs(config_data):
+    return {
+        "off": _run(config_data, joint_dynamics=False),
+        "plain": _run(config_data),
+        "compensated": _run(config_data, friction_feedforward=True, K_zi=5.0),
+    }
+
+
+def test_the_switch_turns_the_urdf_joint_dynamics_off(runs):
+    assert runs["off"][0].system.fmodel.joint_dynamics is None
+    jd = runs["plain"][0].system.fmodel.joint_dynamics
+    np.testing.assert_array_equal(jd.damping, np.tile(DAMPING, 2))
+    np.testing.assert_array_equal(jd.friction, FRICTION)
+
+
+def test_friction_stops_the_p_only_loop_short(runs):
+    e_off = _final_errors(*runs["off"][1:])
+    e_plain = _final_errors(*runs["plain"][1:])
+    assert e_off[0] < 1e-4  # the reference reaches the target [m]
+    assert e_plain[0] > 5 * max(e_off[0], 1e-4)  # friction leaves it short
+
+
+def test_feedforward_and_k_zi_reach_the_target(runs):
+    e_p, e_r, e_f, e_m = _final_errors(*runs["compensated"][1:])
+    assert e_p <= 1e-3 and e_r <= 2e-3
+    assert e_f <= 0.01 and e_m <= 0.01
+    assert e_p < _final_errors(*runs["plain"][1:])[0]
+
+
+def test_the_feedforward_is_the_urdf_friction_of_the_motion(runs):
+    pair, cfg, result = runs["compensated"]
+    assert np.abs(result.feedforward_torque).max() > 0.5 * FRICTION
+    assert not runs["plain"][2].feedforward_torque.any()
+    # One sample by hand: c v + F_c tanh(v / v_b), v the position + posture parts.
+    ctrl = cfg.experiment.controller(pair.system, pair.servo.gain, cfg.law)
+    state = SystemState(pair.system, pair.system.q0)
+    meas = ctrl.measure(state, np.zeros((2, 6)))
+    z_d = meas.z.copy()
+    z_d[:3] += (0.002, -0.001, 0.0005)  # [m]
+    out = ctrl.update_measured(meas, ctrl.task_jacobian(state), z_d, np.zeros(12), state=state)
+    v = out.position_part + (0.0 if out.posture_part is None else out.posture_part)
+    band = pair.system.fmodel.joint_dynamics.velocity_band
+    expected = np.tile(DAMPING, 2) * v + FRICTION * np.tanh(v / band)
+    np.testing.assert_allclose(out.feedforward_torque, expected, rtol=1e-14, atol=1e-15)
+
+
+@pytest.mark.skipif(not fk.AVAILABLE, reason="no compiled kernel")
+def test_both_paths_apply_the_feedforward_alike(config_data):
+    _, _, ck = _run(config_data, "compiled", friction_feedforward=True, K_zi=5.0, duration=0.3)
+    _, _, py = _run(config_data, "python", friction_feedforward=True, K_zi=5.0, duration=0.3)
+    # The tanh band amplifies rounding by F_c / (v_b Lambda) = 25 per sample.
+    np.testing.assert_allclose(ck.z, py.z, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(ck.feedforward_torque, py.feedforward_torque, rtol=0, atol=1e-5)
+
+
+def test_k_zi_is_clamped_by_its_anti_windup_limit():
+    from flexarm.adam.system import adam_system
+    from flexarm.control import VelocityServo
+
+    pair = adam_system()
+    exp = Experiment(K_zi=4.0, K_zi_limit=0.01)
+    ctrl = exp.controller(pair, VelocityServo.adam().gain, "integral")
+    state = SystemState(pair, closed_chain_equilibrium(pair).q)
+    meas = ctrl.measure(state, np.zeros((2, 6)))
+    J = ctrl.task_jacobian(state)
+    z_d = meas.z.copy()
+    z_d[1] += 0.05  # a constant 50 mm error along y [m]
+    for k in range(200):
+        out = ctrl.update_measured(meas, J, z_d, np.zeros(12))
+        integral = out.task_rate[1] - ctrl.K_zp[1] * 0.05
+        expected = min(4.0 * exp.control_period * 0.05 * (k + 1), 0.01)
+        assert integral == pytest.approx(expected, rel=1e-12, abs=1e-15)
+    assert ctrl.K_zi[6:].sum() == 0  # force-controlled directions get no position integral
+    with pytest.raises(InvalidInputError, match="K_zi_limit"):
+        Experiment(K_zi_limit=0.0).controller(pair, VelocityServo.adam().gain)
+
+
+def test_a_bad_switch_is_named(config_data):
+    d = dict(config_data, task=dict(config_data["task"], joint_dynamics="yes"))
+    with pytest.raises(InvalidInputError, match=r"task\.joint_dynamics"):
+        parse_config(d, REPO / "examples")
+    d = dict(config_data, task=dict(config_data["task"], friction_feedforward=1))
+    with pytest.raises(InvalidInputError, match=r"task\.friction_feedforward"):
+        parse_config(d, REPO / "examples")
