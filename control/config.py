@@ -86,7 +86,12 @@ _EXPERIMENT_FIELDS = tuple(f.name for f in dataclasses.fields(Experiment))
 #: ``gravity``, ``controller`` (:mod:`flexarm.control.controllers`) and ``joint_dynamics``.
 TASK_KEYS = ("law", "gravity", "controller", "joint_dynamics", *_EXPERIMENT_FIELDS)
 #: Boolean keys of ``[task]``.
-_TASK_BOOLS = ("gravity_compensation", "velocity_feedforward", "friction_feedforward")
+_TASK_BOOLS = (
+    "gravity_compensation",
+    "velocity_feedforward",
+    "friction_feedforward",
+    "rest_start",
+)
 _TASK_REQUIRED = (
     "law",
     "duration",

@@ -63,6 +63,9 @@ class Experiment:
             servo torque (:class:`~flexarm.control.hybrid.SymmetricHybridController`).
         K_zi: Integral gain on the position-controlled directions [1/s] (0: off).
         K_zi_limit: Its anti-windup bound on the added task rate [m/s, rad/s].
+        rest_start: Settle the closed loop before ``t = 0`` (:mod:`flexarm.control.rest`).
+        rest_time: Longest settling before ``t = 0`` [s].
+        rest_tolerance: Settled when every velocity is below it [rad/s, m/s].
 
     ``internal_force`` and ``internal_moment`` are either a number (the paper's
     :math:`{}^aF_{rx}` and :math:`{}^aN_{rz}`) or three components in the
@@ -88,6 +91,9 @@ class Experiment:
     friction_feedforward: bool = False
     K_zi: float = 0.0
     K_zi_limit: float = 0.05
+    rest_start: bool = True
+    rest_time: float = 5.0
+    rest_tolerance: float = 1e-6
 
     def internal_wrench(self) -> np.ndarray:
         """:math:`[{}^aF_r; {}^aN_r]` desired, ``(6,)`` [N, N m], from the two fields."""

@@ -88,6 +88,8 @@ def run_nonlinear_experiment(
         n_sub,
         compiled,
         progress_label=f"reproduce [{law}]" if progress else None,
+        rest_periods=round(exp.rest_time / exp.control_period) if exp.rest_start else 0,
+        rest_tolerance=exp.rest_tolerance,
     )
     law_log = ctrl.log() if callable(getattr(ctrl, "log", None)) else None
     return _result(system, law, desired, log, R0, law_log)
@@ -127,6 +129,7 @@ def _result(system, law, desired, log, R0, law_log=None) -> ExperimentResult:
         desired.z[:, :3].copy(),
         law_log,
         log.torque,
+        log.rest,
     )
 
 

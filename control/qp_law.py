@@ -294,6 +294,8 @@ class QPHybridController(SymmetricHybridController):
         sol = self.solve(problem)
         self.last_qp, self.last_solution = problem, sol
         self._zeta_hold = bool(sol.active.any())
+        if sample.k < 0:  # settling before t = 0 (flexarm.control.rest): not logged
+            return LawOutput(sol.x, self.friction_torque(sol.x - out.force_part))
         pose_error = float(np.linalg.norm(self.selection * out.z_error))
         change = float(np.max(np.abs(sol.x - problem.unconstrained)))
         self._rows.append(

@@ -63,6 +63,8 @@ class ExperimentResult(NamedTuple):
             task-rate error; ``None`` for a law without one.
         feedforward_torque: The law's feed-forward torque of each sample
             ``(N, n_theta)`` [N m] (zeros where it gave none), or ``None``.
+        rest: How the run reached its closed-loop rest before ``t = 0``
+            (:class:`flexarm.control.sample_loop.RestStart`; ``None``: not settled).
     """
 
     law: str
@@ -83,6 +85,7 @@ class ExperimentResult(NamedTuple):
     motion_target: np.ndarray | None = None
     law_log: dict | None = None
     feedforward_torque: np.ndarray | None = None
+    rest: tuple | None = None
 
     def column(self, name: str) -> np.ndarray:
         """One CSV column by name."""

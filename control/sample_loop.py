@@ -28,26 +28,18 @@ from typing import NamedTuple
 import numpy as np
 
 from flexarm.cooperative import CooperativeSystem
-from flexarm.dynamics import forward_dynamics
 from flexarm.integrator import SemiImplicitEuler
-from flexarm.kernel import StepKernel
-from flexarm.kkt import KKTSolver
-from flexarm.state import SystemState
 
 from .law import (
     ControlSample,
     JointLimits,
-    TaskMeasurement,
     as_law_output,
     check_law,
-    hand_wrenches_from_task,
-    measure_task,
-    task_jacobian,
 )
 from .posture import joint_angles
 from .trajectory import QuinticTrajectory
 
-__all__ = ["DesiredTask", "SampleLog", "desired_task", "run_samples"]
+__all__ = ["DesiredTask", "RestStart", "SampleLog", "desired_task", "run_samples"]
 
 
 class DesiredTask(NamedTuple):
@@ -92,6 +84,23 @@ class SampleLog(NamedTuple):
     closure: np.ndarray
     command: np.ndarray
     torque: np.ndarray | None = None
+    rest: RestStart | None = None
+
+
+class RestStart(NamedTuple):
+    """How a run reached its closed-loop rest before ``t = 0`` (:func:`run_samples`).
+
+    Attributes:
+        periods: Control periods simulated before ``t = 0`` (0: the start already
+            was at rest).
+        acceleration: Largest acceleration at the start, before any settling
+            [rad/s^2, m/s^2].
+        velocity: Largest velocity left at ``t = 0`` [rad/s, m/s].
+    """
+
+    periods: int
+    acceleration: float
+    velocity: float
 
 
 def desired_task(
@@ -125,6 +134,8 @@ def run_samples(
     n_sub: int,
     compiled: bool,
     progress_label: str | None = None,
+    rest_periods: int = 0,
+    rest_tolerance: float = 1e-6,
 ) -> SampleLog:
     """Run the sampled loop from rest at ``q0`` (see the module docstring).
 
@@ -139,7 +150,13 @@ def run_samples(
         n_sub: Physics steps per control period.
         compiled: Run on :class:`~flexarm.kernel.StepKernel` (else Python).
         progress_label: Show a tqdm bar with this label (``None``: no bar).
+        rest_periods: Settle at most this many control periods before ``t = 0``
+            (0: start at ``q0`` as given). See :mod:`flexarm.control.rest`.
+        rest_tolerance: Settling ends when every velocity is below it [rad/s, m/s].
     """
+    from .loop_plants import KernelPlant, PythonPlant
+    from .rest import settle
+
     check_law(ctrl)
     reset = getattr(ctrl, "reset", None)
     if callable(reset):
@@ -150,9 +167,19 @@ def run_samples(
         from tqdm import tqdm
 
         iterator = tqdm(iterator, desc=progress_label, unit="sample")
-    loop = _compiled_loop if compiled else _python_loop
     ctx = _LoopContext(system, ctrl, desired, servo_gain)
-    return loop(ctx, q0, integrator, n_sub, iterator)
+    plant = (KernelPlant if compiled else PythonPlant)(ctx, q0, integrator, n_sub, n)
+    command, ff, tau_period, rest = np.zeros(ctx.n_theta), None, None, None
+    if rest_periods:
+        command, ff, tau_period, rest = settle(plant, ctx, q0, n_sub, rest_periods, rest_tolerance)
+    first = n_sub if rest is not None and rest.periods else 0
+    commands = np.zeros((n, ctx.n_theta))
+    for k in iterator:
+        s = plant.sample(k, n_sub if k else first, command, tau_period, ff)
+        command, ff = ctx.command(k, s)
+        tau_period = _add(s.pre, ff)
+        commands[k] = command
+    return plant.log(commands, ctx.torques, rest)
 
 
 def _add(a, b):
@@ -176,6 +203,7 @@ class _LoopContext:
         self.sample_torque = getattr(law, "sample_torque", None)
         self.torques = np.zeros((desired.t.size, self.n_theta))
         self._theta_q = _theta_q_indices(system)
+        self.rest_targets = None  # (z_d, h_d) while settling before t = 0
 
     def theta(self, q) -> np.ndarray:
         if self._theta_q is None:
@@ -186,29 +214,38 @@ class _LoopContext:
         """The law's torque at the sampled configuration (``sample_torque``), or ``None``."""
         return None if self.sample_torque is None else self.sample_torque(state)
 
-    def command(self, k, meas, J, q, theta_dot, state, f_h, svd):
-        """The law at sample ``k``: ``(velocity command, feed-forward torque or None)``."""
+    def command(self, k, s):
+        """The law at sample ``k`` (``k < 0``: settling before ``t = 0``).
+
+        Returns ``(velocity command, feed-forward torque or None)``.
+        """
         d = self.desired
+        if k < 0:
+            z_d, h_d = self.rest_targets
+            t, z_dot = k * float(d.t[1] - d.t[0]) if d.t.size > 1 else 0.0, np.zeros(12)
+        else:
+            z_d, h_d, t, z_dot = d.z[k], d.h, float(d.t[k]), d.z_dot[k]
+        meas = s.meas
         sample = ControlSample(
             k,
-            float(d.t[k]),
+            t,
             meas.z,
             meas.h,
             meas.rotation_object_to_world,
-            J,
-            self.theta(q),
-            theta_dot,
-            d.z[k],
-            d.z_dot[k],
-            d.h,
+            s.J,
+            self.theta(s.q),
+            s.theta_dot,
+            z_d,
+            z_dot,
+            h_d,
             self.limits,
             self.gain,
-            f_h,
-            state,
-            svd,
+            s.f_h,
+            s.state,
+            s.svd,
         )
         out = as_law_output(self.law.command(sample), self.n_theta)
-        if out.feedforward_torque is not None:
+        if out.feedforward_torque is not None and k >= 0:
             self.torques[k] = out.feedforward_torque
         return out
 
@@ -223,95 +260,3 @@ def _theta_q_indices(system) -> np.ndarray | None:
             return None
         idx.append(model.joints[j].idx_q)
     return np.array(idx, dtype=int)
-
-
-def _compiled_loop(ctx, q0, integ, n_sub, iterator) -> SampleLog:
-    system, gain = ctx.system, ctx.gain
-    kern = StepKernel(system, integ.dt, integ.beta, implicit_springs=integ.implicit_springs)
-    kern.set_state(q0, np.zeros(system.nv))
-    n = ctx.desired.t.size
-    rec = kern.sample_record(n, gain)
-    command = np.zeros(ctx.n_theta)
-    commands = np.zeros((n, command.size))
-    J, svd = rec.task_jacobian, rec.svd
-    # A law that reads the state (posture task, gravity compensation) gets a
-    # SystemState of the sample; then the period and the sample are two calls.
-    split = ctx.needs_state or ctx.sample_torque is not None
-    aux_state = SystemState(system, q0) if split else None
-    tau_period = None  # torque held over the period before the sample
-    ff = None  # the law's feed-forward torque of the last sample
-    closure = 0.0
-    for k in iterator:
-        f_h = None
-        if split:
-            if k:
-                closure = kern.advance_closure(n_sub, tau_period, gain, command)
-            aux_state.update(kern.q, kern.v, check=False)
-            pre = ctx.pre_torque(aux_state)
-            kern.record(rec, k, 0, command, None, _add(pre, ff), closure)
-        else:
-            pre = None
-            kern.record(rec, k, n_sub if k else 0, command, ff, ff)
-        meas = TaskMeasurement(rec.z[k], rec.h[k], rec.rotation_absolute[k])
-        if ctx.needs_state:
-            f_h = hand_wrenches_from_task(aux_state, meas.h, meas.rotation_object_to_world)
-        command, ff = ctx.command(k, meas, J, rec.q[k], rec.theta_dot[k], aux_state, f_h, svd)
-        tau_period = _add(pre, ff)
-        commands[k] = command
-    return SampleLog(
-        rec.z,
-        rec.h,
-        rec.rotation_absolute,
-        rec.f_r,
-        rec.q,
-        rec.theta_dot,
-        rec.closure,
-        commands,
-        ctx.torques,
-    )
-
-
-def _python_loop(ctx, q0, integ, n_sub, iterator) -> SampleLog:
-    system, gain = ctx.system, ctx.gain
-    state = SystemState(system, q0)
-    solver = KKTSolver()
-    th = system.fmodel.theta_idx_v
-    command = np.zeros(th.size)
-    fields = SampleLog._fields[:-1]
-    rows = {k: [] for k in fields}
-    ff = None
-    closure = 0.0
-    n = ctx.desired.t.size
-    for k in iterator:
-        # Wrist sensors: the closed-chain solve at the sample, servo torque held since the last one.
-        tau = gain * (command - state.v[th])
-        pre = ctx.pre_torque(state)
-        tau_sample = _add(pre, ff)
-        if tau_sample is not None:
-            tau = tau + tau_sample
-        fd = forward_dynamics(state, tau, solver)
-        meas = measure_task(state, fd.f_h)
-        J = task_jacobian(state, meas.rotation_object_to_world)
-        theta_dot = state.v[th]
-        out_cmd, ff = ctx.command(k, meas, J, state.q, theta_dot, state, fd.f_h, None)
-        values = (
-            meas.z,
-            meas.h,
-            meas.rotation_object_to_world,
-            fd.f_r,
-            state.q.copy(),
-            theta_dot,
-            closure,
-            out_cmd,
-        )
-        for name, value in zip(fields, values, strict=True):
-            rows[name].append(value)
-        if k == n - 1:
-            break
-        command = out_cmd
-        tau_period = _add(pre, ff)
-        closure = 0.0
-        for _ in range(n_sub):
-            integ.step(state, tau_period, servo_gain=gain, velocity_command=command, check=False)
-            closure = max(closure, float(np.max(np.abs(state.closure_error()))))
-    return SampleLog(*(np.array(rows[name]) for name in fields), ctx.torques)

@@ -98,7 +98,8 @@ def test_the_pseudo_inverse_law_leaves_position_and_velocity_limits(pinv_run, li
 def test_the_qp_law_never_leaves_a_limit_at_any_physics_step(qp_steps, limits, pair):
     result, theta, theta_dot = qp_steps
     n_sub = pair.config.experiment.steps_per_sample()
-    assert theta.shape[0] == (result.t.size - 1) * n_sub
+    # Every step of the run, the settling before t = 0 included.
+    assert theta.shape[0] == (result.rest.periods + result.t.size - 1) * n_sub
     ex = limit_excursions(limits, theta, theta_dot)
     assert np.all(ex.position_depth <= LIMIT_TOLERANCE), ex.position_depth
     assert not ex.velocity_count.any(), ex.velocity_depth
@@ -108,6 +109,7 @@ def test_the_qp_law_never_leaves_a_limit_at_any_physics_step(qp_steps, limits, p
 def test_the_qp_law_reports_the_task_error_it_accepts(qp_steps, pinv_run):
     result = qp_steps[0]
     log = result.law_log
+    assert all(col.shape == result.t.shape for col in log.values())
     assert log["qp_solved"].all()
     bound = log["active_bounds"] > 0
     assert bound.any()

@@ -73,7 +73,7 @@ def test_the_record_starts_at_rest_and_its_force_is_the_solvers(logs, setup, com
     q0 = setup[1]
     log = logs[compiled]
     n = setup[4].t.size
-    assert all(getattr(log, f).shape[0] == n for f in SampleLog._fields)
+    assert all(getattr(log, f).shape[0] == n for f in SampleLog._fields if f != "rest")
     np.testing.assert_array_equal(log.q[0], q0)
     assert log.closure[0] == 0.0 and np.all(log.closure[1:] < 1e-6)  # velocity-level closure
     np.testing.assert_array_equal(log.theta_dot[0], 0.0)
