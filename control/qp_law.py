@@ -90,6 +90,7 @@ class LimitQP(NamedTuple):
         upper_kind: The same for the upper bounds.
         unconstrained: :math:`c`, the pseudo-inverse law's command [rad/s].
         task_jacobian: :math:`J_{D\\theta}` of the sample.
+        lambda_min: A lower bound of the smallest eigenvalue of ``H``.
     """
 
     H: np.ndarray
@@ -100,6 +101,7 @@ class LimitQP(NamedTuple):
     upper_kind: np.ndarray
     unconstrained: np.ndarray
     task_jacobian: np.ndarray
+    lambda_min: float
 
 
 class LimitSolution(NamedTuple):
@@ -134,6 +136,9 @@ class QPHybridController(SymmetricHybridController):
         effort_limits: Bound the servo torque by the URDF effort limits.
         internal_weight: Weight of the internal (relative) task rows against the
             absolute ones [-]: at a bound, the object's pose gives way, not the grasp.
+        always_solve: Solve the QP at every sample; by default a sample whose
+            pseudo-inverse command lies strictly inside the box takes it as the
+            solution (it is the QP's exact minimiser) without calling ProxSuite.
         eps_abs: ProxSuite's absolute tolerance.
         **kwargs: As :class:`~flexarm.control.hybrid.SymmetricHybridController`.
     """
@@ -149,12 +154,14 @@ class QPHybridController(SymmetricHybridController):
         position_gain: float = 0.5,
         effort_limits: bool = False,
         internal_weight: float = 100.0,
+        always_solve: bool = False,
         eps_abs: float = 1e-10,
         **kwargs,
     ):
         super().__init__(*args, **kwargs)
         self.internal_weight = check_positive("internal_weight", internal_weight)
         self._row_weights = np.r_[np.ones(6), np.full(6, self.internal_weight)]
+        self.always_solve = bool(always_solve)
         self.posture_weight = check_positive("posture_weight", posture_weight)
         if not 0.0 <= velocity_margin < 1.0:
             raise InvalidInputError("velocity_margin", velocity_margin, "a fraction in [0, 1)")
@@ -175,7 +182,8 @@ class QPHybridController(SymmetricHybridController):
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         self._qp = qp
         self._qp_ready = False
-        self.last_qp: LimitQP | None = None
+        self._last_qp: LimitQP | None = None
+        self._last = None
         self.last_solution: LimitSolution | None = None
         self._rows: list = []
 
@@ -188,6 +196,13 @@ class QPHybridController(SymmetricHybridController):
         super().reset()
         self._rows = []
         self._qp_ready = False
+
+    @property
+    def last_qp(self) -> LimitQP | None:
+        """The QP of the last sample (built on demand where its solve was skipped)."""
+        if self._last_qp is None and self._last is not None:
+            self._last_qp = self.build(*self._last)
+        return self._last_qp
 
     # ------------------------------------------------------------------ build
     def bounds(self, theta, theta_dot, sample_torque=None) -> tuple:
@@ -221,8 +236,21 @@ class QPHybridController(SymmetricHybridController):
             lo, hi = new_lo, new_hi
         return lo, hi, lo_kind, hi_kind
 
-    def build(self, sample: ControlSample, unconstrained) -> LimitQP:
-        """The QP of a sample around the pseudo-inverse command ``unconstrained`` [rad/s]."""
+    def box(self, sample: ControlSample) -> tuple:
+        """:meth:`bounds` of a sample (with :math:`g_\\theta` for the effort bound)."""
+        pre = None
+        if self.effort_limits and self.gravity_compensation and sample.state is not None:
+            pre = self.feedforward_torque(sample.state)
+        return self.bounds(sample.theta, sample.theta_dot, pre)
+
+    def build(self, sample: ControlSample, unconstrained, box=None) -> LimitQP:
+        """The QP of a sample around the pseudo-inverse command ``unconstrained`` [rad/s].
+
+        Args:
+            sample: The control sample.
+            unconstrained: :math:`c` [rad/s].
+            box: Its :meth:`box` if already computed.
+        """
         J = sample.task_jacobian
         _, s, Vt = (
             np.linalg.svd(J, full_matrices=False) if sample.task_svd is None else sample.task_svd
@@ -235,12 +263,10 @@ class QPHybridController(SymmetricHybridController):
         H = WJ.T @ WJ + w * (np.eye(n) - Vr.T @ Vr)
         H = np.ascontiguousarray(0.5 * (H + H.T))
         c = np.asarray(unconstrained, dtype=float)
-        pre = None
-        if self.effort_limits and self.gravity_compensation and sample.state is not None:
-            pre = self.feedforward_torque(sample.state)
-        lo, hi, lo_kind, hi_kind = self.bounds(sample.theta, sample.theta_dot, pre)
+        lo, hi, lo_kind, hi_kind = self.box(sample) if box is None else box
         lo, hi = np.ascontiguousarray(lo), np.ascontiguousarray(hi)
-        return LimitQP(H, -(H @ c), lo, hi, lo_kind, hi_kind, c, J)
+        lam = min(float(s[r - 1] * s[r - 1]), w) if r < n else float(s[r - 1] * s[r - 1])
+        return LimitQP(H, -(H @ c), lo, hi, lo_kind, hi_kind, c, J, lam)
 
     # ------------------------------------------------------------------ solve
     def solve(self, problem: LimitQP) -> LimitSolution:
@@ -271,10 +297,10 @@ class QPHybridController(SymmetricHybridController):
         """Bound on :math:`\\max|x - x^*|` [rad/s] from ProxSuite's tolerance.
 
         A dual residual :math:`\\|Hx + g + z\\|_\\infty \\le \\epsilon` gives, with no
-        active bound, :math:`\\|x - c\\|_2 \\le \\sqrt n\\,\\epsilon/\\lambda_{min}(H)`.
+        active bound, :math:`\\|x - c\\|_2 \\le \\sqrt n\\,\\epsilon/\\lambda_{min}(H)`,
+        with :math:`\\lambda_{min}(H) \\ge \\min(\\sigma_r^2, w\\sigma_1^2)` (row weights >= 1).
         """
-        lam = float(np.linalg.eigvalsh(problem.H)[0])
-        return float(np.sqrt(problem.H.shape[0]) * self.eps_abs / lam)
+        return float(np.sqrt(problem.H.shape[0]) * self.eps_abs / problem.lambda_min)
 
     # ------------------------------------------------------------------ law
     def command(self, sample: ControlSample) -> LawOutput:
@@ -290,14 +316,26 @@ class QPHybridController(SymmetricHybridController):
             state=sample.state,
         )
         self.last_output = out
-        problem = self.build(sample, out.velocity_command)
-        sol = self.solve(problem)
-        self.last_qp, self.last_solution = problem, sol
+        c = out.velocity_command
+        box = self.box(sample)
+        self._last = (sample, c, box)
+        if not self.always_solve and np.all((c > box[0]) & (c < box[1])):
+            # c is feasible and the unconstrained minimiser: the QP's exact solution.
+            sol, accuracy, self._last_qp = (
+                LimitSolution(c, np.zeros(c.size, bool), 0.0, 0, True),
+                0.0,
+                None,
+            )
+        else:
+            self._last_qp = self.build(sample, c, box)
+            sol = self.solve(self._last_qp)
+            accuracy = self.accuracy(self._last_qp)
+        self.last_solution = sol
         self._zeta_hold = bool(sol.active.any())
         if sample.k < 0:  # settling before t = 0 (flexarm.control.rest): not logged
             return LawOutput(sol.x, self.friction_torque(sol.x - out.force_part))
         pose_error = float(np.linalg.norm(self.selection * out.z_error))
-        change = float(np.max(np.abs(sol.x - problem.unconstrained)))
+        change = float(np.max(np.abs(sol.x - c)))
         self._rows.append(
             (
                 sol.task_rate_error,
@@ -306,7 +344,7 @@ class QPHybridController(SymmetricHybridController):
                 sol.solved,
                 pose_error,
                 change,
-                self.accuracy(problem),
+                accuracy,
             )
         )
         return LawOutput(sol.x, self.friction_torque(sol.x - out.force_part))

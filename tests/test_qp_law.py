@@ -56,6 +56,11 @@ def limits(pair):
     return JointLimits.from_system(pair.system)
 
 
+def _qp_always(system, gain, exp, law):
+    """The QP law solving every sample (not only those with a bound to enforce)."""
+    return QPHybridController.from_experiment(system, gain, exp, law, always_solve=True)
+
+
 def _run(pair, controller, kernel="auto"):
     cfg = pair.config
     return run_experiment(
@@ -75,7 +80,7 @@ def qp_steps(pair):
     RecordingEuler.trace = []
     mp.setattr(plant_module, "SemiImplicitEuler", RecordingEuler)
     try:
-        result = _run(pair, "qp", kernel="python")
+        result = _run(pair, _qp_always, kernel="python")
     finally:
         mp.undo()
     theta, theta_dot = (np.array(x) for x in zip(*RecordingEuler.trace, strict=True))
@@ -143,7 +148,7 @@ def test_both_paths_run_the_qp_law_alike(qp_steps, pair):
     if not fk.AVAILABLE:
         pytest.skip(f"no kernel: {fk.UNAVAILABLE_REASON}")
     py = qp_steps[0]
-    ck = _run(pair, "qp", kernel="compiled")
+    ck = _run(pair, _qp_always, kernel="compiled")
     # Paths agree to rounding per step; the QP's active set is the same, and the
     # commands agree to the QP's tolerance amplified by the loop.
     np.testing.assert_array_equal(ck.law_log["active_bounds"], py.law_log["active_bounds"])
@@ -202,3 +207,13 @@ def test_a_configuration_names_the_controller(pair):
         run_experiment(
             pair.system, bad.law, bad.experiment, servo=pair.servo, controller=bad.controller
         )
+
+
+def test_skipping_the_solve_inside_the_box_changes_nothing_beyond_the_qp_tolerance(qp_steps, pair):
+    py = qp_steps[0]  # solved at every sample
+    fast = _run(pair, "qp", kernel="python")  # solved only where a bound may act
+    np.testing.assert_array_equal(fast.law_log["active_bounds"], py.law_log["active_bounds"])
+    assert np.all(fast.law_log["command_change"][fast.law_log["active_bounds"] == 0] == 0.0)
+    # Per sample the two differ by at most the QP accuracy (<= 1e-8 rad/s); the loop
+    # carries it over ~150 samples of a stable closed loop.
+    np.testing.assert_allclose(fast.z, py.z, rtol=0, atol=1e-7)

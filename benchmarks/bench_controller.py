@@ -1,0 +1,98 @@
+"""Cost of a control sample with the QP law against the pseudo-inverse law, in the same run.
+
+Measured on the same machine, in the same process, on the same recorded inputs:
+
+* **per sample**: the law alone (:meth:`command` on the :class:`ControlSample`
+  of every sample of a run): the pseudo-inverse hybrid law
+  (:class:`~flexarm.control.hybrid.SymmetricHybridController`) and the QP law
+  (:class:`~flexarm.control.qp_law.QPHybridController`, one warm-started
+  ProxSuite QP per sample), on the limit scenario ``examples/panda_limits.toml``
+  (14 joints) and on the ADAM section-6 scenario;
+* **whole run**: ``run_experiment`` of the ADAM section-6 scenario with each law,
+  its real-time factor (simulated seconds per wall second; target for the QP
+  law: at least 50) and the ratio QP / pseudo-inverse.
+
+Prints the best of ``--repeat`` for each. Run with ``python benchmarks/bench_controller.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from flexarm.adam.system import adam_system
+from flexarm.control import Experiment, run_experiment
+from flexarm.control.law import ControlLaw
+from flexarm.control.pair import build_pair
+from flexarm.control.qp_law import QPHybridController
+from flexarm.control.servo import VelocityServo
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+class Recorder(ControlLaw):
+    """Wraps a law and keeps every sample it is given (to replay them)."""
+
+    def __init__(self, law):
+        self.law = law
+        self.control_period = law.control_period
+        self.needs_state = True
+        self.samples = []
+
+    def sample_torque(self, state):
+        return self.law.sample_torque(state)
+
+    def command(self, sample):
+        if sample.k >= 0:
+            self.samples.append(sample)
+        return self.law.command(sample)
+
+
+def replay(law, samples, repeat: int) -> float:
+    """Best wall time per sample [s] of ``law.command`` over the recorded samples."""
+    best = np.inf
+    for _ in range(repeat):
+        law.reset()
+        start = time.perf_counter()
+        for s in samples:
+            law.command(s)
+        best = min(best, (time.perf_counter() - start) / len(samples))
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args()
+    cases = []
+    pair = build_pair(REPO / "examples" / "panda_limits.toml")
+    cases.append(("panda_limits", pair.system, pair.servo, pair.config.experiment, pair.config.law))
+    cases.append(("adam section 6", adam_system(), VelocityServo.adam(), Experiment(), "integral"))
+    print(f"{'case':16s} {'pinv [us/sample]':>17s} {'qp [us/sample]':>15s} {'qp / pinv':>10s}")
+    for name, system, servo, exp, law in cases:
+        rec = Recorder(exp.controller(system, servo.gain, law))
+        run_experiment(system, law, exp, servo=servo, controller=rec)
+        pinv = exp.controller(system, servo.gain, law)
+        qp = QPHybridController.from_experiment(system, servo.gain, exp, law)
+        t_pinv = replay(pinv, rec.samples, args.repeat)
+        t_qp = replay(qp, rec.samples, args.repeat)
+        print(f"{name:16s} {1e6 * t_pinv:17.1f} {1e6 * t_qp:15.1f} {t_qp / t_pinv:10.2f}")
+    system, exp = adam_system(), Experiment()
+    walls = {}
+    for controller in (None, "qp"):
+        best = np.inf
+        for _ in range(args.repeat):
+            start = time.perf_counter()
+            run_experiment(system, "integral", exp, controller=controller)
+            best = min(best, time.perf_counter() - start)
+        walls[controller or "pinv"] = best
+    for name, wall in walls.items():
+        print(f"adam section 6, {name:4s}: {wall:.3f} s wall, {exp.duration / wall:.0f}x real time")
+    print(f"whole run qp / pinv: {walls['qp'] / walls['pinv']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
