@@ -70,34 +70,14 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError, SingularityError
 from flexarm.state import SystemState
 from flexarm.validation import as_finite_matrix, as_finite_vector, check_positive
-from flexarm.workspace import (
-    U_MATRIX,
-    hand_to_stick,
-    task_forces,
-    virtual_sticks,
-    workspace_position,
-)
 
 from .base import Controller
+from .law import ControlSample, LawOutput, TaskMeasurement, measure_task, task_jacobian
 from .posture import posture_task
 
 __all__ = ["ControlOutput", "SymmetricHybridController", "TaskMeasurement"]
 
 LAWS = ("paper", "integral")
-
-
-class TaskMeasurement(NamedTuple):
-    """Task-space quantities at one sample.
-
-    Attributes:
-        z: :math:`[{}^0p_a; {}^ap_r]`, ``(12,)`` [m, rad].
-        h: :math:`[{}^0f_a; {}^af_r]`, ``(12,)`` [N, N m].
-        rotation_object_to_world: :math:`R_a`.
-    """
-
-    z: np.ndarray
-    h: np.ndarray
-    rotation_object_to_world: np.ndarray
 
 
 class ControlOutput(NamedTuple):
@@ -112,6 +92,10 @@ class ControlOutput(NamedTuple):
         h_error: :math:`h_d - h` [N, N m].
         posture_part: The null-space posture rate of :mod:`flexarm.control.posture`
             [rad/s] (``None`` when the task is off; it is in ``velocity_command``).
+        task_rate: :math:`S K_{zp} e_z` (with the optional :math:`S\\dot z_d` and
+            :math:`S K_{zi}\\zeta`), the task velocity the position part maps [m/s, rad/s].
+        feedforward_torque: Friction feed-forward over the next period
+            ``(n_theta,)`` [N m] (``None`` when off).
     """
 
     velocity_command: np.ndarray
@@ -121,6 +105,8 @@ class ControlOutput(NamedTuple):
     z_error: np.ndarray
     h_error: np.ndarray
     posture_part: np.ndarray | None = None
+    task_rate: np.ndarray | None = None
+    feedforward_torque: np.ndarray | None = None
 
 
 def _diag12(name: str, value, allow_zero=True) -> np.ndarray:
@@ -174,6 +160,14 @@ class SymmetricHybridController(Controller):
             joint angles of ``system.q0`` (the grasp configuration).
         gravity_compensation: :meth:`feedforward_torque` returns
             :math:`g_\\theta(q)` (else zeros); see the module docstring.
+        friction_feedforward: Add the URDF joint friction at the commanded
+            motion :math:`v = \\dot\\theta_z + \\dot\\theta_n` (the position and posture
+            parts; the force part asks for a torque, not a motion),
+            :math:`c\\,v + F_c\\tanh(v/v_b)`, to the servo torque.
+        K_zi: Integral gain [1/s] on the position-controlled directions
+            (scalar, 12-vector or diagonal; 0: off).
+        K_zi_limit: Anti-windup: the largest task rate [m/s, rad/s] the
+            integral may add per direction (:math:`|K_{zi}\\zeta| \\le` it).
     """
 
     def __init__(
@@ -192,6 +186,9 @@ class SymmetricHybridController(Controller):
         posture_gain=None,
         nominal_posture=None,
         gravity_compensation: bool = False,
+        friction_feedforward: bool = False,
+        K_zi=0.0,
+        K_zi_limit: float = 0.05,
     ):
         self.system = system
         n = system.fmodel.n_theta
@@ -233,9 +230,47 @@ class SymmetricHybridController(Controller):
         self.posture = task if task.active else None
         self.gravity_compensation = bool(gravity_compensation)
         self._gravity_data = system.model.createData()
+        jd = system.fmodel.joint_dynamics
+        self.friction = jd if friction_feedforward and jd is not None else None
+        self.K_zi = _diag12("K_zi", K_zi) * self.selection
+        self.K_zi_limit = check_positive("K_zi_limit", K_zi_limit)
+        self._zeta = np.zeros(12)
+        self._zeta_hold = False  # conditional integration (the QP law sets it)
+        with np.errstate(divide="ignore"):
+            self._zeta_max = np.where(self.K_zi > 0, self.K_zi_limit / self.K_zi, 0.0)
 
     def reset(self) -> None:
         self._xi[:] = 0.0
+        self._zeta[:] = 0.0
+        self._zeta_hold = False
+
+    # ------------------------------------------------------- law interface
+    @property
+    def needs_state(self) -> bool:
+        """The posture task and gravity compensation read the sampled state."""
+        return self.posture is not None or self.gravity_compensation
+
+    def sample_torque(self, state: SystemState) -> np.ndarray | None:
+        """:math:`g_\\theta(q)` with gravity compensation, else ``None`` (:mod:`flexarm.control.law`)."""
+        return self.feedforward_torque(state) if self.gravity_compensation else None
+
+    def command(self, sample: ControlSample) -> LawOutput:
+        """Eqs. (27)-(29) on a :class:`~flexarm.control.law.ControlSample` (the scenario loop's call).
+
+        The output of the sample is kept as :attr:`last_output`.
+        """
+        out = self.update_measured(
+            sample.measurement,
+            sample.task_jacobian,
+            sample.z_desired,
+            sample.h_desired,
+            sample.z_desired_velocity,
+            check=False,
+            task_svd=sample.task_svd,
+            state=sample.state,
+        )
+        self.last_output = out
+        return LawOutput(out.velocity_command, out.feedforward_torque)
 
     @property
     def integral_state(self) -> np.ndarray:
@@ -262,14 +297,7 @@ class SymmetricHybridController(Controller):
             state: The state.
             rotation_object_to_world: :math:`R_a` if already known (else computed).
         """
-        Jb = np.vstack([state.J_object[0][:, self._theta], state.J_object[1][:, self._theta]])
-        J = U_MATRIX.T @ Jb
-        Ra = rotation_object_to_world
-        if Ra is None:
-            Ra = workspace_position(state).rotation_absolute
-        J[6:9] = Ra.T @ J[6:9]
-        J[9:12] = Ra.T @ J[9:12]
-        return J
+        return task_jacobian(state, rotation_object_to_world)
 
     def measure(self, state: SystemState, hand_wrenches) -> TaskMeasurement:
         """Task vectors :math:`z` and :math:`h` from the state and the wrist sensors.
@@ -279,19 +307,7 @@ class SymmetricHybridController(Controller):
             hand_wrenches: Wrench each hand exerts on the object, world-aligned at the
                 hand frame, ``(2, 6)`` [N, N m].
         """
-        f_h = np.asarray(hand_wrenches, dtype=float)
-        if f_h.shape != (2, 6) or not np.all(np.isfinite(f_h)):
-            raise InvalidInputError("hand_wrenches", f_h, "a finite (2, 6) array [N, N m]")
-        sticks = virtual_sticks(state)
-        f_b = [hand_to_stick(f_h[i], sticks[i]) for i in range(2)]
-        h = task_forces(f_b[0], f_b[1])
-        wp = workspace_position(state)
-        Ra = wp.rotation_absolute
-        z = wp.z.copy()
-        for sl in (slice(6, 9), slice(9, 12)):
-            h[sl] = Ra.T @ h[sl]
-            z[sl] = Ra.T @ z[sl]
-        return TaskMeasurement(z, h, Ra)
+        return measure_task(state, hand_wrenches)
 
     def _pinv(self, J: np.ndarray, svd=None) -> np.ndarray:
         U, s, Vt = np.linalg.svd(J, full_matrices=False) if svd is None else svd
@@ -379,15 +395,34 @@ class SymmetricHybridController(Controller):
             task_rate = task_rate + self.selection * as_finite_vector(
                 "z_desired_velocity", z_desired_velocity, 12
             )
+        if self.K_zi.any():  # integral on the position directions, clamped (anti-windup)
+            if not self._zeta_hold:
+                zeta = self._zeta + self.control_period * self.selection * ez
+                np.clip(zeta, -self._zeta_max, self._zeta_max, out=self._zeta)
+            task_rate = task_rate + self.K_zi * self._zeta
         theta_z = J_pinv @ task_rate
         force = self._force_gain * eh  # (I - S) K_hp e_h
         if self.law == "integral":
             self._xi += self._xi_gain * eh
             force = force + self._integral_gain * self._xi
         theta_h = (J.T @ force) / self.servo_gain
+        theta_n = None
         if self.posture is None:
-            return ControlOutput(theta_z + theta_h, theta_z, theta_h, meas, ez, eh)
-        if state is None:
-            raise InvalidInputError("state", state, "the sampled state (the posture task needs it)")
-        theta_n = self.posture.rate(state)
-        return ControlOutput(theta_z + theta_h + theta_n, theta_z, theta_h, meas, ez, eh, theta_n)
+            cmd = theta_z + theta_h
+        else:
+            if state is None:
+                raise InvalidInputError(
+                    "state", state, "the sampled state (the posture task needs it)"
+                )
+            theta_n = self.posture.rate(state)
+            cmd = theta_z + theta_h + theta_n
+        ff = self.friction_torque(theta_z if theta_n is None else theta_z + theta_n)
+        return ControlOutput(cmd, theta_z, theta_h, meas, ez, eh, theta_n, task_rate, ff)
+
+    def friction_torque(self, motion_rate) -> np.ndarray | None:
+        """The friction feed-forward at the commanded motion ``motion_rate`` [rad/s] [N m].
+
+        :math:`c\\,v + F_c\\tanh(v/v_b)` with the URDF's values
+        (:mod:`flexarm.joint_dynamics`), or ``None`` when off.
+        """
+        return None if self.friction is None else -self.friction.torque(motion_rate)
