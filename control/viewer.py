@@ -1,168 +1,357 @@
-"""3-D playback of a run (``flexarm view RUN_DIR``) with Pinocchio's ViserVisualizer.
+"""3-D playback of a run (``flexarm view RUN_DIR``) in the browser, with viser.
 
 :func:`view_run` reads what :func:`flexarm.control.pair.run_pair` wrote
-(``pair.urdf`` with the arms' visuals and ``playback.npz`` with the sampled
-configurations), shows both arms and the object in a browser through
-``pinocchio.visualize.ViserVisualizer`` (the viser web server), and plays the
-run back: a time slider, a play checkbox and the exaggeration factor of the
-deflections,
+(:func:`~flexarm.control.viewer_playback.load_playback`), draws both arms, the
+object and a ground grid on a `viser <https://viser.studio>`_ web server and
+plays the run back: a time slider, a play checkbox and the magnification
+:math:`\\kappa` of the deflections,
 
 .. math::
 
-    q_{\\text{shown}} = q \\text{ with } e \\leftarrow e_0 + \\kappa\\,(e - e_0),
+    q_{\\text{shown}} = q \\text{ with } e \\leftarrow e_0 + \\kappa\\,(e - e_0).
 
-so that millimetre deflections become visible (:math:`\\kappa = 1` shows the
-true pose). The object is drawn as a box carried by hand 1.
+The elastic part of each flexible link is drawn bent between its root and its
+tip (:class:`~flexarm.control.viewer_scene.BentLink`), so a magnified
+deflection bends the link; the object is drawn at its own simulated pose (at
+the true, unmagnified configuration). The default :math:`\\kappa` shows the
+run's largest deflection at a few per cent of the scene's size, and
+:math:`\\kappa` is bounded (:func:`~flexarm.control.viewer_scene.magnification_range`).
+The camera frames both arms and the object when the page opens.
 """
 
 from __future__ import annotations
 
+import socket
 import threading
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from flexarm.exceptions import InvalidInputError
+from flexarm.exceptions import FlexarmError, InvalidInputError, URDFError
 from flexarm.frames import frame_id
 from flexarm.joints import set_joint_values
 from flexarm.validation import check_positive
 
-__all__ = ["RunViewer", "exaggerate", "view_run"]
+from .viewer_playback import Playback, load_playback
+from .viewer_scene import (
+    MAX_FRACTION,
+    BentLink,
+    frame_camera,
+    load_meshes,
+    magnification_range,
+    nice_number,
+)
+
+__all__ = ["PortInUseError", "RunViewer", "ViewModel", "build_view_model", "exaggerate", "view_run"]
+
+
+class PortInUseError(FlexarmError):
+    """The viewer's port is taken by another program."""
 
 
 def exaggerate(q, e_idx_q, e_rest, factor: float) -> np.ndarray:
-    """``q`` with its deflections scaled by ``factor`` about their rest values [m]."""
+    """``q`` with its deflections scaled by ``factor`` about their rest values [m or rad]."""
     q = np.array(q, dtype=float)
     q[e_idx_q] = e_rest + factor * (q[e_idx_q] - e_rest)
     return q
 
 
+def _wxyz(R) -> tuple:
+    return tuple(np.roll(pin.Quaternion(np.asarray(R)).coeffs(), 1))
+
+
+@dataclass(frozen=True, eq=False)
+class ViewModel:
+    """What is drawn, before any server: model, meshes, bent links, framing, magnification.
+
+    Attributes:
+        playback: The run.
+        model: Its (reduced) Pinocchio model.
+        meshes: Every geometry as a :class:`~flexarm.control.viewer_scene.Mesh`.
+        bent: Bent link of each flexible link, by the frame id of its root.
+        bounds: Lower and upper corner of the scene at ``t = 0`` [m].
+        bases: Each arm's base position, world ``(2, 3)`` [m].
+        d_max: Largest displacement of any frame due to the deflections [m].
+        factor_default: Default magnification [-].
+        factor_max: Largest magnification [-].
+    """
+
+    playback: Playback
+    model: pin.Model
+    meshes: list
+    bent: dict
+    bounds: tuple[np.ndarray, np.ndarray]
+    bases: np.ndarray
+    d_max: float
+    factor_default: float
+    factor_max: float
+    hand1: int = field(default=0)
+
+    @property
+    def size(self) -> float:
+        """Diagonal of the scene's bounding box [m]."""
+        return float(np.linalg.norm(self.bounds[1] - self.bounds[0]))
+
+    def object_pose(self, k: int, data: pin.Data) -> pin.SE3:
+        """The object's simulated pose at sample ``k`` (``data`` at the true ``q``)."""
+        pb = self.playback
+        if pb.object_pose is not None:
+            return pin.SE3(pin.exp3(pb.object_pose[1][k]), pb.object_pose[0][k])
+        return data.oMf[self.hand1] * pin.SE3(pb.hand1_M_object)
+
+
+def _models(pb: Playback, geometry: str):
+    kinds = {"visual": pin.GeometryType.VISUAL, "collision": pin.GeometryType.COLLISION}
+    try:
+        model = pin.buildModelFromXML(pb.urdf)
+        with warnings.catch_warnings():  # pinocchio warns that package_dirs are given twice
+            warnings.simplefilter("ignore", UserWarning)
+            geom = pin.buildGeomFromUrdfString(
+                model, pb.urdf, kinds[geometry], package_dirs=list(pb.package_dirs)
+            )
+    except (RuntimeError, ValueError) as exc:
+        raise URDFError(f"{pb.path.parent / 'pair.urdf'}: {exc}") from exc
+    if pb.locked:
+        q_ref = set_joint_values(model, pin.neutral(model), pb.locked, "playback.locked")
+        ids = sorted(model.getJointId(n) for n in pb.locked)
+        model, (geom,) = pin.buildReducedModel(model, [geom], ids, q_ref)
+    if pb.q.shape[1] != model.nq:
+        raise InvalidInputError(
+            "playback.npz", str(pb.path), f"'q' with {model.nq} columns (pair.urdf)", f"it has {pb.q.shape[1]}"
+        )  # fmt: skip
+    return model, geom
+
+
+def _scene_bounds(model, meshes, pb, hand1, q0):
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q0)
+    pts = [
+        m.vertices @ data.oMf[m.frame].rotation.T + data.oMf[m.frame].translation for m in meshes
+    ]
+    M = data.oMf[hand1] * pin.SE3(pb.hand1_M_object)
+    half = 0.5 * pb.object_size
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    pts.append(corners @ M.rotation.T + M.translation)
+    allp = np.vstack(pts)
+    return allp.min(axis=0), allp.max(axis=0)
+
+
+def _bases(model, data):
+    out = []
+    for prefix in ("arm1_", "arm2_"):
+        ids = [j for j in range(1, model.njoints) if model.names[j].startswith(prefix)]
+        out.append(data.oMi[min(ids)].translation.copy() if ids else np.zeros(3))
+    return np.array(out)
+
+
+def _largest_displacement(model, pb: Playback, samples: int = 100) -> float:
+    """Largest displacement of any frame between ``q`` and ``q`` with rest deflections [m]."""
+    if len(pb.e_idx_q) == 0:
+        return 0.0
+    data, rigid = model.createData(), model.createData()
+    worst = 0.0
+    for k in np.unique(np.linspace(0, len(pb.t) - 1, samples).astype(int)):
+        pin.framesForwardKinematics(model, data, pb.q[k])
+        pin.framesForwardKinematics(model, rigid, exaggerate(pb.q[k], pb.e_idx_q, pb.e_rest, 0.0))
+        for a, b in zip(data.oMf, rigid.oMf, strict=True):
+            worst = max(worst, float(np.linalg.norm(a.translation - b.translation)))
+    return worst
+
+
+def build_view_model(run_dir: str | Path, geometry: str = "visual") -> ViewModel:
+    """Read a run and compute everything the view draws (no server).
+
+    Raises:
+        InvalidInputError: bad folder or playback file (see :func:`load_playback`).
+        URDFError: a ``pair.urdf`` or mesh that cannot be read.
+    """
+    from flexarm.model import FlexibleModel
+
+    if geometry not in ("visual", "collision"):
+        raise InvalidInputError("geometry", geometry, "'visual' or 'collision'")
+    pb = load_playback(run_dir)
+    model, geom = _models(pb, geometry)
+    links = FlexibleModel.from_urdf(pb.urdf, locked=pb.locked).links
+    hand1 = frame_id(model, pb.hand1_frame, "playback.hand1_frame")
+    meshes = load_meshes(model, geom, pb.q[0])
+    rest = model.createData()
+    pin.framesForwardKinematics(model, rest, exaggerate(pb.q[0], pb.e_idx_q, pb.e_rest, 0.0))
+    bent = {}
+    for spec in links:
+        b = BentLink.build(model, rest, spec)
+        bent[b.root] = b
+    bounds = _scene_bounds(model, meshes, pb, hand1, pb.q[0])
+    d_max = _largest_displacement(model, pb)
+    size = float(np.linalg.norm(bounds[1] - bounds[0]))
+    default, top = magnification_range(d_max, size)
+    return ViewModel(
+        pb, model, meshes, bent, bounds, _bases(model, rest), d_max, default, top, hand1
+    )
+
+
 @dataclass(eq=False)
 class RunViewer:
-    """A running viewer: the viser server and its playback thread.
+    """A running viewer: the viser server, its scene and its playback thread.
 
     Attributes:
         url: Address of the page (``http://host:port``).
-        visualizer: The ``pinocchio.visualize.ViserVisualizer``.
+        server: The ``viser.ViserServer``.
+        view: The :class:`ViewModel` drawn.
+        factor: The magnification shown at start [-].
     """
 
     url: str
-    visualizer: object
+    server: object
+    view: ViewModel
+    factor: float
+    _gui: dict
+    _nodes: list
     _stop: threading.Event
-    _thread: threading.Thread
+    _thread: threading.Thread | None = None
+
+    def seek(self, t: float) -> None:
+        """Pause playback and show time ``t`` [s] (clipped to the run)."""
+        self._gui["play"].value = False
+        self._gui["t"].value = float(np.clip(t, self.view.playback.t[0], self.view.playback.t[-1]))
+
+    def set_factor(self, factor: float) -> None:
+        """Show the deflections magnified by ``factor`` (within the GUI's range) [-]."""
+        self._gui["factor"].value = float(factor)
+
+    def show_pair(self, visible: bool) -> None:
+        """Show or hide the arms and the object (the grid and the labels stay)."""
+        for node in self._nodes:
+            node.visible = bool(visible)
 
     def stop(self) -> None:
         """Stop playback and the web server."""
         self._stop.set()
-        self._thread.join(timeout=5.0)
-        self.visualizer.viewer.stop()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        self.server.stop()
 
 
-def _load(run_dir: Path):
-    npz, urdf = run_dir / "playback.npz", run_dir / "pair.urdf"
-    for f in (npz, urdf):
-        if not f.is_file():
-            raise InvalidInputError(
-                "run_dir", str(run_dir), "a folder written by `flexarm run`", f"no {f.name}"
-            )
-    return dict(np.load(npz)), urdf.read_text()
+def _check_port(host: str, port, name: str) -> int:
+    """``port`` as an int in 1..65535 that ``host`` can bind now."""
+    if isinstance(port, bool) or not isinstance(port, (int, np.integer)) or not 1 <= port <= 65535:
+        raise InvalidInputError(name, port, "an integer port from 1 to 65535")
+    port = int(port)
+    try:
+        infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+    except (socket.gaierror, UnicodeError) as exc:
+        raise InvalidInputError("host", host, "an address this machine can listen on", str(exc)) from exc  # fmt: skip
+    family, _, _, _, addr = infos[0]
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(addr)
+        except OSError as exc:
+            if exc.errno in (98, 48, 10048):  # EADDRINUSE (Linux, macOS, Windows)
+                raise PortInUseError(
+                    f"{name} {port}: the port is in use on {host} (another `flexarm view`?); "
+                    f"choose another {name}"
+                ) from exc
+            raise InvalidInputError("host", host, "an address this machine can listen on", str(exc)) from exc  # fmt: skip
+    return port
+
+
+def _add_scene(server, view: ViewModel) -> tuple[list, list]:
+    """Ground, labels, camera, meshes and object; returns (rigid, bent) node lists."""
+    lo, hi = view.bounds
+    S = view.size
+    server.scene.set_up_direction("+z")
+    server.scene.configure_environment_map(None)  # nothing fetched from the network
+    server.scene.add_light_hemisphere(
+        "/light", sky_color=(255, 255, 255), ground_color=(110, 110, 120), intensity=2.0
+    )
+    width = 2.0 * nice_number(max(hi[0] - lo[0], hi[1] - lo[1], 0.5 * S))
+    centre = 0.5 * (lo + hi)
+    cell = nice_number(width / 10)
+    server.scene.add_grid(
+        "/ground", width, width, cell_size=cell / 5, section_size=cell,
+        cell_color=(150, 150, 150), section_color=(90, 90, 90),
+        plane_color=(225, 228, 232), plane_opacity=1.0, position=(centre[0], centre[1], lo[2]),
+    )  # fmt: skip
+    for i, base in enumerate(view.bases):
+        server.scene.add_label(
+            f"/labels/arm{i + 1}", f"arm {i + 1}", position=(base[0], base[1], hi[2] + 0.05 * S)
+        )
+    mid = view.bases.mean(axis=0)
+    perp = np.cross([0.0, 0.0, 1.0], view.bases[1] - view.bases[0])
+    perp = perp if np.linalg.norm(perp) > 1e-9 else np.array([1.0, 0.0, 0.0])
+    toward = perp if (centre - mid) @ perp >= 0 else -perp
+    position, look_at = frame_camera(lo, hi, toward)
+    server.initial_camera.position = tuple(position)
+    server.initial_camera.look_at = tuple(look_at)
+    server.initial_camera.up = (0.0, 0.0, 1.0)
+    rigid, bent = [], []
+    for m in view.meshes:
+        b = view.bent.get(m.frame)
+        if b is None:
+            node = server.scene.add_mesh_simple(f"/pair/{m.name}", m.vertices, m.faces, color=m.color)  # fmt: skip
+            rigid.append((m.frame, node))
+            continue
+        v, f, w = b.skin(m.vertices, m.faces)
+        node = server.scene.add_mesh_skinned(
+            f"/pair/{m.name}", v, f, color=m.color, skin_weights=w,
+            bone_positions=b.rest_bones(), bone_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (len(w.T), 1)),
+        )  # fmt: skip
+        bent.append((b, node))
+    return rigid, bent
 
 
 def view_run(
     run_dir: str | Path,
-    factor: float = 20.0,
+    factor: float | None = None,
     host: str = "127.0.0.1",
     port: int = 8080,
     speed: float = 1.0,
     block: bool = True,
     geometry: str = "visual",
+    names: dict | None = None,
 ) -> RunViewer:
     """Show a run in the browser and play it back.
 
     Args:
         run_dir: Folder written by ``flexarm run``.
-        factor: Exaggeration :math:`\\kappa` of the deflections [-].
+        factor: Magnification :math:`\\kappa` of the deflections [-]; ``None``:
+            the run's default (:func:`~flexarm.control.viewer_scene.magnification_range`).
+            Outside ``[1, factor_max]`` of the run it is refused.
         host: Address the server listens on.
-        port: Its port.
-        speed: Playback speed (1 = real time).
-        block: Serve until interrupted (Ctrl-C); else return the running viewer.
+        port: Its port (1-65535, free).
+        speed: Playback speed (1 = real time) [-].
+        block: Serve until interrupted (Ctrl-C), after printing the URL; else
+            return the running viewer.
         geometry: ``"visual"`` (the URDF's visual meshes) or ``"collision"``
-            (its collision shapes: coarser, much quicker to load).
+            (its collision shapes: coarser, quicker to load).
+        names: How the caller calls ``factor``, ``port`` and ``speed`` in
+            messages (the CLI passes ``--factor``, ...).
+
+    Raises:
+        InvalidInputError: a bad argument, folder or playback file.
+        PortInUseError: ``port`` is taken.
+        URDFError: ``pair.urdf`` or a mesh cannot be read.
     """
-    import viser
-    from pinocchio.visualize import ViserVisualizer
-
-    kinds = {"visual": pin.GeometryType.VISUAL, "collision": pin.GeometryType.COLLISION}
-    if geometry not in kinds:
-        raise InvalidInputError("geometry", geometry, "'visual' or 'collision'")
-    factor = check_positive("factor", factor)
-    speed = check_positive("speed", speed)
-    run_dir = Path(run_dir)
-    data, urdf = _load(run_dir)
-    package_dirs = [str(p) for p in data["package_dirs"]]
-    model = pin.buildModelFromXML(urdf)
-    with warnings.catch_warnings():  # pinocchio warns that package_dirs are given twice
-        warnings.simplefilter("ignore", UserWarning)
-        visual = pin.buildGeomFromUrdfString(
-            model, urdf, kinds[geometry], package_dirs=package_dirs
-        )
-    locked = dict(zip(data["locked_names"].tolist(), data["locked_values"].tolist(), strict=True))
-    if locked:
-        q_ref = set_joint_values(model, pin.neutral(model), locked, "locked")
-        ids = sorted(model.getJointId(n) for n in locked)
-        model, (visual,) = pin.buildReducedModel(model, [visual], ids, q_ref)
-    qs = data["q"]
-    if qs.ndim != 2 or qs.shape[1] != model.nq:
-        raise InvalidInputError("playback.q", qs.shape, f"(N, {model.nq}) configurations")
-    e_idx_q, e_rest, t = data["e_idx_q"], data["e_rest"], data["t"]
-    viz = ViserVisualizer(model, pin.GeometryModel(), visual)  # one geometry set, loaded once
-    # The server is made here: pinocchio 4.1 passes the port under viser 0.x's name.
-    server = viser.ViserServer(host=host, port=int(port), verbose=False)
-    viz.initViewer(viewer=server, loadModel=True)
-    hand = frame_id(model, str(data["hand1_frame"]), "hand1_frame")
-    hand_M_object = pin.SE3(data["transform_object_to_hand1"])
-    vdata = model.createData()
-    box = server.scene.add_box(
-        "object", dimensions=tuple(data["object_size"]), color=(200, 120, 40)
-    )
-    gui_t = server.gui.add_slider("t [s]", min=0.0, max=float(t[-1]), step=float(t[1] - t[0]), initial_value=0.0)  # fmt: skip
-    gui_play = server.gui.add_checkbox("play", initial_value=True)
-    gui_k = server.gui.add_number("deflection x", initial_value=factor, min=1.0, max=1000.0)
-    server.gui.add_markdown(f"**{data['name']}**")
-
-    def show(k: int) -> None:
-        q = exaggerate(qs[k], e_idx_q, e_rest, float(gui_k.value))
-        viz.display(q)
-        pin.framesForwardKinematics(model, vdata, q)
-        M = vdata.oMf[hand] * hand_M_object
-        box.position = tuple(M.translation)
-        box.wxyz = tuple(np.roll(pin.Quaternion(M.rotation).coeffs(), 1))
-
-    stop = threading.Event()
-
-    def loop() -> None:
-        start, t0 = time.monotonic(), 0.0
-        while not stop.is_set():
-            if gui_play.value:
-                now = t0 + speed * (time.monotonic() - start)
-                if now > t[-1]:
-                    start, t0, now = time.monotonic(), 0.0, 0.0
-                gui_t.value = float(now)
-            else:
-                start, t0 = time.monotonic(), float(gui_t.value)
-            show(int(np.clip(np.searchsorted(t, gui_t.value), 0, len(t) - 1)))
-            stop.wait(0.04)
-
-    show(0)
-    thread = threading.Thread(target=loop, daemon=True, name="flexarm-view")
-    thread.start()
-    viewer = RunViewer(f"http://{host}:{server.get_port()}", viz, stop, thread)
+    names = {"factor": "factor", "port": "port", "speed": "speed", **(names or {})}
+    port = _check_port(host, port, names["port"])
+    speed = check_positive(names["speed"], speed)
+    if factor is not None:
+        factor = check_positive(names["factor"], factor)
+    view = build_view_model(run_dir, geometry)
+    if factor is None:
+        factor = view.factor_default
+    elif not 1.0 <= factor <= view.factor_max:
+        raise InvalidInputError(
+            names["factor"], factor, f"a magnification from 1 to {view.factor_max:g} for this run",
+            f"its largest deflection, {1e3 * view.d_max:.3g} mm, shown at most at "
+            f"{100 * MAX_FRACTION:g} % of the scene's {view.size:.2f} m",
+        )  # fmt: skip
+    viewer = _serve(view, host, port, names["port"], factor, speed)
     if block:  # pragma: no cover - interactive
-        print(f"flexarm view: {viewer.url} (Ctrl-C to stop)")
+        print(f"flexarm view: {viewer.url} (Ctrl-C to stop)", flush=True)
         try:
             while True:
                 time.sleep(1.0)
@@ -170,3 +359,80 @@ def view_run(
             pass
         viewer.stop()
     return viewer
+
+
+def _serve(view: ViewModel, host: str, port: int, port_name: str, factor: float, speed: float):
+    import viser
+
+    server = viser.ViserServer(host=host, port=port, verbose=False)
+    if server.get_port() != port:  # taken between the check and the start
+        server.stop()
+        raise PortInUseError(f"{port_name} {port}: the port is in use on {host}")
+    rigid, bent = _add_scene(server, view)
+    pb = view.playback
+    box = server.scene.add_box("/pair/object", dimensions=tuple(pb.object_size), color=(235, 160, 30))  # fmt: skip
+    dt = float(pb.t[1] - pb.t[0]) if len(pb.t) > 1 else 1.0
+    gui = {
+        "t": server.gui.add_slider(
+            "t [s]",
+            min=float(pb.t[0]),
+            max=float(max(pb.t[-1], pb.t[0] + dt)),
+            step=dt,
+            initial_value=float(pb.t[0]),
+        ),
+        "play": server.gui.add_checkbox("play", initial_value=True),
+        "factor": server.gui.add_number(
+            "deflection ×", initial_value=factor, min=1.0, max=view.factor_max, step=1.0
+        ),
+    }
+    server.gui.add_markdown(
+        f"**{pb.name}**  \nlargest deflection: {1e3 * view.d_max:.3g} mm "
+        f"(magnification 1 to {view.factor_max:g}, default {view.factor_default:g})"
+    )
+    data, true = view.model.createData(), view.model.createData()
+    shown = {"key": None}
+
+    def show() -> None:
+        k = int(np.clip(np.searchsorted(pb.t, gui["t"].value - 1e-9 * dt), 0, len(pb.t) - 1))
+        kappa = float(np.clip(gui["factor"].value, 1.0, view.factor_max))
+        if shown["key"] == (k, kappa):
+            return
+        shown["key"] = (k, kappa)
+        pin.framesForwardKinematics(
+            view.model, data, exaggerate(pb.q[k], pb.e_idx_q, pb.e_rest, kappa)
+        )
+        pin.framesForwardKinematics(view.model, true, pb.q[k])
+        with server.atomic():
+            for fid, node in rigid:
+                node.position, node.wxyz = data.oMf[fid].translation, _wxyz(data.oMf[fid].rotation)
+            for b, node in bent:
+                M = data.oMf[b.root]
+                node.position, node.wxyz = M.translation, _wxyz(M.rotation)
+                pos, wxyz = b.bones(data)
+                for bone, p, r in zip(node.bones, pos, wxyz, strict=True):
+                    bone.position, bone.wxyz = p, r
+            M = view.object_pose(k, true)
+            box.position, box.wxyz = M.translation, _wxyz(M.rotation)
+
+    stop = threading.Event()
+    show()
+    thread = threading.Thread(target=_loop, args=(stop, gui, pb.t, speed, show), daemon=True)
+    thread.name = "flexarm-view"
+    thread.start()
+    nodes = [n for _, n in rigid] + [n for _, n in bent] + [box]
+    return RunViewer(f"http://{host}:{server.get_port()}", server, view, factor, gui, nodes, stop, thread)  # fmt: skip
+
+
+def _loop(stop, gui, t, speed, show) -> None:
+    """Advance the time slider while ``play`` is ticked (looping), redraw on change."""
+    start, t0 = time.monotonic(), float(gui["t"].value)
+    while not stop.is_set():
+        if gui["play"].value:
+            now = t0 + speed * (time.monotonic() - start)
+            if now > t[-1]:
+                start, t0, now = time.monotonic(), float(t[0]), float(t[0])
+            gui["t"].value = float(now)
+        else:
+            start, t0 = time.monotonic(), float(gui["t"].value)
+        show()
+        stop.wait(0.04)

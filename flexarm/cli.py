@@ -186,6 +186,7 @@ def _cmd_view(args) -> int:
         port=args.port,
         speed=args.speed,
         geometry=args.geometry,
+        names={"factor": "--factor", "port": "--port", "speed": "--speed"},
     )
     return 0
 
@@ -343,10 +344,16 @@ def build_parser() -> argparse.ArgumentParser:
         "`flexarm run`) and play the run back, deflections exaggerated.",
     )
     p.add_argument("run_dir", help="folder written by `flexarm run`")
-    p.add_argument("--factor", type=float, default=20.0, help="deflection exaggeration")
-    p.add_argument("--host", default="127.0.0.1", help="address to listen on")
-    p.add_argument("--port", type=int, default=8080, help="port (default 8080)")
-    p.add_argument("--speed", type=float, default=1.0, help="playback speed")
+    p.add_argument(
+        "--factor",
+        type=float,
+        default=None,
+        help="magnification of the deflections, from 1 to the run's maximum (default: the "
+        "run's largest deflection shown at 3 %% of the scene's size; both shown in the page)",
+    )
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8080, help="port, 1-65535 (default 8080)")
+    p.add_argument("--speed", type=float, default=1.0, help="playback speed (default 1: real time)")
     p.add_argument(
         "--geometry",
         choices=("visual", "collision"),
