@@ -21,6 +21,8 @@ The camera frames both arms and the object when the page opens.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import socket
 import threading
 import time
@@ -211,16 +213,27 @@ class RunViewer:
     _gui: dict
     _nodes: list
     _stop: threading.Event
+    _show: object
+    _lock: object
     _thread: threading.Thread | None = None
 
     def seek(self, t: float) -> None:
         """Pause playback and show time ``t`` [s] (clipped to the run)."""
-        self._gui["play"].value = False
-        self._gui["t"].value = float(np.clip(t, self.view.playback.t[0], self.view.playback.t[-1]))
+        t = float(np.clip(t, self.view.playback.t[0], self.view.playback.t[-1]))
+        with self._lock:
+            self._gui["play"].value = False
+            self._gui["t"].value = t
+            self._show()
 
     def set_factor(self, factor: float) -> None:
-        """Show the deflections magnified by ``factor`` (within the GUI's range) [-]."""
-        self._gui["factor"].value = float(factor)
+        """Show the deflections magnified by ``factor`` (clipped to the GUI's range) [-]."""
+        with self._lock:
+            self._gui["factor"].value = float(factor)
+            self._show()
+
+    def redraw(self) -> None:
+        """Draw the slider's time and magnification now (the playback thread does it within 40 ms)."""
+        self._show()
 
     def show_pair(self, visible: bool) -> None:
         """Show or hide the arms and the object (the grid and the labels stay)."""
@@ -232,7 +245,8 @@ class RunViewer:
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
-        self.server.stop()
+        with contextlib.redirect_stdout(io.StringIO()):  # "(viser) Server stopped"
+            self.server.stop()
 
 
 def _check_port(host: str, port, name: str) -> int:
@@ -364,7 +378,8 @@ def view_run(
 def _serve(view: ViewModel, host: str, port: int, port_name: str, factor: float, speed: float):
     import viser
 
-    server = viser.ViserServer(host=host, port=port, verbose=False)
+    with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: the URL is printed when ready
+        server = viser.ViserServer(host=host, port=port, verbose=False)
     if server.get_port() != port:  # taken between the check and the start
         server.stop()
         raise PortInUseError(f"{port_name} {port}: the port is in use on {host}")
@@ -392,7 +407,13 @@ def _serve(view: ViewModel, host: str, port: int, port_name: str, factor: float,
     data, true = view.model.createData(), view.model.createData()
     shown = {"key": None}
 
+    lock = threading.RLock()
+
     def show() -> None:
+        with lock:
+            _draw()
+
+    def _draw() -> None:
         k = int(np.clip(np.searchsorted(pb.t, gui["t"].value - 1e-9 * dt), 0, len(pb.t) - 1))
         kappa = float(np.clip(gui["factor"].value, 1.0, view.factor_max))
         if shown["key"] == (k, kappa):
@@ -416,23 +437,25 @@ def _serve(view: ViewModel, host: str, port: int, port_name: str, factor: float,
 
     stop = threading.Event()
     show()
-    thread = threading.Thread(target=_loop, args=(stop, gui, pb.t, speed, show), daemon=True)
+    thread = threading.Thread(target=_loop, args=(stop, gui, pb.t, speed, show, lock), daemon=True)
     thread.name = "flexarm-view"
     thread.start()
     nodes = [n for _, n in rigid] + [n for _, n in bent] + [box]
-    return RunViewer(f"http://{host}:{server.get_port()}", server, view, factor, gui, nodes, stop, thread)  # fmt: skip
+    url = f"http://{host}:{server.get_port()}"
+    return RunViewer(url, server, view, factor, gui, nodes, stop, show, lock, thread)
 
 
-def _loop(stop, gui, t, speed, show) -> None:
+def _loop(stop, gui, t, speed, show, lock) -> None:
     """Advance the time slider while ``play`` is ticked (looping), redraw on change."""
     start, t0 = time.monotonic(), float(gui["t"].value)
     while not stop.is_set():
-        if gui["play"].value:
-            now = t0 + speed * (time.monotonic() - start)
-            if now > t[-1]:
-                start, t0, now = time.monotonic(), float(t[0]), float(t[0])
-            gui["t"].value = float(now)
-        else:
-            start, t0 = time.monotonic(), float(gui["t"].value)
-        show()
+        with lock:
+            if gui["play"].value:
+                now = t0 + speed * (time.monotonic() - start)
+                if now > t[-1]:
+                    start, t0, now = time.monotonic(), float(t[0]), float(t[0])
+                gui["t"].value = float(now)
+            else:
+                start, t0 = time.monotonic(), float(gui["t"].value)
+            show()
         stop.wait(0.04)

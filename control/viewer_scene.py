@@ -244,8 +244,7 @@ def frame_camera(lo, hi, toward, fov: float = math.radians(75.0), aspect: float 
     The camera looks along ``-toward`` (its horizontal part), from 25° above
     (60° for a flat scene: height below 0.3 times the width), at the box's
     centre, from the nearest distance at which all eight corners of the box
-    are inside the vertical and the horizontal field of view (with a 10 %
-    margin).
+    are inside the vertical and the horizontal field of view shrunk by 10 %.
 
     Args:
         lo: Lower corner ``(3,)`` [m].
@@ -269,8 +268,7 @@ def frame_camera(lo, hi, toward, fov: float = math.radians(75.0), aspect: float 
     half = 0.5 * (hi - lo)
     dist = 1e-3
     for c in np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half:
-        need = c @ back + max(abs(c @ right) / tan_h, abs(c @ up) / tan_v)
-        dist = max(dist, 1.1 * need)
+        dist = max(dist, c @ back + 1.1 * max(abs(c @ right) / tan_h, abs(c @ up) / tan_v))
     return centre + dist * back, centre
 
 
