@@ -291,8 +291,9 @@ def _add_scene(server, view: ViewModel) -> tuple[list, list]:
     )  # fmt: skip
     for i, base in enumerate(view.bases):
         server.scene.add_label(
-            f"/labels/arm{i + 1}", f"arm {i + 1}", position=(base[0], base[1], hi[2] + 0.05 * S)
-        )
+            f"/labels/arm{i + 1}", f"arm {i + 1}", position=(base[0], base[1], lo[2]),
+            anchor="top-center", font_screen_scale=1.4,
+        )  # fmt: skip
     mid = view.bases.mean(axis=0)
     perp = np.cross([0.0, 0.0, 1.0], view.bases[1] - view.bases[0])
     perp = perp if np.linalg.norm(perp) > 1e-9 else np.array([1.0, 0.0, 0.0])
