@@ -39,6 +39,7 @@ from .viewer_model import ViewModel, build_view_model, exaggerate
 from .viewer_scene import (
     MAX_FRACTION,
     frame_camera,
+    ground_height,
     nice_number,
 )
 
@@ -145,7 +146,7 @@ def _add_scene(server, view: ViewModel) -> tuple[list, list]:
     server.scene.add_grid(
         "/ground", width, width, cell_size=cell / 5, section_size=cell,
         cell_color=(150, 150, 150), section_color=(90, 90, 90),
-        plane_color=(225, 228, 232), plane_opacity=1.0, position=(centre[0], centre[1], lo[2]),
+        plane_color=(225, 228, 232), plane_opacity=1.0, position=(centre[0], centre[1], ground_height(lo, hi)),
     )  # fmt: skip
     for i, base in enumerate(view.bases):
         server.scene.add_label(

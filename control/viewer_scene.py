@@ -43,6 +43,8 @@ __all__ = [
     "BentLink",
     "Mesh",
     "frame_camera",
+    "ground_height",
+    "is_flat",
     "load_meshes",
     "magnification_range",
     "nice_number",
@@ -257,7 +259,7 @@ def frame_camera(lo, hi, toward, fov: float = math.radians(75.0), aspect: float 
     centre = 0.5 * (lo + hi)
     h = np.array([toward[0], toward[1], 0.0])
     h = h / np.linalg.norm(h) if np.linalg.norm(h) > 1e-9 else np.array([1.0, 0.0, 0.0])
-    flat = (hi[2] - lo[2]) < 0.3 * max(hi[0] - lo[0], hi[1] - lo[1])
+    flat = is_flat(lo, hi)
     elev = math.radians(60.0 if flat else 25.0)
     back = math.cos(elev) * h + np.array([0.0, 0.0, math.sin(elev)])  # scene -> camera
     right = np.cross(-back, [0.0, 0.0, 1.0])
@@ -270,6 +272,21 @@ def frame_camera(lo, hi, toward, fov: float = math.radians(75.0), aspect: float 
     for c in np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half:
         dist = max(dist, c @ back + 1.1 * max(abs(c @ right) / tan_h, abs(c @ up) / tan_v))
     return centre + dist * back, centre
+
+
+def is_flat(lo, hi) -> bool:
+    """Whether the box ``[lo, hi]`` is flat: its height below 0.3 times its width."""
+    return bool((hi[2] - lo[2]) < 0.3 * max(hi[0] - lo[0], hi[1] - lo[1]))
+
+
+def ground_height(lo, hi) -> float:
+    """Height of the ground grid [m]: the scene's lowest point; for a flat scene (a planar
+    pair such as ADAM's, which stands on no ground) lower by :data:`MAX_FRACTION` of its size,
+    so that no magnified deflection goes through the ground."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    if is_flat(lo, hi):
+        return float(lo[2] - MAX_FRACTION * np.linalg.norm(hi - lo))
+    return float(lo[2])
 
 
 def nice_number(x: float) -> float:

@@ -30,6 +30,7 @@ from flexarm.control.viewer_scene import (
     SHOWN_FRACTION,
     BentLink,
     frame_camera,
+    ground_height,
     magnification_range,
     nice_number,
 )
@@ -149,6 +150,14 @@ def test_camera_frames_every_corner():
         )
         assert ratio.max() <= 1.0 / 1.1 * (1 + 1e-9)  # inside, with the 10 % margin
         assert ratio.max() >= 1.0 / 1.1 * (1 - 1e-9)  # and no farther than needed
+
+
+def test_ground_below_every_magnified_deflection():
+    # Standing arms: the ground is their lowest point. A flat (planar) pair: lower by the
+    # largest magnified deflection, MAX_FRACTION of the scene size.
+    assert ground_height([0, 0, 0.0], [1, 1, 1]) == 0.0
+    lo, hi = np.array([0.0, -0.6, -0.05]), np.array([0.7, 0.6, 0.05])
+    assert ground_height(lo, hi) == lo[2] - MAX_FRACTION * np.linalg.norm(hi - lo)
 
 
 def test_magnification_range():
