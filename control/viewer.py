@@ -108,7 +108,7 @@ class RunViewer:
             self.server.stop()
 
 
-def _check_port(host: str, port, name: str) -> int:
+def _check_port(host: str, port, name: str, host_name: str = "host") -> int:
     """``port`` as an int in 1..65535 that ``host`` can bind now."""
     if isinstance(port, bool) or not isinstance(port, (int, np.integer)) or not 1 <= port <= 65535:
         raise InvalidInputError(name, port, "an integer port from 1 to 65535")
@@ -116,7 +116,7 @@ def _check_port(host: str, port, name: str) -> int:
     try:
         infos = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
     except (socket.gaierror, UnicodeError) as exc:
-        raise InvalidInputError("host", host, "an address this machine can listen on", str(exc)) from exc  # fmt: skip
+        raise InvalidInputError(host_name, host, "an address this machine can listen on", str(exc)) from exc  # fmt: skip
     family, _, _, _, addr = infos[0]
     with socket.socket(family, socket.SOCK_STREAM) as s:
         try:
@@ -127,7 +127,7 @@ def _check_port(host: str, port, name: str) -> int:
                     f"{name} {port}: the port is in use on {host} (another `flexarm view`?); "
                     f"choose another {name}"
                 ) from exc
-            raise InvalidInputError("host", host, "an address this machine can listen on", str(exc)) from exc  # fmt: skip
+            raise InvalidInputError(host_name, host, "an address this machine can listen on", str(exc)) from exc  # fmt: skip
     return port
 
 
@@ -201,16 +201,18 @@ def view_run(
             return the running viewer.
         geometry: ``"visual"`` (the URDF's visual meshes) or ``"collision"``
             (its collision shapes: coarser, quicker to load).
-        names: How the caller calls ``factor``, ``port`` and ``speed`` in
-            messages (the CLI passes ``--factor``, ...).
+        names: How the caller calls ``factor``, ``host``, ``port`` and
+            ``speed`` in messages (the CLI passes ``--factor``, ...).
 
     Raises:
         InvalidInputError: a bad argument, folder or playback file.
         PortInUseError: ``port`` is taken.
         URDFError: ``pair.urdf`` or a mesh cannot be read.
     """
-    names = {"factor": "factor", "port": "port", "speed": "speed", **(names or {})}
-    port = _check_port(host, port, names["port"])
+    names = {k: k for k in ("factor", "host", "port", "speed")} | dict(names or {})
+    if not isinstance(host, str) or not host:
+        raise InvalidInputError(names["host"], host, "a host name or address")
+    port = _check_port(host, port, names["port"], names["host"])
     speed = check_positive(names["speed"], speed)
     if factor is not None:
         factor = check_positive(names["factor"], factor)

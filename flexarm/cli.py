@@ -186,7 +186,7 @@ def _cmd_view(args) -> int:
         port=args.port,
         speed=args.speed,
         geometry=args.geometry,
-        names={"factor": "--factor", "port": "--port", "speed": "--speed"},
+        names={"factor": "--factor", "host": "--host", "port": "--port", "speed": "--speed"},
     )
     return 0
 

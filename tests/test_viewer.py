@@ -265,6 +265,34 @@ def test_busy_port_reported(run, capsys):
     assert len(err) == 1 and f"--port {port}: the port is in use" in err[0]
 
 
+@pytest.mark.parametrize(
+    ("option", "value", "expected"),
+    [
+        (
+            "--host",
+            "no-such-host.invalid",
+            "--host: got 'no-such-host.invalid', expected an address",
+        ),
+        (
+            "--host",
+            "192.0.2.1",
+            "--host: got '192.0.2.1', expected an address",
+        ),  # not ours: bind fails
+        ("--host", "", "--host: got '', expected a host name"),
+        ("--speed", "0", "--speed: got 0.0, expected a number > 0"),
+        ("--speed", "nan", "--speed: got nan, expected a finite number"),
+        ("--factor", "inf", "--factor: got inf, expected a finite number"),
+    ],
+)
+def test_bad_options_are_one_line(run, capsys, option, value, expected):
+    argv = ["view", str(run[0]), option, value]
+    if option != "--port":
+        argv += ["--port", str(_free_port())]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and expected in err[0]
+
+
 def test_factor_outside_the_range_refused(run, view, capsys):
     too_big = 2 * view.factor_max
     with pytest.raises(InvalidInputError, match=r"factor: got .* expected a magnification from 1"):
@@ -336,3 +364,31 @@ def test_cli_prints_the_url_when_ready(run):
         proc.send_signal(2)  # SIGINT
         rc = proc.wait(timeout=30)
     assert rc == 0
+
+
+@pytest.mark.parametrize("link_model", ["paper", "beam", "beam2"])
+def test_bent_link_ends_at_the_tip_frame(link_model):
+    """Whatever the link model, the last bone is the tip frame that carries the outboard links:
+    its position exactly, its rotation up to the second-order error of splitting the tip's
+    rotation into a tilt (exact) and a twist about the link's axis."""
+    from flexarm.adam import adam_arm_model
+
+    fm = adam_arm_model(model=link_model)
+    model, rng = fm.model, np.random.default_rng(7)
+    rest = model.createData()
+    pin.framesForwardKinematics(model, rest, fm.neutral())
+    data = model.createData()
+    for _ in range(5):
+        q = fm.neutral()
+        q[fm.e_idx_q] = fm.e_rest + rng.normal(scale=2e-3, size=fm.n_e)
+        pin.framesForwardKinematics(model, data, q)
+        for spec in fm.links:
+            b = BentLink.build(model, rest, spec)
+            pos, wxyz = b.bones(data)
+            rel = data.oMf[b.root].actInv(data.oMf[b.tip])
+            np.testing.assert_allclose(pos[-1], rel.translation, rtol=0, atol=100 * EPS)
+            R_tip = rel.rotation @ b.tip_rest.rotation.T
+            R_last = pin.Quaternion(*wxyz[-1]).toRotationMatrix()
+            theta = np.linalg.norm(pin.log3(R_tip))
+            assert np.linalg.norm(pin.log3(R_last.T @ R_tip)) <= theta**2 + 100 * EPS
+            np.testing.assert_allclose(pos[0], b.start, rtol=0, atol=100 * EPS)
