@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import socket
 import threading
 import time
@@ -119,6 +120,8 @@ def _check_port(host: str, port, name: str, host_name: str = "host") -> int:
         raise InvalidInputError(host_name, host, "an address this machine can listen on", str(exc)) from exc  # fmt: skip
     family, _, _, _, addr = infos[0]
     with socket.socket(family, socket.SOCK_STREAM) as s:
+        if os.name == "posix":  # as the server will: a port left in TIME_WAIT is free
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             s.bind(addr)
         except OSError as exc:
@@ -137,6 +140,9 @@ def _add_scene(server, view: ViewModel) -> tuple[list, list]:
     S = view.size
     server.scene.set_up_direction("+z")
     server.scene.configure_environment_map(None)  # nothing fetched from the network
+    server.scene.configure_default_lights(
+        cast_shadow=False
+    )  # shadows: half the frame time in software GL
     server.scene.add_light_hemisphere(
         "/light", sky_color=(255, 255, 255), ground_color=(110, 110, 120), intensity=2.0
     )
