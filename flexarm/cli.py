@@ -341,7 +341,8 @@ def build_parser() -> argparse.ArgumentParser:
         "view",
         help="play a run back in 3-D in the browser (viser)",
         description="Serve a 3-D view of the pair and the object of RUN_DIR (written by "
-        "`flexarm run`) and play the run back, deflections exaggerated.",
+        "`flexarm run`) and play the run back, the flexible links drawn bent with their "
+        "deflections magnified; the URL is printed once the scene is ready. See docs/viewer.md.",
     )
     p.add_argument("run_dir", help="folder written by `flexarm run`")
     p.add_argument(
