@@ -321,6 +321,12 @@ def test_view_serves_draws_and_stops(run, view):
         assert page is not None and page[0] == 200 and b"<html" in page[1].lower()
         assert viewer.url == f"http://127.0.0.1:{port}"
         assert viewer.factor == view.factor_default
+        # Playing: the time slider advances by itself (within the run, looping).
+        slider = viewer._gui["t"]
+        deadline = time.monotonic() + 30
+        while slider.value == view.playback.t[0] and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert view.playback.t[0] < slider.value <= view.playback.t[-1]
         # The meshes at the magnified configuration, the object at its simulated pose (the true
         # one) whatever the magnification.
         pb, data = view.playback, view.model.createData()
