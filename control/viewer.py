@@ -22,6 +22,7 @@ The camera frames both arms and the object when the page opens.
 from __future__ import annotations
 
 import contextlib
+import errno
 import io
 import os
 import socket
@@ -125,7 +126,7 @@ def _check_port(host: str, port, name: str, host_name: str = "host") -> int:
         try:
             s.bind(addr)
         except OSError as exc:
-            if exc.errno in (98, 48, 10048):  # EADDRINUSE (Linux, macOS, Windows)
+            if exc.errno == errno.EADDRINUSE:
                 raise PortInUseError(
                     f"{name} {port}: the port is in use on {host} (another `flexarm view`?); "
                     f"choose another {name}"
