@@ -264,6 +264,7 @@ def _cmd_view(args) -> int:
         port=args.port,
         speed=args.speed,
         geometry=args.geometry,
+        names={"factor": "--factor", "host": "--host", "port": "--port", "speed": "--speed"},
     )
     return 0
 
@@ -462,19 +463,23 @@ def build_parser() -> argparse.ArgumentParser:
         "view",
         help="play a run back in 3-D in the browser (viser)",
         description="Serve a 3-D view of the pair and the object of RUN_DIR (written by "
-        "`flexarm run`) and play the run back, deflections exaggerated.",
+        "`flexarm run`) and play the run back, the flexible links drawn bent with their "
+        "deflections magnified; the URL is printed once the scene is ready. See docs/viewer.md.",
     )
     p.add_argument("run_dir", help="folder written by `flexarm run`")
     p.add_argument(
         "--factor",
         type=float,
-        default=20.0,
-        help="deflection magnification [-] (default: %(default)s)",
+        default=None,
+        help="magnification of the deflections [-], from 1 to the run's maximum (default: "
+        "the run's largest deflection shown at 3 %% of the scene's size; both shown in the page)",
     )
     p.add_argument(
         "--host", default="127.0.0.1", help="address to listen on (default: %(default)s)"
     )
-    p.add_argument("--port", type=int, default=8080, help="TCP port (default: %(default)s)")
+    p.add_argument(
+        "--port", type=int, default=8080, help="TCP port, 1-65535 (default: %(default)s)"
+    )
     p.add_argument(
         "--speed",
         type=float,
