@@ -36,6 +36,7 @@ def run_nonlinear_experiment(
     servo: VelocityServo | None = None,
     progress: bool = False,
     kernel: bool | str | None = None,
+    controller=None,
 ) -> ExperimentResult:
     """The experiment on the nonlinear plant (arguments of :func:`~flexarm.control.scenario.run_experiment`).
 
@@ -48,7 +49,15 @@ def run_nonlinear_experiment(
     servo = servo or VelocityServo.adam()
     servo.check_system(system)
     gain = servo.gain
-    ctrl = exp.controller(system, gain, law)
+    if controller is None:
+        ctrl = exp.controller(system, gain, law)
+    else:
+        from .controllers import make_controller
+
+        ctrl = make_controller(controller, system, gain, exp, law)
+        law = getattr(ctrl, "name", None) or (
+            controller if isinstance(controller, str) else type(ctrl).__name__
+        )
     direction = np.asarray(exp.motion_direction, dtype=float)
     if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
         raise InvalidInputError("motion_direction", exp.motion_direction, "a non-zero 3-vector")
@@ -79,11 +88,14 @@ def run_nonlinear_experiment(
         n_sub,
         compiled,
         progress_label=f"{law} law" if progress else None,
+        rest_periods=round(exp.rest_time / exp.control_period) if exp.rest_start else 0,
+        rest_tolerance=exp.rest_tolerance,
     )
-    return _result(system, law, desired, log, R0)
+    law_log = ctrl.log() if callable(getattr(ctrl, "log", None)) else None
+    return _result(system, law, desired, log, R0, law_log)
 
 
-def _result(system, law, desired, log, R0) -> ExperimentResult:
+def _result(system, law, desired, log, R0, law_log=None) -> ExperimentResult:
     """The :class:`ExperimentResult` of a run from its record (all samples at once)."""
     fm = system.fmodel
     Ra = log.rotation_absolute
@@ -115,6 +127,9 @@ def _result(system, law, desired, log, R0) -> ExperimentResult:
         np.asarray(limit_violations(system.model, log.q, fm.theta_idx_v), dtype=int),
         log.q,
         desired.z[:, :3].copy(),
+        law_log,
+        log.torque,
+        log.rest,
     )
 
 

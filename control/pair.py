@@ -144,6 +144,7 @@ def build_pair(config: PairConfig | str | Path) -> Pair:
         locked=locked,
         grasp=config.grasp,
         contact=config.contact,
+        joint_dynamics=config.joint_dynamics,
     )
     return Pair(config, urdfs, grasp, system, servo)
 
@@ -173,7 +174,10 @@ def run_pair(
     pair = build_pair(config)
     law = law or config.law
     exp = replace(config.experiment, **experiment_overrides)
-    result = run_experiment(pair.system, law, exp, servo=pair.servo, progress=progress)
+    result = run_experiment(
+        pair.system, law, exp, servo=pair.servo, progress=progress, controller=config.controller
+    )
+    law = result.law
     files = {}
     if out_dir is not None:
         out = Path(out_dir)

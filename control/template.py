@@ -67,6 +67,14 @@ baumgarte_beta = 0.2               # loop-closure gain [-]
 # motion_direction = [0.0, 1.0, 0.0]       # in the object's initial frame
 # gravity_compensation = false     # add g(q) to the servo torque
 # velocity_feedforward = false     # add the motion's velocity to the position law
+# friction_feedforward = false     # add the URDF joint friction at the command
+# K_zi = 0.0                       # integral gain on the position directions [1/s] (0: off)
+# K_zi_limit = 0.05                # its anti-windup bound [m/s, rad/s]
+# rest_start = true                # settle the closed loop before t = 0
+# rest_time = 5.0                  # longest settling before t = 0 [s]
+# rest_tolerance = 1e-6            # settled below this velocity [rad/s, m/s]
+# controller = "hybrid"            # "hybrid", "qp" or "package.module:factory"
+# joint_dynamics = true            # the URDF's joint damping and friction
 
 # ---- the velocity servos (per joint of one arm, repeated for the other) -------
 [servo]

@@ -12,6 +12,11 @@ from .exceptions import FlexarmError
 
 __all__ = ["main"]
 
+_TORSION_HELP = (
+    "give beam / beam2 / beam2c links a twist coordinate (a revolute joint about the link "
+    "axis, stiffness GJ/l)"
+)
+
 
 def _cmd_make_flexible(args) -> int:
     from .spec import load_specs
@@ -19,7 +24,9 @@ def _cmd_make_flexible(args) -> int:
     from .validation import check_output_file
 
     check_output_file("--output", args.output)
-    specs = load_specs(args.spec, model=args.model, segments=args.segments)
+    specs = load_specs(
+        args.spec, model=args.model, segments=args.segments, torsion=args.torsion or None
+    )
     make_flexible(args.urdf, specs, output=args.output)
     from .model import FlexibleModel
 
@@ -98,6 +105,7 @@ def _cmd_reproduce(args) -> int:
         internal_force=args.internal_force,
         internal_moment=args.internal_moment,
         object_mass=args.object_mass,
+        torsion=args.torsion,
     )
     return _report(done.summaries.values(), done.files.values())
 
@@ -125,11 +133,18 @@ def _cmd_modes(args) -> int:
 
     from .adam.system import adam_system
     from .control.linear_loop import modal_analysis
+    from .modes import mode_character
     from .validation import check_output_file
 
     if args.json:
         check_output_file("--json", args.json)
-    analysis = modal_analysis(adam_system(model=args.model, segments=args.segments))
+    system = adam_system(model=args.model, segments=args.segments)
+    analysis = modal_analysis(system)
+    q0 = analysis.linearization.point.q
+    chars = {
+        t.case: mode_character(system.fmodel, t.shapes, q0)
+        for t in (analysis.locked, analysis.servo, analysis.loop)
+    }
     titles = {
         "locked": "joints locked",
         "servo": "servo loop closed, controller off",
@@ -139,14 +154,15 @@ def _cmd_modes(args) -> int:
     for table in (analysis.locked, analysis.servo, analysis.loop):
         print(f"\n{titles[table.case]}")
         head = f"  {'mode':>4s}  {'f [Hz]':>12s}  {'zeta':>10s}  kind"
-        print(head + ("        |z|" if table.magnitudes is not None else ""))
+        head += "        |z|" if table.magnitudes is not None else ""
+        print(head + "  strain energy (in-plane, out-of-plane bending, twist)")
         for i, (f, zeta, kind) in enumerate(
             zip(table.frequencies, table.damping_ratios, table.kinds, strict=True)
         ):
             line = f"  {i + 1:4d}  {f:12.6g}  {zeta:10.5f}  {kind:11s}"
             if table.magnitudes is not None:
                 line += f"  {table.magnitudes[i]:.6f}"
-            print(line)
+            print(line + "  " + chars[table.case].label(i))
     print(f"\nsampled loop spectral radius: {analysis.loop_spectral_radius:.6f}")
     if args.json:
         data = {
@@ -155,6 +171,9 @@ def _cmd_modes(args) -> int:
             "segments": args.segments,
             **analysis.to_dict(),
         }
+        for case, char in chars.items():
+            for i, row in enumerate(data[case]["modes"]):
+                row["character"] = char.to_dict(i)
         Path(args.json).write_text(json.dumps(data, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0
@@ -166,7 +185,11 @@ def _cmd_validate(args) -> int:
     from .validation import check_output_dir
 
     experiment = Experiment(duration=1.5) if args.quick else None
-    validate(out_dir=check_output_dir("--out", args.out), experiment=experiment)
+    validate(
+        out_dir=check_output_dir("--out", args.out),
+        experiment=experiment,
+        torsion_only=args.torsion,
+    )
     return 0
 
 
@@ -179,7 +202,8 @@ def _add_model_options(p, default_model) -> None:
         default=default_model,
         help="link model of every flexible link: paper (the paper's two lumped springs, "
         "Fig. 5), beam (cantilever-consistent pivot), beam2 (deflection and slope per "
-        "plane), precise (segmented reference) (default: "
+        "plane), beam2c (beam2's stiffness on a chord, better second mode), precise "
+        "(segmented reference) (default: "
         + (
             "each link's model in the spec, else paper)"
             if default_model is None
@@ -193,6 +217,10 @@ def _add_model_options(p, default_model) -> None:
         help="rigid segments per link of the precise model, an integer >= 1 (default: "
         + ("the spec's, else 10)" if default_model is None else "%(default)s)"),
     )
+
+
+def _add_torsion_option(p, what: str) -> None:
+    p.add_argument("--torsion", action="store_true", help=what)
 
 
 def _cmd_run(args) -> int:
@@ -236,6 +264,7 @@ def _cmd_view(args) -> int:
         port=args.port,
         speed=args.speed,
         geometry=args.geometry,
+        names={"factor": "--factor", "host": "--host", "port": "--port", "speed": "--speed"},
     )
     return 0
 
@@ -254,6 +283,7 @@ def _cmd_sweep(args) -> int:
         workers=args.workers,
         scheduler=args.scheduler,
         progress=not args.quiet,
+        torsion=args.torsion,
     )
     n_bad = sum(not r.metrics.stable for r in result.points)
     print(
@@ -286,6 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("-o", "--output", required=True, help="flexible URDF to write")
     _add_model_options(p, None)
+    _add_torsion_option(p, _TORSION_HELP + " (overrides the spec file's)")
     p.set_defaults(func=_cmd_make_flexible)
 
     p = sub.add_parser(
@@ -360,6 +391,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="mass of the held box [kg] (default: 0.5)",
     )
+    _add_torsion_option(p, _TORSION_HELP)
     p.set_defaults(func=_cmd_reproduce)
 
     p = sub.add_parser(
@@ -374,7 +406,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "validate",
-        help="compare the link models (paper, beam, beam2, precise) with beam theory",
+        help="compare the link models (paper, beam, beam2, beam2c, with and without torsion, "
+        "precise) with beam theory",
         description="Single clamped links against Euler-Bernoulli closed forms, the ADAM "
         "arm's locked-joint frequencies and the section-6 experiment against the precise "
         "model with 20 segments. Prints the table, writes validate.csv and validate.png.",
@@ -384,6 +417,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--quick",
         action="store_true",
         help="run the experiment for 1.5 s instead of 6 s (default: off)",
+    )
+    _add_torsion_option(
+        p,
+        "compare only the models with a twist coordinate (beam and beam2 with torsion, "
+        "precise); by default every model, with and without torsion",
     )
     p.set_defaults(func=_cmd_validate)
 
@@ -425,19 +463,23 @@ def build_parser() -> argparse.ArgumentParser:
         "view",
         help="play a run back in 3-D in the browser (viser)",
         description="Serve a 3-D view of the pair and the object of RUN_DIR (written by "
-        "`flexarm run`) and play the run back, deflections exaggerated.",
+        "`flexarm run`) and play the run back, the flexible links drawn bent with their "
+        "deflections magnified; the URL is printed once the scene is ready. See docs/viewer.md.",
     )
     p.add_argument("run_dir", help="folder written by `flexarm run`")
     p.add_argument(
         "--factor",
         type=float,
-        default=20.0,
-        help="deflection magnification [-] (default: %(default)s)",
+        default=None,
+        help="magnification of the deflections [-], from 1 to the run's maximum (default: "
+        "the run's largest deflection shown at 3 %% of the scene's size; both shown in the page)",
     )
     p.add_argument(
         "--host", default="127.0.0.1", help="address to listen on (default: %(default)s)"
     )
-    p.add_argument("--port", type=int, default=8080, help="TCP port (default: %(default)s)")
+    p.add_argument(
+        "--port", type=int, default=8080, help="TCP port, 1-65535 (default: %(default)s)"
+    )
     p.add_argument(
         "--speed",
         type=float,
@@ -492,6 +534,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--quiet", action="store_true", help="no progress bar (the result is still printed)"
     )
+    _add_torsion_option(p, _TORSION_HELP)
     p.set_defaults(func=_cmd_sweep)
     return parser
 

@@ -162,6 +162,7 @@ def make_flexible(
     output: str | Path | None = None,
     model: str | None = None,
     segments: int | None = None,
+    torsion: bool | None = None,
 ) -> str:
     """Write the flexible version of a rigid-arm URDF.
 
@@ -173,6 +174,8 @@ def make_flexible(
         model: If given, the link model of every link (one of
             :data:`~flexarm.spec.LINK_MODELS`), overriding the specs' own.
         segments: If given, the ``precise`` model's segment count for every link.
+        torsion: If given, every link's ``torsion`` (a twist coordinate for the
+            ``beam``, ``beam2`` and ``beam2c`` models, see :class:`~flexarm.spec.FlexibleLinkSpec`).
 
     Returns:
         The flexible URDF as XML text.
@@ -184,7 +187,7 @@ def make_flexible(
     """
     if output is not None:
         check_output_file("output", output)
-    specs = _checked_specs(specs, model, segments)
+    specs = _checked_specs(specs, model, segments, torsion)
     robot = copy.deepcopy(load_rigid_urdf(urdf).robot)
     links = {link.name: link for link in robot.links}
     build = _Build(robot, links, set(links) | {j.name for j in robot.joints})
@@ -201,8 +204,8 @@ def make_flexible(
     return out
 
 
-def _checked_specs(specs, model, segments) -> list[FlexibleLinkSpec]:
-    """The specs with ``model``/``segments`` applied; distinct links, at least one."""
+def _checked_specs(specs, model, segments, torsion=None) -> list[FlexibleLinkSpec]:
+    """The specs with ``model``/``segments``/``torsion`` applied; distinct links, at least one."""
     if isinstance(specs, FlexibleLinkSpec):
         specs = [specs]
     if isinstance(specs, str | bytes) or not isinstance(specs, Iterable):
@@ -213,7 +216,8 @@ def _checked_specs(specs, model, segments) -> list[FlexibleLinkSpec]:
             raise InvalidSpecError(f"specs[{i}]", s, "a FlexibleLinkSpec")
     if model is not None and model not in LINK_MODELS:
         raise InvalidSpecError("model", model, f"one of {', '.join(LINK_MODELS)}")
-    overrides = {k: v for k, v in (("model", model), ("segments", segments)) if v is not None}
+    given = (("model", model), ("segments", segments), ("torsion", torsion))
+    overrides = {k: v for k, v in given if v is not None}
     if overrides:
         specs = [dataclasses.replace(s, **overrides) for s in specs]
     if not specs:

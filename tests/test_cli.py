@@ -35,8 +35,10 @@ def test_help_has_no_markup_and_every_option_a_default(name):
 
 def test_plain_text_strips_roles_and_latex():
     assert plain_text(":math:`c = 2\\zeta\\sqrt{k m}` [N s/m]") == "c = 2 zeta sqrt(k m) [N s/m]"
+    from flexarm.spec import LINK_MODELS
+
     assert plain_text("one of :data:`LINK_MODELS`, ``None``") == (
-        "one of paper, beam, beam2, precise, None"
+        f"one of {', '.join(LINK_MODELS)}, None"
     )
 
 
