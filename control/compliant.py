@@ -150,13 +150,18 @@ def run_compliant_experiment(
     rigid = SystemState(system, closed_chain_equilibrium(system).q)
     wp0 = workspace_position(rigid)
     R0, p0, rotvec0 = wp0.rotation_absolute, wp0.z[:3], wp0.z[3:6]
-    traj = QuinticTrajectory(p0, p0 + exp.motion_distance * R0[:, 1], 0.0, exp.motion_duration)
+    direction = np.asarray(exp.motion_direction, dtype=float)
+    if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
+        raise InvalidInputError("motion_direction", exp.motion_direction, "a non-zero 3-vector")
+    direction = direction / np.linalg.norm(direction)  # the default (0, 1, 0): R0's y axis
+    traj = QuinticTrajectory(
+        p0, p0 + exp.motion_distance * (R0 @ direction), 0.0, exp.motion_duration
+    )
     check_workspace(system, traj, rigid.q)
     integ = SemiImplicitEuler(system, exp.physics_step, beta=exp.baumgarte_beta)
     solver = KKTSolver()
     h_d = np.zeros(12)
-    h_d[6] = exp.internal_force
-    h_d[11] = exp.internal_moment
+    h_d[6:] = exp.internal_wrench()  # a number each, or three components
     th = fm.theta_idx_v
     command = np.zeros(fm.n_theta)
 

@@ -104,6 +104,13 @@ def build_pair(config: PairConfig | str | Path) -> Pair:
         for p, arm in zip(PREFIXES, config.arms, strict=True)
         for n, v in arm.locked.items()
     }
+    if config.grasp == "compliant" and locked:
+        raise InvalidInputError(
+            "grasp.model",
+            config.grasp,
+            "'rigid' for a pair with locked joints",
+            f"{', '.join(sorted(locked))} locked; the compliant grasp does not lock joints yet",
+        )
     probe = FlexibleModel.from_urdf(combine_urdfs(urdfs, bases), locked=locked)
     model = probe.model
     guess = {

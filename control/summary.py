@@ -54,7 +54,8 @@ class RunSummary:
         position_error: Final object position error [m].
         orientation_error: Final object orientation error [rad].
         peak_deflection: Peak tip deflection per flexible link name [m].
-        limit_violations: Most joints outside their limits at one sample.
+        limit_violations: Most joints outside their limits at one sample
+            (``None``: not recorded, the linear plant).
         limit_samples: Samples with at least one joint outside its limits.
         slip: Largest slip of each hand [m] (compliant grasp; ``None`` otherwise).
         held: The object was held to the end (always ``True`` for a rigid grasp).
@@ -71,7 +72,7 @@ class RunSummary:
     position_error: float
     orientation_error: float
     peak_deflection: dict
-    limit_violations: int
+    limit_violations: int | None
     limit_samples: int
     slip: tuple[float, float] | None
     held: bool
@@ -127,7 +128,7 @@ def summarize(system: CooperativeSystem, result, experiment: Experiment) -> RunS
         position_error=pos_err,
         orientation_error=rot_err,
         peak_deflection={s.link: float(p) for s, p in zip(fm.links, peaks, strict=True)},
-        limit_violations=0 if lv is None else int(np.max(lv, initial=0)),
+        limit_violations=None if lv is None else int(np.max(lv, initial=0)),
         limit_samples=0 if lv is None else int(np.count_nonzero(lv)),
         slip=slip,
         held=held,
@@ -158,7 +159,9 @@ def format_summary(summary: RunSummary) -> str:
         "  peak tip deflection [mm]: "
         + ", ".join(f"{k} {1e3 * v:.3f}" for k, v in s.peak_deflection.items()),
     ]
-    if s.limit_violations:
+    if s.limit_violations is None:
+        lines.append("  joint limits: not recorded (linear plant)")
+    elif s.limit_violations:
         lines.append(
             f"  joint limits: up to {s.limit_violations} joint(s) outside, at "
             f"{s.limit_samples} samples (column limit_violations)"

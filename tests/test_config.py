@@ -305,3 +305,25 @@ def test_help_lists_spec_keys_and_points_to_examples(capsys):
     for f in dataclasses.fields(FlexibleLinkSpec):
         assert f"  {f.name} " in text
     assert "examples/panda_pair.toml" in text and (REPO / "examples" / "panda_pair.toml").is_file()
+
+
+def test_compliant_grasp_from_a_configuration(tmp_path):
+    """``[grasp] model = "compliant"`` on a generic pair: the run's CSV gets the contact
+    columns; a pair with locked joints is refused, naming the locked joints."""
+    from flexarm.control.compliant import COMPLIANT_COLUMNS
+
+    ur5 = tomllib.loads((REPO / "examples" / "ur5_pair.toml").read_text())
+    ur5["task"]["duration"] = 0.03
+    ur5["grasp"] = {"model": "compliant", "friction_coefficient": 0.8}
+    out = run_pair(parse_config(ur5, REPO / "examples"), tmp_path)
+    assert out.pair.system.grasp == "compliant"
+    with open(tmp_path / "run.csv") as fh:
+        header = next(csv.reader(fh))
+    assert tuple(header) == run_columns(out.pair.system)
+    assert tuple(header[-len(COMPLIANT_COLUMNS) :]) == COMPLIANT_COLUMNS
+    assert out.summary.slip is not None
+    panda = tomllib.loads(PANDA.read_text())
+    panda["grasp"] = {"model": "compliant"}
+    with pytest.raises(InvalidInputError, match="panda_finger_joint1") as err:
+        run_pair(parse_config(panda, REPO / "examples"))
+    assert err.value.field == "grasp.model"
