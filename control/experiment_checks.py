@@ -105,37 +105,3 @@ def guard_keywords(cls):
 def prefixed(exc: InvalidInputError, prefix: str) -> InvalidInputError:
     """``exc`` again with its field written ``prefix.field`` (``task.duration``)."""
     return type(exc)(f"{prefix}.{exc.field}", exc.value, exc.expected, exc.detail)
-
-
-def check_run_inputs(system, law, experiment, servo) -> None:
-    """Types of :func:`~flexarm.control.run_experiment`'s arguments and the run's memory.
-
-    Raises:
-        InvalidInputError: a ``system`` that is no
-            :class:`~flexarm.cooperative.CooperativeSystem`, an ``experiment``
-            that is no ``Experiment``, an unknown ``law``, a ``servo`` that is no
-            :class:`~flexarm.control.servo.VelocityServo`, or a run whose record
-            (``duration / control_period`` samples) would not fit in memory.
-    """
-    from flexarm.cooperative import CooperativeSystem
-    from flexarm.sizes import check_fits, run_bytes
-
-    from .experiment import Experiment
-    from .hybrid import LAWS
-    from .servo import VelocityServo
-
-    if not isinstance(system, CooperativeSystem):
-        raise InvalidInputError("system", system, "a CooperativeSystem (or None: ADAM)")
-    if not isinstance(experiment, Experiment):
-        raise InvalidInputError("experiment", experiment, "an Experiment (or None: the paper's)")
-    if not isinstance(law, str) or law not in LAWS:
-        raise InvalidInputError("law", law, f"one of {LAWS}")
-    if servo is not None and not isinstance(servo, VelocityServo):
-        raise InvalidInputError("servo", servo, "a VelocityServo (or None: ADAM's)")
-    n_samples = round(experiment.duration / experiment.control_period) + 1
-    check_fits(
-        "duration",
-        experiment.duration,
-        run_bytes(n_samples, system.nq, system.fmodel.n_theta),
-        f"the record of {n_samples} control samples",
-    )

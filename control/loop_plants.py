@@ -7,7 +7,7 @@
 held, then take control sample ``k`` (wrist sensors with the servo torque
 :math:`\\Lambda(\\dot\\theta_c - \\dot\\theta) + \\tau_{sample} + \\tau_{ff}`, task
 vectors, :math:`J_{D\\theta}`). Rows ``k >= 0`` are recorded for the run's
-:class:`~flexarm.control.sample_loop.SampleLog`; ``k < 0`` are the settling
+:class:`~flexarm.control.sample_log.SampleLog`; ``k < 0`` are the settling
 samples before ``t = 0`` (:mod:`flexarm.control.rest`), not recorded.
 """
 
@@ -23,6 +23,7 @@ from flexarm.kkt import KKTSolver
 from flexarm.state import SystemState
 
 from .law import TaskMeasurement, hand_wrenches_from_task, measure_task, task_jacobian
+from .sample_log import SampleLog
 
 __all__ = ["KernelPlant", "PlantSample", "PythonPlant"]
 
@@ -108,8 +109,6 @@ class KernelPlant:
         )
 
     def log(self, commands, torques, rest):
-        from .sample_loop import SampleLog
-
         rec = self.rec
         return SampleLog(
             rec.z,
@@ -165,7 +164,5 @@ class PythonPlant:
         return PlantSample(meas, J, state.q, theta_dot, state, fd.f_h, None, pre)
 
     def log(self, commands, torques, rest):
-        from .sample_loop import SampleLog
-
         arrays = (np.array(self.rows[name]) for name in self._FIELDS)
         return SampleLog(*arrays, commands, torques, rest)

@@ -34,6 +34,7 @@ from flexarm.state import SystemState
 
 from .law import measure_task, task_jacobian
 from .loop_plants import PlantSample
+from .sample_log import RestStart
 
 __all__ = ["REST_ACCELERATION", "settle", "start_acceleration"]
 
@@ -78,8 +79,6 @@ def settle(plant, ctx, q0, n_sub: int, max_periods: int, tolerance: float):
     Returns:
         ``(command, feed-forward, torque over the next period, RestStart)``.
     """
-    from .sample_loop import RestStart
-
     desired = ctx.desired
     ctx.rest_targets = (desired.z[0].copy(), np.zeros(12))
     acc = start_acceleration(ctx, q0)

@@ -64,7 +64,7 @@ class ExperimentResult(NamedTuple):
         feedforward_torque: The law's feed-forward torque of each sample
             ``(N, n_theta)`` [N m] (zeros where it gave none), or ``None``.
         rest: How the run reached its closed-loop rest before ``t = 0``
-            (:class:`flexarm.control.sample_loop.RestStart`; ``None``: not settled).
+            (:class:`flexarm.control.sample_log.RestStart`; ``None``: not settled).
     """
 
     law: str

@@ -30,7 +30,7 @@ from flexarm.exceptions import InvalidInputError
 
 from .compliant import run_compliant_experiment
 from .experiment import GENERIC_FIELDS, PLANTS, Experiment, check_workspace
-from .experiment_checks import check_run_inputs
+from .hybrid import LAWS
 from .linear_plant import run_linear_experiment
 from .nonlinear_plant import run_nonlinear_experiment
 from .result import (
@@ -124,3 +124,33 @@ def run_experiment(
 
         return run_linear_experiment(system, law, exp, servo)
     return run_nonlinear_experiment(system, law, exp, servo, progress, kernel, controller)
+
+
+def check_run_inputs(system, law, experiment, servo) -> None:
+    """Types of :func:`~flexarm.control.run_experiment`'s arguments and the run's memory.
+
+    Raises:
+        InvalidInputError: a ``system`` that is no
+            :class:`~flexarm.cooperative.CooperativeSystem`, an ``experiment``
+            that is no ``Experiment``, an unknown ``law``, a ``servo`` that is no
+            :class:`~flexarm.control.servo.VelocityServo`, or a run whose record
+            (``duration / control_period`` samples) would not fit in memory.
+    """
+    from flexarm.cooperative import CooperativeSystem
+    from flexarm.sizes import check_fits, run_bytes
+
+    if not isinstance(system, CooperativeSystem):
+        raise InvalidInputError("system", system, "a CooperativeSystem (or None: ADAM)")
+    if not isinstance(experiment, Experiment):
+        raise InvalidInputError("experiment", experiment, "an Experiment (or None: the paper's)")
+    if not isinstance(law, str) or law not in LAWS:
+        raise InvalidInputError("law", law, f"one of {LAWS}")
+    if servo is not None and not isinstance(servo, VelocityServo):
+        raise InvalidInputError("servo", servo, "a VelocityServo (or None: ADAM's)")
+    n_samples = round(experiment.duration / experiment.control_period) + 1
+    check_fits(
+        "duration",
+        experiment.duration,
+        run_bytes(n_samples, system.nq, system.fmodel.n_theta),
+        f"the record of {n_samples} control samples",
+    )

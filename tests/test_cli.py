@@ -13,6 +13,7 @@ import pytest
 
 from flexarm.cli import build_parser, main
 from flexarm.cli_help import plain_text
+from flexarm.spec import LINK_MODELS
 
 MARKUP = re.compile(r"``|:[a-z]+:`|\\[a-zA-Z]")
 
@@ -36,7 +37,7 @@ def test_help_has_no_markup_and_every_option_a_default(name):
 def test_plain_text_strips_roles_and_latex():
     assert plain_text(":math:`c = 2\\zeta\\sqrt{k m}` [N s/m]") == "c = 2 zeta sqrt(k m) [N s/m]"
     assert plain_text("one of :data:`LINK_MODELS`, ``None``") == (
-        "one of paper, beam, beam2, precise, None"
+        f"one of {', '.join(LINK_MODELS)}, None"
     )
 
 

@@ -11,12 +11,14 @@ frame, the two times differ where the robots are, showing the first time
 again gives back the first picture, and the console has no errors.
 
 The PNGs are kept in ``$TMPDIR/flexarm-viewer-browser/``. Skipped when chromium
-is not installed (Debian: ``apt-get install -y chromium``).
+is not installed (Debian: ``apt-get install -y chromium``), except under ``CI``
+(set by CI), where that is an error.
 """
 
 from __future__ import annotations
 
 import io
+import os
 import socket
 import sys
 import tempfile
@@ -31,6 +33,8 @@ from cdp import Chromium, chromium_path
 
 pytest.importorskip("viser")
 if chromium_path() is None:
+    if os.environ.get("CI"):  # .ci/run installs chromium: a missing one is CI's defect
+        raise RuntimeError("chromium is not installed, and CI must run the browser test")
     pytest.skip(
         "chromium is not installed (Debian: apt-get install -y chromium)", allow_module_level=True
     )
