@@ -17,8 +17,10 @@ these three also with ``torsion``, labelled ``beam+torsion``, ...) and
    (:func:`flexarm.modes.match_modes`: strain-energy shares per link, in-plane,
    out-of-plane, twist), not with the mode of the same rank. Rows ``f<k>``: the
    paired mode's frequency against the reference's; rows ``f<k> overlap``: how
-   alike their characters are (1: the same split); rows ``f<k> <link> twist``:
-   the paired mode's twist share of each link against the reference's.
+   alike their characters are (1: the same split); rows ``f<k> <link> <kind>``
+   (kinds ``in-plane``, ``out-of-plane``, ``twist``): the paired mode's
+   strain-energy share against the reference's, for the reference's shares of
+   5 % and more.
 3. **The section-6 experiment** (paper law) with each model: peak tip
    deflections, :math:`{}^aF_{rx}` in the last second and the cost per physics
    step, errors against ``precise`` with N = 20.
@@ -39,7 +41,7 @@ import numpy as np
 from flexarm.adam.arm import adam_arm_model, adam_arm_specs
 from flexarm.adam.params import PARAMS, AdamParams
 from flexarm.mechanics import locked_joint_modes, static_equilibrium
-from flexarm.modes import match_modes, mode_character
+from flexarm.modes import CHARACTER_KINDS, match_modes, mode_character
 
 from .clamped import clamped_link_model, clamped_link_reference, clamped_link_response
 
@@ -87,8 +89,8 @@ MODELS = (
 _REFERENCE = LinkVariant("precise", 20)
 #: Extra modes of each model searched for the partners of the reference's.
 _SPARE_MODES = 4
-#: Twist share of a reference mode from which its twist rows are written [-].
-_TWIST_ROW = 0.05
+#: Strain-energy share of a reference mode from which its share rows are written [-].
+_SHARE_ROW = 0.05
 
 
 def _variant(v) -> LinkVariant:
@@ -197,12 +199,19 @@ def arm_rows(params: AdamParams = PARAMS, models=MODELS, count: int = 4) -> list
                 name = f"f{k + 1}"
                 rows.append(_row("arm", case, name, v.label, f[i], f_ref[k], "Hz"))
                 rows.append(_row("arm", case, f"{name} overlap", v.label, ov, 1.0, "-"))
-                for link in c_ref.links:
-                    ref = c_ref.share(k, link, "twist")
-                    if ref < _TWIST_ROW:
-                        continue
-                    got = c.share(i, link, "twist") if link in c.links else 0.0
-                    rows.append(_row("arm", case, f"{name} {link} twist", v.label, got, ref, "-"))
+                rows += _share_rows(case, name, v.label, c_ref, k, c, i)
+    return rows
+
+
+def _share_rows(case, name, label, c_ref, k, c, i) -> list[ValidationRow]:
+    """Rows ``f<k> <link> <kind>``: the partner's strain-energy shares where the reference has some."""
+    rows = []
+    for link in c_ref.links:
+        for kind in CHARACTER_KINDS:
+            ref = c_ref.share(k, link, kind)
+            if ref >= _SHARE_ROW:
+                got = c.share(i, link, kind) if link in c.links else 0.0
+                rows.append(_row("arm", case, f"{name} {link} {kind}", label, got, ref, "-"))
     return rows
 
 
@@ -297,11 +306,11 @@ def _plot(rows, path) -> None:
 def format_table(rows: list[ValidationRow]) -> str:
     """The table as fixed-width text (errors in %)."""
     lines = [
-        f"{'section':10s} {'case':10s} {'quantity':18s} {'model':13s} {'value':>13s} {'reference':>13s} {'error %':>9s}"
+        f"{'section':10s} {'case':10s} {'quantity':26s} {'model':13s} {'value':>13s} {'reference':>13s} {'error %':>9s}"
     ]
     for r in rows:
         lines.append(
-            f"{r.section:10s} {r.case:10s} {r.quantity:18s} {r.model:13s} "
+            f"{r.section:10s} {r.case:10s} {r.quantity:26s} {r.model:13s} "
             f"{r.value:13.6g} {r.reference:13.6g} {100 * r.error:9.3f}"
         )
     return "\n".join(lines)
