@@ -23,6 +23,7 @@ from flexarm.state import SystemState
 from flexarm.validation import check_positive
 from flexarm.workspace import workspace_position
 
+from .experiment_checks import check_experiment, guard_keywords
 from .hybrid import SymmetricHybridController
 from .trajectory import QuinticTrajectory
 
@@ -32,6 +33,7 @@ __all__ = ["GENERIC_FIELDS", "PLANTS", "Experiment", "check_workspace", "theta_n
 PLANTS = ("nonlinear", "linear")
 
 
+@guard_keywords
 @dataclass(frozen=True)
 class Experiment:
     """Parameters of the section-6 experiment (defaults: :mod:`flexarm.adam.params`).
@@ -59,6 +61,13 @@ class Experiment:
             in the paper (ADAM's vertical joints carry no gravity torque).
         velocity_feedforward: Add the motion's velocity :math:`\\dot z_d` to the
             position law (not in the paper; off by default).
+        friction_feedforward: Add the URDF joint friction at the command to the
+            servo torque (:class:`~flexarm.control.hybrid.SymmetricHybridController`).
+        K_zi: Integral gain on the position-controlled directions [1/s] (0: off).
+        K_zi_limit: Its anti-windup bound on the added task rate [m/s, rad/s].
+        rest_start: Settle the closed loop before ``t = 0`` (:mod:`flexarm.control.rest`).
+        rest_time: Longest settling before ``t = 0`` [s].
+        rest_tolerance: Settled when every velocity is below it [rad/s, m/s].
 
     ``internal_force`` and ``internal_moment`` are either a number (the paper's
     :math:`{}^aF_{rx}` and :math:`{}^aN_{rz}`) or three components in the
@@ -81,6 +90,16 @@ class Experiment:
     motion_direction: tuple = (0.0, 1.0, 0.0)
     gravity_compensation: bool = False
     velocity_feedforward: bool = False
+    friction_feedforward: bool = False
+    K_zi: float = 0.0
+    K_zi_limit: float = 0.05
+    rest_start: bool = True
+    rest_time: float = 5.0
+    rest_tolerance: float = 1e-6
+
+    def __post_init__(self):
+        for name, value in check_experiment(self).items():
+            object.__setattr__(self, name, value)
 
     def internal_wrench(self) -> np.ndarray:
         """:math:`[{}^aF_r; {}^aN_r]` desired, ``(6,)`` [N, N m], from the two fields."""
@@ -101,7 +120,13 @@ class Experiment:
         return out
 
     def controller(
-        self, system: CooperativeSystem, servo_gain, law: str = "paper", K_hp=None
+        self,
+        system: CooperativeSystem,
+        servo_gain,
+        law: str = "paper",
+        K_hp=None,
+        cls=SymmetricHybridController,
+        **options,
     ) -> SymmetricHybridController:
         """The hybrid controller (eqs. 26–30) with this experiment's gains and options.
 
@@ -110,8 +135,11 @@ class Experiment:
             servo_gain: Velocity-servo gains :math:`\\Lambda` ``(n_theta,)`` [N m s/rad].
             law: ``"paper"`` or ``"integral"``.
             K_hp: Force gain [-] replacing :attr:`K_hp` (root loci, sweeps).
+            cls: The controller class (a subclass of the hybrid controller, such
+                as :class:`~flexarm.control.qp_law.QPHybridController`).
+            **options: Further arguments of ``cls``.
         """
-        return SymmetricHybridController(
+        return cls(
             system,
             servo_gain,
             self.selection,
@@ -123,6 +151,10 @@ class Experiment:
             posture_gain=self.posture_gain,
             gravity_compensation=self.gravity_compensation,
             velocity_feedforward=self.velocity_feedforward,
+            friction_feedforward=self.friction_feedforward,
+            K_zi=self.K_zi,
+            K_zi_limit=self.K_zi_limit,
+            **options,
         )
 
     def steps_per_sample(self) -> int:
@@ -141,7 +173,13 @@ class Experiment:
 
 
 #: Experiment fields beyond the paper's scenario (nonlinear plant only).
-GENERIC_FIELDS = ("motion_direction", "gravity_compensation", "velocity_feedforward")
+GENERIC_FIELDS = (
+    "motion_direction",
+    "gravity_compensation",
+    "velocity_feedforward",
+    "friction_feedforward",
+    "K_zi",
+)
 
 
 def check_workspace(system: CooperativeSystem, trajectory: QuinticTrajectory, q) -> None:

@@ -28,16 +28,18 @@ from typing import NamedTuple
 import numpy as np
 
 from flexarm.cooperative import CooperativeSystem
-from flexarm.dynamics import forward_dynamics
 from flexarm.integrator import SemiImplicitEuler
-from flexarm.kernel import StepKernel
-from flexarm.kkt import KKTSolver
-from flexarm.state import SystemState
 
-from .hybrid import SymmetricHybridController, TaskMeasurement
+from .law import (
+    ControlSample,
+    JointLimits,
+    as_law_output,
+    check_law,
+)
+from .posture import joint_angles
 from .trajectory import QuinticTrajectory
 
-__all__ = ["DesiredTask", "SampleLog", "desired_task", "run_samples"]
+__all__ = ["DesiredTask", "RestStart", "SampleLog", "desired_task", "run_samples"]
 
 
 class DesiredTask(NamedTuple):
@@ -69,6 +71,8 @@ class SampleLog(NamedTuple):
         theta_dot: Actuated joint rates ``(n, n_theta)`` [rad/s].
         closure: Largest closure error of the period before ``(n,)`` [m, rad].
         command: Velocity command computed at the sample ``(n, n_theta)`` [rad/s].
+        torque: The law's feed-forward torque of each sample ``(n, n_theta)``
+            [N m] (zeros where it gave none).
     """
 
     z: np.ndarray
@@ -79,6 +83,24 @@ class SampleLog(NamedTuple):
     theta_dot: np.ndarray
     closure: np.ndarray
     command: np.ndarray
+    torque: np.ndarray | None = None
+    rest: RestStart | None = None
+
+
+class RestStart(NamedTuple):
+    """How a run reached its closed-loop rest before ``t = 0`` (:func:`run_samples`).
+
+    Attributes:
+        periods: Control periods simulated before ``t = 0`` (0: the start already
+            was at rest).
+        acceleration: Largest acceleration at the start, before any settling
+            [rad/s^2, m/s^2].
+        velocity: Largest velocity left at ``t = 0`` [rad/s, m/s].
+    """
+
+    periods: int
+    acceleration: float
+    velocity: float
 
 
 def desired_task(
@@ -104,7 +126,7 @@ def desired_task(
 
 def run_samples(
     system: CooperativeSystem,
-    ctrl: SymmetricHybridController,
+    ctrl,
     desired: DesiredTask,
     q0,
     servo_gain,
@@ -112,12 +134,15 @@ def run_samples(
     n_sub: int,
     compiled: bool,
     progress_label: str | None = None,
+    rest_periods: int = 0,
+    rest_tolerance: float = 1e-6,
 ) -> SampleLog:
     """Run the sampled loop from rest at ``q0`` (see the module docstring).
 
     Args:
         system: The cooperative system.
-        ctrl: The hybrid controller.
+        ctrl: The control law (:mod:`flexarm.control.law`), e.g. a
+            :class:`~flexarm.control.hybrid.SymmetricHybridController`.
         desired: From :func:`desired_task`.
         q0: Initial configuration (on the constraint) [rad, m].
         servo_gain: Velocity-servo gains :math:`\\Lambda` ``(n_theta,)`` [N m s/rad].
@@ -125,92 +150,113 @@ def run_samples(
         n_sub: Physics steps per control period.
         compiled: Run on :class:`~flexarm.kernel.StepKernel` (else Python).
         progress_label: Show a tqdm bar with this label (``None``: no bar).
+        rest_periods: Settle at most this many control periods before ``t = 0``
+            (0: start at ``q0`` as given). See :mod:`flexarm.control.rest`.
+        rest_tolerance: Settling ends when every velocity is below it [rad/s, m/s].
     """
+    from .loop_plants import KernelPlant, PythonPlant
+    from .rest import settle
+
+    check_law(ctrl)
+    reset = getattr(ctrl, "reset", None)
+    if callable(reset):
+        reset()
     n = desired.t.size
     iterator = range(n)
     if progress_label is not None:
         from tqdm import tqdm
 
         iterator = tqdm(iterator, desc=progress_label, unit="sample")
-    loop = _compiled_loop if compiled else _python_loop
-    return loop(system, ctrl, desired, q0, servo_gain, integrator, n_sub, iterator)
-
-
-def _compiled_loop(system, ctrl, desired, q0, gain, integ, n_sub, iterator) -> SampleLog:
-    kern = StepKernel(system, integ.dt, integ.beta, implicit_springs=integ.implicit_springs)
-    kern.set_state(q0, np.zeros(system.nv))
-    n = desired.t.size
-    rec = kern.sample_record(n, gain)
-    command = np.zeros(system.fmodel.n_theta)
-    commands = np.zeros((n, command.size))
-    z_d, z_dot_d, h_d = desired.z, desired.z_dot, desired.h
-    J, svd = rec.task_jacobian, rec.svd
-    # The posture task (redundant arms) and gravity compensation read a SystemState
-    # of the sample; then the period and the sample are two calls.
-    aux = ctrl.posture is not None or ctrl.gravity_compensation
-    aux_state = SystemState(system, q0) if aux else None
-    tau_ff = None
-    closure = 0.0
+    ctx = _LoopContext(system, ctrl, desired, servo_gain)
+    plant = (KernelPlant if compiled else PythonPlant)(ctx, q0, integrator, n_sub, n)
+    command, ff, tau_period, rest = np.zeros(ctx.n_theta), None, None, None
+    if rest_periods:
+        command, ff, tau_period, rest = settle(plant, ctx, q0, n_sub, rest_periods, rest_tolerance)
+    first = n_sub if rest is not None and rest.periods else 0
+    commands = np.zeros((n, ctx.n_theta))
     for k in iterator:
-        if aux:
-            if k:
-                closure = kern.advance_closure(n_sub, tau_ff, gain, command)
-            aux_state.update(kern.q, kern.v, check=False)
-            if ctrl.gravity_compensation:
-                tau_ff = ctrl.feedforward_torque(aux_state)
-            kern.record(rec, k, 0, command, None, tau_ff, closure)
-        else:
-            kern.record(rec, k, n_sub if k else 0, command)
-        meas = TaskMeasurement(rec.z[k], rec.h[k], rec.rotation_absolute[k])
-        out = ctrl.update_measured(
-            meas, J, z_d[k], h_d, z_dot_d[k], check=False, task_svd=svd, state=aux_state
-        )
-        command = out.velocity_command
+        s = plant.sample(k, n_sub if k else first, command, tau_period, ff)
+        command, ff = ctx.command(k, s)
+        tau_period = _add(s.pre, ff)
         commands[k] = command
-    return SampleLog(
-        rec.z, rec.h, rec.rotation_absolute, rec.f_r, rec.q, rec.theta_dot, rec.closure, commands
-    )
+    return plant.log(commands, ctx.torques, rest)
 
 
-def _python_loop(system, ctrl, desired, q0, gain, integ, n_sub, iterator) -> SampleLog:
-    state = SystemState(system, q0)
-    solver = KKTSolver()
-    th = system.fmodel.theta_idx_v
-    command = np.zeros(th.size)
-    z_d, z_dot_d, h_d = desired.z, desired.z_dot, desired.h
-    rows = {k: [] for k in SampleLog._fields}
-    tau_ff = None
-    closure = 0.0
-    n = desired.t.size
-    for k in iterator:
-        # Wrist sensors: the closed-chain solve at the sample, servo torque held since the last one.
-        tau = gain * (command - state.v[th])
-        if ctrl.gravity_compensation:
-            tau_ff = ctrl.feedforward_torque(state)
-            tau = tau + tau_ff
-        fd = forward_dynamics(state, tau, solver)
-        out = ctrl.update(state, fd.f_h, desired.t[k], z_d[k], h_d, z_dot_d[k])
-        meas = out.measurement
-        for name, value in zip(
-            SampleLog._fields,
-            (
-                meas.z,
-                meas.h,
-                meas.rotation_object_to_world,
-                fd.f_r,
-                state.q.copy(),
-                state.v[th],
-                closure,
-                out.velocity_command,
-            ),
-            strict=True,
-        ):
-            rows[name].append(value)
-        if k == n - 1:
-            break
-        command = out.velocity_command
-        closure = 0.0
-        for _ in range(n_sub):
-            integ.step(state, tau_ff, servo_gain=gain, velocity_command=command, check=False)
-            closure = max(closure, float(np.max(np.abs(state.closure_error()))))
-    return SampleLog(*(np.array(rows[name]) for name in SampleLog._fields))
+def _add(a, b):
+    """``a + b`` where either may be ``None`` (no torque)."""
+    if b is None:
+        return a
+    return b if a is None else a + b
+
+
+class _LoopContext:
+    """What both loops share: the law, its fixed inputs, and the record of its torques."""
+
+    def __init__(self, system, law, desired, gain):
+        self.system = system
+        self.law = law
+        self.desired = desired
+        self.gain = gain
+        self.n_theta = system.fmodel.n_theta
+        self.limits = JointLimits.from_system(system)
+        self.needs_state = bool(getattr(law, "needs_state", False))
+        self.sample_torque = getattr(law, "sample_torque", None)
+        self.torques = np.zeros((desired.t.size, self.n_theta))
+        self._theta_q = _theta_q_indices(system)
+        self.rest_targets = None  # (z_d, h_d) while settling before t = 0
+
+    def theta(self, q) -> np.ndarray:
+        if self._theta_q is None:
+            return joint_angles(self.system, q)
+        return q[self._theta_q]
+
+    def pre_torque(self, state):
+        """The law's torque at the sampled configuration (``sample_torque``), or ``None``."""
+        return None if self.sample_torque is None else self.sample_torque(state)
+
+    def command(self, k, s):
+        """The law at sample ``k`` (``k < 0``: settling before ``t = 0``).
+
+        Returns ``(velocity command, feed-forward torque or None)``.
+        """
+        d = self.desired
+        if k < 0:
+            z_d, h_d = self.rest_targets
+            t, z_dot = k * float(d.t[1] - d.t[0]) if d.t.size > 1 else 0.0, np.zeros(12)
+        else:
+            z_d, h_d, t, z_dot = d.z[k], d.h, float(d.t[k]), d.z_dot[k]
+        meas = s.meas
+        sample = ControlSample(
+            k,
+            t,
+            meas.z,
+            meas.h,
+            meas.rotation_object_to_world,
+            s.J,
+            self.theta(s.q),
+            s.theta_dot,
+            z_d,
+            z_dot,
+            h_d,
+            self.limits,
+            self.gain,
+            s.f_h,
+            s.state,
+            s.svd,
+        )
+        out = as_law_output(self.law.command(sample), self.n_theta)
+        if out.feedforward_torque is not None and k >= 0:
+            self.torques[k] = out.feedforward_torque
+        return out
+
+
+def _theta_q_indices(system) -> np.ndarray | None:
+    """Indices in ``q`` of the actuated joints if each has one coordinate (else ``None``)."""
+    model = system.model
+    idx = []
+    for iv in system.fmodel.theta_idx_v:
+        j = next(j for j in range(1, model.njoints) if model.joints[j].idx_v == int(iv))
+        if model.joints[j].nq != 1 or model.joints[j].nv != 1:
+            return None
+        idx.append(model.joints[j].idx_q)
+    return np.array(idx, dtype=int)

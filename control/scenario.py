@@ -30,6 +30,7 @@ from flexarm.exceptions import InvalidInputError
 
 from .compliant import run_compliant_experiment
 from .experiment import GENERIC_FIELDS, PLANTS, Experiment, check_workspace
+from .experiment_checks import check_run_inputs
 from .linear_plant import run_linear_experiment
 from .nonlinear_plant import run_nonlinear_experiment
 from .result import (
@@ -64,6 +65,7 @@ def run_experiment(
     progress: bool = False,
     plant: str = "nonlinear",
     kernel: bool | str | None = None,
+    controller=None,
 ) -> ExperimentResult:
     """Run the section-6 experiment.
 
@@ -81,6 +83,11 @@ def run_experiment(
             wrist-sensor solve and the task vectors on
             :class:`flexarm.kernel.StepKernel` (same scheme, same results to
             rounding) or on the Python path (the nonlinear plant only).
+        controller: The control law, replacing the hybrid law ``law`` names:
+            a law object (:mod:`flexarm.control.law`), a factory
+            ``f(system, servo_gain, experiment, law)`` returning one, or the name
+            of a built-in (:data:`flexarm.control.controllers.CONTROLLERS`);
+            ``None``: the hybrid law ``law`` (eqs. 27-29). Nonlinear rigid plant only.
 
     A system built with ``grasp="compliant"`` runs
     :func:`flexarm.control.compliant.run_compliant_experiment` (defaults) and
@@ -96,7 +103,14 @@ def run_experiment(
         from flexarm.adam.system import adam_system
 
         system = adam_system()
-    exp = experiment or Experiment()
+    exp = Experiment() if experiment is None else experiment
+    check_run_inputs(system, law, exp, servo)
+    if controller is not None and (
+        plant != "nonlinear" or getattr(system, "grasp", "rigid") == "compliant"
+    ):
+        raise InvalidInputError(
+            "controller", controller, "None (the hybrid law) on the linear or compliant plant"
+        )
     if getattr(system, "grasp", "rigid") == "compliant":
         if plant != "nonlinear":
             raise InvalidInputError("plant", plant, "'nonlinear' with a compliant grasp")
@@ -109,4 +123,4 @@ def run_experiment(
             raise InvalidInputError("plant", plant, f"'nonlinear' with {', '.join(odd)}")
 
         return run_linear_experiment(system, law, exp, servo)
-    return run_nonlinear_experiment(system, law, exp, servo, progress, kernel)
+    return run_nonlinear_experiment(system, law, exp, servo, progress, kernel, controller)

@@ -103,6 +103,53 @@ def test_every_package_folder_is_listed_in_pyproject():
             assert (folder / "__init__.py").exists(), folder
 
 
+def test_flexarm_paths_resolve_in_a_non_editable_layout(tmp_path):
+    """``flexarm:`` files are package data: a built package (no checkout) still has them.
+
+    setuptools' ``build_py`` lays the package out as a wheel installs it; every
+    ``flexarm:`` path of the examples and the template resolves inside it.
+    """
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    lib = tmp_path / "lib"
+    build = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from setuptools import setup; setup()",
+            "-q",
+            "build_py",
+            "--build-lib",
+            str(lib),
+        ],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert build.returncode == 0, build.stderr
+    texts = [p.read_text() for p in (root / "examples").glob("*.toml")]
+    texts.append((root / "control" / "template.py").read_text())
+    names = sorted({m for t in texts for m in re.findall(r'"(flexarm:[^"]+)"', t)})
+    assert "flexarm:urdf/adam_arm.urdf" in names
+    probe = (
+        "import sys; from flexarm.package_files import package_file as f; "
+        "print('\\n'.join(str(f(n)) for n in sys.argv[1:]))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", probe, *names],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(lib)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    found = [Path(line) for line in proc.stdout.split()]
+    assert all(p.is_file() and lib in p.parents for p in found), found
+
+
 def _requirement_versions(requirements, name):
     """Exact versions (``==``) pinned for ``name`` in a list of PEP 508 strings."""
     out = []
@@ -116,7 +163,7 @@ def _requirement_versions(requirements, name):
 def test_runtime_pinocchio_is_the_one_the_kernel_is_built_against():
     """pip can never pair the compiled kernel with another Pinocchio (issue 17, item 5).
 
-    The build requires ``pin==X`` and the runtime must require the same ``pin==X``;
+    The kernel build requires ``pin==X`` (``[tool.flexarm.kernel-build]``) and the runtime must require the same ``pin==X``;
     the running Pinocchio is that version too (the installed kernel's own
     ``PINOCCHIO_VERSION`` is checked at import by ``flexarm.kernel_path``).
     """
@@ -124,7 +171,7 @@ def test_runtime_pinocchio_is_the_one_the_kernel_is_built_against():
     import pinocchio
 
     conf = tomllib.loads((REPO / "pyproject.toml").read_text())
-    built = _requirement_versions(conf["build-system"]["requires"], "pin")
+    built = _requirement_versions(conf["tool"]["flexarm"]["kernel-build"]["requires"], "pin")
     runtime = _requirement_versions(conf["project"]["dependencies"], "pin")
     assert len(built) == 1 and built == runtime, (built, runtime)
     assert pinocchio.__version__ == built[0]
