@@ -72,7 +72,8 @@ def _urdf(spec: FlexibleLinkSpec, mass: float, tip_inertia: float = 0.0) -> str:
         if tip_inertia == 0.0
         else f"""
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0"/>
-      <inertia ixx="{tip_inertia!r}" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+      <inertia ixx="{tip_inertia!r}" ixy="0" ixz="0" iyy="{0.5 * tip_inertia!r}" iyz="0"
+        izz="{0.5 * tip_inertia!r}"/></inertial>
   """
     )
     return f"""<?xml version="1.0"?>
@@ -112,8 +113,10 @@ def clamped_link_model(
         model: Link model (default: the spec's).
         segments: Segments of the ``precise`` model (default: the spec's).
         torsion: Twist coordinate of ``beam`` / ``beam2`` (default: the spec's).
-        tip_inertia: Rotary inertia about the link axis (x) of a massless disk
-            at the tip [kg m^2] (>= 0; it adds no mass and no bending inertia).
+        tip_inertia: Rotary inertia about the link axis (x) of a thin massless
+            disk at the tip [kg m^2] (>= 0; half of it about y and z, as a
+            disk's: it adds rotary inertia to the bending modes, which the
+            bending closed form leaves out).
     """
     tip_inertia = check_positive("tip_inertia", tip_inertia, allow_zero=True)
     if spec.mass is None:

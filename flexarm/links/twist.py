@@ -16,7 +16,10 @@ twists as :math:`\\varphi(x) = \\varphi_t\\,x/l` under a tip torque, whose
 kinetic energy :math:`\\tfrac12\\int_0^l \\rho I_p (x/l)^2\\,dx\\,\\dot\\varphi_t^2`
 puts :data:`RAYLEIGH_TWIST_SHARE` :math:`= 1/3` of the rod's polar inertia
 :math:`\\rho I_p l` on the tip (Rayleigh); the root keeps the other 2/3 so
-that the undeformed link keeps the rod's inertia. Bodies on the axis (the tip
+that the undeformed link keeps the rod's inertia. The share is a disk's (half
+of it about each transverse axis: a body with polar inertia only breaks the
+triangle inequality of principal moments; the transverse half is of the order
+of the section's rotary inertia, :math:`(r/l)^2` of the bending inertia). Bodies on the axis (the tip
 point mass, the rod shares of the bending models) add no inertia about it.
 Damping: :math:`c = \\beta k_\\varphi`, :math:`\\beta = 2\\zeta/\\omega_t` with the
 clamped rod's first torsion frequency (no tip inertia), as ``precise`` does.
@@ -54,7 +57,9 @@ def with_twist(spec, geom, chain: LinkChain, rod: Body) -> LinkChain:
     *joints, last = chain.joints
     # The tip body's own polar inertia about d (beam2's share has some): set it to the twist share.
     own = float(d @ tip.body.inertia @ d)
-    share = Body(0.0, tip.body.com, (RAYLEIGH_TWIST_SHARE * polar - own) * dd)
+    # As a disk (half of it about each transverse axis), so that the tip body stays realisable.
+    delta = RAYLEIGH_TWIST_SHARE * polar - own
+    share = Body(0.0, tip.body.com, delta * (dd + 0.5 * (np.eye(3) - dd)))
     tip_body = tip.body + share
     root_body = chain.root_body - Body(0.0, geom.tip, share.inertia)
     name = f"{spec.link}_twist"
