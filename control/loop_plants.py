@@ -7,7 +7,7 @@
 held, then take control sample ``k`` (wrist sensors with the servo torque
 :math:`\\Lambda(\\dot\\theta_c - \\dot\\theta) + \\tau_{sample} + \\tau_{ff}`, task
 vectors, :math:`J_{D\\theta}`). Rows ``k >= 0`` are recorded for the run's
-:class:`~flexarm.control.sample_loop.SampleLog`; ``k < 0`` are the settling
+:class:`~flexarm.control.sample_log.SampleLog`; ``k < 0`` are the settling
 samples before ``t = 0`` (:mod:`flexarm.control.rest`), not recorded.
 """
 
@@ -23,7 +23,7 @@ from flexarm.kkt import KKTSolver
 from flexarm.state import SystemState
 
 from .law import TaskMeasurement, hand_wrenches_from_task, measure_task, task_jacobian
-from .sample_record import SampleLog
+from .sample_log import SampleLog
 
 __all__ = ["KernelPlant", "PlantSample", "PythonPlant"]
 

@@ -34,7 +34,7 @@ from flexarm.state import SystemState
 
 from .law import measure_task, task_jacobian
 from .loop_plants import PlantSample
-from .sample_record import RestStart
+from .sample_log import RestStart
 
 __all__ = ["REST_ACCELERATION", "settle", "start_acceleration"]
 

@@ -23,6 +23,8 @@ The desired task vectors of every sample are made before the loop
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from flexarm.cooperative import CooperativeSystem
@@ -35,10 +37,27 @@ from .law import (
     check_law,
 )
 from .posture import joint_angles
-from .sample_record import DesiredTask, RestStart, SampleLog
+from .sample_log import RestStart, SampleLog
 from .trajectory import QuinticTrajectory
 
 __all__ = ["DesiredTask", "RestStart", "SampleLog", "desired_task", "run_samples"]
+
+
+class DesiredTask(NamedTuple):
+    """Desired task vectors at every sample.
+
+    Attributes:
+        t: Sample times ``(n,)`` [s].
+        z: :math:`z_d` ``(n, 12)``: the trajectory's position, the initial
+            rotation vector, zero internal parts [m, rad].
+        z_dot: :math:`\\dot z_d` ``(n, 12)`` [m/s, rad/s].
+        h: :math:`h_d` ``(12,)``, held [N, N m].
+    """
+
+    t: np.ndarray
+    z: np.ndarray
+    z_dot: np.ndarray
+    h: np.ndarray
 
 
 def desired_task(

@@ -30,6 +30,7 @@ from flexarm.exceptions import InvalidInputError
 
 from .compliant import run_compliant_experiment
 from .experiment import GENERIC_FIELDS, PLANTS, Experiment, check_workspace
+from .hybrid import LAWS
 from .linear_plant import run_linear_experiment
 from .nonlinear_plant import run_nonlinear_experiment
 from .result import (
@@ -41,9 +42,6 @@ from .result import (
     write_csv,
 )
 from .servo import VelocityServo
-
-# check_run_inputs (below) checks the dispatch's own arguments: it lives with the
-# dispatch, above Experiment (flexarm.control.experiment_checks sits below it).
 
 __all__ = [
     "CSV_COLUMNS",
@@ -138,9 +136,8 @@ def check_run_inputs(system, law, experiment, servo) -> None:
             :class:`~flexarm.control.servo.VelocityServo`, or a run whose record
             (``duration / control_period`` samples) would not fit in memory.
     """
+    from flexarm.cooperative import CooperativeSystem
     from flexarm.sizes import check_fits, run_bytes
-
-    from .hybrid import LAWS
 
     if not isinstance(system, CooperativeSystem):
         raise InvalidInputError("system", system, "a CooperativeSystem (or None: ADAM)")
