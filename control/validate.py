@@ -361,6 +361,7 @@ def validate(
     models = (
         tuple(v for v in MODELS if v.torsion or v.model == "precise") if torsion_only else MODELS
     )
+    load_before = _load()
     rows = []
     if "link" in sections:
         rows += single_link_rows(params, models)
@@ -371,5 +372,18 @@ def validate(
     write_validation(rows, out_dir)
     if progress:
         print(format_table(rows))
+        # The cost rows are wall times: they depend on the machine and its load.
+        print(f"machine: before {load_before}; after {_load()}")
         print(f"wrote {Path(out_dir) / 'validate.csv'}, {Path(out_dir) / 'validate.png'}")
     return rows
+
+
+def _load() -> str:
+    """The load average and core count (what the cost rows were measured under)."""
+    import os
+
+    try:
+        one, five, fifteen = os.getloadavg()
+    except OSError:  # pragma: no cover - not on every platform
+        return "load average unknown"
+    return f"load average {one:.2f}, {five:.2f}, {fifteen:.2f} ({os.cpu_count()} cores)"
