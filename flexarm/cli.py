@@ -93,6 +93,10 @@ def _cmd_reproduce(args) -> int:
         from .exceptions import InvalidInputError
 
         raise InvalidInputError("--grasp", args.grasp, "'compliant' with --mu/--contact-stiffness")
+    if args.object_mass is not None:
+        from .validation import check_positive
+
+        check_positive("--object-mass", args.object_mass)
     done = reproduce(
         out_dir=check_output_dir("--out", args.out),
         progress=not args.quiet,
