@@ -90,9 +90,9 @@ def test_urdf_that_is_a_folder(tmp_path, capsys):
 def test_arm_urdf_in_config_that_is_a_folder(tmp_path):
     from flexarm.control.config import load_config
 
-    text = ADAM_PAIR.read_text().replace('"../urdf/adam_arm.urdf"', f'"{tmp_path}"', 1)
+    text = ADAM_PAIR.read_text().replace('"flexarm:urdf/adam_arm.urdf"', f'"{tmp_path}"', 1)
     cfg = tmp_path / "pair.toml"
-    cfg.write_text(text.replace('"../urdf/adam_arm_spec.toml"', f'"{SPEC}"'))
+    cfg.write_text(text.replace('"flexarm:urdf/adam_arm_spec.toml"', f'"{SPEC}"'))
     with pytest.raises(InvalidInputError) as err:
         load_config(cfg)
     assert err.value.field == "arm[0].urdf" and "folder" in str(err.value)
@@ -222,7 +222,7 @@ def _adam_config(tmp_path, **task):
     """The shipped ADAM configuration with ``[task]`` keys replaced (TOML values)."""
     import re
 
-    text = ADAM_PAIR.read_text().replace('"../urdf/', f'"{REPO}/urdf/')
+    text = ADAM_PAIR.read_text()  # its flexarm: paths resolve from any folder
     for key, value in task.items():
         text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {value}", text)
         assert n == 1, key
