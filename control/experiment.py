@@ -23,6 +23,7 @@ from flexarm.state import SystemState
 from flexarm.validation import check_positive
 from flexarm.workspace import workspace_position
 
+from .experiment_checks import check_experiment, guard_keywords
 from .hybrid import SymmetricHybridController
 from .trajectory import QuinticTrajectory
 
@@ -32,6 +33,7 @@ __all__ = ["GENERIC_FIELDS", "PLANTS", "Experiment", "check_workspace", "theta_n
 PLANTS = ("nonlinear", "linear")
 
 
+@guard_keywords
 @dataclass(frozen=True)
 class Experiment:
     """Parameters of the section-6 experiment (defaults: :mod:`flexarm.adam.params`).
@@ -94,6 +96,10 @@ class Experiment:
     rest_start: bool = True
     rest_time: float = 5.0
     rest_tolerance: float = 1e-6
+
+    def __post_init__(self):
+        for name, value in check_experiment(self).items():
+            object.__setattr__(self, name, value)
 
     def internal_wrench(self) -> np.ndarray:
         """:math:`[{}^aF_r; {}^aN_r]` desired, ``(6,)`` [N, N m], from the two fields."""

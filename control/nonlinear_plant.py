@@ -87,7 +87,7 @@ def run_nonlinear_experiment(
         integ,
         n_sub,
         compiled,
-        progress_label=f"reproduce [{law}]" if progress else None,
+        progress_label=f"{law} law" if progress else None,
         rest_periods=round(exp.rest_time / exp.control_period) if exp.rest_start else 0,
         rest_tolerance=exp.rest_tolerance,
     )

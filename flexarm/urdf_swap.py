@@ -22,7 +22,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
@@ -42,7 +42,9 @@ from .flexarm_element import (
 from .links.chains import build_chain, link_geometry
 from .links.urdf import keep_rest_on_root, urdf_joint, urdf_link
 from .spec import LINK_MODELS, FlexibleLinkSpec
+from .urdf_check import check_urdf_tree
 from .urdf_passthrough import carry_through
+from .validation import check_output_file
 
 __all__ = [
     "FLEXARM_TAG",
@@ -81,6 +83,7 @@ def load_rigid_urdf(urdf: str | Path) -> yourdfpy.URDF:
     except etree.XMLSyntaxError as exc:
         raise URDFError(f"{_label(urdf)} is not well-formed XML: {exc}") from exc
     _check_structure(root, _label(urdf))
+    check_urdf_tree(root, _label(urdf))
     try:
         import io
 
@@ -179,6 +182,8 @@ def make_flexible(
         InvalidSpecError: a specification names an unknown link, a link with no
             (or several) child joints, or asks for more mass than the link has.
     """
+    if output is not None:
+        check_output_file("output", output)
     specs = _checked_specs(specs, model, segments)
     robot = copy.deepcopy(load_rigid_urdf(urdf).robot)
     links = {link.name: link for link in robot.links}
@@ -192,12 +197,16 @@ def make_flexible(
         build.link_rows.append((split.spec, split.tip_mass))
     out = _write_xml(build, urdf)
     if output is not None:
-        Path(output).write_text(out)
+        check_output_file("output", output).write_text(out, encoding="utf-8")
     return out
 
 
 def _checked_specs(specs, model, segments) -> list[FlexibleLinkSpec]:
     """The specs with ``model``/``segments`` applied; distinct links, at least one."""
+    if isinstance(specs, FlexibleLinkSpec):
+        specs = [specs]
+    if isinstance(specs, str | bytes) or not isinstance(specs, Iterable):
+        raise InvalidSpecError("specs", specs, "a list of FlexibleLinkSpec")
     specs = list(specs)
     for i, s in enumerate(specs):
         if not isinstance(s, FlexibleLinkSpec):
@@ -371,10 +380,20 @@ def _check_structure(root, label: str) -> None:
 def _read_text(urdf: str | Path) -> str:
     if isinstance(urdf, Path) or (isinstance(urdf, str) and not urdf.lstrip().startswith("<")):
         path = Path(urdf)
+        if path.is_dir():
+            raise URDFError(f"URDF {str(path)!r} is a folder, not a URDF file")
+        if not path.exists():
+            raise URDFError(f"URDF {str(path)!r} not found")
         try:
-            return path.read_text()
+            data = path.read_bytes()
         except OSError as exc:
-            raise URDFError(f"cannot read URDF {str(path)!r}: {exc}") from exc
+            raise URDFError(f"cannot read URDF {str(path)!r}: {exc.strerror or exc}") from exc
+        try:
+            return data.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise URDFError(
+                f"URDF {str(path)!r} is not UTF-8 text (undecodable byte at offset {exc.start})"
+            ) from exc
     if isinstance(urdf, str):
         return urdf
     raise URDFError(f"expected a URDF path or XML text, got {type(urdf).__name__}")
