@@ -67,6 +67,15 @@ baumgarte_beta = 0.2               # loop-closure gain [-]
 # motion_direction = [0.0, 1.0, 0.0]       # in the object's initial frame
 # gravity_compensation = false     # add g(q) to the servo torque
 # velocity_feedforward = false     # add the motion's velocity to the position law
+# controller = "qp"                # the law: "hybrid" (default, the law above), "qp" (joint
+#                                  # limits in a QP) or "package.module:factory" (your own)
+# joint_dynamics = true            # apply the URDFs' joint damping and Coulomb friction
+# friction_feedforward = false     # add that friction at the commanded motion to the torque
+# K_zi = 0.0                       # integral gain on the position directions [1/s]
+# K_zi_limit = 0.05                # its anti-windup bound on the added rate [m/s, rad/s]
+# rest_start = true                # settle the closed loop before t = 0
+# rest_time = 5.0                  # longest settling before t = 0 [s]
+# rest_tolerance = 1e-6            # settled when every velocity is below it [rad/s, m/s]
 
 # ---- the velocity servos (per joint of one arm, repeated for the other) -------
 [servo]
