@@ -23,14 +23,9 @@ from flexarm.kkt import KKTSolver
 from flexarm.state import SystemState
 
 from .law import TaskMeasurement, hand_wrenches_from_task, measure_task, task_jacobian
+from .loop_records import SampleLog, add_torques
 
 __all__ = ["KernelPlant", "PlantSample", "PythonPlant"]
-
-
-def _add(a, b):
-    if b is None:
-        return a
-    return b if a is None else a + b
 
 
 class PlantSample(NamedTuple):
@@ -90,7 +85,7 @@ class KernelPlant:
             closure = kern.advance_closure(n, tau_period, self.gain, command) if n else 0.0
             self.aux_state.update(kern.q, kern.v, check=False)
             pre = ctx.pre_torque(self.aux_state)
-            kern.record(rec, row, 0, command, None, _add(pre, ff), closure)
+            kern.record(rec, row, 0, command, None, add_torques(pre, ff), closure)
         else:
             kern.record(rec, row, n, command, ff, ff)
         meas = TaskMeasurement(rec.z[row], rec.h[row], rec.rotation_absolute[row])
@@ -108,8 +103,6 @@ class KernelPlant:
         )
 
     def log(self, commands, torques, rest):
-        from .sample_loop import SampleLog
-
         rec = self.rec
         return SampleLog(
             rec.z,
@@ -151,7 +144,7 @@ class PythonPlant:
         # Wrist sensors: the closed-chain solve at the sample, servo torque held since the last one.
         tau = gain * (command - state.v[th])
         pre = ctx.pre_torque(state)
-        tau_sample = _add(pre, ff)
+        tau_sample = add_torques(pre, ff)
         if tau_sample is not None:
             tau = tau + tau_sample
         fd = forward_dynamics(state, tau, self.solver)
@@ -165,7 +158,5 @@ class PythonPlant:
         return PlantSample(meas, J, state.q, theta_dot, state, fd.f_h, None, pre)
 
     def log(self, commands, torques, rest):
-        from .sample_loop import SampleLog
-
         arrays = (np.array(self.rows[name]) for name in self._FIELDS)
         return SampleLog(*arrays, commands, torques, rest)

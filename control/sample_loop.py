@@ -23,8 +23,6 @@ The desired task vectors of every sample are made before the loop
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
 from flexarm.cooperative import CooperativeSystem
@@ -36,71 +34,13 @@ from .law import (
     as_law_output,
     check_law,
 )
+from .loop_plants import KernelPlant, PythonPlant
+from .loop_records import DesiredTask, RestStart, SampleLog, add_torques
 from .posture import joint_angles
+from .rest import settle
 from .trajectory import QuinticTrajectory
 
 __all__ = ["DesiredTask", "RestStart", "SampleLog", "desired_task", "run_samples"]
-
-
-class DesiredTask(NamedTuple):
-    """Desired task vectors at every sample.
-
-    Attributes:
-        t: Sample times ``(n,)`` [s].
-        z: :math:`z_d` ``(n, 12)``: the trajectory's position, the initial
-            rotation vector, zero internal parts [m, rad].
-        z_dot: :math:`\\dot z_d` ``(n, 12)`` [m/s, rad/s].
-        h: :math:`h_d` ``(12,)``, held [N, N m].
-    """
-
-    t: np.ndarray
-    z: np.ndarray
-    z_dot: np.ndarray
-    h: np.ndarray
-
-
-class SampleLog(NamedTuple):
-    """The raw record of a run, one row per control sample.
-
-    Attributes:
-        z: Measured task positions ``(n, 12)`` [m, rad].
-        h: Measured task forces ``(n, 12)`` [N, N m].
-        rotation_absolute: :math:`R_a` ``(n, 3, 3)``.
-        f_r: Solver internal force, world-aligned ``(n, 6)`` [N, N m].
-        q: Configurations ``(n, nq)`` [rad, m].
-        theta_dot: Actuated joint rates ``(n, n_theta)`` [rad/s].
-        closure: Largest closure error of the period before ``(n,)`` [m, rad].
-        command: Velocity command computed at the sample ``(n, n_theta)`` [rad/s].
-        torque: The law's feed-forward torque of each sample ``(n, n_theta)``
-            [N m] (zeros where it gave none).
-    """
-
-    z: np.ndarray
-    h: np.ndarray
-    rotation_absolute: np.ndarray
-    f_r: np.ndarray
-    q: np.ndarray
-    theta_dot: np.ndarray
-    closure: np.ndarray
-    command: np.ndarray
-    torque: np.ndarray | None = None
-    rest: RestStart | None = None
-
-
-class RestStart(NamedTuple):
-    """How a run reached its closed-loop rest before ``t = 0`` (:func:`run_samples`).
-
-    Attributes:
-        periods: Control periods simulated before ``t = 0`` (0: the start already
-            was at rest).
-        acceleration: Largest acceleration at the start, before any settling
-            [rad/s^2, m/s^2].
-        velocity: Largest velocity left at ``t = 0`` [rad/s, m/s].
-    """
-
-    periods: int
-    acceleration: float
-    velocity: float
 
 
 def desired_task(
@@ -154,9 +94,6 @@ def run_samples(
             (0: start at ``q0`` as given). See :mod:`flexarm.control.rest`.
         rest_tolerance: Settling ends when every velocity is below it [rad/s, m/s].
     """
-    from .loop_plants import KernelPlant, PythonPlant
-    from .rest import settle
-
     check_law(ctrl)
     reset = getattr(ctrl, "reset", None)
     if callable(reset):
@@ -177,16 +114,9 @@ def run_samples(
     for k in iterator:
         s = plant.sample(k, n_sub if k else first, command, tau_period, ff)
         command, ff = ctx.command(k, s)
-        tau_period = _add(s.pre, ff)
+        tau_period = add_torques(s.pre, ff)
         commands[k] = command
     return plant.log(commands, ctx.torques, rest)
-
-
-def _add(a, b):
-    """``a + b`` where either may be ``None`` (no torque)."""
-    if b is None:
-        return a
-    return b if a is None else a + b
 
 
 class _LoopContext:

@@ -1,0 +1,81 @@
+"""The records of the scenario's sample loop: desired task, run log, how the rest was reached.
+
+Shared by :mod:`flexarm.control.sample_loop` (which re-exports them),
+:mod:`flexarm.control.loop_plants` and :mod:`flexarm.control.rest`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["DesiredTask", "RestStart", "SampleLog", "add_torques"]
+
+
+def add_torques(a, b):
+    """``a + b`` where either may be ``None`` (no torque) [N m]."""
+    if b is None:
+        return a
+    return b if a is None else a + b
+
+
+class DesiredTask(NamedTuple):
+    """Desired task vectors at every sample.
+
+    Attributes:
+        t: Sample times ``(n,)`` [s].
+        z: :math:`z_d` ``(n, 12)``: the trajectory's position, the initial
+            rotation vector, zero internal parts [m, rad].
+        z_dot: :math:`\\dot z_d` ``(n, 12)`` [m/s, rad/s].
+        h: :math:`h_d` ``(12,)``, held [N, N m].
+    """
+
+    t: np.ndarray
+    z: np.ndarray
+    z_dot: np.ndarray
+    h: np.ndarray
+
+
+class SampleLog(NamedTuple):
+    """The raw record of a run, one row per control sample.
+
+    Attributes:
+        z: Measured task positions ``(n, 12)`` [m, rad].
+        h: Measured task forces ``(n, 12)`` [N, N m].
+        rotation_absolute: :math:`R_a` ``(n, 3, 3)``.
+        f_r: Solver internal force, world-aligned ``(n, 6)`` [N, N m].
+        q: Configurations ``(n, nq)`` [rad, m].
+        theta_dot: Actuated joint rates ``(n, n_theta)`` [rad/s].
+        closure: Largest closure error of the period before ``(n,)`` [m, rad].
+        command: Velocity command computed at the sample ``(n, n_theta)`` [rad/s].
+        torque: The law's feed-forward torque of each sample ``(n, n_theta)``
+            [N m] (zeros where it gave none).
+    """
+
+    z: np.ndarray
+    h: np.ndarray
+    rotation_absolute: np.ndarray
+    f_r: np.ndarray
+    q: np.ndarray
+    theta_dot: np.ndarray
+    closure: np.ndarray
+    command: np.ndarray
+    torque: np.ndarray | None = None
+    rest: RestStart | None = None
+
+
+class RestStart(NamedTuple):
+    """How a run reached its closed-loop rest before ``t = 0`` (:func:`run_samples`).
+
+    Attributes:
+        periods: Control periods simulated before ``t = 0`` (0: the start already
+            was at rest).
+        acceleration: Largest acceleration at the start, before any settling
+            [rad/s^2, m/s^2].
+        velocity: Largest velocity left at ``t = 0`` [rad/s, m/s].
+    """
+
+    periods: int
+    acceleration: float
+    velocity: float
