@@ -179,14 +179,14 @@ class PairConfig:
             of the pair.
         layout: ``"generic"`` (any pair) or ``"paper"`` (ADAM's CSV columns
             and Fig. 8).
+        grasp: ``"rigid"`` (the hands welded to the object) or ``"compliant"``
+            (the object held by friction, :mod:`flexarm.contact`).
+        contact: The contact parameters of a compliant grasp (``None`` if rigid).
         controller: ``[task] controller``: a name of
             :data:`flexarm.control.controllers.CONTROLLERS` or
             ``"package.module:factory"``; ``None``: the hybrid law ``law``.
         joint_dynamics: ``[task] joint_dynamics``: apply the URDFs' joint
             damping and Coulomb friction (default ``true``).
-        grasp: ``"rigid"`` (the hands welded to the object) or ``"compliant"``
-            (the object held by friction, :mod:`flexarm.contact`).
-        contact: The contact parameters of a compliant grasp (``None`` if rigid).
     """
 
     name: str
@@ -198,10 +198,10 @@ class PairConfig:
     gravity: tuple[float, float, float]
     servo: Mapping[str, Any]
     layout: str = "generic"
-    controller: str | None = None
-    joint_dynamics: bool = True
     grasp: str = "rigid"
     contact: ContactParameters | None = None
+    controller: str | None = None
+    joint_dynamics: bool = True
 
 
 def check_hand_frame(model: pin.Model, prefix: str, hand: str, field: str) -> None:
@@ -449,10 +449,10 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
         gravity=gravity,
         servo=_servo(d["servo"]),
         layout=layout,
-        controller=controller,
-        joint_dynamics=joint_dynamics,
         grasp=grasp,
         contact=contact,
+        controller=controller,
+        joint_dynamics=joint_dynamics,
     )
 
 

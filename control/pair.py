@@ -142,9 +142,9 @@ def build_pair(config: PairConfig | str | Path) -> Pair:
         armature=armature,
         gravity=config.gravity,
         locked=locked,
-        joint_dynamics=config.joint_dynamics,
         grasp=config.grasp,
         contact=config.contact,
+        joint_dynamics=config.joint_dynamics,
     )
     return Pair(config, urdfs, grasp, system, servo)
 

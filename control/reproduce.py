@@ -45,6 +45,7 @@ def reproduce(
     internal_force: float | None = None,
     internal_moment: float | None = None,
     object_mass: float | None = None,
+    torsion: bool = False,
 ) -> ReproduceOutput:
     """``flexarm reproduce``: both laws on ADAM, two CSV files and Fig. 8.
 
@@ -65,6 +66,7 @@ def reproduce(
         internal_moment: Desired :math:`{}^aN_{rz}` [N m] (default: the experiment's).
         object_mass: Mass of the box [kg] (default: ``object_mass`` of
             :mod:`flexarm.adam.params`, 0.5 kg).
+        torsion: Twist coordinates for ``beam`` / ``beam2`` links (``--torsion``).
     """
     import dataclasses
 
@@ -92,7 +94,9 @@ def reproduce(
         params = dataclasses.replace(
             PARAMS, object_mass=dataclasses.replace(p, value=value, source="--object-mass")
         )
-    system = adam_system(params, model=model, segments=segments, grasp=grasp, contact=contact)
+    system = adam_system(
+        params, model=model, segments=segments, grasp=grasp, contact=contact, torsion=torsion
+    )
     results, files = {}, {}
     for law in ("paper", "integral"):
         results[law] = run_experiment(system, law, experiment, progress=progress, plant=plant)
