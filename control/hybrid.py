@@ -72,6 +72,8 @@ from flexarm.state import SystemState
 from flexarm.validation import as_finite_matrix, as_finite_vector, check_positive
 
 from .base import Controller
+from .gains import diag12 as _diag12
+from .gains import selection_diagonal as _selection
 from .law import ControlSample, LawOutput, TaskMeasurement, measure_task, task_jacobian
 from .posture import posture_task
 
@@ -107,34 +109,6 @@ class ControlOutput(NamedTuple):
     posture_part: np.ndarray | None = None
     task_rate: np.ndarray | None = None
     feedforward_torque: np.ndarray | None = None
-
-
-def _diag12(name: str, value, allow_zero=True) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 0:
-        arr = np.full(12, float(arr))
-    elif arr.shape == (12, 12):
-        if np.any(arr != np.diag(np.diag(arr))):
-            raise InvalidInputError(name, arr, "a diagonal 12x12 matrix")
-        arr = np.diag(arr).copy()
-    if arr.shape != (12,):
-        raise InvalidInputError(
-            name, value, "a scalar, a (12,) vector or a diagonal (12, 12) matrix"
-        )
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise InvalidInputError(name, arr, "finite non-negative gains")
-    return arr.copy()  # the controller's own (it freezes it)
-
-
-def _selection(value) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape == (12, 12):
-        if np.any(arr != np.diag(np.diag(arr))):
-            raise InvalidInputError("selection", arr, "a diagonal 0/1 matrix")
-        arr = np.diag(arr).copy()
-    if arr.shape != (12,) or not np.all((arr == 0.0) | (arr == 1.0)):
-        raise InvalidInputError("selection", value, "a 0/1 diagonal (12 entries)")
-    return arr.copy()
 
 
 class SymmetricHybridController(Controller):
