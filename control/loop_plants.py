@@ -7,7 +7,7 @@
 held, then take control sample ``k`` (wrist sensors with the servo torque
 :math:`\\Lambda(\\dot\\theta_c - \\dot\\theta) + \\tau_{sample} + \\tau_{ff}`, task
 vectors, :math:`J_{D\\theta}`). Rows ``k >= 0`` are recorded for the run's
-:class:`~flexarm.control.sample_loop.SampleLog`; ``k < 0`` are the settling
+:class:`~flexarm.control.sample_log.SampleLog`; ``k < 0`` are the settling
 samples before ``t = 0`` (:mod:`flexarm.control.rest`), not recorded.
 """
 
@@ -23,9 +23,15 @@ from flexarm.kkt import KKTSolver
 from flexarm.state import SystemState
 
 from .law import TaskMeasurement, hand_wrenches_from_task, measure_task, task_jacobian
-from .loop_records import SampleLog, add_torques
+from .sample_log import SampleLog
 
 __all__ = ["KernelPlant", "PlantSample", "PythonPlant"]
+
+
+def _add(a, b):
+    if b is None:
+        return a
+    return b if a is None else a + b
 
 
 class PlantSample(NamedTuple):
@@ -85,7 +91,7 @@ class KernelPlant:
             closure = kern.advance_closure(n, tau_period, self.gain, command) if n else 0.0
             self.aux_state.update(kern.q, kern.v, check=False)
             pre = ctx.pre_torque(self.aux_state)
-            kern.record(rec, row, 0, command, None, add_torques(pre, ff), closure)
+            kern.record(rec, row, 0, command, None, _add(pre, ff), closure)
         else:
             kern.record(rec, row, n, command, ff, ff)
         meas = TaskMeasurement(rec.z[row], rec.h[row], rec.rotation_absolute[row])
@@ -144,7 +150,7 @@ class PythonPlant:
         # Wrist sensors: the closed-chain solve at the sample, servo torque held since the last one.
         tau = gain * (command - state.v[th])
         pre = ctx.pre_torque(state)
-        tau_sample = add_torques(pre, ff)
+        tau_sample = _add(pre, ff)
         if tau_sample is not None:
             tau = tau + tau_sample
         fd = forward_dynamics(state, tau, self.solver)

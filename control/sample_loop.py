@@ -23,6 +23,8 @@ The desired task vectors of every sample are made before the loop
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from flexarm.cooperative import CooperativeSystem
@@ -34,13 +36,28 @@ from .law import (
     as_law_output,
     check_law,
 )
-from .loop_plants import KernelPlant, PythonPlant
-from .loop_records import DesiredTask, RestStart, SampleLog, add_torques
 from .posture import joint_angles
-from .rest import settle
+from .sample_log import RestStart, SampleLog
 from .trajectory import QuinticTrajectory
 
 __all__ = ["DesiredTask", "RestStart", "SampleLog", "desired_task", "run_samples"]
+
+
+class DesiredTask(NamedTuple):
+    """Desired task vectors at every sample.
+
+    Attributes:
+        t: Sample times ``(n,)`` [s].
+        z: :math:`z_d` ``(n, 12)``: the trajectory's position, the initial
+            rotation vector, zero internal parts [m, rad].
+        z_dot: :math:`\\dot z_d` ``(n, 12)`` [m/s, rad/s].
+        h: :math:`h_d` ``(12,)``, held [N, N m].
+    """
+
+    t: np.ndarray
+    z: np.ndarray
+    z_dot: np.ndarray
+    h: np.ndarray
 
 
 def desired_task(
@@ -94,6 +111,9 @@ def run_samples(
             (0: start at ``q0`` as given). See :mod:`flexarm.control.rest`.
         rest_tolerance: Settling ends when every velocity is below it [rad/s, m/s].
     """
+    from .loop_plants import KernelPlant, PythonPlant
+    from .rest import settle
+
     check_law(ctrl)
     reset = getattr(ctrl, "reset", None)
     if callable(reset):
@@ -114,9 +134,16 @@ def run_samples(
     for k in iterator:
         s = plant.sample(k, n_sub if k else first, command, tau_period, ff)
         command, ff = ctx.command(k, s)
-        tau_period = add_torques(s.pre, ff)
+        tau_period = _add(s.pre, ff)
         commands[k] = command
     return plant.log(commands, ctx.torques, rest)
+
+
+def _add(a, b):
+    """``a + b`` where either may be ``None`` (no torque)."""
+    if b is None:
+        return a
+    return b if a is None else a + b
 
 
 class _LoopContext:
