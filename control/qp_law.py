@@ -151,7 +151,7 @@ class QPHybridController(SymmetricHybridController):
         posture_weight: float = 1e-2,
         velocity_margin: float = 0.15,
         position_margin: float = 0.05,
-        position_gain: float = 0.5,
+        position_gain: float = 0.1,
         effort_limits: bool = False,
         internal_weight: float = 100.0,
         always_solve: bool = False,
