@@ -90,9 +90,11 @@ def test_urdf_that_is_a_folder(tmp_path, capsys):
 def test_arm_urdf_in_config_that_is_a_folder(tmp_path):
     from flexarm.control.config import load_config
 
-    text = ADAM_PAIR.read_text().replace('"../urdf/adam_arm.urdf"', f'"{tmp_path}"', 1)
+    text = ADAM_PAIR.read_text()
+    urdf = '"flexarm:urdf/adam_arm.urdf"'
+    assert urdf in text  # the example's first arm, replaced by a folder
     cfg = tmp_path / "pair.toml"
-    cfg.write_text(text.replace('"../urdf/adam_arm_spec.toml"', f'"{SPEC}"'))
+    cfg.write_text(text.replace(urdf, f'"{tmp_path}"', 1))
     with pytest.raises(InvalidInputError) as err:
         load_config(cfg)
     assert err.value.field == "arm[0].urdf" and "folder" in str(err.value)
