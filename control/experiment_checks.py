@@ -30,8 +30,15 @@ __all__ = ["MIN_STEP", "check_experiment", "guard_keywords", "prefixed"]
 #: Smallest physics step and control period [s].
 MIN_STEP = 1e-6
 
-_NONNEGATIVE = ("K_zp", "K_hp", "K_i")
-_POSITIVE = ("control_period", "physics_step", "duration", "motion_duration")
+_NONNEGATIVE = ("K_zp", "K_hp", "K_i", "K_zi", "rest_time")
+_POSITIVE = (
+    "control_period",
+    "physics_step",
+    "duration",
+    "motion_duration",
+    "K_zi_limit",
+    "rest_tolerance",
+)
 
 
 def _wrench_part(name: str, value):
@@ -73,7 +80,12 @@ def check_experiment(exp) -> dict:
     if not direction.any():
         raise InvalidInputError("motion_direction", exp.motion_direction, "a non-zero 3-vector")
     out["motion_direction"] = tuple(float(x) for x in direction)
-    for name in ("gravity_compensation", "velocity_feedforward"):
+    for name in (
+        "gravity_compensation",
+        "velocity_feedforward",
+        "friction_feedforward",
+        "rest_start",
+    ):
         if not isinstance(getattr(exp, name), bool | np.bool_):
             raise InvalidInputError(name, getattr(exp, name), "True or False")
         out[name] = bool(getattr(exp, name))
