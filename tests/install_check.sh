@@ -48,10 +48,12 @@ check_nocompiler() {
     t1=$(date +%s)
     echo "nocompiler: pip install . (CC=CXX=/bin/false) succeeded in $((t1 - t0)) s"
     mkdir -p "$work/elsewhere2"
-    (cd "$work/elsewhere2" && "$venv/bin/python" -c \
-        "import flexarm.kernel as k; assert not k.AVAILABLE; print('nocompiler: AVAILABLE =', k.AVAILABLE)") 2> "$log"
+    if ! (cd "$work/elsewhere2" && "$venv/bin/python" -c \
+        "import flexarm.kernel as k; assert not k.AVAILABLE, k.__file__; print('nocompiler: AVAILABLE =', k.AVAILABLE)") 2> "$log"; then
+        cat "$log"; echo "nocompiler: the import failed or found a kernel"; exit 1
+    fi
     grep -q "compiled kernel is unavailable" "$log" || { cat "$log"; echo "nocompiler: no warning"; exit 1; }
-    echo "nocompiler: import warns: $(grep -o "flexarm's compiled kernel is unavailable[^.]*" "$log" | head -1)"
+    echo "nocompiler: import warns: $(grep -m1 -o "flexarm.s compiled kernel is unavailable.*" "$log")"
     (cd "$work/elsewhere2" && "$venv/bin/flexarm" reproduce --out r --quiet 2>/dev/null)
     test -s "$work/elsewhere2/r/paper.csv"
     echo "nocompiler: flexarm reproduce ran on the Python path"
