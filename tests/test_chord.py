@@ -23,6 +23,8 @@ from flexarm.mechanics import static_equilibrium
 from flexarm.model import FlexibleModel
 from flexarm.urdf_swap import make_flexible
 
+EPS = np.finfo(float).eps
+
 # Two formulations of the same mass matrix (CRBA vs closed forms): rounding only.
 MASS_RTOL = 1e-12
 
@@ -33,11 +35,17 @@ def link3():
 
 
 def test_shares_solve_the_moment_equations():
-    """m_c xi^2 + m_t = 156/420, m_c xi (1 - xi) = 54/420, m_t a = 22/420, m_t a^2 = 4/420."""
-    assert CHORD_SHARE * CHORD_POSITION**2 + TIP_SHARE == pytest.approx(156 / 420, rel=1e-15)
-    assert CHORD_SHARE * CHORD_POSITION * (1 - CHORD_POSITION) == pytest.approx(54 / 420, rel=1e-15)
-    assert TIP_SHARE * TIP_OFFSET == pytest.approx(22 / 420, rel=1e-15)
-    assert TIP_SHARE * TIP_OFFSET**2 == pytest.approx(4 / 420, rel=1e-15)
+    """m_c xi^2 + m_t = 156/420, m_c xi (1 - xi) = 54/420, m_t a = 22/420, m_t a^2 = 4/420.
+
+    The shares come from other formulae than these products (and ``**`` is libm's
+    pow, not correctly rounded everywhere): ~100 ulp, not 4.5 (rel=100 * EPS).
+    """
+    assert CHORD_SHARE * CHORD_POSITION**2 + TIP_SHARE == pytest.approx(156 / 420, rel=100 * EPS)
+    assert CHORD_SHARE * CHORD_POSITION * (1 - CHORD_POSITION) == pytest.approx(
+        54 / 420, rel=100 * EPS
+    )
+    assert TIP_SHARE * TIP_OFFSET == pytest.approx(22 / 420, rel=100 * EPS)
+    assert TIP_SHARE * TIP_OFFSET**2 == pytest.approx(4 / 420, rel=100 * EPS)
     assert CHORD_SHARE + TIP_SHARE < 1.0  # the root keeps the rest
 
 

@@ -34,6 +34,8 @@ from flexarm.spec import FlexibleLinkSpec, load_specs
 
 POSTURE = np.asarray(PARAMS.value("posture_arm1"))
 STRAIGHT = np.zeros(3)
+#: Closed forms against a second formulation of the same value: ~100 ulp (rel=100 EPS).
+EPS = np.finfo(float).eps
 # Eigen-solver agreement of two formulations of one small dense problem: far above
 # LAPACK's ~1e-15 relative, far below any modelling difference.
 EIG_RTOL = 1e-9
@@ -89,7 +91,7 @@ def test_twist_joint_in_the_urdf_and_back(link3):
     assert fm.links[0].torsion is True
     (twist,) = [s for s in fm.springs if s.axis == "twist"]
     assert twist.joint == "link3_twist"
-    assert twist.stiffness == pytest.approx(spec.torsional_stiffness / spec.length, rel=1e-15)
+    assert twist.stiffness == pytest.approx(spec.torsional_stiffness / spec.length, rel=100 * EPS)
     joint = fm.model.joints[fm.model.getJointId(twist.joint)]
     assert joint.shortname().startswith("JointModelR")
     # Without torsion the very same file as before: no twist joint, no attribute.
@@ -131,7 +133,7 @@ def test_undeformed_link_keeps_the_rods_inertia_with_torsion(link3):
 def test_shaft_frequency_equation_and_its_limits():
     GJ, rip, l = 224.32, 2.2e-5, 0.359
     assert shaft_torsion_frequency(GJ, rip, l) == pytest.approx(
-        cantilever_first_torsion_frequency(GJ, rip, l), rel=1e-15
+        cantilever_first_torsion_frequency(GJ, rip, l), rel=100 * EPS
     )
     j_t = 3e-6
     f = shaft_torsion_frequency(GJ, rip, l, j_t)
@@ -141,7 +143,7 @@ def test_shaft_frequency_equation_and_its_limits():
     assert 0.0 < lam < 0.5 * math.pi
     # Massless shaft: spring and disk.
     assert shaft_torsion_frequency(GJ, 0.0, l, j_t) == pytest.approx(
-        math.sqrt(GJ / (l * j_t)) / (2 * math.pi), rel=1e-15
+        math.sqrt(GJ / (l * j_t)) / (2 * math.pi), rel=100 * EPS
     )
     with pytest.raises(InvalidInputError, match="tip_inertia"):
         shaft_torsion_frequency(GJ, 0.0, l, 0.0)
