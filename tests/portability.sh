@@ -15,6 +15,10 @@
 # (or of the code), not of the environment. Run from the repository root.
 set -uo pipefail
 
+# The whole script is one function, parsed before it runs: editing this file while
+# a run is under way (bash reads scripts as it goes) cannot change that run.
+main() {
+
 if [[ ! -f pyproject.toml || ! -d tests || ! -d flexarm ]]; then
     echo "portability.sh: run it from the repository root (where pyproject.toml is)" >&2
     exit 2
@@ -193,4 +197,7 @@ echo
 echo "| environment          | effect  | passed | failed | errors | skipped |   time | ok   |"
 echo "|----------------------|---------|--------|--------|--------|---------|--------|------|"
 for r in "${rows[@]}"; do echo "$r"; done
-exit $status
+return $status
+}
+
+main "$@"
