@@ -42,6 +42,8 @@ MAX_MAGNITUDE = 1e12
 
 
 def _real_array(name: str, value: Any, expected: str, error) -> np.ndarray:
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        return value  # the common case, checked by shape and magnitude only
     if isinstance(value, str | bytes) or value is None:
         raise error(name, value, expected)
     try:
@@ -55,10 +57,11 @@ def _real_array(name: str, value: Any, expected: str, error) -> np.ndarray:
 
 
 def _check_magnitude(name: str, value: Any, arr: np.ndarray, bound: float, error) -> None:
+    if arr.size == 0 or float(np.max(np.abs(arr))) <= bound:  # NaN compares False
+        return
     if not np.all(np.isfinite(arr)):
         raise error(name, value, "finite values (no NaN or inf)")
-    if arr.size and float(np.max(np.abs(arr))) > bound:
-        raise error(name, value, f"values of magnitude at most {bound:g} (SI units)")
+    raise error(name, value, f"values of magnitude at most {bound:g} (SI units)")
 
 
 def as_finite_vector(

@@ -135,6 +135,8 @@ def test_csv_has_one_row_per_point_with_the_issue_columns(khp_sweep):
         "max_closure_error",
         "stable",
         "reason",
+        "spectral_radius",
+        "run_stable",
         "wall_time",
     ]
     for row, p in zip(rows, khp_sweep.points, strict=True):

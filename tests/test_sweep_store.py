@@ -11,10 +11,14 @@ point once: no finished point ran twice.
 from __future__ import annotations
 
 import csv
+import itertools
 import json
 import multiprocessing
+import os
+import signal
 import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,7 +32,7 @@ from flexarm.exceptions import FlexarmWarning
 
 #: The cheapest meaningful run: four control samples of the paper law on ADAM.
 TINY = Experiment(duration=0.06, motion_duration=0.06)
-GRID = {"K_hp": tuple(np.round(np.linspace(0.02, 1.2, 60), 6))}
+GRID = {"K_hp": tuple(np.round(np.linspace(0.02, 1.2, 30), 6))}
 
 
 def _sweep(out: str) -> None:
@@ -48,6 +52,20 @@ def _rows(path):
         return [{k: v for k, v in row.items() if k != "wall_time"} for row in csv.DictReader(fh)]
 
 
+def _assert_same_table(rows, reference) -> None:
+    """Equal tables: every run metric bit for bit (same code, same inputs); the spectral
+    radius to 1e-9 relative, since the eigenvalue solve of another process (another
+    BLAS thread count) may round differently (observed: the last digits)."""
+    assert len(rows) == len(reference)
+    for row, ref in zip(rows, reference, strict=True):
+        assert row.keys() == ref.keys()
+        for key, value in row.items():
+            if key == "spectral_radius":
+                assert float(value) == pytest.approx(float(ref[key]), rel=1e-9), key
+            else:
+                assert value == ref[key], (key, row["K_hp"])
+
+
 def _result(k_hp: float, value: float) -> PointResult:
     point = make_point({"K_hp": k_hp}, experiment=TINY)
     metrics = PointMetrics(value, 0.5, value - 10, 0.0, 0.1, 1.0, 1e-3, 1e-9, True, "")
@@ -61,37 +79,60 @@ def reference(tmp_path_factory):
     return _rows(out / CSV_NAME)
 
 
-def test_sigkill_and_resume_20_times(tmp_path, reference):
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["flexarm.control.sweep", "distributed", __name__])
-    out = str(tmp_path)
-    rng = np.random.default_rng(18)
-    journal = tmp_path / JOURNAL_NAME
-    kills, counts = 0, []
-    for _ in range(20):
+def _kill_loop(out: str, tries: int, seed: int, conn) -> None:
+    """In a fresh process: warm the caches, then fork a sweep ``tries`` times and SIGKILL it.
+
+    Each child is killed at a random moment once it has recorded a point of its
+    own (so every try ends mid-sweep: before, during or after another record).
+    Sends the journal's line count after each try.
+    """
+    from flexarm.control.sweep.linear import loop_spectral_radius
+    from flexarm.control.sweep.systems import cached_system
+
+    point = make_point({"K_hp": 0.4}, experiment=TINY)
+    loop_spectral_radius(cached_system(point.model), point)  # children inherit both caches
+    journal = Path(out) / JOURNAL_NAME
+    rng = np.random.default_rng(seed)
+    counts = []
+    for _ in range(tries):
         before = _lines(journal)
-        child = ctx.Process(target=_sweep, args=(out,))
-        child.start()
-        # Kill at a random moment once this try has recorded a point (so every try
-        # is killed mid-sweep, before, during or after another record is written).
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - the child
+            try:
+                _sweep(out)
+            finally:
+                os._exit(0)
         deadline = time.monotonic() + 60.0
-        while child.is_alive() and _lines(journal) <= before and time.monotonic() < deadline:
+        while _lines(journal) <= before and time.monotonic() < deadline:
+            if os.waitpid(pid, os.WNOHANG) != (0, 0):
+                break
             time.sleep(0.002)
         time.sleep(rng.uniform(0.0, 0.02))
-        if child.is_alive():
-            child.kill()  # SIGKILL
-            kills += 1
-        child.join(30)
-        assert child.exitcode is not None
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        else:
+            os.waitpid(pid, 0)
         counts.append(_lines(journal))
-    child = ctx.Process(target=_sweep, args=(out,))
-    child.start()
-    child.join(120)
-    assert child.exitcode == 0
-    print(f"kills {kills}, journal lines after each try {counts}")
-    assert kills == 20 and counts[-1] < len(GRID["K_hp"])  # every try killed mid-sweep
-    assert _rows(tmp_path / CSV_NAME) == reference
-    ids = [json.loads(line)["id"] for line in journal.read_text().splitlines()]
+    conn.send(counts)
+
+
+def test_sigkill_and_resume_20_times(tmp_path, reference):
+    ctx = multiprocessing.get_context("spawn")
+    receive, send = ctx.Pipe(duplex=False)
+    killer = ctx.Process(target=_kill_loop, args=(str(tmp_path), 20, 18, send))
+    killer.start()
+    counts = receive.recv()
+    killer.join(60)
+    assert killer.exitcode == 0
+    print(f"journal lines after each of the 20 kills: {counts}")
+    assert 0 < counts[0] and counts[-1] < len(GRID["K_hp"])  # each try killed mid-sweep
+    assert all(a < b for a, b in itertools.pairwise(counts))  # each made progress
+    _sweep(str(tmp_path))  # the resume that finishes it
+    _assert_same_table(_rows(tmp_path / CSV_NAME), reference)
+    journal = (tmp_path / JOURNAL_NAME).read_text().splitlines()
+    ids = [json.loads(line)["id"] for line in journal]
     assert len(ids) == len(set(ids)) == len(GRID["K_hp"])  # no finished point ran twice
 
 

@@ -39,6 +39,7 @@ from flexarm.exceptions import FlexarmError, InvalidInputError
 from ..hybrid import LAWS
 from ..scenario import Experiment, run_experiment
 from .grid import EXPERIMENT_NAMES, MODEL_NAMES, check_grid_value
+from .linear import loop_spectral_radius
 from .metrics import PointMetrics, StabilityBounds, point_metrics
 from .systems import ModelKey, cached_system
 
@@ -181,14 +182,15 @@ def run_point(point: SweepPoint) -> PointResult:
     """
     system = cached_system(point.model)
     start = time.perf_counter()
+    radius = loop_spectral_radius(system, point)
     try:
         with _time_limit(point.bounds.max_wall_time), np.errstate(all="ignore"):
             result = run_experiment(system, point.law, point.experiment)
-        metrics = point_metrics(result, point.experiment, point.bounds)
+        metrics = point_metrics(result, point.experiment, point.bounds, radius)
     except _PointTimeout:
         metrics = PointMetrics.failed(
             f"{TIMEOUT_REASON}: stopped after {point.bounds.max_wall_time:g} s of wall time"
         )
     except (FlexarmError, ArithmeticError, np.linalg.LinAlgError) as exc:
-        metrics = PointMetrics.failed(f"{type(exc).__name__}: {exc}")
+        metrics = PointMetrics.failed(f"{type(exc).__name__}: {exc}", radius)
     return PointResult(point, metrics, time.perf_counter() - start)

@@ -144,7 +144,8 @@ class Journal:
             os.close(fd)
 
 
-_FLOAT_METRICS = tuple(n for n in METRIC_NAMES if n not in ("stable", "reason"))
+_BOOL_METRICS = ("stable", "run_stable")
+_FLOAT_METRICS = tuple(n for n in METRIC_NAMES if n not in (*_BOOL_METRICS, "reason"))
 
 
 def _parse_entry(raw: bytes) -> tuple[str, PointMetrics, float]:
@@ -166,15 +167,14 @@ def _parse_entry(raw: bytes) -> tuple[str, PointMetrics, float]:
         value = metrics[name]
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ValueError(f"metrics.{name} = {value!r} is not a number")
-    if not isinstance(metrics["stable"], bool):
-        raise ValueError(f"metrics.stable = {metrics['stable']!r} is not true/false")
+    for name in _BOOL_METRICS:
+        if not isinstance(metrics[name], bool):
+            raise ValueError(f"metrics.{name} = {metrics[name]!r} is not true/false")
     if not isinstance(metrics["reason"], str):
         raise ValueError(f"metrics.reason = {metrics['reason']!r} is not a string")
     if isinstance(wall, bool) or not isinstance(wall, int | float) or not wall >= 0:
         raise ValueError(f"wall_time = {wall!r} is not a number >= 0")
-    values = {
-        n: metrics[n] if n in ("stable", "reason") else float(metrics[n]) for n in METRIC_NAMES
-    }
+    values = {n: float(metrics[n]) if n in _FLOAT_METRICS else metrics[n] for n in METRIC_NAMES}
     return key, PointMetrics(**values), float(wall)
 
 
