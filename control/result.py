@@ -58,6 +58,8 @@ class ExperimentResult(NamedTuple):
             at each sample ``(N,)`` (:func:`flexarm.joints.limit_violations`).
         configurations: ``q`` at each sample ``(N, nq)`` (for playback).
         motion_target: Desired object position at each sample, world ``(N, 3)`` [m].
+        warnings: Messages about the run's validity (deflections outside the
+            small-deflection range, :mod:`flexarm.validity`); empty if none.
     """
 
     law: str
@@ -76,6 +78,7 @@ class ExperimentResult(NamedTuple):
     limit_violations: np.ndarray | None = None
     configurations: np.ndarray | None = None
     motion_target: np.ndarray | None = None
+    warnings: tuple[str, ...] = ()
 
     def column(self, name: str) -> np.ndarray:
         """One CSV column by name."""

@@ -23,10 +23,13 @@ The parameters and checks all plants share live in
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from flexarm.cooperative import CooperativeSystem
-from flexarm.exceptions import InvalidInputError
+from flexarm.exceptions import FlexarmWarning, InvalidInputError
+from flexarm.validity import deflection_warning
 
 from .compliant import run_compliant_experiment
 from .experiment import GENERIC_FIELDS, PLANTS, Experiment, check_workspace
@@ -110,5 +113,16 @@ def run_experiment(
         if odd:  # the linear plant implements the paper's scenario only
             raise InvalidInputError("plant", plant, f"'nonlinear' with {', '.join(odd)}")
 
-        return run_linear_experiment(system, law, exp, servo)
-    return run_nonlinear_experiment(system, law, exp, servo, progress, kernel)
+        return _checked(system, run_linear_experiment(system, law, exp, servo))
+    return _checked(system, run_nonlinear_experiment(system, law, exp, servo, progress, kernel))
+
+
+def _checked(system: CooperativeSystem, result: ExperimentResult) -> ExperimentResult:
+    """``result`` with a warning if its deflections leave the small-deflection range."""
+    if result.configurations is None:
+        return result
+    message = deflection_warning(system.fmodel, result.configurations)
+    if not message:
+        return result
+    warnings.warn(message, FlexarmWarning, stacklevel=3)
+    return result._replace(warnings=(*result.warnings, message))

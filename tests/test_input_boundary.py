@@ -423,3 +423,38 @@ def test_joint_to_missing_child_refused(tmp_path, capsys):
     err = cli_error(capsys, ["make-flexible", bad, "--spec", SPEC, "-o", tmp_path / "x.urdf"])
     assert "'nowhere'" in err and "names no link" in err
     assert not (tmp_path / "x.urdf").exists()
+
+
+# ------------------------------------------------------------------ no silent nonsense
+def test_deflection_range_closed_form(adam_pair):
+    """Paper links: the tip deflection is the prismatic coordinate itself."""
+    import numpy as np
+
+    from flexarm.validity import SMALL_DEFLECTION, deflection_ratio, deflection_warning
+
+    fm = adam_pair.fmodel
+    spring = fm.springs[0]
+    length = next(s.length for s in fm.links if s.link == spring.link)
+    for fraction in (0.5 * SMALL_DEFLECTION, 1.5 * SMALL_DEFLECTION):
+        q = adam_pair.q0.copy()
+        q[spring.idx_q] = spring.rest + fraction * length
+        ratio, link, l_link = deflection_ratio(fm, np.stack([adam_pair.q0, q]))
+        assert (link, l_link) == (spring.link, length)
+        assert ratio == pytest.approx(fraction, rel=1e-12)
+        message = deflection_warning(fm, np.stack([adam_pair.q0, q]))
+        assert bool(message) is (fraction > SMALL_DEFLECTION)
+
+
+def test_soft_link_run_warns_in_cli_and_result(tmp_path, capsys):
+    """EI = 1e-3 N m^2 (issue 18: a 265 m tip deflection written silently)."""
+    spec = tmp_path / "soft.toml"
+    spec.write_text(SPEC.read_text().replace("EI = 288.1 ", "EI = 1e-3 "))
+    text = ADAM_PAIR.read_text().replace('"../urdf/adam_arm_spec.toml"', f'"{spec}"')
+    text = text.replace('"../urdf/', f'"{REPO}/urdf/').replace("duration = 6.0", "duration = 0.3")
+    cfg = tmp_path / "soft_pair.toml"
+    cfg.write_text(text.replace("motion_duration = 3.0", "motion_duration = 0.3"))
+    assert main(["run", str(cfg), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    lines = [x for x in err.splitlines() if "small-deflection range" in x]
+    assert len(lines) == 1 and lines[0].startswith("flexarm: warning: link 'arm")
+    assert "Traceback" not in err

@@ -27,6 +27,7 @@ import dataclasses
 import json
 import threading
 import time
+import warnings
 from collections.abc import Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -34,7 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flexarm.exceptions import FlexarmError, InvalidInputError
+from flexarm.exceptions import FlexarmError, FlexarmWarning, InvalidInputError
 
 from ..hybrid import LAWS
 from ..scenario import Experiment, run_experiment
@@ -184,7 +185,13 @@ def run_point(point: SweepPoint) -> PointResult:
     start = time.perf_counter()
     radius = loop_spectral_radius(system, point)
     try:
-        with _time_limit(point.bounds.max_wall_time), np.errstate(all="ignore"):
+        with (
+            _time_limit(point.bounds.max_wall_time),
+            np.errstate(all="ignore"),
+            warnings.catch_warnings(),
+        ):
+            # The sweep judges the deflections itself (StabilityBounds.max_deflection).
+            warnings.simplefilter("ignore", FlexarmWarning)
             result = run_experiment(system, point.law, point.experiment)
         metrics = point_metrics(result, point.experiment, point.bounds, radius)
     except _PointTimeout:
