@@ -30,8 +30,14 @@ servo and durations; optionally ``[output]``. See ``examples/*.toml``::
     law = "integral"
     ...
 
+    [grasp]                                       # optional; default model = "rigid"
+    model = "compliant"                           # the box held by friction
+    friction_coefficient = 0.2                    # ContactParameters fields [SI]
+
 Paths are relative to the file; ``example-robot-data:<path>`` is a path under
-example-robot-data's ``robots/`` folder. Every table accepts only its own keys:
+example-robot-data's ``robots/`` folder and ``flexarm:<path>`` one of
+flexarm's own files (``flexarm:urdf/adam_arm.urdf``, :mod:`flexarm.package_files`),
+so a configuration copied anywhere still finds them. Every table accepts only its own keys:
 an unknown key or a missing value raises
 :class:`~flexarm.exceptions.InvalidInputError` naming it (``arm[1].hand``).
 
@@ -52,12 +58,14 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from flexarm.contact.patch import ContactParameters
 from flexarm.exceptions import InvalidInputError
+from flexarm.package_files import PACKAGE_PREFIX, package_file
 from flexarm.spec import FlexibleLinkSpec, load_specs, specs_from_dicts
 from flexarm.validation import read_text_file
 
+from .experiment import Experiment
 from .experiment_checks import prefixed
-from .scenario import Experiment
 
 try:  # Python >= 3.11
     import tomllib
@@ -77,16 +85,28 @@ __all__ = [
 ]
 
 ERD_PREFIX = "example-robot-data:"
-TOP_KEYS = ("name", "arm", "object", "task", "servo", "output")
+TOP_KEYS = ("name", "arm", "object", "task", "servo", "grasp", "output")
 ARM_KEYS = ("urdf", "spec", "link", "hand", "base", "q_guess", "locked")
 OBJECT_KEYS = ("mass", "size", "placement", "grasp")
 POSE_KEYS = ("xyz", "rpy")
 SERVO_KEYS = ("gear_ratio", "K_sp", "K_sv", "rotor_inertia")
 OUTPUT_KEYS = ("layout",)
+#: Grasp models of ``[grasp] model``.
+GRASP_MODELS = ("rigid", "compliant")
+#: Keys of ``[grasp]``: ``model`` and the :class:`~flexarm.contact.ContactParameters` fields.
+GRASP_KEYS = ("model", *(f.name for f in dataclasses.fields(ContactParameters)))
 LAYOUTS = ("generic", "paper")
 _EXPERIMENT_FIELDS = tuple(f.name for f in dataclasses.fields(Experiment))
-#: Keys of ``[task]``: the :class:`~flexarm.control.scenario.Experiment` fields, ``law``, ``gravity``.
-TASK_KEYS = ("law", "gravity", *_EXPERIMENT_FIELDS)
+#: Keys of ``[task]``: the :class:`~flexarm.control.scenario.Experiment` fields, ``law``,
+#: ``gravity``, ``controller`` (:mod:`flexarm.control.controllers`) and ``joint_dynamics``.
+TASK_KEYS = ("law", "gravity", "controller", "joint_dynamics", *_EXPERIMENT_FIELDS)
+#: Boolean keys of ``[task]``.
+_TASK_BOOLS = (
+    "gravity_compensation",
+    "velocity_feedforward",
+    "friction_feedforward",
+    "rest_start",
+)
 _TASK_REQUIRED = (
     "law",
     "duration",
@@ -159,6 +179,14 @@ class PairConfig:
             of the pair.
         layout: ``"generic"`` (any pair) or ``"paper"`` (ADAM's CSV columns
             and Fig. 8).
+        grasp: ``"rigid"`` (the hands welded to the object) or ``"compliant"``
+            (the object held by friction, :mod:`flexarm.contact`).
+        contact: The contact parameters of a compliant grasp (``None`` if rigid).
+        controller: ``[task] controller``: a name of
+            :data:`flexarm.control.controllers.CONTROLLERS` or
+            ``"package.module:factory"``; ``None``: the hybrid law ``law``.
+        joint_dynamics: ``[task] joint_dynamics``: apply the URDFs' joint
+            damping and Coulomb friction (default ``true``).
     """
 
     name: str
@@ -170,6 +198,10 @@ class PairConfig:
     gravity: tuple[float, float, float]
     servo: Mapping[str, Any]
     layout: str = "generic"
+    grasp: str = "rigid"
+    contact: ContactParameters | None = None
+    controller: str | None = None
+    joint_dynamics: bool = True
 
 
 def check_hand_frame(model: pin.Model, prefix: str, hand: str, field: str) -> None:
@@ -192,9 +224,11 @@ def check_hand_frame(model: pin.Model, prefix: str, hand: str, field: str) -> No
 
 
 def resolve_path(value, base_dir: Path, field: str) -> Path:
-    """A file path of the configuration: relative to ``base_dir``, or ``example-robot-data:...``."""
+    """A file path of the configuration: relative to ``base_dir``, ``example-robot-data:...`` or ``flexarm:...``."""
     if not isinstance(value, str) or not value:
         raise InvalidInputError(field, value, "a file path (string)")
+    if value.startswith(PACKAGE_PREFIX):
+        return package_file(value, field)
     if value.startswith(ERD_PREFIX):
         import cmeel
 
@@ -289,6 +323,13 @@ def _object(data) -> ObjectConfig:
     if min(size) <= 0:
         raise InvalidInputError("object.size", d["size"], "three sizes > 0 [m]")
     placement = d["placement"]
+    if d.get("grasp") in GRASP_MODELS:
+        raise InvalidInputError(
+            "object.grasp",
+            d["grasp"],
+            "the hands' grasp points (two pose tables)",
+            f"the grasp model goes in [grasp]: model = {d['grasp']!r}",
+        )
     if placement == "between_hands":
         if "grasp" in d:
             raise InvalidInputError(
@@ -314,6 +355,14 @@ def _task(data):
     if law == "integral" and "K_i" not in d:
         raise InvalidInputError("task.K_i", None, "a value (the integral law needs K_i)")
     gravity = _vector(d.pop("gravity", (0.0, 0.0, -9.81)), "task.gravity", 3)
+    controller = d.pop("controller", None)
+    if controller is not None and (not isinstance(controller, str) or not controller):
+        raise InvalidInputError(
+            "task.controller", controller, "a controller name or 'package.module:factory'"
+        )
+    joint_dynamics = d.pop("joint_dynamics", True)
+    if not isinstance(joint_dynamics, bool):
+        raise InvalidInputError("task.joint_dynamics", joint_dynamics, "true or false")
     for key in ("selection", "motion_direction"):
         if key in d:
             d[key] = tuple(_vector(d[key], f"task.{key}", 12 if key == "selection" else 3))
@@ -323,7 +372,7 @@ def _task(data):
     for key, value in d.items():
         if key in ("selection", "motion_direction", "internal_force", "internal_moment"):
             continue
-        if key in ("gravity_compensation", "velocity_feedforward"):
+        if key in _TASK_BOOLS:
             if not isinstance(value, bool):
                 raise InvalidInputError(f"task.{key}", value, "true or false")
         elif isinstance(value, bool) or not isinstance(value, int | float):
@@ -336,7 +385,7 @@ def _task(data):
         exp.steps_per_sample()
     except InvalidInputError as exc:
         raise prefixed(exc, "task") from exc
-    return law, exp, gravity
+    return law, exp, gravity, controller, joint_dynamics
 
 
 def _servo(data) -> dict:
@@ -348,6 +397,24 @@ def _servo(data) -> dict:
             raise InvalidInputError(f"servo.{key}", value, "a number or a list of numbers")
         out[key] = tuple(float(x) for x in arr)
     return out
+
+
+def _grasp(data) -> tuple[str, ContactParameters | None]:
+    d = _table(data, "grasp", GRASP_KEYS)
+    model = d.pop("model", "rigid")
+    if model not in GRASP_MODELS:
+        raise InvalidInputError("grasp.model", model, f"one of {', '.join(GRASP_MODELS)}")
+    if model == "rigid":
+        if d:
+            key = sorted(d)[0]
+            raise InvalidInputError(
+                f"grasp.{key}", d[key], "no contact parameters with model = 'rigid'"
+            )
+        return model, None
+    try:
+        return model, ContactParameters(**d)
+    except InvalidInputError as exc:  # name the field as the file spells it
+        raise InvalidInputError(f"grasp.{exc.field}", exc.value, exc.expected) from exc
 
 
 def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> PairConfig:
@@ -363,7 +430,7 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
     if not isinstance(arms, list) or len(arms) != 2:
         raise InvalidInputError("arm", arms, "exactly two [[arm]] tables")
     arm_cfgs = tuple(_arm(a, f"arm[{i}]", base_dir) for i, a in enumerate(arms))
-    law, exp, gravity = _task(d["task"])
+    law, exp, gravity, controller, joint_dynamics = _task(d["task"])
     output = _table(d.get("output", {}), "output", OUTPUT_KEYS)
     layout = output.get("layout", "generic")
     if layout not in LAYOUTS:
@@ -371,6 +438,7 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
     name = d.get("name", source.stem if source is not None else "pair")
     if not isinstance(name, str):
         raise InvalidInputError("name", name, "a string")
+    grasp, contact = _grasp(d.get("grasp", {}))
     return PairConfig(
         name=name,
         source=source,
@@ -381,6 +449,10 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
         gravity=gravity,
         servo=_servo(d["servo"]),
         layout=layout,
+        grasp=grasp,
+        contact=contact,
+        controller=controller,
+        joint_dynamics=joint_dynamics,
     )
 
 

@@ -58,6 +58,13 @@ class ExperimentResult(NamedTuple):
             at each sample ``(N,)`` (:func:`flexarm.joints.limit_violations`).
         configurations: ``q`` at each sample ``(N, nq)`` (for playback).
         motion_target: Desired object position at each sample, world ``(N, 3)`` [m].
+        law_log: Per-sample quantities the control law recorded (its ``log()``,
+            :mod:`flexarm.control.law`), such as the QP law's active bounds and
+            task-rate error; ``None`` for a law without one.
+        feedforward_torque: The law's feed-forward torque of each sample
+            ``(N, n_theta)`` [N m] (zeros where it gave none), or ``None``.
+        rest: How the run reached its closed-loop rest before ``t = 0``
+            (:class:`flexarm.control.sample_loop.RestStart`; ``None``: not settled).
         warnings: Messages about the run's validity (deflections outside the
             small-deflection range, :mod:`flexarm.validity`); empty if none.
     """
@@ -78,6 +85,9 @@ class ExperimentResult(NamedTuple):
     limit_violations: np.ndarray | None = None
     configurations: np.ndarray | None = None
     motion_target: np.ndarray | None = None
+    law_log: dict | None = None
+    feedforward_torque: np.ndarray | None = None
+    rest: tuple | None = None
     warnings: tuple[str, ...] = ()
 
     def column(self, name: str) -> np.ndarray:

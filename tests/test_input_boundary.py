@@ -88,11 +88,13 @@ def test_urdf_that_is_a_folder(tmp_path, capsys):
 
 
 def test_arm_urdf_in_config_that_is_a_folder(tmp_path):
+    import re
+
     from flexarm.control.config import load_config
 
-    text = ADAM_PAIR.read_text().replace('"../urdf/adam_arm.urdf"', f'"{tmp_path}"', 1)
+    text = re.sub(r'(?m)^urdf = "[^"]*"', f'urdf = "{tmp_path}"', ADAM_PAIR.read_text(), count=1)
     cfg = tmp_path / "pair.toml"
-    cfg.write_text(text.replace('"../urdf/adam_arm_spec.toml"', f'"{SPEC}"'))
+    cfg.write_text(re.sub(r'(?m)^spec = "[^"]*"', f'spec = "{SPEC}"', text))
     with pytest.raises(InvalidInputError) as err:
         load_config(cfg)
     assert err.value.field == "arm[0].urdf" and "folder" in str(err.value)
@@ -222,7 +224,9 @@ def _adam_config(tmp_path, **task):
     """The shipped ADAM configuration with ``[task]`` keys replaced (TOML values)."""
     import re
 
-    text = ADAM_PAIR.read_text().replace('"../urdf/', f'"{REPO}/urdf/')
+    text = re.sub(
+        r'(?m)^(urdf|spec) = "(\.\./|flexarm:)urdf/', rf'\1 = "{REPO}/urdf/', ADAM_PAIR.read_text()
+    )
     for key, value in task.items():
         text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {value}", text)
         assert n == 1, key
@@ -449,8 +453,11 @@ def test_soft_link_run_warns_in_cli_and_result(tmp_path, capsys):
     """EI = 1e-3 N m^2 (issue 18: a 265 m tip deflection written silently)."""
     spec = tmp_path / "soft.toml"
     spec.write_text(SPEC.read_text().replace("EI = 288.1 ", "EI = 1e-3 "))
-    text = ADAM_PAIR.read_text().replace('"../urdf/adam_arm_spec.toml"', f'"{spec}"')
-    text = text.replace('"../urdf/', f'"{REPO}/urdf/').replace("duration = 6.0", "duration = 0.3")
+    import re
+
+    text = re.sub(r'(?m)^spec = "[^"]*"', f'spec = "{spec}"', ADAM_PAIR.read_text())
+    text = re.sub(r'(?m)^urdf = "(\.\./|flexarm:)urdf/', f'urdf = "{REPO}/urdf/', text)
+    text = text.replace("duration = 6.0", "duration = 0.3")
     cfg = tmp_path / "soft_pair.toml"
     cfg.write_text(text.replace("motion_duration = 3.0", "motion_duration = 0.3"))
     assert main(["run", str(cfg), "--out", str(tmp_path / "out"), "--quiet"]) == 0

@@ -106,7 +106,7 @@ def adam_rigid_urdf(params: AdamParams = PARAMS) -> str:
 
 
 def adam_arm_specs(
-    params: AdamParams = PARAMS, model: str = "paper", segments: int = 10
+    params: AdamParams = PARAMS, model: str = "paper", segments: int = 10, torsion: bool = False
 ) -> list[FlexibleLinkSpec]:
     """The two flexible links of one ADAM arm (Table 1).
 
@@ -116,6 +116,7 @@ def adam_arm_specs(
             the rods' diameters (Table 1) and density (assumed steel); the
             paper model does not use them.
         segments: Segments per link of the ``precise`` model.
+        torsion: Give ``beam`` / ``beam2`` links a twist coordinate (GJ of Table 1).
     """
     p = params
     specs = []
@@ -134,16 +135,18 @@ def adam_arm_specs(
                 mass=p.value(f"{link}_mass"),
                 damping_ratio=p.value("damping_ratio"),
                 **rod,
+                **({"torsion": True} if torsion else {}),
             )
         )
     return specs
 
 
 def adam_flexible_urdf(
-    params: AdamParams = PARAMS, model: str = "paper", segments: int = 10
+    params: AdamParams = PARAMS, model: str = "paper", segments: int = 10, torsion: bool = False
 ) -> str:
     """The flexible ADAM arm URDF (``model="paper"``: what ``urdf/adam_arm_flex.urdf`` holds)."""
-    return make_flexible(adam_rigid_urdf(params), adam_arm_specs(params, model, segments))
+    specs = adam_arm_specs(params, model, segments, torsion)
+    return make_flexible(adam_rigid_urdf(params), specs)
 
 
 def adam_arm_armature(params: AdamParams = PARAMS, prefix: str = "") -> dict[str, float]:
@@ -155,7 +158,11 @@ def adam_arm_armature(params: AdamParams = PARAMS, prefix: str = "") -> dict[str
 
 
 def adam_arm_model(
-    params: AdamParams = PARAMS, flexible: bool = True, model: str = "paper", segments: int = 10
+    params: AdamParams = PARAMS,
+    flexible: bool = True,
+    model: str = "paper",
+    segments: int = 10,
+    torsion: bool = False,
 ) -> FlexibleModel:
     """One ADAM arm as a :class:`FlexibleModel`, with motor armature and gravity.
 
@@ -164,8 +171,13 @@ def adam_arm_model(
         flexible: ``False`` gives the rigid arm.
         model: Link model of links 3 and 5.
         segments: Segments per link of the ``precise`` model.
+        torsion: Twist coordinates for ``beam`` / ``beam2`` links.
     """
-    urdf = adam_flexible_urdf(params, model, segments) if flexible else adam_rigid_urdf(params)
+    urdf = (
+        adam_flexible_urdf(params, model, segments, torsion)
+        if flexible
+        else adam_rigid_urdf(params)
+    )
     return FlexibleModel.from_urdf(
         urdf, armature=adam_arm_armature(params), gravity=params.value("gravity")
     )
