@@ -465,3 +465,23 @@ def test_soft_link_run_warns_in_cli_and_result(tmp_path, capsys):
     lines = [x for x in err.splitlines() if "small-deflection range" in x]
     assert len(lines) == 1 and lines[0].startswith("flexarm: warning: link 'arm")
     assert "Traceback" not in err
+
+
+# ------------------------------------------------------------------ unclear messages
+@pytest.mark.parametrize("address", ["notanaddress", "tcp://host", "tcp://127.0.0.1:99999"])
+def test_malformed_scheduler_address_named_at_once(tmp_path, capsys, address):
+    err = cli_error(
+        capsys, ["sweep", "--grid", "K_hp=0.4", "--scheduler", address, "--out", tmp_path]
+    )
+    assert "scheduler" in err and "scheme://host:port" in err and "within" not in err
+
+
+def test_refused_scheduler_is_one_line_without_traceback(tmp_path, capsys):
+    import socket
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    argv = ["sweep", "--grid", "K_hp=0.4", "--scheduler", f"tcp://127.0.0.1:{port}"]
+    err = cli_error(capsys, [*argv, "--out", tmp_path])
+    assert "refused" in err.lower()

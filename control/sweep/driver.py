@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import logging
 import os
+import re
+import socket
 from collections.abc import Mapping, Sequence
 from contextlib import ExitStack
 from pathlib import Path
@@ -108,8 +110,27 @@ def connect(scheduler: str, timeout: float = 5.0):
     timeout = check_positive("connect_timeout", timeout)
     if not isinstance(scheduler, str) or not scheduler.strip():
         raise InvalidInputError("scheduler", scheduler, "an address such as tcp://host:8786")
+    _probe(scheduler, timeout)
+
+    class _QuietClient(Client):
+        """A Client whose failed connection does not print a traceback when collected."""
+
+        def __del__(self):
+            try:
+                if getattr(self, "status", "closed") not in ("closed", "newly-created"):
+                    self.close(timeout=1)
+            except Exception:  # nothing to report from a finalizer
+                pass
+
     try:
-        return Client(scheduler, timeout=timeout, set_as_default=False)
+        return _QuietClient(scheduler, timeout=timeout, set_as_default=False)
+    except MemoryError as exc:
+        raise InvalidInputError(
+            "scheduler",
+            scheduler,
+            "the address of a running Dask scheduler (tcp://host:port)",
+            "something answers there, but not Dask (its reply was garbage)",
+        ) from exc
     except (OSError, TimeoutError, ValueError, TypeError) as exc:
         raise InvalidInputError(
             "scheduler",
@@ -117,6 +138,38 @@ def connect(scheduler: str, timeout: float = 5.0):
             "the address of a running Dask scheduler (tcp://host:port)",
             f"no connection within {timeout:g} s: {type(exc).__name__}: {exc}",
         ) from exc
+
+
+_ADDRESS = re.compile(
+    r"^(?:(?P<scheme>[a-z]+)://)?(?P<host>\[[^\]]+\]|[^:/\s]+):(?P<port>\d{1,5})$"
+)
+
+
+def _probe(scheduler: str, timeout: float) -> None:
+    """Refuse a malformed address, or a TCP one nobody listens on, before any ``Client``.
+
+    A ``Client`` whose connection failed still closes itself from ``__del__``,
+    which waits 10 s and prints an ignored ``TimeoutError`` traceback; a plain
+    socket connection first avoids making one.
+    """
+    m = _ADDRESS.match(scheduler.strip())
+    if m is None or not 0 < int(m["port"]) < 65536:
+        raise InvalidInputError(
+            "scheduler", scheduler, "an address scheme://host:port such as tcp://10.0.0.5:8786"
+        )
+    if (m["scheme"] or "tcp") != "tcp":
+        return  # tls, ucx, ...: left to Dask
+    host = m["host"].strip("[]")
+    try:
+        socket.create_connection((host, int(m["port"])), timeout=timeout).close()
+    except OSError as exc:
+        reason = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise InvalidInputError(
+            "scheduler",
+            scheduler,
+            "the address of a running Dask scheduler (tcp://host:port)",
+            f"no connection within {timeout:g} s: {reason}",
+        ) from None
 
 
 def _local_client(stack: ExitStack, workers: int):
