@@ -13,7 +13,7 @@ allocates eight dense ``nv × nv × nv`` tensors of second-order derivatives
 (``d2tau_dqdq`` ... ``d2ddq_dtaudq``) whatever the algorithms used: 64 nv³
 bytes. flexarm uses none of them, but cannot build a ``Data`` without them. For
 the ``precise`` link model ``nv`` grows as ``12 N`` on the ADAM pair, so one
-``Data`` needs 0.12 GiB at N = 10, 0.95 GiB at N = 20 and 24 GiB at N = 60
+``Data`` needs 0.12 GiB at N = 10, 0.9 GiB at N = 20 and 22.8 GiB at N = 60
 (the 18 GB seen before the process was killed). That cubic term is the
 whole of the growth (measured: ``benchmarks/bench_memory.py``); flexarm's own
 arrays grow as nv². :data:`DATA_PER_RUN` data objects are alive at the peak of
