@@ -11,7 +11,9 @@ link or joint and the attribute:
   principal moments satisfying the triangle inequality
   :math:`I_a + I_b \\ge I_c` (any rigid body's do), to a relative 1e-9 of
   its trace (rounding of the written decimals);
-* every ``<origin xyz rpy>`` finite;
+* every ``<origin xyz rpy>`` finite, and every other numeric attribute
+  (``<limit>``, ``<dynamics>``, ``<axis>`` (not zero), geometry sizes, mesh
+  scales) a finite number, so that urdfdom never prints its own error;
 * every joint's parent and child a ``<link>`` of the file, link and joint
   names unique.
 """
@@ -32,6 +34,8 @@ _INERTIA_TOL = 1e-9
 
 
 def _numbers(text: str | None, count: int, where: str, label: str) -> list[float]:
+    if count == 1 and text is not None and text != text.strip():
+        raise URDFError(f"{label}: {where} = {text!r} has spaces around the number")
     try:
         values = [float(x) for x in (text or "").split()]
     except ValueError:
@@ -85,6 +89,51 @@ def _check_inertial(link, label: str) -> None:
         )
 
 
+_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+
+#: Numeric attributes of URDF elements: (element tag, attribute) -> count of numbers.
+_NUMERIC = {
+    ("origin", "xyz"): 3,
+    ("origin", "rpy"): 3,
+    ("limit", "lower"): 1,
+    ("limit", "upper"): 1,
+    ("limit", "effort"): 1,
+    ("limit", "velocity"): 1,
+    ("dynamics", "damping"): 1,
+    ("dynamics", "friction"): 1,
+    ("axis", "xyz"): 3,
+    ("box", "size"): 3,
+    ("cylinder", "radius"): 1,
+    ("cylinder", "length"): 1,
+    ("sphere", "radius"): 1,
+    ("mesh", "scale"): 3,
+}
+
+
+def _check_numeric_attributes(root, label: str) -> None:
+    """Every numeric attribute of the robot a finite number (or 3), named by its element."""
+    for el in root.iter():
+        if not isinstance(el.tag, str) or (
+            el.getparent() is not None and el.getparent().tag == "flexarm"
+        ):
+            continue
+        for key, text in el.attrib.items():
+            count = _NUMERIC.get((el.tag, key))
+            if count is None:
+                continue
+            owner = next((a for a in el.iterancestors() if a.tag in ("link", "joint")), None)
+            where = f"<{el.tag} {key}>"
+            if owner is not None:
+                where = f"{owner.tag} {owner.get('name')!r} {where}"
+            _numbers(text, count, where, label)
+    for axis in root.iter("axis"):
+        if axis.get("xyz") is not None and not any(
+            _numbers(axis.get("xyz"), 3, "<axis xyz>", label)
+        ):
+            joint = axis.getparent()
+            raise URDFError(f"{label}: joint {joint.get('name')!r} <axis xyz> is zero")
+
+
 def check_urdf_tree(root, label: str) -> None:
     """Raise :class:`URDFError` for bad masses, inertias, origins or joint references.
 
@@ -99,9 +148,15 @@ def check_urdf_tree(root, label: str) -> None:
         if dup:
             raise URDFError(f"{label}: {kind} name {dup[0]!r} used more than once")
     known = set(links)
+    _check_numeric_attributes(root, label)
     for el in root.findall("link"):
         _check_inertial(el, label)
     for el in root.findall("joint"):
+        if el.get("type") not in _JOINT_TYPES:
+            raise URDFError(
+                f"{label}: joint {el.get('name')!r} type={el.get('type')!r}, expected one of "
+                f"{', '.join(_JOINT_TYPES)}"
+            )
         for end in ("parent", "child"):
             ref = el.find(end)
             target = None if ref is None else ref.get("link")

@@ -485,3 +485,20 @@ def test_refused_scheduler_is_one_line_without_traceback(tmp_path, capsys):
     argv = ["sweep", "--grid", "K_hp=0.4", "--scheduler", f"tcp://127.0.0.1:{port}"]
     err = cli_error(capsys, [*argv, "--out", tmp_path])
     assert "refused" in err.lower()
+
+
+@pytest.mark.parametrize(
+    "old, new, words",
+    [
+        ('effort="', 'effort="abc', ["effort"]),
+        ('<axis xyz="0.0 0.0 1.0"/>', '<axis xyz="0 0 0"/>', ["axis", "zero"]),
+        ('type="revolute"', 'type="hinge"', ["type='hinge'"]),
+    ],
+)
+def test_other_urdf_attributes_refused_before_urdfdom(capfd, old, new, words):
+    from flexarm.model import FlexibleModel
+
+    with pytest.raises(URDFError) as err:
+        FlexibleModel.from_urdf(_edited(FLEX.read_text(), old, new))
+    assert all(w in str(err.value) for w in words), str(err.value)
+    assert "urdf_parser" not in capfd.readouterr().err

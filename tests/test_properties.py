@@ -4,7 +4,7 @@ Whatever the input (wrong types, NaN/inf, huge and tiny numbers, strings,
 non-UTF-8 bytes), a public entry point either works or raises a
 :class:`~flexarm.exceptions.FlexarmError`; the CLI ends with exit status 0 or
 2 and never a traceback. Each property draws a bounded number of examples
-(``max_examples`` below, 530 in all; ``FLEXARM_HYPOTHESIS_SCALE=8`` draws 8x) with no deadline (the machine is
+(``max_examples`` below, 590 in all; ``FLEXARM_HYPOTHESIS_SCALE=8`` draws 8x) with no deadline (the machine is
 shared), and the derandomized database-free profile keeps runs reproducible.
 """
 
@@ -260,3 +260,33 @@ def test_cli_exit_status(tmp_path_factory, capsys, args):
     err = capsys.readouterr().err
     assert status in (0, 2), (argv, err)
     assert "Traceback" not in err, argv
+
+
+# ----------------------------------------------------------------- loaded URDF attributes
+@pytest.fixture(scope="module")
+def flex_urdf():
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "urdf" / "adam_arm_flex.urdf").read_text()
+    skip = ("name", "link", "joint", "version", "filename", "joints")
+    attrs = [m.span(2) for m in re.finditer(r'(\w+)="([^"]*)"', text) if m.group(1) not in skip]
+    return text, attrs
+
+
+@settings(SETTINGS, max_examples=int(60 * SCALE))
+@given(
+    data=st.data(),
+    value=st.one_of(
+        st.sampled_from(["nan", "inf", "-1", "abc", "", "1e300", "0", "1 2", "-1e-9", " 1"]),
+        st.text(alphabet="0123456789.-e ", max_size=6),
+    ),
+)
+def test_loaded_urdf_attributes(flex_urdf, capfd, data, value):
+    """One attribute of the flexible ADAM URDF replaced: loads or URDFError, urdfdom silent."""
+    from flexarm.model import FlexibleModel
+
+    text, attrs = flex_urdf
+    start, end = data.draw(st.sampled_from(attrs))
+    works_or_flexarm_error(lambda: FlexibleModel.from_urdf(text[:start] + value + text[end:]))
+    assert "urdf_parser" not in capfd.readouterr().err  # urdfdom printed nothing of its own
