@@ -107,8 +107,12 @@ def prefixed(exc: InvalidInputError, prefix: str) -> InvalidInputError:
     return type(exc)(f"{prefix}.{exc.field}", exc.value, exc.expected, exc.detail)
 
 
-def check_run_inputs(system, law, experiment, servo) -> None:
+def check_run_inputs(system, law, experiment, servo, experiment_type, controller=None) -> None:
     """Types of :func:`~flexarm.control.run_experiment`'s arguments and the run's memory.
+
+    ``experiment_type`` is the ``Experiment`` class (passed in: this module sits
+    below :mod:`flexarm.control.experiment`); with a ``controller``, ``law`` is
+    only the run's name.
 
     Raises:
         InvalidInputError: a ``system`` that is no
@@ -120,16 +124,15 @@ def check_run_inputs(system, law, experiment, servo) -> None:
     from flexarm.cooperative import CooperativeSystem
     from flexarm.sizes import check_fits, run_bytes
 
-    from .experiment import Experiment
     from .hybrid import LAWS
     from .servo import VelocityServo
 
     if not isinstance(system, CooperativeSystem):
         raise InvalidInputError("system", system, "a CooperativeSystem (or None: ADAM)")
-    if not isinstance(experiment, Experiment):
+    if not isinstance(experiment, experiment_type):
         raise InvalidInputError("experiment", experiment, "an Experiment (or None: the paper's)")
-    if not isinstance(law, str) or law not in LAWS:
-        raise InvalidInputError("law", law, f"one of {LAWS}")
+    if not isinstance(law, str) or (controller is None and law not in LAWS):
+        raise InvalidInputError("law", law, f"one of {LAWS}" if controller is None else "a name")
     if servo is not None and not isinstance(servo, VelocityServo):
         raise InvalidInputError("servo", servo, "a VelocityServo (or None: ADAM's)")
     n_samples = round(experiment.duration / experiment.control_period) + 1

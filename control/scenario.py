@@ -107,7 +107,7 @@ def run_experiment(
 
         system = adam_system()
     exp = Experiment() if experiment is None else experiment
-    check_run_inputs(system, law, exp, servo)
+    check_run_inputs(system, law, exp, servo, Experiment, controller)
     if controller is not None and (
         plant != "nonlinear" or getattr(system, "grasp", "rigid") == "compliant"
     ):

@@ -7,10 +7,10 @@ refuses such files with a :class:`~flexarm.exceptions.URDFError` naming the
 link or joint and the attribute:
 
 * every ``<mass value>`` a finite number >= 0 [kg], every ``<inertia>``
-  entry finite, the inertia matrix symmetric positive semi-definite and its
-  principal moments satisfying the triangle inequality
-  :math:`I_a + I_b \\ge I_c` (any rigid body's do), to a relative 1e-9 of
-  its trace (rounding of the written decimals);
+  entry finite, the inertia matrix positive semi-definite to a relative
+  1e-9 of its trace (rounding of the written decimals). The triangle
+  inequality of a rigid body's moments is not required: flexarm's own link
+  models write axial-only inertias (a rod's twist share, ``(0, 0, I)``);
 * every ``<origin xyz rpy>`` finite, and every other numeric attribute
   (``<limit>``, ``<dynamics>``, ``<axis>`` (not zero), geometry sizes, mesh
   scales) a finite number, so that urdfdom never prints its own error;
@@ -80,12 +80,6 @@ def _check_inertial(link, label: str) -> None:
         raise URDFError(
             f"{label}: link {name!r} <inertia> is not positive semi-definite "
             f"(principal moments {moments.tolist()} kg m^2)"
-        )
-    a, b, c = moments
-    if a + b < c - tol:
-        raise URDFError(
-            f"{label}: link {name!r} <inertia> violates the triangle inequality "
-            f"(principal moments {moments.tolist()} kg m^2: no rigid body has them)"
         )
 
 

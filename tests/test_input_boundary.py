@@ -403,18 +403,16 @@ def test_masses_and_inertias_refused(old, new, words):
         assert all(w in str(err.value) for w in words), str(err.value)
 
 
-def test_inertia_triangle_inequality():
-    """Moments (1, 1, 3) kg m^2: positive, but no rigid body has them."""
+def test_axial_only_inertia_loads():
+    """(0, 0, I): not a rigid body's moments, but what flexarm's torsion models write."""
     import re
 
     from flexarm.model import FlexibleModel
 
     text = ARM.read_text()
     inertia = re.search(r"<inertia [^>]*/>", text).group(0)
-    bad = '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="3"/>'
-    with pytest.raises(URDFError) as err:
-        FlexibleModel.from_urdf(text.replace(inertia, bad, 1))
-    assert "triangle" in str(err.value)
+    axial = '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="3e-6"/>'
+    assert FlexibleModel.from_urdf(text.replace(inertia, axial, 1)).model.nv > 0
 
 
 def test_joint_to_missing_child_refused(tmp_path, capsys):

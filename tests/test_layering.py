@@ -18,7 +18,13 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Modules below every package (they import only each other).
-BASE = {"flexarm.exceptions", "flexarm.validation", "flexarm.spec", "flexarm._proxsuite"}
+BASE = {
+    "flexarm.exceptions",
+    "flexarm.validation",
+    "flexarm.sizes",
+    "flexarm.spec",
+    "flexarm._proxsuite",
+}
 ENTRY = {"flexarm.cli", "flexarm.__main__"}
 
 

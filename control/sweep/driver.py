@@ -152,13 +152,14 @@ def _probe(scheduler: str, timeout: float) -> None:
     which waits 10 s and prints an ignored ``TimeoutError`` traceback; a plain
     socket connection first avoids making one.
     """
+    scheme = scheduler.strip().partition("://")[0] if "://" in scheduler else "tcp"
+    if scheme != "tcp":
+        return  # inproc, tls, ucx, ws: left to Dask
     m = _ADDRESS.match(scheduler.strip())
     if m is None or not 0 < int(m["port"]) < 65536:
         raise InvalidInputError(
             "scheduler", scheduler, "an address scheme://host:port such as tcp://10.0.0.5:8786"
         )
-    if (m["scheme"] or "tcp") != "tcp":
-        return  # tls, ucx, ...: left to Dask
     host = m["host"].strip("[]")
     try:
         socket.create_connection((host, int(m["port"])), timeout=timeout).close()
