@@ -30,8 +30,15 @@ __all__ = ["MIN_STEP", "check_experiment", "guard_keywords", "prefixed"]
 #: Smallest physics step and control period [s].
 MIN_STEP = 1e-6
 
-_NONNEGATIVE = ("K_zp", "K_hp", "K_i")
-_POSITIVE = ("control_period", "physics_step", "duration", "motion_duration")
+_NONNEGATIVE = ("K_zp", "K_hp", "K_i", "K_zi", "rest_time")
+_POSITIVE = (
+    "control_period",
+    "physics_step",
+    "duration",
+    "motion_duration",
+    "K_zi_limit",
+    "rest_tolerance",
+)
 
 
 def _wrench_part(name: str, value):
@@ -73,7 +80,12 @@ def check_experiment(exp) -> dict:
     if not direction.any():
         raise InvalidInputError("motion_direction", exp.motion_direction, "a non-zero 3-vector")
     out["motion_direction"] = tuple(float(x) for x in direction)
-    for name in ("gravity_compensation", "velocity_feedforward"):
+    for name in (
+        "gravity_compensation",
+        "velocity_feedforward",
+        "friction_feedforward",
+        "rest_start",
+    ):
         if not isinstance(getattr(exp, name), bool | np.bool_):
             raise InvalidInputError(name, getattr(exp, name), "True or False")
         out[name] = bool(getattr(exp, name))
@@ -105,40 +117,3 @@ def guard_keywords(cls):
 def prefixed(exc: InvalidInputError, prefix: str) -> InvalidInputError:
     """``exc`` again with its field written ``prefix.field`` (``task.duration``)."""
     return type(exc)(f"{prefix}.{exc.field}", exc.value, exc.expected, exc.detail)
-
-
-def check_run_inputs(system, law, experiment, servo, experiment_type, controller=None) -> None:
-    """Types of :func:`~flexarm.control.run_experiment`'s arguments and the run's memory.
-
-    ``experiment_type`` is the ``Experiment`` class (passed in: this module sits
-    below :mod:`flexarm.control.experiment`); with a ``controller``, ``law`` is
-    only the run's name.
-
-    Raises:
-        InvalidInputError: a ``system`` that is no
-            :class:`~flexarm.cooperative.CooperativeSystem`, an ``experiment``
-            that is no ``Experiment``, an unknown ``law``, a ``servo`` that is no
-            :class:`~flexarm.control.servo.VelocityServo`, or a run whose record
-            (``duration / control_period`` samples) would not fit in memory.
-    """
-    from flexarm.cooperative import CooperativeSystem
-    from flexarm.sizes import check_fits, run_bytes
-
-    from .hybrid import LAWS
-    from .servo import VelocityServo
-
-    if not isinstance(system, CooperativeSystem):
-        raise InvalidInputError("system", system, "a CooperativeSystem (or None: ADAM)")
-    if not isinstance(experiment, experiment_type):
-        raise InvalidInputError("experiment", experiment, "an Experiment (or None: the paper's)")
-    if not isinstance(law, str) or (controller is None and law not in LAWS):
-        raise InvalidInputError("law", law, f"one of {LAWS}" if controller is None else "a name")
-    if servo is not None and not isinstance(servo, VelocityServo):
-        raise InvalidInputError("servo", servo, "a VelocityServo (or None: ADAM's)")
-    n_samples = round(experiment.duration / experiment.control_period) + 1
-    check_fits(
-        "duration",
-        experiment.duration,
-        run_bytes(n_samples, system.nq, system.fmodel.n_theta),
-        f"the record of {n_samples} control samples",
-    )

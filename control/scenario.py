@@ -33,7 +33,7 @@ from flexarm.validity import deflection_warning
 
 from .compliant import run_compliant_experiment
 from .experiment import GENERIC_FIELDS, PLANTS, Experiment, check_workspace
-from .experiment_checks import check_run_inputs
+from .hybrid import LAWS
 from .linear_plant import run_linear_experiment
 from .nonlinear_plant import run_nonlinear_experiment
 from .result import (
@@ -107,7 +107,7 @@ def run_experiment(
 
         system = adam_system()
     exp = Experiment() if experiment is None else experiment
-    check_run_inputs(system, law, exp, servo, Experiment, controller)
+    check_run_inputs(system, law, exp, servo, controller)
     if controller is not None and (
         plant != "nonlinear" or getattr(system, "grasp", "rigid") == "compliant"
     ):
@@ -140,3 +140,35 @@ def _checked(system: CooperativeSystem, result: ExperimentResult) -> ExperimentR
         return result
     warnings.warn(message, FlexarmWarning, stacklevel=3)
     return result._replace(warnings=(*result.warnings, message))
+
+
+def check_run_inputs(system, law, experiment, servo, controller=None) -> None:
+    """Types of :func:`~flexarm.control.run_experiment`'s arguments and the run's memory.
+
+    With a ``controller``, ``law`` is only the run's name.
+
+    Raises:
+        InvalidInputError: a ``system`` that is no
+            :class:`~flexarm.cooperative.CooperativeSystem`, an ``experiment``
+            that is no ``Experiment``, an unknown ``law``, a ``servo`` that is no
+            :class:`~flexarm.control.servo.VelocityServo`, or a run whose record
+            (``duration / control_period`` samples) would not fit in memory.
+    """
+    from flexarm.cooperative import CooperativeSystem
+    from flexarm.sizes import check_fits, run_bytes
+
+    if not isinstance(system, CooperativeSystem):
+        raise InvalidInputError("system", system, "a CooperativeSystem (or None: ADAM)")
+    if not isinstance(experiment, Experiment):
+        raise InvalidInputError("experiment", experiment, "an Experiment (or None: the paper's)")
+    if not isinstance(law, str) or (controller is None and law not in LAWS):
+        raise InvalidInputError("law", law, f"one of {LAWS}" if controller is None else "a name")
+    if servo is not None and not isinstance(servo, VelocityServo):
+        raise InvalidInputError("servo", servo, "a VelocityServo (or None: ADAM's)")
+    n_samples = round(experiment.duration / experiment.control_period) + 1
+    check_fits(
+        "duration",
+        experiment.duration,
+        run_bytes(n_samples, system.nq, system.fmodel.n_theta),
+        f"the record of {n_samples} control samples",
+    )
