@@ -65,6 +65,8 @@ class ExperimentResult(NamedTuple):
             ``(N, n_theta)`` [N m] (zeros where it gave none), or ``None``.
         rest: How the run reached its closed-loop rest before ``t = 0``
             (:class:`flexarm.control.sample_log.RestStart`; ``None``: not settled).
+        warnings: Messages about the run's validity (deflections outside the
+            small-deflection range, :mod:`flexarm.validity`); empty if none.
     """
 
     law: str
@@ -86,6 +88,7 @@ class ExperimentResult(NamedTuple):
     law_log: dict | None = None
     feedforward_torque: np.ndarray | None = None
     rest: tuple | None = None
+    warnings: tuple[str, ...] = ()
 
     def column(self, name: str) -> np.ndarray:
         """One CSV column by name."""

@@ -23,10 +23,13 @@ The parameters and checks all plants share live in
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from flexarm.cooperative import CooperativeSystem
-from flexarm.exceptions import InvalidInputError
+from flexarm.exceptions import FlexarmWarning, InvalidInputError
+from flexarm.validity import deflection_warning
 
 from .compliant import run_compliant_experiment
 from .experiment import GENERIC_FIELDS, PLANTS, Experiment, check_workspace
@@ -104,7 +107,7 @@ def run_experiment(
 
         system = adam_system()
     exp = Experiment() if experiment is None else experiment
-    check_run_inputs(system, law, exp, servo)
+    check_run_inputs(system, law, exp, servo, controller)
     if controller is not None and (
         plant != "nonlinear" or getattr(system, "grasp", "rigid") == "compliant"
     ):
@@ -122,12 +125,27 @@ def run_experiment(
         if odd:  # the linear plant implements the paper's scenario only
             raise InvalidInputError("plant", plant, f"'nonlinear' with {', '.join(odd)}")
 
-        return run_linear_experiment(system, law, exp, servo)
-    return run_nonlinear_experiment(system, law, exp, servo, progress, kernel, controller)
+        return _checked(system, run_linear_experiment(system, law, exp, servo))
+    return _checked(
+        system, run_nonlinear_experiment(system, law, exp, servo, progress, kernel, controller)
+    )
 
 
-def check_run_inputs(system, law, experiment, servo) -> None:
+def _checked(system: CooperativeSystem, result: ExperimentResult) -> ExperimentResult:
+    """``result`` with a warning if its deflections leave the small-deflection range."""
+    if result.configurations is None:
+        return result
+    message = deflection_warning(system.fmodel, result.configurations)
+    if not message:
+        return result
+    warnings.warn(message, FlexarmWarning, stacklevel=3)
+    return result._replace(warnings=(*result.warnings, message))
+
+
+def check_run_inputs(system, law, experiment, servo, controller=None) -> None:
     """Types of :func:`~flexarm.control.run_experiment`'s arguments and the run's memory.
+
+    With a ``controller``, ``law`` is only the run's name.
 
     Raises:
         InvalidInputError: a ``system`` that is no
@@ -143,8 +161,8 @@ def check_run_inputs(system, law, experiment, servo) -> None:
         raise InvalidInputError("system", system, "a CooperativeSystem (or None: ADAM)")
     if not isinstance(experiment, Experiment):
         raise InvalidInputError("experiment", experiment, "an Experiment (or None: the paper's)")
-    if not isinstance(law, str) or law not in LAWS:
-        raise InvalidInputError("law", law, f"one of {LAWS}")
+    if not isinstance(law, str) or (controller is None and law not in LAWS):
+        raise InvalidInputError("law", law, f"one of {LAWS}" if controller is None else "a name")
     if servo is not None and not isinstance(servo, VelocityServo):
         raise InvalidInputError("servo", servo, "a VelocityServo (or None: ADAM's)")
     n_samples = round(experiment.duration / experiment.control_period) + 1

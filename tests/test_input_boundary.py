@@ -88,6 +88,7 @@ def test_urdf_that_is_a_folder(tmp_path, capsys):
 
 
 def test_arm_urdf_in_config_that_is_a_folder(tmp_path):
+
     from flexarm.control.config import load_config
 
     text = ADAM_PAIR.read_text()
@@ -224,7 +225,9 @@ def _adam_config(tmp_path, **task):
     """The shipped ADAM configuration with ``[task]`` keys replaced (TOML values)."""
     import re
 
-    text = ADAM_PAIR.read_text().replace('"../urdf/', f'"{REPO}/urdf/')
+    text = re.sub(
+        r'(?m)^(urdf|spec) = "(\.\./|flexarm:)urdf/', rf'\1 = "{REPO}/urdf/', ADAM_PAIR.read_text()
+    )
     for key, value in task.items():
         text, n = re.subn(rf"(?m)^{key} = .*$", f"{key} = {value}", text)
         assert n == 1, key
@@ -401,18 +404,16 @@ def test_masses_and_inertias_refused(old, new, words):
         assert all(w in str(err.value) for w in words), str(err.value)
 
 
-def test_inertia_triangle_inequality():
-    """Moments (1, 1, 3) kg m^2: positive, but no rigid body has them."""
+def test_axial_only_inertia_loads():
+    """(0, 0, I): not a rigid body's moments, but what flexarm's torsion models write."""
     import re
 
     from flexarm.model import FlexibleModel
 
     text = ARM.read_text()
     inertia = re.search(r"<inertia [^>]*/>", text).group(0)
-    bad = '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="3"/>'
-    with pytest.raises(URDFError) as err:
-        FlexibleModel.from_urdf(text.replace(inertia, bad, 1))
-    assert "triangle" in str(err.value)
+    axial = '<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="3e-6"/>'
+    assert FlexibleModel.from_urdf(text.replace(inertia, axial, 1)).model.nv > 0
 
 
 def test_joint_to_missing_child_refused(tmp_path, capsys):
@@ -425,3 +426,78 @@ def test_joint_to_missing_child_refused(tmp_path, capsys):
     err = cli_error(capsys, ["make-flexible", bad, "--spec", SPEC, "-o", tmp_path / "x.urdf"])
     assert "'nowhere'" in err and "names no link" in err
     assert not (tmp_path / "x.urdf").exists()
+
+
+# ------------------------------------------------------------------ no silent nonsense
+def test_deflection_range_closed_form(adam_pair):
+    """Paper links: the tip deflection is the prismatic coordinate itself."""
+    import numpy as np
+
+    from flexarm.validity import SMALL_DEFLECTION, deflection_ratio, deflection_warning
+
+    fm = adam_pair.fmodel
+    spring = fm.springs[0]
+    length = next(s.length for s in fm.links if s.link == spring.link)
+    for fraction in (0.5 * SMALL_DEFLECTION, 1.5 * SMALL_DEFLECTION):
+        q = adam_pair.q0.copy()
+        q[spring.idx_q] = spring.rest + fraction * length
+        ratio, link, l_link = deflection_ratio(fm, np.stack([adam_pair.q0, q]))
+        assert (link, l_link) == (spring.link, length)
+        assert ratio == pytest.approx(fraction, rel=1e-12)
+        message = deflection_warning(fm, np.stack([adam_pair.q0, q]))
+        assert bool(message) is (fraction > SMALL_DEFLECTION)
+
+
+def test_soft_link_run_warns_in_cli_and_result(tmp_path, capsys):
+    """EI = 1e-3 N m^2 (issue 18: a 265 m tip deflection written silently)."""
+    spec = tmp_path / "soft.toml"
+    spec.write_text(SPEC.read_text().replace("EI = 288.1 ", "EI = 1e-3 "))
+    import re
+
+    text = re.sub(r'(?m)^spec = "[^"]*"', f'spec = "{spec}"', ADAM_PAIR.read_text())
+    text = re.sub(r'(?m)^urdf = "(\.\./|flexarm:)urdf/', f'urdf = "{REPO}/urdf/', text)
+    text = text.replace("duration = 6.0", "duration = 0.3")
+    cfg = tmp_path / "soft_pair.toml"
+    cfg.write_text(text.replace("motion_duration = 3.0", "motion_duration = 0.3"))
+    assert main(["run", str(cfg), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    lines = [x for x in err.splitlines() if "small-deflection range" in x]
+    assert len(lines) == 1 and lines[0].startswith("flexarm: warning: link 'arm")
+    assert "Traceback" not in err
+
+
+# ------------------------------------------------------------------ unclear messages
+@pytest.mark.parametrize("address", ["notanaddress", "tcp://host", "tcp://127.0.0.1:99999"])
+def test_malformed_scheduler_address_named_at_once(tmp_path, capsys, address):
+    err = cli_error(
+        capsys, ["sweep", "--grid", "K_hp=0.4", "--scheduler", address, "--out", tmp_path]
+    )
+    assert "scheduler" in err and "scheme://host:port" in err and "within" not in err
+
+
+def test_refused_scheduler_is_one_line_without_traceback(tmp_path, capsys):
+    import socket
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    argv = ["sweep", "--grid", "K_hp=0.4", "--scheduler", f"tcp://127.0.0.1:{port}"]
+    err = cli_error(capsys, [*argv, "--out", tmp_path])
+    assert "refused" in err.lower()
+
+
+@pytest.mark.parametrize(
+    "old, new, words",
+    [
+        ('effort="', 'effort="abc', ["effort"]),
+        ('<axis xyz="0.0 0.0 1.0"/>', '<axis xyz="0 0 0"/>', ["axis", "zero"]),
+        ('type="revolute"', 'type="hinge"', ["type='hinge'"]),
+    ],
+)
+def test_other_urdf_attributes_refused_before_urdfdom(capfd, old, new, words):
+    from flexarm.model import FlexibleModel
+
+    with pytest.raises(URDFError) as err:
+        FlexibleModel.from_urdf(_edited(FLEX.read_text(), old, new))
+    assert all(w in str(err.value) for w in words), str(err.value)
+    assert "urdf_parser" not in capfd.readouterr().err
