@@ -224,6 +224,11 @@ class SymmetricHybridController(Controller):
         """The posture task and gravity compensation read the sampled state."""
         return self.posture is not None or self.gravity_compensation
 
+    @property
+    def uses_sample_torque(self) -> bool:
+        """Whether :meth:`sample_torque` gives a torque (gravity compensation on)."""
+        return bool(self.gravity_compensation)
+
     def sample_torque(self, state: SystemState) -> np.ndarray | None:
         """:math:`g_\\theta(q)` with gravity compensation, else ``None`` (:mod:`flexarm.control.law`)."""
         return self.feedforward_torque(state) if self.gravity_compensation else None

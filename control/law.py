@@ -11,7 +11,9 @@ A control law of flexarm's scenario loop (:func:`flexarm.control.run_experiment`
 
 and optionally ``sample_torque(state)`` (a model-based torque evaluated at the
 sampled configuration *before* the wrist sensors are read, such as gravity
-compensation :math:`g_\\theta(q)`; ``None``: none) and ``needs_state``
+compensation :math:`g_\\theta(q)`; ``None``: none; a law whose
+``uses_sample_torque`` is false declares it never gives one, which spares the
+compiled path a Python state update per sample) and ``needs_state``
 (``True``: the loop gives the sampled :class:`~flexarm.state.SystemState` and
 the wrist wrenches on both physics paths). :class:`ControlLaw` is a base class
 with those defaults; :class:`SampledLaw` is the same contract as a

@@ -213,17 +213,11 @@ class QPHybridController(SymmetricHybridController):
             theta_dot: Joint rates ``(n,)`` [rad/s].
             sample_torque: :math:`g_\\theta` (or ``None``) [N m], for the effort bound.
         """
-        lim = self.limits
-        vmax = np.minimum((1.0 - self.velocity_margin) * lim.velocity, UNBOUNDED_RATE)
-        kind = np.where(np.isfinite(lim.velocity), 1, 0)
-        k = self.position_gain / self.control_period
-        with np.errstate(invalid="ignore"):  # -inf - theta for unbounded joints
-            p_lo = k * (lim.lower + self.position_margin - theta)
-            p_hi = k * (lim.upper - self.position_margin - theta)
-        lo, hi = np.maximum(-vmax, p_lo), np.minimum(vmax, p_hi)
+        vmax, kind, _, _, _ = self._box_constants()
+        lo, hi, p_lo, p_hi = self._rate_box(theta)
         lo_kind = np.where(p_lo > -vmax, 2, kind)
         hi_kind = np.where(p_hi < vmax, 2, kind)
-        lo, hi = np.minimum(lo, vmax), np.maximum(hi, -vmax)  # beyond a limit: back at vmax
+        lim = self.limits
         if self.effort_limits:
             g = 0.0 if sample_torque is None else sample_torque
             e_lo = theta_dot + (-lim.effort - g) / self.servo_gain
@@ -235,6 +229,32 @@ class QPHybridController(SymmetricHybridController):
             hi_kind = np.where(new_hi < hi, 3, hi_kind)
             lo, hi = new_lo, new_hi
         return lo, hi, lo_kind, hi_kind
+
+    def _box_constants(self) -> tuple:
+        """What :meth:`bounds` needs that does not change from sample to sample (cached)."""
+        lim = self.limits
+        key = (id(lim), self.velocity_margin, self.position_margin, self.position_gain,
+               self.control_period)  # fmt: skip
+        cached = getattr(self, "_box_cache", None)
+        if cached is None or cached[0] != key:
+            vmax = np.minimum((1.0 - self.velocity_margin) * lim.velocity, UNBOUNDED_RATE)
+            kind = np.where(np.isfinite(lim.velocity), 1, 0)
+            k = self.position_gain / self.control_period
+            lower = lim.lower + self.position_margin
+            upper = lim.upper - self.position_margin
+            cached = (key, (vmax, kind, k, lower, upper))
+            self._box_cache = cached
+        return cached[1]
+
+    def _rate_box(self, theta) -> tuple:
+        """The velocity and position bounds of the sample (no effort): ``lo, hi, p_lo, p_hi``."""
+        vmax, _, k, lower, upper = self._box_constants()
+        with np.errstate(invalid="ignore"):  # -inf - theta for unbounded joints
+            p_lo = k * (lower - theta)
+            p_hi = k * (upper - theta)
+        lo, hi = np.maximum(-vmax, p_lo), np.minimum(vmax, p_hi)
+        lo, hi = np.minimum(lo, vmax), np.maximum(hi, -vmax)  # beyond a limit: back at vmax
+        return lo, hi, p_lo, p_hi
 
     def box(self, sample: ControlSample) -> tuple:
         """:meth:`bounds` of a sample (with :math:`g_\\theta` for the effort bound)."""
@@ -317,9 +337,11 @@ class QPHybridController(SymmetricHybridController):
         )
         self.last_output = out
         c = out.velocity_command
-        box = self.box(sample)
+        # Without effort limits the rate box decides whether the QP is needed at all.
+        box = None if not self.effort_limits else self.box(sample)
+        lo, hi = self._rate_box(sample.theta)[:2] if box is None else box[:2]
         self._last = (sample, c, box)
-        if not self.always_solve and np.all((c > box[0]) & (c < box[1])):
+        if not self.always_solve and np.all((c > lo) & (c < hi)):
             # c is feasible and the unconstrained minimiser: the QP's exact solution.
             sol, accuracy, self._last_qp = (
                 LimitSolution(c, np.zeros(c.size, bool), 0.0, 0, True),

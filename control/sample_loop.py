@@ -31,6 +31,7 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.integrator import SemiImplicitEuler
 
 from .law import (
+    ControlLaw,
     ControlSample,
     JointLimits,
     as_law_output,
@@ -157,7 +158,7 @@ class _LoopContext:
         self.n_theta = system.fmodel.n_theta
         self.limits = JointLimits.from_system(system)
         self.needs_state = bool(getattr(law, "needs_state", False))
-        self.sample_torque = getattr(law, "sample_torque", None)
+        self.sample_torque = _sample_torque_hook(law)
         self.torques = np.zeros((desired.t.size, self.n_theta))
         self._theta_q = _theta_q_indices(system)
         self.rest_targets = None  # (z_d, h_d) while settling before t = 0
@@ -205,6 +206,20 @@ class _LoopContext:
         if out.feedforward_torque is not None and k >= 0:
             self.torques[k] = out.feedforward_torque
         return out
+
+
+def _sample_torque_hook(law):
+    """The law's ``sample_torque`` if it may give a torque, else ``None``.
+
+    ``None`` for a law without the hook, one that keeps :class:`ControlLaw`'s
+    (always ``None``), or one whose ``uses_sample_torque`` is false (the hybrid
+    law without gravity compensation): then the compiled path advances the
+    period and records the sample in one call, without a Python state update.
+    """
+    hook = getattr(law, "sample_torque", None)
+    if hook is None or getattr(type(law), "sample_torque", None) is ControlLaw.sample_torque:
+        return None
+    return hook if getattr(law, "uses_sample_torque", True) else None
 
 
 def _theta_q_indices(system) -> np.ndarray | None:
