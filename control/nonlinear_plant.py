@@ -20,7 +20,7 @@ from flexarm.statics import closed_chain_equilibrium
 from flexarm.workspace import workspace_position
 
 from .experiment import Experiment, check_workspace, theta_names
-from .posture import joint_angles
+from .posture import joint_angles, theta_q_indices
 from .result import ExperimentResult, reference_columns, report_columns
 from .sample_loop import desired_task, run_samples
 from .servo import VelocityServo
@@ -105,7 +105,7 @@ def _result(system, law, desired, log, R0, law_log=None) -> ExperimentResult:
         axis=1,
     )
     references = reference_columns(desired.z[:, :3], desired.h, R0)
-    theta_q = _theta_q_indices(system)
+    theta_q = theta_q_indices(system)
     if theta_q is None:
         theta = np.array([joint_angles(system, q) for q in log.q])
     else:
@@ -131,19 +131,3 @@ def _result(system, law, desired, log, R0, law_log=None) -> ExperimentResult:
         log.torque,
         log.rest,
     )
-
-
-def _theta_q_indices(system: CooperativeSystem) -> np.ndarray | None:
-    """Indices in ``q`` of the actuated joints if each has one coordinate (else ``None``).
-
-    Then ``q[idx]`` is :func:`~flexarm.control.posture.joint_angles` without its
-    per-call joint lookup (the scenario's loop records it at every sample).
-    """
-    model = system.model
-    idx = []
-    for iv in system.fmodel.theta_idx_v:
-        j = next(j for j in range(1, model.njoints) if model.joints[j].idx_v == int(iv))
-        if model.joints[j].nq != 1 or model.joints[j].nv != 1:
-            return None
-        idx.append(model.joints[j].idx_q)
-    return np.array(idx, dtype=int)

@@ -43,7 +43,13 @@ from flexarm.exceptions import InvalidInputError
 from flexarm.state import SystemState
 from flexarm.validation import as_finite_vector
 
-__all__ = ["DEFAULT_POSTURE_GAIN", "PostureTask", "joint_angles", "posture_task"]
+__all__ = [
+    "DEFAULT_POSTURE_GAIN",
+    "PostureTask",
+    "joint_angles",
+    "posture_task",
+    "theta_q_indices",
+]
 
 #: Default null-space gain :math:`K_n` on redundant arms [1/s].
 DEFAULT_POSTURE_GAIN = 10.0
@@ -67,6 +73,22 @@ def joint_angles(system: CooperativeSystem, q) -> np.ndarray:
         else:
             out[k] = np.arctan2(q[jm.idx_q + 1], q[jm.idx_q])
     return out
+
+
+def theta_q_indices(system: CooperativeSystem) -> np.ndarray | None:
+    """Indices in ``q`` of the actuated joints if each has one coordinate (else ``None``).
+
+    Then ``q[idx]`` is :func:`~flexarm.control.posture.joint_angles` without its
+    per-call joint lookup (the scenario's loop records it at every sample).
+    """
+    model = system.model
+    idx = []
+    for iv in system.fmodel.theta_idx_v:
+        j = next(j for j in range(1, model.njoints) if model.joints[j].idx_v == int(iv))
+        if model.joints[j].nq != 1 or model.joints[j].nv != 1:
+            return None
+        idx.append(model.joints[j].idx_q)
+    return np.array(idx, dtype=int)
 
 
 def _joint_of_v(model) -> dict[int, int]:

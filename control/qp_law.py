@@ -325,17 +325,8 @@ class QPHybridController(SymmetricHybridController):
     # ------------------------------------------------------------------ law
     def command(self, sample: ControlSample) -> LawOutput:
         """The pseudo-inverse law's command, then the QP (module docstring)."""
-        out = self.update_measured(
-            sample.measurement,
-            sample.task_jacobian,
-            sample.z_desired,
-            sample.h_desired,
-            sample.z_desired_velocity,
-            check=False,
-            task_svd=sample.task_svd,
-            state=sample.state,
-        )
-        self.last_output = out
+        super().command(sample)  # the pseudo-inverse law's output, kept as last_output
+        out = self.last_output
         c = out.velocity_command
         # Without effort limits the rate box decides whether the QP is needed at all.
         box = None if not self.effort_limits else self.box(sample)

@@ -37,7 +37,7 @@ from .law import (
     as_law_output,
     check_law,
 )
-from .posture import joint_angles
+from .posture import joint_angles, theta_q_indices
 from .sample_log import RestStart, SampleLog
 from .trajectory import QuinticTrajectory
 
@@ -160,7 +160,7 @@ class _LoopContext:
         self.needs_state = bool(getattr(law, "needs_state", False))
         self.sample_torque = _sample_torque_hook(law)
         self.torques = np.zeros((desired.t.size, self.n_theta))
-        self._theta_q = _theta_q_indices(system)
+        self._theta_q = theta_q_indices(system)
         self.rest_targets = None  # (z_d, h_d) while settling before t = 0
 
     def theta(self, q) -> np.ndarray:
@@ -220,15 +220,3 @@ def _sample_torque_hook(law):
     if hook is None or getattr(type(law), "sample_torque", None) is ControlLaw.sample_torque:
         return None
     return hook if getattr(law, "uses_sample_torque", True) else None
-
-
-def _theta_q_indices(system) -> np.ndarray | None:
-    """Indices in ``q`` of the actuated joints if each has one coordinate (else ``None``)."""
-    model = system.model
-    idx = []
-    for iv in system.fmodel.theta_idx_v:
-        j = next(j for j in range(1, model.njoints) if model.joints[j].idx_v == int(iv))
-        if model.joints[j].nq != 1 or model.joints[j].nv != 1:
-            return None
-        idx.append(model.joints[j].idx_q)
-    return np.array(idx, dtype=int)
