@@ -74,7 +74,14 @@ from flexarm.validation import as_finite_matrix, as_finite_vector, check_positiv
 from .base import Controller
 from .gains import diag12 as _diag12
 from .gains import selection_diagonal as _selection
-from .law import ControlSample, LawOutput, TaskMeasurement, measure_task, task_jacobian
+from .law import (
+    ControlSample,
+    LawOutput,
+    TaskMeasurement,
+    measure_task,
+    task_jacobian,
+    trusted_output,
+)
 from .posture import posture_task
 
 __all__ = ["ControlOutput", "SymmetricHybridController", "TaskMeasurement"]
@@ -207,6 +214,8 @@ class SymmetricHybridController(Controller):
         jd = system.fmodel.joint_dynamics
         self.friction = jd if friction_feedforward and jd is not None else None
         self.K_zi = _diag12("K_zi", K_zi) * self.selection
+        self.K_zi.flags.writeable = False
+        self._zi_on = bool(self.K_zi.any())  # fixed with K_zi
         self.K_zi_limit = check_positive("K_zi_limit", K_zi_limit)
         self._zeta = np.zeros(12)
         self._zeta_hold = False  # conditional integration (the QP law sets it)
@@ -233,6 +242,7 @@ class SymmetricHybridController(Controller):
         """:math:`g_\\theta(q)` with gravity compensation, else ``None`` (:mod:`flexarm.control.law`)."""
         return self.feedforward_torque(state) if self.gravity_compensation else None
 
+    @trusted_output
     def command(self, sample: ControlSample) -> LawOutput:
         """Eqs. (27)-(29) on a :class:`~flexarm.control.law.ControlSample` (the scenario loop's call).
 
@@ -374,7 +384,7 @@ class SymmetricHybridController(Controller):
             task_rate = task_rate + self.selection * as_finite_vector(
                 "z_desired_velocity", z_desired_velocity, 12
             )
-        if self.K_zi.any():  # integral on the position directions, clamped (anti-windup)
+        if self._zi_on:  # integral on the position directions, clamped (anti-windup)
             if not self._zeta_hold:
                 zeta = self._zeta + self.control_period * self.selection * ez
                 np.clip(zeta, -self._zeta_max, self._zeta_max, out=self._zeta)

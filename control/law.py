@@ -64,9 +64,11 @@ __all__ = [
     "as_law_output",
     "check_law",
     "hand_wrenches_from_task",
+    "has_trusted_output",
     "limit_excursions",
     "measure_task",
     "task_jacobian",
+    "trusted_output",
 ]
 
 
@@ -242,6 +244,22 @@ def check_law(law) -> None:
     period = getattr(law, "control_period", None)
     if isinstance(period, bool) or not isinstance(period, int | float) or not period > 0:
         raise InvalidInputError("controller.control_period", period, "a sample time > 0 [s]")
+
+
+def trusted_output(command):
+    """Mark a law's ``command`` method as returning a valid :class:`LawOutput`.
+
+    For flexarm's own laws, whose command is finite and of the right shape by
+    construction; the loop then skips :func:`as_law_output`. A subclass that
+    overrides ``command`` without this mark is validated again.
+    """
+    command._flexarm_trusted_output = True
+    return command
+
+
+def has_trusted_output(law) -> bool:
+    """Whether ``law``'s ``command`` is marked by :func:`trusted_output`."""
+    return bool(getattr(getattr(type(law), "command", None), "_flexarm_trusted_output", False))
 
 
 def as_law_output(out, n_theta: int) -> LawOutput:

@@ -48,6 +48,7 @@ once and updated each sample, warm-started from the previous solution.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -57,7 +58,7 @@ from flexarm.exceptions import InvalidInputError
 from flexarm.validation import check_positive
 
 from .hybrid import SymmetricHybridController
-from .law import ControlSample, JointLimits, LawOutput
+from .law import ControlSample, JointLimits, LawOutput, trusted_output
 
 __all__ = ["BOUND_KINDS", "LOG_COLUMNS", "LimitQP", "LimitSolution", "QPHybridController"]
 
@@ -244,16 +245,22 @@ class QPHybridController(SymmetricHybridController):
             upper = lim.upper - self.position_margin
             cached = (key, (vmax, kind, k, lower, upper))
             self._box_cache = cached
+            self._box_finite = bool(np.isfinite(lower).all() and np.isfinite(upper).all())
         return cached[1]
 
     def _rate_box(self, theta) -> tuple:
         """The velocity and position bounds of the sample (no effort): ``lo, hi, p_lo, p_hi``."""
         vmax, _, k, lower, upper = self._box_constants()
-        with np.errstate(invalid="ignore"):  # -inf - theta for unbounded joints
+        if self._box_finite:  # no 0 * inf or inf - inf possible: no errstate needed
             p_lo = k * (lower - theta)
             p_hi = k * (upper - theta)
-        lo, hi = np.maximum(-vmax, p_lo), np.minimum(vmax, p_hi)
-        lo, hi = np.minimum(lo, vmax), np.maximum(hi, -vmax)  # beyond a limit: back at vmax
+        else:
+            with np.errstate(invalid="ignore"):  # -inf - theta for unbounded joints
+                p_lo = k * (lower - theta)
+                p_hi = k * (upper - theta)
+        neg = -vmax
+        lo, hi = np.maximum(neg, p_lo), np.minimum(vmax, p_hi)
+        lo, hi = np.minimum(lo, vmax), np.maximum(hi, neg)  # beyond a limit: back at vmax
         return lo, hi, p_lo, p_hi
 
     def box(self, sample: ControlSample) -> tuple:
@@ -323,6 +330,7 @@ class QPHybridController(SymmetricHybridController):
         return float(np.sqrt(problem.H.shape[0]) * self.eps_abs / problem.lambda_min)
 
     # ------------------------------------------------------------------ law
+    @trusted_output
     def command(self, sample: ControlSample) -> LawOutput:
         """The pseudo-inverse law's command, then the QP (module docstring)."""
         super().command(sample)  # the pseudo-inverse law's output, kept as last_output
@@ -332,27 +340,30 @@ class QPHybridController(SymmetricHybridController):
         box = None if not self.effort_limits else self.box(sample)
         lo, hi = self._rate_box(sample.theta)[:2] if box is None else box[:2]
         self._last = (sample, c, box)
-        if not self.always_solve and np.all((c > lo) & (c < hi)):
-            # c is feasible and the unconstrained minimiser: the QP's exact solution.
+        if not self.always_solve and ((c > lo) & (c < hi)).all():
+            # c is feasible and the unconstrained minimiser: the QP's exact solution
+            # (then x - c = 0: no bound active, command_change 0).
             sol, accuracy, self._last_qp = (
                 LimitSolution(c, np.zeros(c.size, bool), 0.0, 0, True),
                 0.0,
                 None,
             )
+            n_active, change = 0, 0.0
         else:
             self._last_qp = self.build(sample, c, box)
             sol = self.solve(self._last_qp)
             accuracy = self.accuracy(self._last_qp)
+            n_active, change = int(sol.active.sum()), float(np.abs(sol.x - c).max())
         self.last_solution = sol
-        self._zeta_hold = bool(sol.active.any())
+        self._zeta_hold = n_active > 0
         if sample.k < 0:  # settling before t = 0 (flexarm.control.rest): not logged
             return LawOutput(sol.x, self.friction_torque(sol.x - out.force_part))
-        pose_error = float(np.linalg.norm(self.selection * out.z_error))
-        change = float(np.max(np.abs(sol.x - c)))
+        e = self.selection * out.z_error
+        pose_error = math.sqrt(e.dot(e))  # np.linalg.norm's own sqrt(x . x) of a vector
         self._rows.append(
             (
                 sol.task_rate_error,
-                int(sol.active.sum()),
+                n_active,
                 sol.iterations,
                 sol.solved,
                 pose_error,

@@ -36,6 +36,7 @@ from .law import (
     JointLimits,
     as_law_output,
     check_law,
+    has_trusted_output,
 )
 from .posture import joint_angles, theta_q_indices
 from .sample_log import RestStart, SampleLog
@@ -162,6 +163,9 @@ class _LoopContext:
         self.torques = np.zeros((desired.t.size, self.n_theta))
         self._theta_q = theta_q_indices(system)
         self.rest_targets = None  # (z_d, h_d) while settling before t = 0
+        # flexarm's own laws return a valid LawOutput: validated only for the others.
+        self.trusted = has_trusted_output(law)
+        self._times = desired.t.tolist()  # the same floats as float(t[k])
 
     def theta(self, q) -> np.ndarray:
         if self._theta_q is None:
@@ -182,7 +186,7 @@ class _LoopContext:
             z_d, h_d = self.rest_targets
             t, z_dot = k * float(d.t[1] - d.t[0]) if d.t.size > 1 else 0.0, np.zeros(12)
         else:
-            z_d, h_d, t, z_dot = d.z[k], d.h, float(d.t[k]), d.z_dot[k]
+            z_d, h_d, t, z_dot = d.z[k], d.h, self._times[k], d.z_dot[k]
         meas = s.meas
         sample = ControlSample(
             k,
@@ -202,7 +206,9 @@ class _LoopContext:
             s.state,
             s.svd,
         )
-        out = as_law_output(self.law.command(sample), self.n_theta)
+        out = self.law.command(sample)
+        if not self.trusted:
+            out = as_law_output(out, self.n_theta)
         if out.feedforward_torque is not None and k >= 0:
             self.torques[k] = out.feedforward_torque
         return out
