@@ -263,6 +263,28 @@ class QPHybridController(SymmetricHybridController):
         lo, hi = np.minimum(lo, vmax), np.maximum(hi, neg)  # beyond a limit: back at vmax
         return lo, hi, p_lo, p_hi
 
+    def _inside_rate_box(self, theta, c) -> bool:
+        """``all((c > lo) & (c < hi))`` for :meth:`_rate_box`'s ``lo, hi``, in float math.
+
+        The same decision, bit for bit: with ``lo = min(max(-vmax, p_lo), vmax)``
+        and ``hi = max(min(vmax, p_hi), -vmax)``, ``lo < c < hi`` holds exactly
+        when ``-vmax < c < vmax`` and ``p_lo < c < p_hi`` (a NaN fails both),
+        with ``p_lo = k (lower - theta)`` rounded as there. Python floats raise
+        no warning on ``inf - inf``, so no errstate is needed.
+        """
+        consts = self._box_constants()
+        lists = getattr(self, "_box_lists", None)
+        if lists is None or lists[0] is not consts:
+            vmax, _, k, lower, upper = consts
+            rows = zip(vmax.tolist(), lower.tolist(), upper.tolist(), strict=True)
+            lists = (consts, float(k), tuple(rows))
+            self._box_lists = lists
+        k = lists[1]
+        for ci, ti, (vm, lo, up) in zip(c.tolist(), theta.tolist(), lists[2], strict=True):
+            if not (-vm < ci < vm and k * (lo - ti) < ci < k * (up - ti)):
+                return False
+        return True
+
     def box(self, sample: ControlSample) -> tuple:
         """:meth:`bounds` of a sample (with :math:`g_\\theta` for the effort bound)."""
         pre = None
@@ -337,10 +359,13 @@ class QPHybridController(SymmetricHybridController):
         out = self.last_output
         c = out.velocity_command
         # Without effort limits the rate box decides whether the QP is needed at all.
-        box = None if not self.effort_limits else self.box(sample)
-        lo, hi = self._rate_box(sample.theta)[:2] if box is None else box[:2]
+        if self.effort_limits:
+            box = self.box(sample)
+            inside = bool(((c > box[0]) & (c < box[1])).all())
+        else:
+            box, inside = None, self._inside_rate_box(sample.theta, c)
         self._last = (sample, c, box)
-        if not self.always_solve and ((c > lo) & (c < hi)).all():
+        if not self.always_solve and inside:
             # c is feasible and the unconstrained minimiser: the QP's exact solution
             # (then x - c = 0: no bound active, command_change 0).
             sol, accuracy, self._last_qp = (
@@ -356,8 +381,9 @@ class QPHybridController(SymmetricHybridController):
             n_active, change = int(sol.active.sum()), float(np.abs(sol.x - c).max())
         self.last_solution = sol
         self._zeta_hold = n_active > 0
+        ff = None if self.friction is None else self.friction_torque(sol.x - out.force_part)
         if sample.k < 0:  # settling before t = 0 (flexarm.control.rest): not logged
-            return LawOutput(sol.x, self.friction_torque(sol.x - out.force_part))
+            return LawOutput(sol.x, ff)
         e = self.selection * out.z_error
         pose_error = math.sqrt(e.dot(e))  # np.linalg.norm's own sqrt(x . x) of a vector
         self._rows.append(
@@ -371,7 +397,7 @@ class QPHybridController(SymmetricHybridController):
                 accuracy,
             )
         )
-        return LawOutput(sol.x, self.friction_torque(sol.x - out.force_part))
+        return LawOutput(sol.x, ff)
 
     def log(self) -> dict:
         """Per-sample record of the run (:data:`LOG_COLUMNS`).
