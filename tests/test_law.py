@@ -185,3 +185,26 @@ def test_a_factory_by_import_path_builds_the_hybrid_law(pair, builtin):
     res = run_experiment(pair, "paper", EXP, controller="flexarm.control.controllers:_hybrid")
     compiled = fk.AVAILABLE
     np.testing.assert_array_equal(res.report, builtin[compiled].report)
+
+
+@pytest.mark.parametrize("compiled", PATHS)
+def test_a_subclass_of_a_trusted_law_is_validated_again(pair, compiled):
+    """flexarm's own laws skip as_law_output; an override of their command does not."""
+    from flexarm.control.hybrid import SymmetricHybridController
+    from flexarm.control.law import has_trusted_output
+    from flexarm.control.qp_law import QPHybridController
+
+    gain = VelocityServo.adam().gain
+    assert has_trusted_output(EXP.controller(pair, gain, "paper"))
+    assert issubclass(QPHybridController, SymmetricHybridController)
+    assert has_trusted_output(QPHybridController.from_experiment(pair, gain, EXP))
+
+    class NaNHybrid(SymmetricHybridController):
+        def command(self, sample):
+            out = super().command(sample)
+            return LawOutput(np.full_like(out.velocity_command, np.nan), None)
+
+    law = EXP.controller(pair, gain, "paper", cls=NaNHybrid)
+    assert not has_trusted_output(law)
+    with pytest.raises(InvalidInputError, match=r"controller\.command"):
+        run_experiment(pair, "paper", EXP, controller=law, kernel=_kernel_name(compiled))

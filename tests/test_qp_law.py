@@ -217,3 +217,66 @@ def test_skipping_the_solve_inside_the_box_changes_nothing_beyond_the_qp_toleran
     # Per sample the two differ by at most the QP accuracy (<= 1e-8 rad/s); the loop
     # carries it over ~150 samples of a stable closed loop.
     np.testing.assert_allclose(fast.z, py.z, rtol=0, atol=1e-7)
+
+
+def test_the_float_inside_test_decides_as_the_rate_box(pair, limits):
+    """The skipped solve's float-math test is the rate box's own decision, NaN and inf included."""
+    ctrl = QPHybridController.from_experiment(
+        pair.system, pair.servo.gain, pair.config.experiment, pair.config.law
+    )
+    rng = np.random.default_rng(7)
+    n = limits.lower.size
+    span = np.where(np.isfinite(limits.upper - limits.lower), limits.upper - limits.lower, 6.0)
+    mid = np.where(np.isfinite(limits.lower + limits.upper), 0.5 * (limits.lower + limits.upper), 0)
+
+    def decisions(ctrl):
+        agree = 0
+        for i in range(400):
+            reach = 0.3 if i % 5 == 1 else 0.7  # well inside, or near and beyond the limits
+            theta = mid + span * rng.uniform(-reach, reach, n)
+            lo, hi, _, _ = ctrl._rate_box(theta)
+            c = rng.uniform(0.8, 1.2, n) * np.where(rng.random(n) < 0.5, lo, hi)
+            if i % 4 == 0:  # on a bound exactly (not inside) or one ulp inside it
+                j = rng.integers(n)
+                c = 0.5 * (lo + hi)
+                c[j] = (lo if i % 8 else hi)[j]
+                if i % 16 == 0:
+                    c[j] = np.nextafter(c[j], 0.5 * (lo[j] + hi[j]))
+            if i % 5 == 1:
+                c = lo + (hi - lo) * rng.uniform(0.01, 0.99, n)  # all inside
+            if i % 4 == 2:  # a position bound inside the velocity box, c exactly on it
+                vmax, _, k, lower, upper = ctrl._box_constants()
+                j = rng.integers(n)
+                edge, sign = (lower, 1.0) if i % 8 == 2 else (upper, -1.0)
+                if np.isfinite(edge[j]):
+                    theta[j] = edge[j] + sign * rng.uniform(0.01, 0.5) * vmax[j] / k
+                    lo, hi, p_lo, p_hi = ctrl._rate_box(theta)
+                    c = lo + (hi - lo) * rng.uniform(0.01, 0.99, n)
+                    c[j] = (p_lo if sign > 0 else p_hi)[j]
+                    assert c[j] == (lo if sign > 0 else hi)[j]
+            if i % 40 == 3:
+                theta[rng.integers(n)] = rng.choice([np.nan, np.inf, -np.inf])
+            if i % 40 == 5:
+                c[rng.integers(n)] = np.nan
+            with np.errstate(invalid="ignore"):
+                lo, hi, _, _ = ctrl._rate_box(theta)
+                expected = bool(np.all((c > lo) & (c < hi)))
+            assert ctrl._inside_rate_box(theta, c) == expected, (theta, c)
+            agree += expected
+        return agree
+
+    assert decisions(ctrl) > 0  # some samples are inside, the others not
+    # Unbounded joints (infinite position limits) and a new limits object (cache renewed).
+    inf = np.full(n, np.inf)
+    ctrl.limits = dataclasses.replace(limits, lower=-inf, upper=inf)
+    assert decisions(ctrl) > 0
+
+
+def test_the_logged_pose_error_is_numpys_norm_bit_for_bit():
+    """The QP law logs sqrt(e . e), the operations np.linalg.norm does on a vector."""
+    import math
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        e = rng.normal(size=12) * 10.0 ** rng.uniform(-12, 3)
+        assert math.sqrt(e.dot(e)) == float(np.linalg.norm(e))
