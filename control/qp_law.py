@@ -280,7 +280,8 @@ class QPHybridController(SymmetricHybridController):
             lists = (consts, float(k), tuple(rows))
             self._box_lists = lists
         k = lists[1]
-        for ci, ti, (vm, lo, up) in zip(c.tolist(), theta.tolist(), lists[2], strict=True):
+        th = np.asarray(theta, dtype=float).tolist()
+        for ci, ti, (vm, lo, up) in zip(c.tolist(), th, lists[2], strict=True):
             if not (-vm < ci < vm and k * (lo - ti) < ci < k * (up - ti)):
                 return False
         return True
