@@ -149,3 +149,36 @@ def test_a_bad_switch_is_named(config_data):
     d = dict(config_data, task=dict(config_data["task"], friction_feedforward=1))
     with pytest.raises(InvalidInputError, match=r"task\.friction_feedforward"):
         parse_config(d, REPO / "examples")
+
+
+# --- The case: two xArm7s, whose URDF carries the damping and friction itself ---------
+XARM_DAMPING = (10.0, 10.0, 5.0, 5.0, 5.0, 2.0, 2.0)  # [N m s/rad], xarm7.urdf
+
+
+@pytest.fixture(scope="module")
+def xarm_runs():
+    data = tomllib.loads((REPO / "examples" / "xarm7_friction.toml").read_text())
+    return {
+        "compensated": _run(data),  # the example as shipped: feed-forward and K_zi on
+        "plain": _run(data, friction_feedforward=False, K_zi=0.0),
+        "off": _run(data, joint_dynamics=False, friction_feedforward=False, K_zi=0.0),
+    }
+
+
+def test_the_xarm7_urdf_carries_its_own_joint_dynamics(xarm_runs):
+    jd = xarm_runs["plain"][0].system.fmodel.joint_dynamics
+    np.testing.assert_array_equal(jd.damping, np.tile(XARM_DAMPING, 2))
+    np.testing.assert_array_equal(jd.friction, FRICTION)
+
+
+def test_xarm7_friction_stalls_by_millimetres_and_compensation_reaches_the_target(xarm_runs):
+    e_off = _final_errors(*xarm_runs["off"][1:])
+    e_plain = _final_errors(*xarm_runs["plain"][1:])
+    e_p, e_r, e_f, e_m = _final_errors(*xarm_runs["compensated"][1:])
+    assert e_off[0] < 1e-4 and e_off[1] < 1e-4  # without joint dynamics: the target [m, rad]
+    # The contrast: millimetres short without compensation (3.1 mm, 3.2 mrad measured) ...
+    assert e_plain[0] > 2e-3 and e_plain[1] > 2e-3
+    # ... at most 1 mm and 2 mrad with it, the internal wrench within 1 % of its target.
+    assert e_p <= 1e-3 and e_r <= 2e-3
+    assert e_f <= 0.01 and e_m <= 0.01
+    assert e_p < 0.1 * e_plain[0]
