@@ -8,9 +8,16 @@ import numpy as np
 
 __all__ = ["FIG8_PANELS", "RUN_STYLES", "SLIP_PANELS", "plot_fig8"]
 
+
 #: Line styles of the overlaid runs: the first solid and wide, the next dash-dotted and
 #: dotted on top of it (dashed black stays the references').
 RUN_STYLES = ("-", "-.", ":")
+
+
+def _run_style(i: int) -> dict:
+    """Colour, line style and width of run ``i`` (the first wide and solid, drawn under the rest)."""
+    return {"color": f"C{i}", "ls": RUN_STYLES[i % len(RUN_STYLES)], "lw": 2.4 if i == 0 else 1.3}
+
 
 #: (column, label, reference index or None, scale) of the ten panels, in the paper's
 #: order; the value drawn is ``scale`` times the CSV column (deflections in mm, as in
@@ -86,9 +93,7 @@ def plot_fig8(results: dict, path: str | Path | None = None, title: str | None =
                     ax.plot(
                         r.t,
                         scale * r.column(col),
-                        color=f"C{i}",
-                        ls=RUN_STYLES[i % len(RUN_STYLES)],
-                        lw=2.4 if i == 0 else 1.3,
+                        **_run_style(i),
                         marker="o" if hand else None,
                         markevery=max(1, r.t.size // 12),
                         ms=4,
@@ -104,9 +109,7 @@ def plot_fig8(results: dict, path: str | Path | None = None, title: str | None =
             ax.plot(
                 r.t,
                 scale * r.column(col),
-                color=f"C{i}",
-                ls=RUN_STYLES[i % len(RUN_STYLES)],
-                lw=2.4 if i == 0 else 1.3,
+                **_run_style(i),
                 label=name,
                 zorder=2 + i,
             )
