@@ -183,7 +183,7 @@ def test_bad_controllers_are_named(pair):
 
 def test_a_factory_by_import_path_builds_the_hybrid_law(pair, builtin):
     res = run_experiment(pair, "paper", EXP, controller="flexarm.control.controllers:_hybrid")
-    compiled = fk.AVAILABLE
+    compiled = fk.use_kernel(None, pair)  # the path a default run takes (FLEXARM_KERNEL too)
     np.testing.assert_array_equal(res.report, builtin[compiled].report)
 
 
