@@ -21,6 +21,7 @@ from flexarm.adam import (
     adam_flexible_urdf,
     adam_rigid_urdf,
 )
+from flexarm.spec import LINK_MODELS
 
 REPO = Path(__file__).resolve().parents[1]
 URDF_DIR = REPO / "urdf"
@@ -146,25 +147,21 @@ def test_armature_is_gear_ratio_squared_times_rotor_inertia():
 
 
 # ----------------------------------------------------------------- the CLI
+def _make_flexible_cli(flexarm_command, out: Path, *options: str) -> subprocess.CompletedProcess:
+    """``flexarm make-flexible urdf/adam_arm.urdf --spec urdf/adam_arm_spec.toml [options] -o out``."""
+    proc = subprocess.run(
+        [*flexarm_command, "make-flexible", "urdf/adam_arm.urdf", "--spec",
+         "urdf/adam_arm_spec.toml", *options, "-o", str(out)],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return proc
+
+
 @pytest.fixture(scope="module")
 def cli_output(tmp_path_factory, flexarm_command) -> Path:
     out = tmp_path_factory.mktemp("cli") / "adam_flex.urdf"
-    proc = subprocess.run(
-        [
-            *flexarm_command,
-            "make-flexible",
-            "urdf/adam_arm.urdf",
-            "--spec",
-            "urdf/adam_arm_spec.toml",
-            "-o",
-            str(out),
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode == 0, proc.stderr
+    proc = _make_flexible_cli(flexarm_command, out)
     assert str(out) in proc.stdout
     return out
 
@@ -225,7 +222,7 @@ def test_table1_values(name):
 
 
 # ------------------------------------------------- every link model from the spec
-@pytest.mark.parametrize("model", ["paper", "beam", "beam2", "precise"])
+@pytest.mark.parametrize("model", LINK_MODELS)
 def test_the_shipped_spec_builds_every_link_model(model, tmp_path, flexarm_command):
     """``make-flexible urdf/adam_arm.urdf --spec urdf/adam_arm_spec.toml --model M``.
 
@@ -234,24 +231,7 @@ def test_the_shipped_spec_builds_every_link_model(model, tmp_path, flexarm_comma
     redistributed), and it is the parameter file's model of the same name.
     """
     out = tmp_path / f"{model}.urdf"
-    proc = subprocess.run(
-        [
-            *flexarm_command,
-            "make-flexible",
-            "urdf/adam_arm.urdf",
-            "--spec",
-            "urdf/adam_arm_spec.toml",
-            "--model",
-            model,
-            "-o",
-            str(out),
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert proc.returncode == 0, proc.stderr
+    _make_flexible_cli(flexarm_command, out, "--model", model)
     specs = load_specs(URDF_DIR / "adam_arm_spec.toml", model=model)
     assert [s.diameter for s in specs] == [TABLE1["link3_diameter"], TABLE1["link5_diameter"]]
     fm = FlexibleModel.from_urdf(out)
