@@ -150,9 +150,7 @@ def run_compliant_experiment(
     rigid = SystemState(system, closed_chain_equilibrium(system).q)
     wp0 = workspace_position(rigid)
     R0, p0, rotvec0 = wp0.rotation_absolute, wp0.z[:3], wp0.z[3:6]
-    direction = np.asarray(exp.motion_direction, dtype=float)
-    if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
-        raise InvalidInputError("motion_direction", exp.motion_direction, "a non-zero 3-vector")
+    direction = np.asarray(exp.motion_direction, dtype=float)  # checked by Experiment
     direction = direction / np.linalg.norm(direction)  # the default (0, 1, 0): R0's y axis
     traj = QuinticTrajectory(
         p0, p0 + exp.motion_distance * (R0 @ direction), 0.0, exp.motion_duration

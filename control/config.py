@@ -414,7 +414,7 @@ def _grasp(data) -> tuple[str, ContactParameters | None]:
     try:
         return model, ContactParameters(**d)
     except InvalidInputError as exc:  # name the field as the file spells it
-        raise InvalidInputError(f"grasp.{exc.field}", exc.value, exc.expected) from exc
+        raise prefixed(exc, "grasp") from exc
 
 
 def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> PairConfig:

@@ -167,7 +167,9 @@ class ControlSample:
             unless the law ``needs_state``).
         state: The sampled :class:`SystemState` (``None`` unless needed).
         task_svd: Thin SVD ``(U, s, Vt)`` of ``task_jacobian`` when the
-            kernel computed it (else ``None``).
+            loop computed it (else ``None``: the law computes it).
+        sample_torque: The law's ``sample_torque`` at this sample, as the loop
+            applied it (``None``: none) [N m].
     """
 
     k: int
@@ -186,6 +188,7 @@ class ControlSample:
     hand_wrenches: np.ndarray | None = None
     state: SystemState | None = None
     task_svd: tuple | None = None
+    sample_torque: np.ndarray | None = None
 
     @property
     def measurement(self) -> TaskMeasurement:

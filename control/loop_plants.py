@@ -28,7 +28,8 @@ from .sample_log import SampleLog
 __all__ = ["KernelPlant", "PlantSample", "PythonPlant"]
 
 
-def _add(a, b):
+def add_torques(a, b):
+    """``a + b`` where either may be ``None`` (no torque) [N m]."""
     if b is None:
         return a
     return b if a is None else a + b
@@ -44,7 +45,7 @@ class PlantSample(NamedTuple):
         theta_dot: Actuated joint rates [rad/s].
         state: Sampled :class:`SystemState` (``None`` if the law needs none).
         f_h: Wrist wrenches ``(2, 6)`` (``None`` likewise).
-        svd: The kernel's SVD of ``J`` (``None`` on the Python path).
+        svd: The thin SVD ``(U, s, Vt)`` of ``J`` (the kernel's, or NumPy's on the Python path).
         pre: The law's ``sample_torque`` at the sample, or ``None`` [N m].
     """
 
@@ -91,7 +92,7 @@ class KernelPlant:
             closure = kern.advance_closure(n, tau_period, self.gain, command) if n else 0.0
             self.aux_state.update(kern.q, kern.v, check=False)
             pre = ctx.pre_torque(self.aux_state)
-            kern.record(rec, row, 0, command, None, _add(pre, ff), closure)
+            kern.record(rec, row, 0, command, None, add_torques(pre, ff), closure)
         else:
             kern.record(rec, row, n, command, ff, ff)
         meas = TaskMeasurement(rec.z[row], rec.h[row], rec.rotation_absolute[row])
@@ -150,18 +151,19 @@ class PythonPlant:
         # Wrist sensors: the closed-chain solve at the sample, servo torque held since the last one.
         tau = gain * (command - state.v[th])
         pre = ctx.pre_torque(state)
-        tau_sample = _add(pre, ff)
+        tau_sample = add_torques(pre, ff)
         if tau_sample is not None:
             tau = tau + tau_sample
         fd = forward_dynamics(state, tau, self.solver)
         meas = measure_task(state, fd.f_h)
         J = task_jacobian(state, meas.rotation_object_to_world)
+        svd = np.linalg.svd(J, full_matrices=False)  # once, for the law (and its QP)
         theta_dot = state.v[th]
         if k >= 0:
             values = (meas.z, meas.h, meas.rotation_object_to_world, fd.f_r, state.q.copy())
             for name, value in zip(self._FIELDS, (*values, theta_dot, closure), strict=True):
                 self.rows[name].append(value)
-        return PlantSample(meas, J, state.q, theta_dot, state, fd.f_h, None, pre)
+        return PlantSample(meas, J, state.q, theta_dot, state, fd.f_h, svd, pre)
 
     def log(self, commands, torques, rest):
         arrays = (np.array(self.rows[name]) for name in self._FIELDS)

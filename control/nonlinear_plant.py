@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from flexarm.cooperative import CooperativeSystem
-from flexarm.exceptions import InvalidInputError
 from flexarm.integrator import SemiImplicitEuler
 from flexarm.joints import limit_violations
 from flexarm.kernel import use_kernel
@@ -58,9 +57,7 @@ def run_nonlinear_experiment(
         law = getattr(ctrl, "name", None) or (
             controller if isinstance(controller, str) else type(ctrl).__name__
         )
-    direction = np.asarray(exp.motion_direction, dtype=float)
-    if direction.shape != (3,) or not np.isfinite(direction).all() or not direction.any():
-        raise InvalidInputError("motion_direction", exp.motion_direction, "a non-zero 3-vector")
+    direction = np.asarray(exp.motion_direction, dtype=float)  # checked by Experiment
     direction = direction / np.linalg.norm(direction)
     q0 = closed_chain_equilibrium(system).q
     state = SystemState(system, q0)

@@ -288,9 +288,10 @@ class QPHybridController(SymmetricHybridController):
 
     def box(self, sample: ControlSample) -> tuple:
         """:meth:`bounds` of a sample (with :math:`g_\\theta` for the effort bound)."""
-        pre = None
-        if self.effort_limits and self.gravity_compensation and sample.state is not None:
-            pre = self.feedforward_torque(sample.state)
+        pre = sample.sample_torque  # g_theta, as the loop applied it at this sample
+        if pre is None and self.effort_limits and self.gravity_compensation:
+            if sample.state is not None:  # a sample built outside the loop
+                pre = self.feedforward_torque(sample.state)
         return self.bounds(sample.theta, sample.theta_dot, pre)
 
     def build(self, sample: ControlSample, unconstrained, box=None) -> LimitQP:

@@ -33,19 +33,13 @@ from flexarm.kkt import KKTSolver
 from flexarm.state import SystemState
 
 from .law import measure_task, task_jacobian
-from .loop_plants import PlantSample
+from .loop_plants import PlantSample, add_torques
 from .sample_log import RestStart
 
 __all__ = ["REST_ACCELERATION", "settle", "start_acceleration"]
 
 #: Largest acceleration of a start taken as at rest [rad/s^2, m/s^2].
 REST_ACCELERATION = 1e-8
-
-
-def _add(a, b):
-    if b is None:
-        return a
-    return b if a is None else a + b
 
 
 def start_acceleration(ctx, q0) -> float:
@@ -61,7 +55,7 @@ def start_acceleration(ctx, q0) -> float:
     J = task_jacobian(state, meas.rotation_object_to_world)
     s = PlantSample(meas, J, state.q, state.v[th], state, fd.f_h, None, pre)
     command, ff = ctx.command(-1, s)
-    tau = _add(_add(gain * command, pre), ff)
+    tau = add_torques(add_torques(gain * command, pre), ff)
     return float(np.max(np.abs(forward_dynamics(state, tau, solver).ddq)))
 
 
@@ -93,7 +87,7 @@ def settle(plant, ctx, q0, n_sub: int, max_periods: int, tolerance: float):
     while periods < max_periods:
         s = plant.sample(-1, n_sub if periods else 0, command, tau_period, ff)
         command, ff = ctx.command(-1, s)
-        tau_period = _add(s.pre, ff)
+        tau_period = add_torques(s.pre, ff)
         periods += 1
         v_max = float(np.max(np.abs(plant.velocity())))
         if periods > 1 and v_max < tolerance:

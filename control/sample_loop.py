@@ -113,7 +113,7 @@ def run_samples(
             (0: start at ``q0`` as given). See :mod:`flexarm.control.rest`.
         rest_tolerance: Settling ends when every velocity is below it [rad/s, m/s].
     """
-    from .loop_plants import KernelPlant, PythonPlant
+    from .loop_plants import KernelPlant, PythonPlant, add_torques
     from .rest import settle
 
     check_law(ctrl)
@@ -136,16 +136,9 @@ def run_samples(
     for k in iterator:
         s = plant.sample(k, n_sub if k else first, command, tau_period, ff)
         command, ff = ctx.command(k, s)
-        tau_period = _add(s.pre, ff)
+        tau_period = add_torques(s.pre, ff)
         commands[k] = command
     return plant.log(commands, ctx.torques, rest)
-
-
-def _add(a, b):
-    """``a + b`` where either may be ``None`` (no torque)."""
-    if b is None:
-        return a
-    return b if a is None else a + b
 
 
 class _LoopContext:
@@ -205,6 +198,7 @@ class _LoopContext:
             s.f_h,
             s.state,
             s.svd,
+            s.pre,
         )
         out = self.law.command(sample)
         if not self.trusted:

@@ -107,10 +107,8 @@ def summarize(system: CooperativeSystem, result, experiment: Experiment) -> RunS
     pos_err = float("nan") if target is None else float(np.linalg.norm(p_end - target))
     rot_err = float(np.linalg.norm(pin.log3(R_0.T @ R_end)))
     fm = system.fmodel
-    if base.configurations is not None:
-        tips = fm.tip_deflection_rows(base.configurations)
-    else:  # the linear plant: the report's tip deflections (ADAM layout)
-        tips = base.report[:, 7 : 7 + 2 * len(fm.links)]
+    # Every plant's report holds the tip deflections (computed once, by report_columns).
+    tips = base.report[:, 7 : 7 + 2 * len(fm.links)]
     peaks = np.linalg.norm(tips.reshape(len(t), -1, 2), axis=2).max(axis=0)
     lv = base.limit_violations
     slip = None

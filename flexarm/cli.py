@@ -18,16 +18,22 @@ _TORSION_HELP = (
 )
 
 
+def _package_path(value: str, field: str) -> str:
+    """``value`` with a ``flexarm:<folder>/<file>`` path resolved to the installed file."""
+    from .package_files import PACKAGE_PREFIX, package_file
+
+    return str(package_file(value, field)) if value.startswith(PACKAGE_PREFIX) else value
+
+
 def _cmd_make_flexible(args) -> int:
     from .spec import load_specs
     from .urdf_swap import make_flexible
     from .validation import check_output_file
 
     check_output_file("--output", args.output)
-    specs = load_specs(
-        args.spec, model=args.model, segments=args.segments, torsion=args.torsion or None
-    )
-    make_flexible(args.urdf, specs, output=args.output)
+    urdf, spec = _package_path(args.urdf, "URDF"), _package_path(args.spec, "--spec")
+    specs = load_specs(spec, model=args.model, segments=args.segments, torsion=args.torsion or None)
+    make_flexible(urdf, specs, output=args.output)
     from .model import FlexibleModel
 
     fm = FlexibleModel.from_urdf(args.output)
@@ -241,11 +247,7 @@ def _cmd_run(args) -> int:
 
         missing = "CONFIG" if args.config is None else "--out"
         raise InvalidInputError(missing, None, "a value (flexarm run CONFIG --out DIR)")
-    config = args.config
-    if config.startswith("flexarm:"):
-        from .package_files import package_file
-
-        config = package_file(config, "config")
+    config = _package_path(args.config, "config")
     out = run_pair(
         config, check_output_dir("--out", args.out), law=args.law, progress=not args.quiet
     )

@@ -288,12 +288,7 @@ class StepKernel:
                 n, none if tau is None else tau, gain, cmd
             )
         except _ext.KernelSolverError as exc:
-            sizes = ", ".join(
-                f"|{k}| = {np.max(np.abs(x), initial=0.0):.3g}"
-                for k, x in (("tau", tau), ("servo_gain", gain), ("velocity_command", cmd))
-                if x is not None and np.size(x)
-            )
-            raise SolverError(f"{exc} (period inputs: largest {sizes or 'none'})") from None
+            raise SolverError(f"{exc} ({_period_inputs(tau, gain, cmd)})") from None
         except (_ext.KernelInputError, TypeError) as exc:
             raise InvalidInputError("advance", (n, tau, servo_gain), str(exc)) from None
         f_r = np.zeros(6)
@@ -316,12 +311,7 @@ class StepKernel:
         try:
             return self._k.advance(n, none if tau is None else tau, gain, cmd)[0]
         except _ext.KernelSolverError as exc:
-            sizes = ", ".join(
-                f"|{k}| = {np.max(np.abs(x), initial=0.0):.3g}"
-                for k, x in (("tau", tau), ("servo_gain", gain), ("velocity_command", cmd))
-                if x is not None and np.size(x)
-            )
-            raise SolverError(f"{exc} (period inputs: largest {sizes or 'none'})") from None
+            raise SolverError(f"{exc} ({_period_inputs(tau, gain, cmd)})") from None
         except (_ext.KernelInputError, TypeError) as exc:
             raise InvalidInputError("advance", (n, tau, servo_gain), str(exc)) from None
 
@@ -496,3 +486,13 @@ def kernel_trajectory(
         if state is not None:
             state.update(kern.q, kern.v, check=False)
     return np.array(ts), np.array(qs), np.array(vs), np.array(frs), np.array(cls)
+
+
+def _period_inputs(tau, gain, cmd) -> str:
+    """``period inputs: largest |tau| = ..., ...`` of a failed period (its error message)."""
+    sizes = ", ".join(
+        f"|{k}| = {np.max(np.abs(x), initial=0.0):.3g}"
+        for k, x in (("tau", tau), ("servo_gain", gain), ("velocity_command", cmd))
+        if x is not None and np.size(x)
+    )
+    return f"period inputs: largest {sizes or 'none'}"

@@ -138,10 +138,12 @@ MAX_URDF_JOINTS = 4000
 def link_coordinates(model: str, segments: int) -> int:
     """Coordinates of one flexible link in link model ``model`` (an upper bound).
 
-    ``paper`` and ``beam``: 2 (3 with a torsion coordinate), ``beam2``: 4 (5),
-    ``precise``: 3 per segment.
+    ``paper`` and ``beam``: 2 (3 with a torsion coordinate), ``beam2`` and
+    ``beam2c``: 4 (5), ``precise``: 3 per segment.
     """
-    return 3 * segments if model == "precise" else (5 if model == "beam2" else 3)
+    if model == "precise":
+        return 3 * segments
+    return 5 if model in ("beam2", "beam2c") else 3
 
 
 def check_pair_size(

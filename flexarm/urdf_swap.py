@@ -185,8 +185,7 @@ def make_flexible(
         InvalidSpecError: a specification names an unknown link, a link with no
             (or several) child joints, or asks for more mass than the link has.
     """
-    if output is not None:
-        check_output_file("output", output)
+    target = None if output is None else check_output_file("output", output)
     specs = _checked_specs(specs, model, segments, torsion)
     robot = copy.deepcopy(load_rigid_urdf(urdf).robot)
     links = {link.name: link for link in robot.links}
@@ -200,7 +199,7 @@ def make_flexible(
         build.link_rows.append((split.spec, split.tip_mass))
     out = _write_xml(build, urdf)
     if output is not None:
-        check_output_file("output", output).write_text(out, encoding="utf-8")
+        target.write_text(out, encoding="utf-8")
     return out
 
 

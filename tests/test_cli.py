@@ -60,3 +60,22 @@ def test_run_template_prints_a_configuration(capsys):
 def test_run_without_config_names_what_is_missing(capsys):
     assert main(["run"]) == 2
     assert "CONFIG" in capsys.readouterr().err
+
+
+def test_make_flexible_takes_flexarm_paths(tmp_path, capsys):
+    """``flexarm:`` names the installed files for make-flexible too, as for ``run``."""
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    a, b = tmp_path / "a.urdf", tmp_path / "b.urdf"
+    args = ["--spec", "flexarm:urdf/adam_arm_spec.toml", "-o", str(a)]
+    assert main(["make-flexible", "flexarm:urdf/adam_arm.urdf", *args]) == 0
+    plain = [
+        str(repo / "urdf" / "adam_arm.urdf"),
+        "--spec",
+        str(repo / "urdf" / "adam_arm_spec.toml"),
+    ]
+    assert main(["make-flexible", *plain, "-o", str(b)]) == 0
+    assert a.read_text() == b.read_text()
+    assert main(["make-flexible", "flexarm:nowhere/x.urdf", *args]) == 2
+    assert "URDF" in capsys.readouterr().err
