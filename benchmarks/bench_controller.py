@@ -7,7 +7,8 @@ Measured on the same machine, in the same process, on the same recorded inputs:
   (:class:`~flexarm.control.hybrid.SymmetricHybridController`) and the QP law
   (:class:`~flexarm.control.qp_law.QPHybridController`, one warm-started
   ProxSuite QP per sample), on the limit scenario ``examples/panda_limits.toml``
-  (14 joints) and on the ADAM section-6 scenario;
+  (14 joints; with its inertia feed-forward, and without it: the feed-forward's
+  cost in the same run) and on the ADAM section-6 scenario;
 * **whole run**: ``run_experiment`` of the ADAM section-6 scenario with each law,
   its real-time factor (simulated seconds per wall second; target for the QP
   law: at least 50) and the ratio QP / pseudo-inverse.
@@ -18,6 +19,7 @@ Prints the best of ``--repeat`` for each. Run with ``python benchmarks/bench_con
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from pathlib import Path
 
@@ -69,7 +71,10 @@ def main() -> None:
     args = ap.parse_args()
     cases = []
     pair = build_pair(REPO / "examples" / "panda_limits.toml")
-    cases.append(("panda_limits", pair.system, pair.servo, pair.config.experiment, pair.config.law))
+    exp = pair.config.experiment  # ships with inertia_feedforward = true
+    cases.append(("panda_limits", pair.system, pair.servo, exp, pair.config.law))
+    no_ff = dataclasses.replace(exp, inertia_feedforward=False)
+    cases.append(("panda, no ff", pair.system, pair.servo, no_ff, pair.config.law))
     cases.append(("adam section 6", adam_system(), VelocityServo.adam(), Experiment(), "integral"))
     print(f"{'case':16s} {'pinv [us/sample]':>17s} {'qp [us/sample]':>15s} {'qp / pinv':>10s}")
     for name, system, servo, exp, law in cases:

@@ -105,6 +105,7 @@ _TASK_BOOLS = (
     "gravity_compensation",
     "velocity_feedforward",
     "friction_feedforward",
+    "inertia_feedforward",
     "rest_start",
 )
 _TASK_REQUIRED = (

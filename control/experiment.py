@@ -63,6 +63,8 @@ class Experiment:
             position law (not in the paper; off by default).
         friction_feedforward: Add the URDF joint friction at the command to the
             servo torque (:class:`~flexarm.control.hybrid.SymmetricHybridController`).
+        inertia_feedforward: Add the rigid-body torque of the planned motion
+            (:mod:`flexarm.control.inertia_feedforward`; not in the paper; off).
         K_zi: Integral gain on the position-controlled directions [1/s] (0: off).
         K_zi_limit: Its anti-windup bound on the added task rate [m/s, rad/s].
         rest_start: Settle the closed loop before ``t = 0`` (:mod:`flexarm.control.rest`).
@@ -91,6 +93,7 @@ class Experiment:
     gravity_compensation: bool = False
     velocity_feedforward: bool = False
     friction_feedforward: bool = False
+    inertia_feedforward: bool = False
     K_zi: float = 0.0
     K_zi_limit: float = 0.05
     rest_start: bool = True
@@ -152,6 +155,7 @@ class Experiment:
             gravity_compensation=self.gravity_compensation,
             velocity_feedforward=self.velocity_feedforward,
             friction_feedforward=self.friction_feedforward,
+            inertia_feedforward=self.inertia_feedforward,
             K_zi=self.K_zi,
             K_zi_limit=self.K_zi_limit,
             **options,
@@ -178,6 +182,7 @@ GENERIC_FIELDS = (
     "gravity_compensation",
     "velocity_feedforward",
     "friction_feedforward",
+    "inertia_feedforward",
     "K_zi",
 )
 

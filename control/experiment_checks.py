@@ -84,6 +84,7 @@ def check_experiment(exp) -> dict:
         "gravity_compensation",
         "velocity_feedforward",
         "friction_feedforward",
+        "inertia_feedforward",
         "rest_start",
     ):
         if not isinstance(getattr(exp, name), bool | np.bool_):

@@ -74,10 +74,12 @@ from flexarm.validation import as_finite_matrix, as_finite_vector, check_positiv
 from .base import Controller
 from .gains import diag12 as _diag12
 from .gains import selection_diagonal as _selection
+from .inertia_feedforward import InertiaFeedforward
 from .law import (
     ControlSample,
     LawOutput,
     TaskMeasurement,
+    add_torques,
     measure_task,
     task_jacobian,
     trusted_output,
@@ -149,6 +151,9 @@ class SymmetricHybridController(Controller):
             (scalar, 12-vector or diagonal; 0: off).
         K_zi_limit: Anti-windup: the largest task rate [m/s, rad/s] the
             integral may add per direction (:math:`|K_{zi}\\zeta| \\le` it).
+        inertia_feedforward: Add the rigid-body torque of the planned motion
+            over the next period (:mod:`flexarm.control.inertia_feedforward`;
+            through :meth:`command`, the scenario loop's call).
     """
 
     def __init__(
@@ -170,6 +175,7 @@ class SymmetricHybridController(Controller):
         friction_feedforward: bool = False,
         K_zi=0.0,
         K_zi_limit: float = 0.05,
+        inertia_feedforward: bool = False,
     ):
         self.system = system
         n = system.fmodel.n_theta
@@ -221,6 +227,13 @@ class SymmetricHybridController(Controller):
         self._zeta_hold = False  # conditional integration (the QP law sets it)
         with np.errstate(divide="ignore"):
             self._zeta_max = np.where(self.K_zi > 0, self.K_zi_limit / self.K_zi, 0.0)
+        if not isinstance(inertia_feedforward, bool | np.bool_):
+            raise InvalidInputError("inertia_feedforward", inertia_feedforward, "True or False")
+        self.inertia = (
+            InertiaFeedforward(system, self.selection, self.control_period)
+            if inertia_feedforward
+            else None
+        )
 
     def reset(self) -> None:
         self._xi[:] = 0.0
@@ -230,8 +243,8 @@ class SymmetricHybridController(Controller):
     # ------------------------------------------------------- law interface
     @property
     def needs_state(self) -> bool:
-        """The posture task and gravity compensation read the sampled state."""
-        return self.posture is not None or self.gravity_compensation
+        """The posture task, gravity compensation and inertia feed-forward read the sampled state."""
+        return self.posture is not None or self.gravity_compensation or self.inertia is not None
 
     @property
     def uses_sample_torque(self) -> bool:
@@ -248,6 +261,13 @@ class SymmetricHybridController(Controller):
 
         The output of the sample is kept as :attr:`last_output`.
         """
+        out = self.law_output(sample)
+        cmd = out.velocity_command
+        tau = self.inertia_torque(sample, cmd, cmd)
+        return LawOutput(cmd, add_torques(out.feedforward_torque, tau))
+
+    def law_output(self, sample: ControlSample) -> ControlOutput:
+        """:meth:`update_measured` on a sample's inputs, kept as :attr:`last_output`."""
         out = self.update_measured(
             sample.measurement,
             sample.task_jacobian,
@@ -259,7 +279,30 @@ class SymmetricHybridController(Controller):
             state=sample.state,
         )
         self.last_output = out
-        return LawOutput(out.velocity_command, out.feedforward_torque)
+        return out
+
+    def inertia_torque(self, sample: ControlSample, command, unconstrained):
+        """The inertia feed-forward of the sample [N m], or ``None`` (off, or the plan at rest).
+
+        :mod:`flexarm.control.inertia_feedforward`:
+        :math:`M_{\\theta\\theta}` times :meth:`commanded_acceleration`.
+
+        Args:
+            sample: The control sample.
+            command: The joint command of the sample [rad/s].
+            unconstrained: The pseudo-inverse law's command :math:`c` [rad/s].
+        """
+        if self.inertia is None:
+            return None
+        planned = self.inertia.acceleration(sample, self._pinv)
+        if planned is None:
+            return None
+        acc = self.commanded_acceleration(sample, command, unconstrained, planned)
+        return self.inertia.torque(sample.state, acc)
+
+    def commanded_acceleration(self, sample, command, unconstrained, planned) -> np.ndarray:
+        """The joint acceleration to feed forward [rad/s^2]: here the plan's own, ``planned``."""
+        return planned
 
     @property
     def integral_state(self) -> np.ndarray:

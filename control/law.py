@@ -61,6 +61,7 @@ __all__ = [
     "LimitExcursions",
     "SampledLaw",
     "TaskMeasurement",
+    "add_torques",
     "as_law_output",
     "check_law",
     "hand_wrenches_from_task",
@@ -170,6 +171,9 @@ class ControlSample:
             loop computed it (else ``None``: the law computes it).
         sample_torque: The law's ``sample_torque`` at this sample, as the loop
             applied it (``None``: none) [N m].
+        z_desired_velocity_next: :math:`\\dot z_d` at the next sample ``(12,)``
+            [m/s, rad/s] (the last sample's own at the end of the run; ``None``
+            where the loop gives none, e.g. settling before ``t = 0``).
     """
 
     k: int
@@ -189,6 +193,7 @@ class ControlSample:
     state: SystemState | None = None
     task_svd: tuple | None = None
     sample_torque: np.ndarray | None = None
+    z_desired_velocity_next: np.ndarray | None = None
 
     @property
     def measurement(self) -> TaskMeasurement:
@@ -236,6 +241,13 @@ class ControlLaw:
     def log(self) -> dict:
         """Per-sample quantities the law recorded during the run (``{}``)."""
         return {}
+
+
+def add_torques(a, b):
+    """``a + b`` where either may be ``None`` (no torque) [N m]."""
+    if b is None:
+        return a
+    return b if a is None else a + b
 
 
 def check_law(law) -> None:

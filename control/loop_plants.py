@@ -22,17 +22,16 @@ from flexarm.kernel import StepKernel
 from flexarm.kkt import KKTSolver
 from flexarm.state import SystemState
 
-from .law import TaskMeasurement, hand_wrenches_from_task, measure_task, task_jacobian
+from .law import (
+    TaskMeasurement,
+    add_torques,
+    hand_wrenches_from_task,
+    measure_task,
+    task_jacobian,
+)
 from .sample_log import SampleLog
 
-__all__ = ["KernelPlant", "PlantSample", "PythonPlant"]
-
-
-def add_torques(a, b):
-    """``a + b`` where either may be ``None`` (no torque) [N m]."""
-    if b is None:
-        return a
-    return b if a is None else a + b
+__all__ = ["KernelPlant", "PlantSample", "PythonPlant", "add_torques"]
 
 
 class PlantSample(NamedTuple):

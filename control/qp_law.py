@@ -37,7 +37,10 @@ the effort bound (the box is made consistent before the solve, so the QP is
 always feasible). An infeasible task therefore never breaks a bound: the task
 velocity error :math:`\\|J(x - c)\\|` grows instead, and :meth:`log` reports
 it per sample with the active bounds. The ``K_zi`` integral (anti-windup) is
-held while a bound is active. The friction feed-forward is evaluated at the
+held while a bound is active. The inertia feed-forward
+(:mod:`flexarm.control.inertia_feedforward`) accelerates toward the QP's own
+predicted next command (:mod:`flexarm.control.qp_prediction`), not the plan's.
+The friction feed-forward is evaluated at the
 QP's command less the force part, :math:`x - \\dot\\theta_h`.
 
 Build, then solve: :meth:`QPHybridController.build` returns the sample's
@@ -58,7 +61,8 @@ from flexarm.exceptions import InvalidInputError
 from flexarm.validation import check_positive
 
 from .hybrid import SymmetricHybridController
-from .law import ControlSample, JointLimits, LawOutput, trusted_output
+from .law import ControlSample, JointLimits, LawOutput, add_torques, trusted_output
+from .qp_prediction import CommandPredictor
 
 __all__ = ["BOUND_KINDS", "LOG_COLUMNS", "LimitQP", "LimitSolution", "QPHybridController"]
 
@@ -186,6 +190,7 @@ class QPHybridController(SymmetricHybridController):
         self._last_qp: LimitQP | None = None
         self._last = None
         self.last_solution: LimitSolution | None = None
+        self.predictor = CommandPredictor(self)
         self._rows: list = []
 
     @classmethod
@@ -197,6 +202,17 @@ class QPHybridController(SymmetricHybridController):
         super().reset()
         self._rows = []
         self._qp_ready = False
+        self.predictor.reset()
+
+    def commanded_acceleration(self, sample, command, unconstrained, planned) -> np.ndarray:
+        """:math:`(\\hat x_{k+1} - x_k)/T_s`, the QP's predicted change [rad/s^2].
+
+        :mod:`flexarm.control.qp_prediction`, with
+        :math:`\\hat c_{k+1} = c_k + T_s\\ddot\\theta_d` (``planned``).
+        """
+        T = self.control_period
+        predicted = self.predictor.predict(sample, command, unconstrained + T * planned)
+        return (predicted - command) / T
 
     @property
     def last_qp(self) -> LimitQP | None:
@@ -357,8 +373,7 @@ class QPHybridController(SymmetricHybridController):
     @trusted_output
     def command(self, sample: ControlSample) -> LawOutput:
         """The pseudo-inverse law's command, then the QP (module docstring)."""
-        super().command(sample)  # the pseudo-inverse law's output, kept as last_output
-        out = self.last_output
+        out = self.law_output(sample)  # the pseudo-inverse law's output, kept as last_output
         c = out.velocity_command
         # Without effort limits the rate box decides whether the QP is needed at all.
         if self.effort_limits:
@@ -384,6 +399,7 @@ class QPHybridController(SymmetricHybridController):
         self.last_solution = sol
         self._zeta_hold = n_active > 0
         ff = None if self.friction is None else self.friction_torque(sol.x - out.force_part)
+        ff = add_torques(ff, self.inertia_torque(sample, sol.x, c))
         if sample.k < 0:  # settling before t = 0 (flexarm.control.rest): not logged
             return LawOutput(sol.x, ff)
         e = self.selection * out.z_error

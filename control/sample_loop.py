@@ -178,8 +178,10 @@ class _LoopContext:
         if k < 0:
             z_d, h_d = self.rest_targets
             t, z_dot = k * float(d.t[1] - d.t[0]) if d.t.size > 1 else 0.0, np.zeros(12)
+            z_dot_next = None
         else:
             z_d, h_d, t, z_dot = d.z[k], d.h, self._times[k], d.z_dot[k]
+            z_dot_next = d.z_dot[min(k + 1, d.t.size - 1)]
         meas = s.meas
         sample = ControlSample(
             k,
@@ -199,6 +201,7 @@ class _LoopContext:
             s.state,
             s.svd,
             s.pre,
+            z_dot_next,
         )
         out = self.law.command(sample)
         if not self.trusted:

@@ -117,6 +117,10 @@ def run_experiment(
     if getattr(system, "grasp", "rigid") == "compliant":
         if plant != "nonlinear":
             raise InvalidInputError("plant", plant, "'nonlinear' with a compliant grasp")
+        if exp.inertia_feedforward:  # its loop calls the law's update, not command
+            raise InvalidInputError(
+                "inertia_feedforward", True, "False with a compliant grasp (rigid grasp only)"
+            )
         return run_compliant_experiment(system, law, exp, servo, progress=progress)
     if plant == "linear":
         plain = Experiment()

@@ -71,6 +71,7 @@ baumgarte_beta = 0.2               # loop-closure gain [-]
 #                                  # limits in a QP) or "package.module:factory" (your own)
 # joint_dynamics = true            # apply the URDFs' joint damping and Coulomb friction
 # friction_feedforward = false     # add that friction at the commanded motion to the torque
+# inertia_feedforward = false      # add the torque M_theta theta_dd of the planned motion
 # K_zi = 0.0                       # integral gain on the position directions [1/s]
 # K_zi_limit = 0.05                # its anti-windup bound on the added rate [m/s, rad/s]
 # rest_start = true                # settle the closed loop before t = 0

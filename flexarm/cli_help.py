@@ -22,8 +22,9 @@ configuration sections and keys (`flexarm run --template` prints them annotated)
                               duration, motion_distance, motion_duration, internal_force,
                               internal_moment, baumgarte_beta, selection, posture_gain,
                               motion_direction, gravity_compensation, velocity_feedforward,
-                              controller, joint_dynamics, friction_feedforward, K_zi,
-                              K_zi_limit, rest_start, rest_time, rest_tolerance
+                              controller, joint_dynamics, friction_feedforward,
+                              inertia_feedforward, K_zi, K_zi_limit, rest_start,
+                              rest_time, rest_tolerance
   [servo]                     gear_ratio, K_sp, K_sv, rotor_inertia
   [grasp] (optional)          model (rigid | compliant), normal_stiffness, normal_damping,
                               friction_coefficient, patch_radius, friction_model,
