@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from flexarm.exceptions import InvalidInputError
+from flexarm.validation import check_positive
 
-__all__ = ["diag12", "selection_diagonal"]
+__all__ = ["PositionIntegral", "diag12", "selection_diagonal"]
 
 
 def diag12(name: str, value, allow_zero=True) -> np.ndarray:
@@ -43,3 +44,46 @@ def selection_diagonal(value) -> np.ndarray:
     if arr.shape != (12,) or not np.all((arr == 0.0) | (arr == 1.0)):
         raise InvalidInputError("selection", value, "a 0/1 diagonal (12 entries)")
     return arr.copy()
+
+
+class PositionIntegral:
+    """The :math:`K_{zi}` integral on the position-controlled directions, with anti-windup.
+
+    .. math::
+
+        \\zeta_{k+1} = \\mathrm{clip}(\\zeta_k + T_s S e_z,\\; \\pm\\zeta_{max}),
+        \\qquad \\zeta_{max} = \\bar r / K_{zi}
+
+    adds the task rate :math:`K_{zi}\\zeta` (at most :math:`\\bar r` =
+    ``limit`` per direction); while :attr:`hold` is set (the QP law, at an
+    active bound) :math:`\\zeta` is held (conditional integration).
+
+    Args:
+        K_zi: The gain [1/s] (scalar, 12-vector or diagonal; 0: off).
+        selection: Diagonal of :math:`S` ``(12,)``.
+        limit: :math:`\\bar r` [m/s, rad/s].
+        control_period: :math:`T_s` [s].
+    """
+
+    def __init__(self, K_zi, selection, limit: float, control_period: float):
+        self.gain = diag12("K_zi", K_zi) * selection
+        self.gain.flags.writeable = False
+        self.active = bool(self.gain.any())  # fixed with the gain
+        self.limit = check_positive("K_zi_limit", limit)
+        self._step = control_period * selection  # T_s S, formed once
+        self.state = np.zeros(12)
+        self.hold = False
+        with np.errstate(divide="ignore"):
+            self._max = np.where(self.gain > 0, self.limit / self.gain, 0.0)
+
+    def reset(self) -> None:
+        """:math:`\\zeta = 0`, not held."""
+        self.state[:] = 0.0
+        self.hold = False
+
+    def rate(self, z_error) -> np.ndarray:
+        """Integrate :math:`e_z` [m, rad] (unless held); the task rate :math:`K_{zi}\\zeta` [m/s, rad/s]."""
+        if not self.hold:
+            zeta = self.state + self._step * z_error
+            np.clip(zeta, -self._max, self._max, out=self.state)
+        return self.gain * self.state

@@ -72,6 +72,7 @@ from flexarm.state import SystemState
 from flexarm.validation import as_finite_matrix, as_finite_vector, check_positive
 
 from .base import Controller
+from .gains import PositionIntegral
 from .gains import diag12 as _diag12
 from .gains import selection_diagonal as _selection
 from .inertia_feedforward import InertiaFeedforward
@@ -219,14 +220,11 @@ class SymmetricHybridController(Controller):
         self._gravity_data = system.model.createData()
         jd = system.fmodel.joint_dynamics
         self.friction = jd if friction_feedforward and jd is not None else None
-        self.K_zi = _diag12("K_zi", K_zi) * self.selection
-        self.K_zi.flags.writeable = False
-        self._zi_on = bool(self.K_zi.any())  # fixed with K_zi
-        self.K_zi_limit = check_positive("K_zi_limit", K_zi_limit)
-        self._zeta = np.zeros(12)
-        self._zeta_hold = False  # conditional integration (the QP law sets it)
-        with np.errstate(divide="ignore"):
-            self._zeta_max = np.where(self.K_zi > 0, self.K_zi_limit / self.K_zi, 0.0)
+        self.position_integral = PositionIntegral(
+            K_zi, self.selection, K_zi_limit, self.control_period
+        )  # the QP law holds it at an active bound
+        self.K_zi = self.position_integral.gain
+        self.K_zi_limit = self.position_integral.limit
         if not isinstance(inertia_feedforward, bool | np.bool_):
             raise InvalidInputError("inertia_feedforward", inertia_feedforward, "True or False")
         self.inertia = (
@@ -237,8 +235,7 @@ class SymmetricHybridController(Controller):
 
     def reset(self) -> None:
         self._xi[:] = 0.0
-        self._zeta[:] = 0.0
-        self._zeta_hold = False
+        self.position_integral.reset()
 
     # ------------------------------------------------------- law interface
     @property
@@ -427,11 +424,8 @@ class SymmetricHybridController(Controller):
             task_rate = task_rate + self.selection * as_finite_vector(
                 "z_desired_velocity", z_desired_velocity, 12
             )
-        if self._zi_on:  # integral on the position directions, clamped (anti-windup)
-            if not self._zeta_hold:
-                zeta = self._zeta + self.control_period * self.selection * ez
-                np.clip(zeta, -self._zeta_max, self._zeta_max, out=self._zeta)
-            task_rate = task_rate + self.K_zi * self._zeta
+        if self.position_integral.active:  # clamped (anti-windup)
+            task_rate = task_rate + self.position_integral.rate(ez)
         theta_z = J_pinv @ task_rate
         force = self._force_gain * eh  # (I - S) K_hp e_h
         if self.law == "integral":

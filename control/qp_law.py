@@ -397,7 +397,7 @@ class QPHybridController(SymmetricHybridController):
             accuracy = self.accuracy(self._last_qp)
             n_active, change = int(sol.active.sum()), float(np.abs(sol.x - c).max())
         self.last_solution = sol
-        self._zeta_hold = n_active > 0
+        self.position_integral.hold = n_active > 0
         ff = None if self.friction is None else self.friction_torque(sol.x - out.force_part)
         ff = add_torques(ff, self.inertia_torque(sample, sol.x, c))
         if sample.k < 0:  # settling before t = 0 (flexarm.control.rest): not logged
