@@ -14,8 +14,15 @@ or the compliant grasp's ``CompliantExperimentResult``) against its
   ``pin.log3`` of the rotation between the held orientation and the final one);
 * the peak tip deflection of each flexible link [m] (norm of its two tip
   deflections, :meth:`~flexarm.model.FlexibleModel.tip_deflection_rows`);
-* the joint-limit violations, and with the compliant grasp the largest slip of
-  each hand [m] and whether the object was held to the end.
+* the range of the squeeze :math:`{}^aF_{rx}` over the whole run [N] (a swing
+  the last-second mean hides);
+* the joint-limit excursions: joint-samples outside a position limit and
+  above a velocity limit, and the deepest of each with its joint
+  (:func:`~flexarm.control.law.limit_excursions`);
+* for the QP law (:mod:`flexarm.control.qp_law`), the samples with an active
+  bound and the largest task velocity it gave up;
+* with the compliant grasp, the largest slip of each hand [m] and whether the
+  object was held to the end.
 
 The command's exit status is :data:`EXIT_ENDED_EARLY` when a run ended early.
 """
@@ -30,6 +37,7 @@ import pinocchio as pin
 from flexarm.cooperative import CooperativeSystem
 
 from .experiment import Experiment
+from .law import JointLimits, limit_excursions
 
 __all__ = ["EXIT_ENDED_EARLY", "RunSummary", "format_summary", "summarize"]
 
@@ -59,6 +67,12 @@ class RunSummary:
         limit_samples: Samples with at least one joint outside its limits.
         slip: Largest slip of each hand [m] (compliant grasp; ``None`` otherwise).
         held: The object was held to the end (always ``True`` for a rigid grasp).
+        force_range: Smallest and largest :math:`{}^aF_{rx}` over the run [N].
+        excursions: Joint-samples outside a position limit and above a velocity
+            limit, and the deepest of each as ``(depth, joint)`` [rad or m,
+            rad/s or m/s] (``None``: not recorded).
+        qp: Samples with an active QP bound, samples, and the largest task
+            velocity given up [m/s and rad/s mixed] (``None``: not the QP law).
     """
 
     law: str
@@ -76,6 +90,9 @@ class RunSummary:
     limit_samples: int
     slip: tuple[float, float] | None
     held: bool
+    force_range: tuple[float, float] = (float("nan"), float("nan"))
+    excursions: tuple | None = None
+    qp: tuple[int, int, float] | None = None
 
 
 def _held(result) -> tuple[bool, str]:
@@ -85,6 +102,30 @@ def _held(result) -> tuple[bool, str]:
     if held[-1] > 0.5:
         return True, ""
     return False, f"object lost at t = {result.t[-1]:.3f} s (a contact patch left its hand's face)"
+
+
+def _excursions(system: CooperativeSystem, base) -> tuple | None:
+    """``(position count, (depth, joint), velocity count, (depth, joint))`` of a run, or ``None``."""
+    theta, theta_dot = getattr(base, "theta", None), getattr(base, "theta_dot", None)
+    if theta is None or theta_dot is None or base.limit_violations is None:
+        return None
+    limits = JointLimits.from_system(system)
+    ex = limit_excursions(limits, theta, theta_dot)
+    jp, jv = int(np.argmax(ex.position_depth)), int(np.argmax(ex.velocity_depth))
+    return (
+        int(ex.position_count.sum()),
+        (float(ex.position_depth[jp]), limits.names[jp]),
+        int(ex.velocity_count.sum()),
+        (float(ex.velocity_depth[jv]), limits.names[jv]),
+    )
+
+
+def _qp_report(base) -> tuple[int, int, float] | None:
+    log = getattr(base, "law_log", None) or {}
+    if "active_bounds" not in log or "task_rate_error" not in log:
+        return None
+    active, error = log["active_bounds"], log["task_rate_error"]
+    return int(np.count_nonzero(active)), int(active.size), float(np.max(error, initial=0.0))
 
 
 def summarize(system: CooperativeSystem, result, experiment: Experiment) -> RunSummary:
@@ -130,6 +171,9 @@ def summarize(system: CooperativeSystem, result, experiment: Experiment) -> RunS
         limit_samples=0 if lv is None else int(np.count_nonzero(lv)),
         slip=slip,
         held=held,
+        force_range=(float(base.h[:, 6].min()), float(base.h[:, 6].max())),
+        excursions=_excursions(system, base),
+        qp=_qp_report(base),
     )
 
 
@@ -157,17 +201,39 @@ def format_summary(summary: RunSummary) -> str:
         "  peak tip deflection [mm]: "
         + ", ".join(f"{k} {1e3 * v:.3f}" for k, v in s.peak_deflection.items()),
     ]
-    if s.limit_violations is None:
-        lines.append("  joint limits: not recorded (linear plant)")
-    elif s.limit_violations:
+    lines.append(
+        f"  internal force F_rx over the run: from {s.force_range[0]:.3f} "
+        f"to {s.force_range[1]:.3f} N"
+    )
+    lines.append(_limits_line(s))
+    if s.qp is not None:
         lines.append(
-            f"  joint limits: up to {s.limit_violations} joint(s) outside, at "
-            f"{s.limit_samples} samples (column limit_violations)"
+            f"  QP law: a bound active at {s.qp[0]} of {s.qp[1]} samples; task velocity "
+            f"given up at most {s.qp[2]:.3g} (m/s and rad/s, the task's metric)"
         )
-    else:
-        lines.append("  joint limits: none violated")
     if s.slip is not None:
         lines.append(
             f"  largest slip: hand 1 {1e3 * s.slip[0]:.3f} mm, hand 2 {1e3 * s.slip[1]:.3f} mm"
         )
     return "\n".join(lines)
+
+
+def _limits_line(s: RunSummary) -> str:
+    if s.limit_violations is None:
+        return "  joint limits: not recorded (linear plant)"
+    if s.excursions is None:
+        if not s.limit_violations:
+            return "  joint limits: none violated"
+        return (
+            f"  joint limits: up to {s.limit_violations} joint(s) outside, at "
+            f"{s.limit_samples} samples (column limit_violations)"
+        )
+    n_pos, (d_pos, j_pos), n_vel, (d_vel, j_vel) = s.excursions
+    if not (n_pos or n_vel):
+        return "  joint limits: none violated (position and velocity)"
+    parts = []
+    if n_pos:
+        parts.append(f"position {n_pos} joint-samples outside (deepest {d_pos:.3f} rad, {j_pos})")
+    if n_vel:
+        parts.append(f"velocity {n_vel} joint-samples above (worst +{d_vel:.3f} rad/s, {j_vel})")
+    return "  joint limits left: " + "; ".join(parts)

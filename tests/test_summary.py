@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +25,7 @@ from flexarm.control.plotting import plot_fig8
 from flexarm.control.scenario import run_experiment
 from flexarm.control.summary import EXIT_ENDED_EARLY, format_summary, summarize
 
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 G = 9.81
 SHORT = Experiment(duration=0.45)
 
@@ -128,3 +130,47 @@ def test_quiet_run_prints_its_summary(tmp_path, flexarm_command):
     assert proc.returncode == 0, proc.stderr
     assert "paper law: 6.000 s of 6.000 s simulated, ran to the end" in proc.stdout
     assert "wrote" in proc.stdout
+
+
+@pytest.fixture(scope="module")
+def limit_runs():
+    """The limit scenario under the pseudo-inverse law and the QP law."""
+    from flexarm.control.pair import build_pair
+
+    pair = build_pair(EXAMPLES / "panda_limits.toml")
+    cfg = pair.config
+    runs = {
+        name: run_experiment(
+            pair.system, cfg.law, cfg.experiment, servo=pair.servo, controller=controller
+        )
+        for name, controller in (("pinv", None), ("qp", "qp"))
+    }
+    return pair, runs
+
+
+def test_the_summary_reports_what_the_limits_and_the_qp_cost(limit_runs):
+    from flexarm.control.law import JointLimits, limit_excursions
+
+    pair, runs = limit_runs
+    limits = JointLimits.from_system(pair.system)
+    for name, result in runs.items():
+        s = summarize(pair.system, result, pair.config.experiment)
+        ex = limit_excursions(limits, result.theta, result.theta_dot)
+        n_pos, (d_pos, j_pos), n_vel, (d_vel, j_vel) = s.excursions
+        assert (n_pos, n_vel) == (ex.position_count.sum(), ex.velocity_count.sum())
+        assert d_pos == ex.position_depth.max() and d_vel == ex.velocity_depth.max()
+        assert s.force_range == (result.h[:, 6].min(), result.h[:, 6].max())
+        text = format_summary(s)
+        assert "F_rx over the run" in text
+        if name == "pinv":
+            assert n_pos > 0 and n_vel > 0 and s.qp is None
+            assert j_pos in text and j_vel in text and "joint limits left" in text
+        else:
+            assert n_pos == n_vel == 0 and "none violated" in text
+            log = result.law_log
+            assert s.qp == (
+                np.count_nonzero(log["active_bounds"]),
+                result.t.size,
+                log["task_rate_error"].max(),
+            )
+            assert f"{s.qp[0]} of {s.qp[1]} samples" in text
