@@ -43,6 +43,7 @@ import numpy as np
 
 from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError
+from flexarm.joints import bounded_joints
 from flexarm.state import SystemState
 from flexarm.workspace import (
     U_MATRIX,
@@ -125,17 +126,13 @@ class JointLimits:
         idx = np.asarray(system.fmodel.theta_idx_v, dtype=int)
         n = idx.size
         lower, upper = np.full(n, -np.inf), np.full(n, np.inf)
-        names = []
+        column = {int(iv): k for k, iv in enumerate(idx)}
+        _, iv, lo, hi = bounded_joints(model, idx)  # one-coordinate joints, finite limits
+        for v, lo_v, hi_v in zip(iv.tolist(), lo, hi, strict=True):
+            if hi_v > lo_v:
+                lower[column[v]], upper[column[v]] = lo_v, hi_v
         joint_of_v = {model.joints[j].idx_v: j for j in range(1, model.njoints)}
-        for k, iv in enumerate(idx):
-            j = joint_of_v[int(iv)]
-            jm = model.joints[j]
-            names.append(model.names[j])
-            if jm.nq == 1:
-                lo = float(model.lowerPositionLimit[jm.idx_q])
-                hi = float(model.upperPositionLimit[jm.idx_q])
-                if np.isfinite(lo) and np.isfinite(hi) and hi < 1e300 and hi > lo:
-                    lower[k], upper[k] = lo, hi
+        names = [model.names[joint_of_v[int(iv)]] for iv in idx]
         velocity = np.asarray(model.velocityLimit, dtype=float)[idx].copy()
         effort = np.asarray(model.effortLimit, dtype=float)[idx].copy()
         velocity[~(velocity > 0) | (velocity > 1e300)] = np.inf
