@@ -51,6 +51,12 @@ position loop can only produce from a pose error
 it, the servo only supplies what the task laws ask for. ADAM's joints are
 vertical, so :math:`g_\\theta = 0` and the option changes nothing there.
 
+**Inertia feed-forward** (``inertia_feedforward=True``, not in the paper; off
+by default): :meth:`command` adds the torque :math:`M_{\\theta\\theta}\\ddot\\theta_d`
+of the planned motion over the next period
+(:mod:`flexarm.control.inertia_feedforward`), so that the servo need not lag
+its command to accelerate the arms.
+
 **Singularity.** :math:`J_{D\\theta}^{+}` is the pseudo-inverse truncated to the
 rank :math:`J_{D\\theta}` has at construction. If its smallest retained singular
 value falls below ``singular_threshold`` times the largest, :meth:`update`
