@@ -8,7 +8,11 @@ run's first and last sample, each also with the arms and the object hidden
 (the background: ground, labels, panel). Checked: the page is not blank, the
 robots (pixels that differ from the background) span at least a quarter of the
 frame, the two times differ where the robots are, showing the first time
-again gives back the first picture, and the console has no errors.
+again gives back the first picture, and the console has no errors. The page
+is loaded with viser's ``fixedDpr=1``: its adaptive resolution otherwise
+renders the same scene coarser when SwiftShader's frames are slow (a loaded
+machine), and the "first again" picture differed from the first in 22 000
+pixels once under CI load.
 
 The PNGs are kept in ``$TMPDIR/flexarm-viewer-browser/``. Skipped when chromium
 is not installed (Debian: ``apt-get install -y chromium``), except under ``CI``
@@ -93,7 +97,10 @@ def test_view_in_headless_chromium(run_dir):
         browser = Chromium(1280, 800)
         t = viewer.view.playback.t
         viewer.seek(t[0])
-        browser.navigate(viewer.url)
+        # viser lowers the render resolution when frames are slow (its adaptive DPR), so a
+        # loaded machine drew the same scene at two resolutions: fixedDpr=1 turns that off.
+        sep = "&" if "?" in viewer.url else "?"
+        browser.navigate(f"{viewer.url}{sep}fixedDpr=1")
         deadline = time.monotonic() + 60
         while not viewer.server.get_clients() and time.monotonic() < deadline:
             time.sleep(0.2)
