@@ -66,6 +66,7 @@ from flexarm.validation import read_text_file
 
 from .experiment import Experiment
 from .experiment_checks import prefixed
+from .qp_options import parse_qp_options
 
 try:  # Python >= 3.11
     import tomllib
@@ -85,7 +86,7 @@ __all__ = [
 ]
 
 ERD_PREFIX = "example-robot-data:"
-TOP_KEYS = ("name", "arm", "object", "task", "servo", "grasp", "output")
+TOP_KEYS = ("name", "arm", "object", "task", "servo", "grasp", "output", "qp")
 ARM_KEYS = ("urdf", "spec", "link", "hand", "base", "q_guess", "locked")
 OBJECT_KEYS = ("mass", "size", "placement", "grasp")
 POSE_KEYS = ("xyz", "rpy")
@@ -188,6 +189,7 @@ class PairConfig:
             ``"package.module:factory"``; ``None``: the hybrid law ``law``.
         joint_dynamics: ``[task] joint_dynamics``: apply the URDFs' joint
             damping and Coulomb friction (default ``true``).
+        qp_options: ``[qp]``: the QP law's options (:mod:`flexarm.control.qp_options`).
     """
 
     name: str
@@ -203,6 +205,7 @@ class PairConfig:
     contact: ContactParameters | None = None
     controller: str | None = None
     joint_dynamics: bool = True
+    qp_options: Mapping[str, Any] | None = None
 
 
 def check_hand_frame(model: pin.Model, prefix: str, hand: str, field: str) -> None:
@@ -454,6 +457,7 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
         contact=contact,
         controller=controller,
         joint_dynamics=joint_dynamics,
+        qp_options=parse_qp_options(d.get("qp", {}), controller) or None,
     )
 
 

@@ -27,6 +27,7 @@ from flexarm.model import FlexibleModel
 from flexarm.urdf_swap import _read_text, make_flexible
 
 from .config import PairConfig, check_hand_frame, load_config
+from .qp_options import qp_factory
 from .scenario import ExperimentResult, run_experiment, write_csv
 from .servo import VelocityServo
 from .summary import RunSummary, summarize
@@ -181,8 +182,11 @@ def run_pair(
     pair = build_pair(config)
     law = law or config.law
     exp = replace(config.experiment, **experiment_overrides)
+    controller = config.controller
+    if config.qp_options:  # [qp]: the QP law with the file's options
+        controller = qp_factory(config.qp_options)
     result = run_experiment(
-        pair.system, law, exp, servo=pair.servo, progress=progress, controller=config.controller
+        pair.system, law, exp, servo=pair.servo, progress=progress, controller=controller
     )
     law = result.law
     files = {}

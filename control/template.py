@@ -98,6 +98,15 @@ model = "rigid"                    # "rigid" (hands welded) or "compliant" (fric
 # tangential_damping = 20.0        # bristle c_t [N s/m] (default c_n)
 # velocity_band = 1e-3             # regularised law's band [m/s]
 
+# ---- the QP law's options (optional; with [task] controller = "qp") ----------
+# [qp]
+# position_gain = 0.1              # k_p in (0, 1]: how gently a joint nears its position limit [-]
+# velocity_margin = 0.15           # fraction of each velocity limit kept free [-]
+# position_margin = 0.05           # kept from each position limit [rad or m]
+# posture_weight = 0.01            # null-space posture weight, relative to sigma_1^2 [-]
+# internal_weight = 100.0          # internal task rows' weight against the absolute ones [-]
+# effort_limits = false            # bound the servo torque by the URDF effort limits
+
 # ---- outputs (optional) -------------------------------------------------------
 [output]
 layout = "paper"                   # "generic" (any pair, default) or "paper" (ADAM's

@@ -30,6 +30,8 @@ configuration sections and keys (`flexarm run --template` prints them annotated)
                               friction_coefficient, patch_radius, friction_model,
                               tangential_stiffness, tangential_damping, velocity_band
   [output] (optional)         layout (generic | paper)
+  [qp] (optional, with        position_gain, velocity_margin, position_margin,
+   controller = "qp")         posture_weight, internal_weight, effort_limits
 paths: relative to the file, example-robot-data:<path>, or flexarm:<path> for flexarm's
 own files (flexarm:urdf/adam_arm.urdf, flexarm:examples/adam_pair.toml).
 

@@ -201,6 +201,7 @@ def test_template_is_a_configuration_naming_every_key():
     """``flexarm run --template`` parses, and names every key the parser accepts."""
     from flexarm.cli_help import RUN_EPILOG
     from flexarm.control import config as c
+    from flexarm.control.qp_options import QP_KEYS
     from flexarm.control.template import config_template
 
     text = config_template()
@@ -208,8 +209,8 @@ def test_template_is_a_configuration_naming_every_key():
     assert cfg.grasp == "rigid" and cfg.layout == "paper"
     written = set(re.findall(r"^#? ?([A-Za-z_]+) =", text, flags=re.M))
     keys = {*c.TOP_KEYS, *c.ARM_KEYS, *c.OBJECT_KEYS, *c.TASK_KEYS, *c.SERVO_KEYS}
-    keys |= {*c.GRASP_KEYS, *c.OUTPUT_KEYS}
-    keys -= {"arm", "object", "task", "servo", "grasp", "output"}  # the tables themselves
+    keys |= {*c.GRASP_KEYS, *c.OUTPUT_KEYS, *QP_KEYS}
+    keys -= {"arm", "object", "task", "servo", "grasp", "output", "qp"}  # the tables themselves
     assert keys - written - {"link"} == set()
     listed = set(re.findall(r"[A-Za-z_]+", RUN_EPILOG))
     assert keys - listed == set()
