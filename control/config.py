@@ -87,7 +87,7 @@ __all__ = [
 
 ERD_PREFIX = "example-robot-data:"
 TOP_KEYS = ("name", "arm", "object", "task", "servo", "grasp", "output", "qp")
-ARM_KEYS = ("urdf", "spec", "link", "hand", "base", "q_guess", "locked")
+ARM_KEYS = ("urdf", "spec", "link", "hand", "base", "q_guess", "locked", "velocity_scale")
 OBJECT_KEYS = ("mass", "size", "placement", "grasp")
 POSE_KEYS = ("xyz", "rpy")
 SERVO_KEYS = ("gear_ratio", "K_sp", "K_sv", "rotor_inertia")
@@ -134,6 +134,8 @@ class ArmConfig:
         hand: Grasp frame name in the arm's URDF.
         q_guess: Initial joint guess, joint name to value [rad or m].
         locked: Joints kept rigid, joint name to value [rad or m].
+        velocity_scale: Fraction of the URDF's joint velocity limits the arm
+            may use, in (0, 1] (a reduced-speed mode; 1: the URDF's) [-].
     """
 
     urdf: Path
@@ -142,6 +144,7 @@ class ArmConfig:
     hand: str
     q_guess: Mapping[str, float]
     locked: Mapping[str, float]
+    velocity_scale: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -315,7 +318,14 @@ def _arm(data, field: str, base_dir: Path) -> ArmConfig:
         hand=d["hand"],
         q_guess=_joint_map(d["q_guess"], f"{field}.q_guess"),
         locked=_joint_map(d.get("locked", {}), f"{field}.locked"),
+        velocity_scale=_fraction(d.get("velocity_scale", 1.0), f"{field}.velocity_scale"),
     )
+
+
+def _fraction(value, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not 0.0 < value <= 1.0:
+        raise InvalidInputError(field, value, "a fraction in (0, 1] [-]")
+    return float(value)
 
 
 def _object(data) -> ObjectConfig:

@@ -9,7 +9,10 @@ A control law of flexarm's scenario loop (:func:`flexarm.control.run_experiment`
   feed-forward torque [N m] held with it over the next period;
 * ``reset()``: forget internal state (integrators) before a run.
 
-and optionally ``sample_torque(state)`` (a model-based torque evaluated at the
+and optionally ``plan(trajectory)`` (called once before the run with the
+planned object trajectory, ``position(t)`` and ``velocity(t)`` [m, m/s], for a
+law that looks ahead of the samples, such as the QP law's re-timing,
+:mod:`flexarm.control.retiming`), ``sample_torque(state)`` (a model-based torque evaluated at the
 sampled configuration *before* the wrist sensors are read, such as gravity
 compensation :math:`g_\\theta(q)`; ``None``: none; a law whose
 ``uses_sample_torque`` is false declares it never gives one, which spares the

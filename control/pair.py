@@ -154,7 +154,19 @@ def build_pair(config: PairConfig | str | Path) -> Pair:
         contact=config.contact,
         joint_dynamics=config.joint_dynamics,
     )
+    _scale_velocity_limits(system.model, theta, theta_names, config.arms)
     return Pair(config, urdfs, grasp, system, servo)
+
+
+def _scale_velocity_limits(model, theta, theta_names, arms) -> None:
+    """Each arm's ``velocity_scale`` applied to its joints' URDF velocity limits (in place)."""
+    limits = np.array(model.velocityLimit, dtype=float)
+    for p, arm in zip(PREFIXES, arms, strict=True):
+        if arm.velocity_scale != 1.0:
+            for v, name in zip(theta, theta_names, strict=True):
+                if name.startswith(p):
+                    limits[int(v)] *= arm.velocity_scale
+    model.velocityLimit = limits
 
 
 def run_pair(

@@ -63,6 +63,7 @@ from flexarm.validation import check_positive
 from .hybrid import SymmetricHybridController
 from .law import ControlSample, JointLimits, LawOutput, add_torques, trusted_output
 from .qp_prediction import CommandPredictor
+from .retiming import PlanRetimer
 
 __all__ = ["BOUND_KINDS", "LOG_COLUMNS", "LimitQP", "LimitSolution", "QPHybridController"]
 
@@ -77,6 +78,7 @@ _LOG_NAMES = (
     "pose_error",
     "command_change",
     "qp_accuracy",
+    "plan_rate",
 )
 LOG_COLUMNS = _LOG_NAMES
 #: Bound used for a joint without any limit [rad/s].
@@ -145,6 +147,9 @@ class QPHybridController(SymmetricHybridController):
             pseudo-inverse command lies strictly inside the box takes it as the
             solution (it is the QP's exact minimiser) without calling ProxSuite.
         eps_abs: ProxSuite's absolute tolerance.
+        retime: Re-time the plan ahead of the velocity limits
+            (:mod:`flexarm.control.retiming`; needs the run's plan, which the
+            scenario loop gives through :meth:`plan`).
         **kwargs: As :class:`~flexarm.control.hybrid.SymmetricHybridController`.
     """
 
@@ -161,9 +166,15 @@ class QPHybridController(SymmetricHybridController):
         internal_weight: float = 100.0,
         always_solve: bool = False,
         eps_abs: float = 1e-10,
+        retime: bool = False,
         **kwargs,
     ):
         super().__init__(*args, **kwargs)
+        if not isinstance(retime, bool | np.bool_):
+            raise InvalidInputError("retime", retime, "True or False")
+        self.retimer = (
+            PlanRetimer(self.system, self.selection, self.control_period) if retime else None
+        )
         self.internal_weight = check_positive("internal_weight", internal_weight)
         self._row_weights = np.r_[np.ones(6), np.full(6, self.internal_weight)]
         self.always_solve = bool(always_solve)
@@ -203,6 +214,18 @@ class QPHybridController(SymmetricHybridController):
         self._rows = []
         self._qp_ready = False
         self.predictor.reset()
+        if self.retimer is not None:
+            self.retimer.reset()
+
+    def plan(self, trajectory) -> None:
+        """The run's planned object trajectory (re-timed with ``retime``; else unused)."""
+        if self.retimer is not None:
+            self.retimer.start(trajectory)
+
+    @property
+    def needs_state(self) -> bool:
+        """The hybrid law's, and the re-timing's look-ahead from the sampled configuration."""
+        return super().needs_state or self.retimer is not None
 
     def commanded_acceleration(self, sample, command, unconstrained, planned) -> np.ndarray:
         """:math:`(\\hat x_{k+1} - x_k)/T_s`, the QP's predicted change [rad/s^2].
@@ -373,6 +396,10 @@ class QPHybridController(SymmetricHybridController):
     @trusted_output
     def command(self, sample: ControlSample) -> LawOutput:
         """The pseudo-inverse law's command, then the QP (module docstring)."""
+        rate = 1.0
+        if self.retimer is not None and self.retimer.trajectory is not None and sample.k >= 0:
+            rate = self.retimer.rate  # r_k, the plan rate of this sample
+            sample = self.retimer.retimed(sample, self._box_constants()[0], self._pinv)
         out = self.law_output(sample)  # the pseudo-inverse law's output, kept as last_output
         c = out.velocity_command
         # Without effort limits the rate box decides whether the QP is needed at all.
@@ -413,6 +440,7 @@ class QPHybridController(SymmetricHybridController):
                 pose_error,
                 change,
                 accuracy,
+                rate,
             )
         )
         return LawOutput(sol.x, ff)
@@ -423,7 +451,8 @@ class QPHybridController(SymmetricHybridController):
         ``task_rate_error`` (:attr:`LimitSolution.task_rate_error`), ``active_bounds``
         (count), ``qp_iterations``, ``qp_solved``, ``pose_error``
         (:math:`\\|S e_z\\|` at the sample [m and rad mixed]), ``command_change``
-        (:math:`\\max|x - c|` [rad/s]) and ``qp_accuracy`` (:meth:`accuracy`).
+        (:math:`\\max|x - c|` [rad/s]), ``qp_accuracy`` (:meth:`accuracy`) and
+        ``plan_rate`` (the re-timed plan's rate :math:`r` [-], 1 without ``retime``).
         """
         names = _LOG_NAMES
         cols = list(zip(*self._rows, strict=True)) if self._rows else [()] * len(names)

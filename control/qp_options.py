@@ -11,6 +11,7 @@ With ``[task] controller = "qp"`` a configuration may carry
     posture_weight = 0.01    # null-space weight relative to sigma_1^2 [-]
     internal_weight = 100.0  # internal task rows' weight against the absolute ones [-]
     effort_limits = false    # bound the servo torque by the URDF effort limits
+    retime = false           # slow the plan ahead of the velocity limits (control/retiming.py)
 
 (:class:`~flexarm.control.qp_law.QPHybridController`'s keyword arguments).
 :func:`parse_qp_options` checks the keys and their types when the file is
@@ -36,6 +37,7 @@ _KINDS = {
     "posture_weight": "number",
     "internal_weight": "number",
     "effort_limits": "switch",
+    "retime": "switch",
 }
 QP_KEYS = tuple(_KINDS)
 

@@ -54,12 +54,15 @@ class DesiredTask(NamedTuple):
             rotation vector, zero internal parts [m, rad].
         z_dot: :math:`\\dot z_d` ``(n, 12)`` [m/s, rad/s].
         h: :math:`h_d` ``(12,)``, held [N, N m].
+        trajectory: The plan they sample (``position(t)``, ``velocity(t)``), given
+            to a law with a ``plan`` hook before the run (``None``: none).
     """
 
     t: np.ndarray
     z: np.ndarray
     z_dot: np.ndarray
     h: np.ndarray
+    trajectory: QuinticTrajectory | None = None
 
 
 def desired_task(
@@ -80,7 +83,7 @@ def desired_task(
     z[:, 3:6] = rotvec0
     z_dot = np.zeros((n_samples, 12))
     z_dot[:, :3] = trajectory.velocities(t)
-    return DesiredTask(t, z, z_dot, np.asarray(h_desired, dtype=float))
+    return DesiredTask(t, z, z_dot, np.asarray(h_desired, dtype=float), trajectory)
 
 
 def run_samples(
@@ -120,6 +123,9 @@ def run_samples(
     reset = getattr(ctrl, "reset", None)
     if callable(reset):
         reset()
+    plan = getattr(ctrl, "plan", None)
+    if callable(plan) and desired.trajectory is not None:
+        plan(desired.trajectory)  # a law that re-times the plan (flexarm.control.retiming)
     n = desired.t.size
     iterator = range(n)
     if progress_label is not None:

@@ -27,6 +27,7 @@ hand = "grasp"                              # grasp frame of the arm's URDF
 base = { xyz = [0.0, 0.35, 0.0] }           # base pose: xyz [m], rpy [rad] (default 0)
 q_guess = { joint2 = 0.6590363255530588, joint4 = -1.807986572140926, joint6 = -0.42184608020702946 }  # [rad or m]
 # locked = { some_joint = 0.0 }             # joints kept rigid [rad or m] (default none)
+# velocity_scale = 1.0                      # fraction of the URDF's velocity limits used [-]
 # [[arm.link]]                              # instead of spec: one table per link,
 # link = "link3"                            #   the keys of `flexarm make-flexible --help`
 # length = 0.359                            #   elastic length [m]
@@ -106,6 +107,7 @@ model = "rigid"                    # "rigid" (hands welded) or "compliant" (fric
 # posture_weight = 0.01            # null-space posture weight, relative to sigma_1^2 [-]
 # internal_weight = 100.0          # internal task rows' weight against the absolute ones [-]
 # effort_limits = false            # bound the servo torque by the URDF effort limits
+# retime = false                   # slow the plan ahead of the velocity limits
 
 # ---- outputs (optional) -------------------------------------------------------
 [output]

@@ -16,7 +16,8 @@ __all__ = ["RUN_EPILOG", "plain_text", "spec_keys_help"]
 RUN_EPILOG = """\
 configuration sections and keys (`flexarm run --template` prints them annotated):
   name                        title of the run's figure
-  [[arm]] (two)               urdf, spec | [[arm.link]], hand, base, q_guess, locked
+  [[arm]] (two)               urdf, spec | [[arm.link]], hand, base, q_guess, locked,
+                              velocity_scale
   [object]                    mass, size, placement, grasp
   [task]                      law, gravity, K_zp, K_hp, K_i, control_period, physics_step,
                               duration, motion_distance, motion_duration, internal_force,
@@ -31,7 +32,7 @@ configuration sections and keys (`flexarm run --template` prints them annotated)
                               tangential_stiffness, tangential_damping, velocity_band
   [output] (optional)         layout (generic | paper)
   [qp] (optional, with        position_gain, velocity_margin, position_margin,
-   controller = "qp")         posture_weight, internal_weight, effort_limits
+   controller = "qp")         posture_weight, internal_weight, effort_limits, retime
 paths: relative to the file, example-robot-data:<path>, or flexarm:<path> for flexarm's
 own files (flexarm:urdf/adam_arm.urdf, flexarm:examples/adam_pair.toml).
 
