@@ -7,8 +7,9 @@ Measured on the same machine, in the same process, on the same recorded inputs:
   (:class:`~flexarm.control.hybrid.SymmetricHybridController`) and the QP law
   (:class:`~flexarm.control.qp_law.QPHybridController`, one warm-started
   ProxSuite QP per sample), on the limit scenario ``examples/panda_limits.toml``
-  (14 joints; with its inertia feed-forward, and without it: the feed-forward's
-  cost in the same run) and on the ADAM section-6 scenario;
+  (14 joints; as shipped, with the inertia feed-forward and the plan re-timing of
+  its ``[qp]`` table; without the re-timing; without either: their costs in the
+  same run) and on the ADAM section-6 scenario;
 * **whole run**: ``run_experiment`` of the ADAM section-6 scenario with each law,
   its real-time factor (simulated seconds per wall second; target for the QP
   law: at least 50) and the ratio QP / pseudo-inverse.
@@ -47,17 +48,22 @@ class Recorder(ControlLaw):
     def sample_torque(self, state):
         return self.law.sample_torque(state)
 
+    def plan(self, trajectory):
+        self.trajectory = trajectory  # the run's plan, for a law that re-times it
+
     def command(self, sample):
         if sample.k >= 0:
             self.samples.append(sample)
         return self.law.command(sample)
 
 
-def replay(law, samples, repeat: int) -> float:
+def replay(law, samples, repeat: int, trajectory=None) -> float:
     """Best wall time per sample [s] of ``law.command`` over the recorded samples."""
     best = np.inf
     for _ in range(repeat):
         law.reset()
+        if trajectory is not None and callable(getattr(law, "plan", None)):
+            law.plan(trajectory)
         start = time.perf_counter()
         for s in samples:
             law.command(s)
@@ -71,19 +77,24 @@ def main() -> None:
     args = ap.parse_args()
     cases = []
     pair = build_pair(REPO / "examples" / "panda_limits.toml")
-    exp = pair.config.experiment  # ships with inertia_feedforward = true
-    cases.append(("panda_limits", pair.system, pair.servo, exp, pair.config.law))
+    exp = pair.config.experiment  # ships with inertia_feedforward = true and [qp] options
+    options = dict(pair.config.qp_options or {})
+    cases.append(("panda_limits", pair.system, pair.servo, exp, pair.config.law, options))
+    plain = {k: v for k, v in options.items() if k != "retime"}
+    cases.append(("panda, no retime", pair.system, pair.servo, exp, pair.config.law, plain))
     no_ff = dataclasses.replace(exp, inertia_feedforward=False)
-    cases.append(("panda, no ff", pair.system, pair.servo, no_ff, pair.config.law))
-    cases.append(("adam section 6", adam_system(), VelocityServo.adam(), Experiment(), "integral"))
+    cases.append(("panda, neither", pair.system, pair.servo, no_ff, pair.config.law, plain))
+    adam = ("adam section 6", adam_system(), VelocityServo.adam(), Experiment(), "integral", {})
+    cases.append(adam)
     print(f"{'case':16s} {'pinv [us/sample]':>17s} {'qp [us/sample]':>15s} {'qp / pinv':>10s}")
-    for name, system, servo, exp, law in cases:
+    for name, system, servo, exp, law, opts in cases:
         rec = Recorder(exp.controller(system, servo.gain, law))
         run_experiment(system, law, exp, servo=servo, controller=rec)
+        traj = getattr(rec, "trajectory", None)
         pinv = exp.controller(system, servo.gain, law)
-        qp = QPHybridController.from_experiment(system, servo.gain, exp, law)
-        t_pinv = replay(pinv, rec.samples, args.repeat)
-        t_qp = replay(qp, rec.samples, args.repeat)
+        qp = QPHybridController.from_experiment(system, servo.gain, exp, law, **opts)
+        t_pinv = replay(pinv, rec.samples, args.repeat, traj)
+        t_qp = replay(qp, rec.samples, args.repeat, traj)
         print(f"{name:16s} {1e6 * t_pinv:17.1f} {1e6 * t_qp:15.1f} {t_qp / t_pinv:10.2f}")
     system, exp = adam_system(), Experiment()
     walls = {}

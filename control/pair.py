@@ -32,7 +32,13 @@ from .scenario import ExperimentResult, run_experiment, write_csv
 from .servo import VelocityServo
 from .summary import RunSummary, summarize
 
-__all__ = ["Pair", "RunOutput", "build_pair", "run_pair"]
+__all__ = [
+    "Pair",
+    "RunOutput",
+    "build_pair",
+    "config_controller",
+    "run_pair",
+]
 
 PREFIXES = ("arm1_", "arm2_")
 
@@ -169,6 +175,13 @@ def _scale_velocity_limits(model, theta, theta_names, arms) -> None:
     model.velocityLimit = limits
 
 
+def config_controller(config: PairConfig):
+    """The ``controller=`` of a configuration's run: ``[task] controller``, with ``[qp]``'s options."""
+    if config.qp_options:  # the QP law with the file's options
+        return qp_factory(config.qp_options)
+    return config.controller
+
+
 def run_pair(
     config: PairConfig | str | Path,
     out_dir: str | Path | None = None,
@@ -194,9 +207,7 @@ def run_pair(
     pair = build_pair(config)
     law = law or config.law
     exp = replace(config.experiment, **experiment_overrides)
-    controller = config.controller
-    if config.qp_options:  # [qp]: the QP law with the file's options
-        controller = qp_factory(config.qp_options)
+    controller = config_controller(config)
     result = run_experiment(
         pair.system, law, exp, servo=pair.servo, progress=progress, controller=controller
     )

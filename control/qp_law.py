@@ -376,7 +376,11 @@ class QPHybridController(SymmetricHybridController):
             x = np.clip(np.array(res.x), problem.lower, problem.upper)
             z = np.array(res.z)[-x.size :]
             scale = max(1.0, float(np.max(np.abs(problem.g))))
-            active = np.abs(z) > 1e3 * self.eps_abs * scale
+            # A bound whose multiplier is below the solver's noise still acts if c lies
+            # beyond it (a gentle position bound cut c by 3e-4 rad/s with |z| = 6e-5).
+            c = problem.unconstrained
+            beyond = (c < problem.lower) | (c > problem.upper)
+            active = (np.abs(z) > 1e3 * self.eps_abs * scale) | beyond
         else:
             x = np.clip(problem.unconstrained, problem.lower, problem.upper)
             active = (x == problem.lower) | (x == problem.upper)

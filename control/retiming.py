@@ -30,7 +30,10 @@ with :math:`\\bar v_j` the QP law's velocity bound of joint :math:`j` and
 re-timed they are rarely the ones that act. Only the position part of the plan
 is re-timed (the orientation is held, as the plan holds it).
 
-*Decision.* The look-ahead is kinematic (the current Jacobian at each
+*Decisions.* The look-ahead ignores the position limits (the QP's bounds
+handle them) and stops where the predicted configuration is singular for the
+law's inverse (it never raises: only the sampled configuration may). It is
+kinematic (the current Jacobian at each
 predicted configuration): predicting from the current Jacobian alone
 underestimated the coming joint rates near the limit scenario's elbows and
 re-timed too late (an internal-force swing of 0.24 N instead of 0.07 N).
@@ -43,7 +46,7 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 
-from flexarm.exceptions import InvalidInputError
+from flexarm.exceptions import InvalidInputError, SingularityError
 from flexarm.state import SystemState
 from flexarm.validation import check_positive
 
@@ -121,7 +124,10 @@ class PlanRetimer:
             state.update(q, zero_v, check=False)
             rates = np.zeros(12)
             rates[:3] = self.trajectory.velocity(self.tau + i * h)
-            joint = pinv(task_jacobian(state), None) @ (self.selection * rates)
+            try:
+                joint = pinv(task_jacobian(state), None) @ (self.selection * rates)
+            except SingularityError:  # the plan runs into a singularity: look no further
+                break
             need = np.abs(joint)
             moving = need > 0
             if moving.any():

@@ -29,9 +29,9 @@ REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((REPO / "examples").glob("*.toml"))
 PANDA = REPO / "examples" / "panda_pair.toml"
 ADAM = REPO / "examples" / "adam_pair.toml"
-#: Examples whose task is reachable (panda_limits.toml drives its joints to their
+#: Examples whose task is reachable (panda_limits*.toml drive their joints to their
 #: limits on purpose, where the QP law gives up task error: tests/test_qp_law.py).
-TASK_EXAMPLES = [p for p in EXAMPLES if p.stem != "panda_limits"]
+TASK_EXAMPLES = [p for p in EXAMPLES if not p.stem.startswith("panda_limits")]
 
 
 def test_examples_shipped():

@@ -4,7 +4,8 @@ The torque is checked against Pinocchio's recursive Newton-Euler algorithm (an
 algorithm other than the CRBA mass matrix the feed-forward multiplies), its
 planned acceleration against its two limits (a plan at rest, and a still arm
 with a change of planned velocity), and its effect on the fast limit scenario
-``examples/panda_limits.toml``, where it must shrink the internal-force swing.
+``examples/panda_limits_fast.toml`` (the URDF's own velocity limits), where it
+must shrink the internal-force swing.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ EPS = np.finfo(float).eps
 
 @pytest.fixture(scope="module")
 def pair():
-    return build_pair(EXAMPLES / "panda_limits.toml")
+    return build_pair(EXAMPLES / "panda_limits_fast.toml")
 
 
 @pytest.fixture(scope="module")
@@ -149,7 +150,7 @@ def test_a_bad_switch_is_named(value):
 def test_a_configuration_switch_is_named(pair):
     import tomllib
 
-    data = tomllib.loads((EXAMPLES / "panda_limits.toml").read_text())
+    data = tomllib.loads((EXAMPLES / "panda_limits_fast.toml").read_text())
     data["task"]["inertia_feedforward"] = "on"
     with pytest.raises(InvalidInputError, match=r"task\.inertia_feedforward"):
         parse_config(data, EXAMPLES)

@@ -1,12 +1,14 @@
 """The QP law (flexarm.control.qp_law) on the limit scenario examples/panda_limits.toml.
 
-Two flexible Pandas carry a box fast enough that, under the pseudo-inverse
-hybrid law, arm 1's wrist (panda_joint7) passes its position limit and both
-elbows (panda_joint4) their velocity limit. The QP law must keep every joint
-inside its URDF limits at every physics step (recorded by wrapping the
-integrator's step on the Python path), give the pseudo-inverse command where no
-bound is active (to the accuracy ProxSuite's tolerance guarantees), and report
-the task error it accepts instead.
+Two flexible Pandas in a reduced-speed mode (20 % of the URDF's velocity limits)
+carry a box 0.3 m in 3 s: under the pseudo-inverse hybrid law arm 1's wrist
+(panda_joint7) passes its position limit and the elbows (panda_joint4) their
+velocity limit. The QP law (with the file's [qp] options: a gentle position
+bound and the plan re-timed ahead of the velocity limits) must keep every joint
+inside its limits at every physics step (recorded by wrapping the integrator's
+step on the Python path), give the pseudo-inverse command where no bound is
+active (to the accuracy ProxSuite's tolerance guarantees), hold the internal
+force within 2 % of its target, and report the task error it accepts instead.
 """
 
 from __future__ import annotations
@@ -22,14 +24,17 @@ from flexarm import kernel as fk
 from flexarm.control import nonlinear_plant as plant_module
 from flexarm.control import run_experiment
 from flexarm.control.law import JointLimits, limit_excursions
-from flexarm.control.pair import build_pair
+from flexarm.control.pair import build_pair, config_controller
 from flexarm.control.posture import joint_angles
 from flexarm.control.qp_law import BOUND_KINDS, QPHybridController
+from flexarm.control.qp_options import qp_factory
 from flexarm.exceptions import InvalidInputError
 from flexarm.integrator import SemiImplicitEuler
 from flexarm.joints import LIMIT_TOLERANCE
 
 LIMITS_TOML = Path(__file__).resolve().parents[1] / "examples" / "panda_limits.toml"
+#: The example's [qp] table.
+QP_OPTIONS = {"position_gain": 0.02, "retime": True}
 
 
 class RecordingEuler(SemiImplicitEuler):
@@ -57,14 +62,17 @@ def limits(pair):
 
 
 def _qp_always(system, gain, exp, law):
-    """The QP law solving every sample (not only those with a bound to enforce)."""
-    return QPHybridController.from_experiment(system, gain, exp, law, always_solve=True)
+    """The file's QP law solving every sample (not only those with a bound to enforce)."""
+    return qp_factory({**QP_OPTIONS, "always_solve": True})(system, gain, exp, law)
 
 
-def _run(pair, controller, kernel="auto"):
+def _run(pair, controller, kernel="auto", **changes):
     cfg = pair.config
+    if controller == "qp":
+        controller = config_controller(cfg)  # with the file's [qp] options
+    exp = dataclasses.replace(cfg.experiment, **changes)
     return run_experiment(
-        pair.system, cfg.law, cfg.experiment, servo=pair.servo, controller=controller, kernel=kernel
+        pair.system, cfg.law, exp, servo=pair.servo, controller=controller, kernel=kernel
     )
 
 
@@ -87,8 +95,11 @@ def qp_steps(pair):
     return result, theta, theta_dot
 
 
-def test_the_example_runs_the_qp_law(pair):
-    assert pair.config.controller == "qp"
+def test_the_example_runs_the_qp_law(pair, limits):
+    assert pair.config.controller == "qp" and pair.config.qp_options == QP_OPTIONS
+    # The reduced-speed mode: 20 % of the URDF's velocity limits (the Panda's 2.175 rad/s).
+    j4 = limits.names.index("arm1_panda_joint4")
+    assert limits.velocity[j4] == pytest.approx(0.2 * 2.175, rel=1e-12)
 
 
 def test_the_pseudo_inverse_law_leaves_position_and_velocity_limits(pinv_run, limits):
@@ -96,7 +107,8 @@ def test_the_pseudo_inverse_law_leaves_position_and_velocity_limits(pinv_run, li
     j7 = limits.names.index("arm1_panda_joint7")
     assert ex.position_count[j7] > 0 and ex.position_depth[j7] > 0.05  # [rad]
     j4 = [limits.names.index(f"arm{i}_panda_joint4") for i in (1, 2)]
-    assert np.all(ex.velocity_count[j4] > 0) and np.all(ex.velocity_depth[j4] > 0.5)  # [rad/s]
+    # Measured: 0.083 rad/s beyond a 0.435 rad/s limit.
+    assert np.all(ex.velocity_count[j4] > 0) and np.all(ex.velocity_depth[j4] > 0.04)  # [rad/s]
     assert pinv_run.limit_violations.max() >= 1  # what the run reports
 
 
@@ -136,12 +148,26 @@ def test_without_an_active_bound_the_qp_gives_the_pseudo_inverse_command(qp_step
     assert np.all(log["command_change"][free] <= 1e-8)
 
 
-def test_the_internal_force_holds_after_the_motion(qp_steps, pair):
+def test_the_internal_force_stays_within_two_percent_of_the_target(qp_steps, pair):
+    """Through the motion and the limits, once the 0 -> 10 N step has settled (0.27 s)."""
     result = qp_steps[0]
     target = pair.config.experiment.internal_wrench()[:3]
-    late = result.t >= 1.2
-    err = np.linalg.norm(result.h[late, 6:9] - target, axis=1)
-    assert err.max() < 0.02 * np.linalg.norm(target)
+    settled = result.t >= 0.3
+    err = np.linalg.norm(result.h[settled, 6:9] - target, axis=1)
+    # Measured: 0.11 N, 1.1 % of 10 N (docs/controllers.md).
+    assert err.max() <= 0.02 * np.linalg.norm(target)
+    # The motion and the bounds add at most 2 % to the step's own response.
+    still = _run(pair, "qp", kernel="python", motion_distance=0.0)
+    swing = np.abs(result.h[:, 6] - still.h[:, 6]).max()
+    assert swing <= 0.02 * np.linalg.norm(target)  # measured: 0.069 N
+
+
+def test_the_plan_is_slowed_ahead_of_the_velocity_limits(qp_steps):
+    log = qp_steps[0].law_log
+    rate = log["plan_rate"]
+    assert rate.min() < 0.8 and rate.max() == 1.0 and np.all(rate > 0)
+    # Continuous: the filter changes the rate by little per sample (bandwidth 8 rad/s).
+    assert np.abs(np.diff(rate)).max() < 0.02
 
 
 def test_both_paths_run_the_qp_law_alike(qp_steps, pair):

@@ -9,7 +9,7 @@ import pytest
 import tomllib
 
 from flexarm.control.config import parse_config
-from flexarm.control.pair import run_pair
+from flexarm.control.pair import config_controller, run_pair
 from flexarm.control.qp_law import QPHybridController
 from flexarm.exceptions import InvalidInputError
 
@@ -49,7 +49,10 @@ def test_the_options_reach_the_law(limits_data, monkeypatch):
 
 
 def test_without_a_qp_table_nothing_changes(limits_data):
-    assert parse_config(limits_data, EXAMPLES).qp_options is None
+    data = copy.deepcopy(limits_data)
+    del data["qp"]
+    cfg = parse_config(data, EXAMPLES)
+    assert cfg.qp_options is None and config_controller(cfg) == "qp"
 
 
 @pytest.mark.parametrize(

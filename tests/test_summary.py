@@ -135,7 +135,7 @@ def test_quiet_run_prints_its_summary(tmp_path, flexarm_command):
 @pytest.fixture(scope="module")
 def limit_runs():
     """The limit scenario under the pseudo-inverse law and the QP law."""
-    from flexarm.control.pair import build_pair
+    from flexarm.control.pair import build_pair, config_controller
 
     pair = build_pair(EXAMPLES / "panda_limits.toml")
     cfg = pair.config
@@ -143,7 +143,7 @@ def limit_runs():
         name: run_experiment(
             pair.system, cfg.law, cfg.experiment, servo=pair.servo, controller=controller
         )
-        for name, controller in (("pinv", None), ("qp", "qp"))
+        for name, controller in (("pinv", None), ("qp", config_controller(cfg)))
     }
     return pair, runs
 
