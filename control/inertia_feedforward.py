@@ -46,7 +46,8 @@ import pinocchio as pin
 from flexarm.cooperative import CooperativeSystem
 from flexarm.state import SystemState
 
-from .law import ControlSample, task_jacobian
+from .law import ControlSample
+from .task_kinematics import TaskKinematics
 
 __all__ = ["InertiaFeedforward"]
 
@@ -65,7 +66,7 @@ class InertiaFeedforward:
         self.selection = np.asarray(selection, dtype=float)
         self.control_period = float(control_period)
         self._theta = system.fmodel.theta_idx_v
-        self._predicted = SystemState(system)
+        self._kinematics = TaskKinematics(system)
 
     def acceleration(self, sample: ControlSample, pinv) -> np.ndarray | None:
         """:math:`\\ddot\\theta_d` ``(n_theta,)`` [rad/s^2], or ``None`` where the plan is at rest.
@@ -83,8 +84,7 @@ class InertiaFeedforward:
         state, T = sample.state, self.control_period
         model = self.system.model
         q_next = pin.integrate(model, state.q, T * state.v)
-        self._predicted.update(q_next, np.zeros(model.nv), check=False)
-        J_next = task_jacobian(self._predicted)
+        J_next = self._kinematics.task_jacobian(q_next)
         theta_now = pinv(sample.task_jacobian, sample.task_svd) @ rate_now
         theta_next = pinv(J_next, None) @ rate_next
         return (theta_next - theta_now) / T

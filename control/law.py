@@ -73,6 +73,7 @@ __all__ = [
     "limit_excursions",
     "measure_task",
     "task_jacobian",
+    "task_jacobian_from",
     "trusted_output",
 ]
 
@@ -304,12 +305,22 @@ def task_jacobian(state: SystemState, rotation_object_to_world=None) -> np.ndarr
         state: The state.
         rotation_object_to_world: :math:`R_a` if already known (else computed).
     """
-    theta = state.system.fmodel.theta_idx_v
-    Jb = np.vstack([state.J_object[0][:, theta], state.J_object[1][:, theta]])
-    J = U_MATRIX.T @ Jb
     Ra = rotation_object_to_world
     if Ra is None:
         Ra = workspace_position(state).rotation_absolute
+    return task_jacobian_from(state.J_object, state.system.fmodel.theta_idx_v, Ra)
+
+
+def task_jacobian_from(object_jacobians, theta, rotation_absolute) -> np.ndarray:
+    """Eq. (30) from the two object-frame Jacobians ``(2, 6, nv)`` (world-aligned) and :math:`R_a`.
+
+    Args:
+        object_jacobians: :math:`J_{b1}, J_{b2}`.
+        theta: The actuated joints' velocity indices.
+        rotation_absolute: :math:`R_a`.
+    """
+    J = U_MATRIX.T @ np.vstack([object_jacobians[0][:, theta], object_jacobians[1][:, theta]])
+    Ra = rotation_absolute
     J[6:9] = Ra.T @ J[6:9]
     J[9:12] = Ra.T @ J[9:12]
     return J

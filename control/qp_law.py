@@ -56,10 +56,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flexarm._proxsuite import proxsuite
 from flexarm.exceptions import InvalidInputError
 from flexarm.validation import check_positive
 
+from .box_qp import WarmBoxQP
 from .hybrid import SymmetricHybridController
 from .law import ControlSample, JointLimits, LawOutput, add_torques, trusted_output
 from .qp_prediction import CommandPredictor
@@ -189,15 +189,7 @@ class QPHybridController(SymmetricHybridController):
         self.effort_limits = bool(effort_limits)
         self.eps_abs = check_positive("eps_abs", eps_abs)
         self.limits = JointLimits.from_system(self.system)
-        n = self.servo_gain.size
-        qp = proxsuite.proxqp.dense.QP(n, 0, 0, True)
-        qp.settings.eps_abs = self.eps_abs
-        qp.settings.eps_rel = 0.0
-        qp.settings.verbose = False
-        # Set before init (ProxSuite 0.8 crashes if it changes after).
-        qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        self._qp = qp
-        self._qp_ready = False
+        self._qp = WarmBoxQP(self.servo_gain.size, self.eps_abs)
         self._last_qp: LimitQP | None = None
         self._last = None
         self.last_solution: LimitSolution | None = None
@@ -212,7 +204,7 @@ class QPHybridController(SymmetricHybridController):
     def reset(self) -> None:
         super().reset()
         self._rows = []
-        self._qp_ready = False
+        self._qp.reset()
         self.predictor.reset()
         if self.retimer is not None:
             self.retimer.reset()
@@ -361,17 +353,8 @@ class QPHybridController(SymmetricHybridController):
     # ------------------------------------------------------------------ solve
     def solve(self, problem: LimitQP) -> LimitSolution:
         """Solve ``problem`` (warm-started from the previous sample)."""
-        qp = self._qp
-        if not self._qp_ready:
-            qp.init(
-                problem.H, problem.g, None, None, None, None, None, problem.lower, problem.upper
-            )
-            self._qp_ready = True
-        else:
-            qp.update(H=problem.H, g=problem.g, l_box=problem.lower, u_box=problem.upper)
-        qp.solve()
-        res = qp.results
-        solved = res.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
+        res = self._qp.solve(problem)
+        solved = WarmBoxQP.solved(res)
         if solved:
             x = np.clip(np.array(res.x), problem.lower, problem.upper)
             z = np.array(res.z)[-x.size :]

@@ -39,8 +39,7 @@ import dataclasses
 
 import numpy as np
 
-from flexarm._proxsuite import proxsuite
-
+from .box_qp import WarmBoxQP
 from .law import ControlSample
 
 __all__ = ["CommandPredictor"]
@@ -59,12 +58,12 @@ class CommandPredictor:
 
     def __init__(self, law):
         self.law = law
-        self._qp = None
+        self._qp = WarmBoxQP(law.servo_gain.size, law.eps_abs)
         self.inside = True
 
     def reset(self) -> None:
         """Forget the warm start (a new run)."""
-        self._qp = None
+        self._qp.reset()
 
     def predict(self, sample: ControlSample, command, unconstrained_next) -> np.ndarray:
         """:math:`\\hat x_{k+1}` [rad/s] for :math:`\\hat c_{k+1}` = ``unconstrained_next``.
@@ -87,22 +86,7 @@ class CommandPredictor:
         if inside:
             return c
         problem = law.build(nxt, c, box)
-        qp = self._qp
-        if qp is None:
-            qp = proxsuite.proxqp.dense.QP(c.size, 0, 0, True)
-            qp.settings.eps_abs = law.eps_abs
-            qp.settings.eps_rel = 0.0
-            qp.settings.verbose = False
-            qp.settings.initial_guess = (
-                proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            )
-            qp.init(
-                problem.H, problem.g, None, None, None, None, None, problem.lower, problem.upper
-            )
-            self._qp = qp
-        else:
-            qp.update(H=problem.H, g=problem.g, l_box=problem.lower, u_box=problem.upper)
-        qp.solve()
-        if qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-            return np.clip(np.array(qp.results.x), problem.lower, problem.upper)
+        res = self._qp.solve(problem)
+        if WarmBoxQP.solved(res):
+            return np.clip(np.array(res.x), problem.lower, problem.upper)
         return np.clip(c, problem.lower, problem.upper)

@@ -47,10 +47,10 @@ import numpy as np
 import pinocchio as pin
 
 from flexarm.exceptions import InvalidInputError, SingularityError
-from flexarm.state import SystemState
 from flexarm.validation import check_positive
 
-from .law import ControlSample, task_jacobian
+from .law import ControlSample
+from .task_kinematics import TaskKinematics
 
 __all__ = ["PlanRetimer"]
 
@@ -93,7 +93,7 @@ class PlanRetimer:
         self.fraction = float(fraction)
         self.bandwidth = check_positive("retime_bandwidth", bandwidth)
         self._theta = system.fmodel.theta_idx_v
-        self._state = SystemState(system)
+        self._kinematics = TaskKinematics(system)
         self.trajectory = None
         self.reset()
 
@@ -115,17 +115,16 @@ class PlanRetimer:
             velocity_bound: :math:`\\bar v` ``(n_theta,)`` [rad/s].
             pinv: ``pinv(J, svd)``, the law's inverse of :math:`J_{D\\theta}`.
         """
-        model, state, th = self.system.model, self._state, self._theta
+        model, kin, th = self.system.model, self._kinematics, self._theta
         h = self.horizon / self.steps
         cap = self.fraction * np.asarray(velocity_bound, dtype=float)
         rate = 1.0
         zero_v = np.zeros(model.nv)
         for i in range(self.steps + 1):
-            state.update(q, zero_v, check=False)
             rates = np.zeros(12)
             rates[:3] = self.trajectory.velocity(self.tau + i * h)
             try:
-                joint = pinv(task_jacobian(state), None) @ (self.selection * rates)
+                joint = pinv(kin.task_jacobian(q), None) @ (self.selection * rates)
             except SingularityError:  # the plan runs into a singularity: look no further
                 break
             need = np.abs(joint)

@@ -44,6 +44,7 @@ __all__ = [
     "W_MATRIX",
     "W_PINV",
     "WorkspacePosition",
+    "absolute_rotation",
     "hand_to_stick",
     "rotation_vectors",
     "stick_matrix",
@@ -138,11 +139,16 @@ class WorkspacePosition(NamedTuple):
     rotation_absolute: np.ndarray
 
 
+def absolute_rotation(R1, R2) -> np.ndarray:
+    """:math:`R_a = R_1 \\exp(\\tfrac12 \\log(R_1^T R_2))`, the mean of the two object frames' rotations."""
+    return R1 @ pin.exp3(0.5 * pin.log3(R1.T @ R2))
+
+
 def workspace_position(state: SystemState) -> WorkspacePosition:
     """The position/orientation vector :math:`z` of the current state."""
     T1, T2 = state.transform_object_to_world
     R1, R2 = T1.rotation, T2.rotation
-    Ra = R1 @ pin.exp3(0.5 * pin.log3(R1.T @ R2))
+    Ra = absolute_rotation(R1, R2)
     z = np.concatenate(
         [
             0.5 * (T1.translation + T2.translation),
