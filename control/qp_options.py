@@ -89,5 +89,4 @@ def qp_factory(options: Mapping):
         except InvalidInputError as exc:
             raise prefixed(exc, "qp") from exc
 
-    factory.options = options
     return factory
