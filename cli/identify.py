@@ -30,7 +30,8 @@ _MEASURED = """measured file (TOML):
   character = "in-plane"   # optional: in-plane | out-of-plane | twist | joint
 
 free parameters: <link>.EI (both bending axes) [N m^2], <link>.GJ [N m^2],
-<link>.damping_ratio [-], payload.mass [kg] (with --payload or a [payload] table)"""
+<link>.damping_ratio [-], payload.mass [kg] (with --payload or a [payload] table),
+<joint>.stiffness [N m/rad], <joint>.damping [N m s/rad] (a [[joint]] of the spec)"""
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -133,29 +134,29 @@ def _handle_modes(args) -> int:
     """One arm (URDF + spec) against measured modes."""
     from flexarm.exceptions import InvalidInputError
     from flexarm.identify import format_report, identify, load_measured, write_report, write_spec
+    from flexarm.joint_spec import load_arm_spec
     from flexarm.payload import load_payload
-    from flexarm.spec import load_specs
 
     if args.spec is None:
         raise InvalidInputError(
             "--spec", None, "the arm's spec file (flexarm identify URDF --spec SPEC)"
         )
     urdf, spec = package_path(args.urdf, "URDF"), package_path(args.spec, "--spec")
-    specs = load_specs(spec)
+    arm_spec = load_arm_spec(spec)
     payload = load_payload(spec)
     if args.payload:
         payload = parse_payload_option(args.payload, payload)
     result = identify(
-        urdf, specs, load_measured(args.measured), args.free, payload=payload,
+        urdf, list(arm_spec.links), load_measured(args.measured), args.free, payload=payload,
         model=args.model, segments=args.segments, torsion=args.torsion or None,
-        frequency_noise=args.frequency_noise,
+        frequency_noise=args.frequency_noise, joints=arm_spec.joints,
     )  # fmt: skip
     print(format_report(result, f"identify {args.urdf}"))
     header = (
         f"Calibrated by flexarm identify from {args.measured} (free: {args.free}).\n"
         f"Nominal spec: {args.spec}; link model {result.model}."
     )
-    written = [write_spec(args.output, result.specs, result.payload, header)]
+    written = [write_spec(args.output, result.specs, result.payload, header, result.joints)]
     if args.json:
         written.append(write_report(result, args.json))
     print("wrote " + ", ".join(str(p) for p in written))

@@ -209,3 +209,33 @@ def test_bad_measurements_get_one_clear_error_each(truth):
     one = _measured(modes, n=1, names=("straight",))
     with pytest.raises(InvalidInputError, match="at least as many measurements"):
         identify(URDF, specs, one, "link3.EI,link5.EI", segments=5)
+
+
+def test_a_flexible_joints_stiffness_is_identified():
+    """Joint 4 elastic (the gear), precise links: its stiffness and link 3's EI from the
+    motor-locked modes of two postures. The joint spring shares the in-plane modes' strain
+    energy with the rods (a tenth and more of it in one of them), which is what it is seen by."""
+    from flexarm.joint_spec import FlexibleJointSpec
+
+    links = adam_arm_specs(model="precise", segments=5)
+    true_joint = FlexibleJointSpec("joint4", 2500.0, 0.5, 0.02)
+    true_links = [dataclasses.replace(links[0], EI_y=260.0, EI_z=260.0), links[1]]
+    arm = ArmModel(URDF, true_links, joints=[true_joint])
+    posts, joint_share = [], 0.0
+    for name in ("straight", "bent"):
+        m = arm.modes([], POSTURES[name], 8)
+        joint_share = max(joint_share, float(m.character.shares[:6, :, 3].sum(axis=1).max()))
+        rows = tuple(
+            MeasuredMode(float(f), None, k)
+            for f, k in zip(m.frequencies[:6], m.kinds[:6], strict=True)
+        )
+        posts.append(MeasuredPosture(name, POSTURES[name], rows))
+    assert joint_share > 0.1
+    nominal = FlexibleJointSpec("joint4", 2000.0, 0.5, 0.02)
+    result = identify(URDF, links, MeasuredModes(tuple(posts)), "joint4.stiffness,link3.EI",
+                      segments=5, joints=[nominal])  # fmt: skip
+    by = {p.name: p for p in result.parameters}
+    # the same model made the data: the fit's own tolerance (1e-10 in the cost)
+    assert abs(by["joint4.stiffness"].value / 2500.0 - 1) < 1e-5
+    assert abs(by["link3.EI"].value / 260.0 - 1) < 1e-5
+    assert result.joints[0].stiffness == by["joint4.stiffness"].value

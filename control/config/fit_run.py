@@ -38,7 +38,12 @@ import numpy as np
 from flexarm.control.config.loader import PairConfig, load_config
 from flexarm.exceptions import InvalidInputError
 from flexarm.identify.fit import IDENTIFIABLE, solve
-from flexarm.identify.parameters import FreeParameter, apply_parameters, parse_free
+from flexarm.identify.parameters import (
+    FreeParameter,
+    apply_joint_parameters,
+    apply_parameters,
+    parse_free,
+)
 from flexarm.input_checks import check_positive, read_text_file
 
 __all__ = [
@@ -142,12 +147,15 @@ class _RunProblem:
         self.sigma = noise * np.maximum(np.array(var), 1e-12)
 
     def specs_at(self, values) -> PairConfig:
+        """The configuration with the free parameters at ``values`` on every arm that has them."""
         arms = []
         for arm in self.config.arms:
-            own = [p for p in self.free if p.owner in {s.link for s in arm.links}]
+            names = {s.link for s in arm.links} | {j.joint for j in arm.joints}
+            own = [p for p in self.free if p.owner in names]
             vals = [v for p, v in zip(self.free, values, strict=True) if p in own]
             links, _ = apply_parameters(arm.links, None, own, vals) if own else (arm.links, None)
-            arms.append(dataclasses.replace(arm, links=tuple(links)))
+            joints = apply_joint_parameters(arm.joints, own, vals) if own else arm.joints
+            arms.append(dataclasses.replace(arm, links=tuple(links), joints=tuple(joints)))
         return dataclasses.replace(self.config, arms=tuple(arms))
 
     def simulate(self, values) -> dict[str, np.ndarray]:
@@ -178,7 +186,8 @@ def identify_run(
     Args:
         config: A pair configuration (a :class:`PairConfig` or its file).
         measured: The measured columns (``{name: values}`` with ``t`` [s]) or a CSV file.
-        free: The free parameters: ``<link>.EI``, ``<link>.GJ``, ``<link>.damping_ratio``.
+        free: The free parameters: ``<link>.EI``, ``<link>.GJ``, ``<link>.damping_ratio``,
+            ``<joint>.stiffness``, ``<joint>.damping``.
         noise: The columns' noise relative to their variation [-].
         threshold: Identifiability threshold (:data:`flexarm.identify.fit.IDENTIFIABLE`).
 
@@ -192,7 +201,8 @@ def identify_run(
     data = measured if isinstance(measured, dict) else read_measured_run(measured)
     links = [s for arm in config.arms for s in arm.links]
     unique = list({s.link: s for s in links}.values())
-    params: tuple[FreeParameter, ...] = parse_free(free, unique, None, 1.0)
+    joints = list({j.joint: j for arm in config.arms for j in arm.joints}.values())
+    params: tuple[FreeParameter, ...] = parse_free(free, unique, None, 1.0, joints)
     problem = _RunProblem(config, data, params, check_positive("noise", noise))
     sol = solve(problem, threshold)
     rows = tuple(

@@ -90,6 +90,8 @@ class ArmModel:
             :meth:`FlexibleModel.from_urdf`; locked joints do not move, so it
             changes nothing here but is kept for the same model).
         gravity: World gravity [m/s^2] (default ``(0, 0, -9.81)``).
+        joints: The arm's flexible joints (:class:`~flexarm.joint_spec.FlexibleJointSpec`):
+            with the motors locked their springs move with the links'.
     """
 
     def __init__(
@@ -100,19 +102,23 @@ class ArmModel:
         payload: Payload | None = None,
         armature: Mapping[str, float] | None = None,
         gravity=None,
+        joints: Sequence = (),
     ):
-        self.specs, self.payload = list(specs), payload
+        self.specs, self.payload, self.joints = list(specs), payload, tuple(joints)
         kw = {"armature": armature, "gravity": gravity, "joint_dynamics": False}
-        self.fmodel = FlexibleModel.from_urdf(make_flexible(urdf, self.specs), **kw)
+        text = make_flexible(urdf, self.specs, joints=self.joints)
+        self.fmodel = FlexibleModel.from_urdf(text, **kw)
         unit = [dataclasses.replace(s, damping_ratio=1.0) for s in self.specs]
-        fm1 = FlexibleModel.from_urdf(make_flexible(urdf, unit), **kw)
+        fm1 = FlexibleModel.from_urdf(make_flexible(urdf, unit, joints=self.joints), **kw)
         self._K0 = self.fmodel.K_ee.copy()
         self._C1 = fm1.C_ee.copy()
         self._labels = _spring_groups(self.fmodel)
         ratio = {s.link: s.damping_ratio for s in self.specs}
-        self._zeta0 = np.array([ratio[link] for link, _ in self._labels])[:, None] * np.ones_like(
-            self._K0
-        )
+        zeta = [ratio.get(link, 1.0) for link, _ in self._labels]  # a joint's: its own damping
+        self._zeta0 = np.array(zeta)[:, None] * np.ones_like(self._K0)
+        self._joint_index = {
+            link: i for i, (link, kind) in enumerate(self._labels) if kind == "joint"
+        }
         self.set_free(free)
         self._payload_joint, self._base_inertia = None, None
         if payload is not None:
@@ -133,15 +139,25 @@ class ArmModel:
         return np.array([p.nominal for p in self.free])
 
     def matrices(self, values) -> tuple[np.ndarray, np.ndarray]:
-        """:math:`K_{ee}` and :math:`C_{ee}` at ``values`` [N/m, N m/rad; N s/m, N m s/rad]."""
+        """:math:`K_{ee}` and :math:`C_{ee}` at ``values`` [N/m, N m/rad; N s/m, N m s/rad].
+
+        A link's entries scale with its ``EI``/``GJ`` and damping ratio (module
+        docstring); a flexible joint's spring takes its stiffness and damping as given.
+        """
         stiff = np.ones_like(self._K0)
         zeta = self._zeta0
+        joint_values = []
         for p, v, mask in zip(self.free, np.asarray(values, dtype=float), self._masks, strict=True):
             if p.field in ("EI", "GJ"):
                 stiff = np.where(mask, v / p.nominal, stiff)
             elif p.field == "damping_ratio":
                 zeta = np.where(mask, v, zeta)
-        return self._K0 * stiff, self._C1 * zeta * np.sqrt(stiff)
+            elif p.field in ("stiffness", "damping"):
+                joint_values.append((self._joint_index[p.owner], p.field, float(v)))
+        K, C = self._K0 * stiff, self._C1 * zeta * np.sqrt(stiff)
+        for i, field, v in joint_values:
+            (K if field == "stiffness" else C)[i, i] = v
+        return K, C
 
     def set_payload(self, mass: float) -> None:
         """Give the payload ``mass`` [kg] in the model's inertias."""
@@ -206,7 +222,8 @@ class ArmModel:
 
     def _mask(self, p: FreeParameter) -> np.ndarray:
         """The entries of :math:`K_{ee}`, :math:`C_{ee}` that parameter ``p`` acts on."""
-        kinds = {"EI": ("bend",), "GJ": ("twist",), "damping_ratio": ("bend", "twist")}
+        kinds = {"EI": ("bend",), "GJ": ("twist",), "damping_ratio": ("bend", "twist"),
+                 "stiffness": ("joint",), "damping": ("joint",)}  # fmt: skip
         hit = np.array(
             [link == p.owner and kind in kinds.get(p.field, ()) for link, kind in self._labels]
         )
@@ -230,8 +247,11 @@ class ArmModel:
 
 
 def _spring_groups(fmodel: FlexibleModel) -> list[tuple[str, str]]:
-    """Which link's bending or twist each spring belongs to (couplings stay within a group)."""
-    labels = [(s.link, "twist" if s.axis == "twist" else "bend") for s in fmodel.springs]
+    """Which link's bending or twist (or which joint) each spring belongs to.
+
+    Couplings stay within one group (a ``beam2`` plane's deflection and slope).
+    """
+    labels = [(s.link, s.axis if s.axis in ("twist", "joint") else "bend") for s in fmodel.springs]
     K = fmodel.K_ee
     for i, j in zip(*np.nonzero(K), strict=True):
         if labels[i] != labels[j]:

@@ -28,7 +28,7 @@ from .arm_model import ArmModel
 from .fit import IDENTIFIABLE, Solution, solve
 from .measured import MeasuredModes
 from .pairing import pair_modes
-from .parameters import FreeParameter, apply_parameters, parse_free
+from .parameters import FreeParameter, apply_joint_parameters, apply_parameters, parse_free
 from .problem import FREQUENCY_NOISE, Problem, build_problem
 
 __all__ = ["Identification", "ModeRow", "ParameterRow", "identify"]
@@ -99,6 +99,7 @@ class Identification(NamedTuple):
         modes: One row per measured mode.
         specs: The calibrated links.
         payload: The calibrated payload (``None``: none).
+        joints: The calibrated flexible joints.
         model: The link model (``precise``, ``beam2+torsion``, ...).
         warnings: What the calibration noticed.
         evaluations: Model evaluations.
@@ -113,6 +114,7 @@ class Identification(NamedTuple):
     modes: tuple[ModeRow, ...]
     specs: tuple[FlexibleLinkSpec, ...]
     payload: Payload | None
+    joints: tuple
     model: str
     warnings: tuple[str, ...]
     evaluations: int
@@ -133,6 +135,7 @@ def identify(
     armature: Mapping[str, float] | None = None,
     gravity=None,
     threshold: float = IDENTIFIABLE,
+    joints: Sequence = (),
 ) -> Identification:
     """Calibrate the arm of ``urdf`` + ``specs`` to ``measured`` (module docstring).
 
@@ -149,6 +152,8 @@ def identify(
         armature: Reflected rotor inertias per joint [kg m^2].
         gravity: World gravity [m/s^2].
         threshold: Identifiability threshold (:data:`~flexarm.identify.fit.IDENTIFIABLE`).
+        joints: The arm's flexible joints (:class:`~flexarm.joint_spec.FlexibleJointSpec`),
+            nominal: their ``<joint>.stiffness`` and ``.damping`` may be free.
 
     Raises:
         InvalidInputError: a bad name, posture, pairing, too few measurements.
@@ -158,13 +163,14 @@ def identify(
     if not isinstance(measured, MeasuredModes):
         raise InvalidInputError("measured", measured, "MeasuredModes (load_measured)")
     noise = check_positive("frequency_noise", frequency_noise, high=1.0)
-    arm = ArmModel(urdf, specs, (), payload, armature, gravity)
-    params = parse_free(free, specs, payload, arm.fmodel.total_mass)
+    arm = ArmModel(urdf, specs, (), payload, armature, gravity, joints)
+    params = parse_free(free, specs, payload, arm.fmodel.total_mass, joints)
     arm.set_free(params)
     s = specs[0]
     problem = build_problem(arm, measured, s.model, s.segments, s.twists, noise)
     solution = solve(problem, threshold)
     calibrated, cal_payload = apply_parameters(specs, payload, params, solution.values)
+    cal_joints = apply_joint_parameters(joints, params, solution.values)
     return Identification(
         _parameter_rows(params, solution),
         solution.correlation,
@@ -173,6 +179,7 @@ def identify(
         _mode_rows(problem, solution),
         tuple(calibrated),
         cal_payload,
+        tuple(cal_joints),
         problem.model,
         problem.warnings + _unseen_notes(params, solution),
         solution.evaluations,

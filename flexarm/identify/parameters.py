@@ -8,11 +8,14 @@
   its default :math:`EI/(1+\\nu)`; held at that value when only ``EI`` is free);
 * ``<link>.damping_ratio``: its structural damping ratio [-];
 * ``payload.mass``: the mass of a point payload [kg] placed by ``--payload``
-  (nominal 0 unless the spec's ``[payload]`` gives one).
+  (nominal 0 unless the spec's ``[payload]`` gives one);
+* ``<joint>.stiffness``, ``<joint>.damping``: a flexible joint's spring
+  (:class:`flexarm.joint_spec.FlexibleJointSpec`) [N m/rad or N/m; N m s/rad or N s/m].
 
 Every parameter is bounded to physical values (:data:`RANGES`): a stiffness
 within a factor of :data:`STIFFNESS_RANGE` of its nominal value, a damping ratio
-in :math:`[0, 0.5]`, a payload up to :data:`PAYLOAD_RANGE` times the arm's mass.
+in :math:`[0, 0.5]`, a payload up to :data:`PAYLOAD_RANGE` times the arm's mass, a
+joint's damping up to its stiffness times 1 s (a spring's time constant below a second).
 The fit works on :math:`x_j = p_j / s_j` with the scale :math:`s_j` the nominal
 value (a payload of nominal 0: a tenth of the arm's mass).
 """
@@ -35,12 +38,15 @@ __all__ = [
     "STIFFNESS_RANGE",
     "FreeParameter",
     "Payload",
+    "apply_joint_parameters",
     "apply_parameters",
     "parse_free",
 ]
 
 #: The fields of a link a calibration may free, with their units.
 FIELDS = {"EI": "N m^2", "GJ": "N m^2", "damping_ratio": "-"}
+#: The fields of a flexible joint a calibration may free.
+JOINT_FIELDS = ("stiffness", "damping")
 #: A stiffness is bounded to [nominal / range, nominal * range].
 STIFFNESS_RANGE = 20.0
 #: A payload's mass is bounded to [0, range * the arm's mass].
@@ -75,7 +81,11 @@ class FreeParameter:
 
 
 def parse_free(
-    names, specs: Sequence[FlexibleLinkSpec], payload: Payload | None, arm_mass: float
+    names,
+    specs: Sequence[FlexibleLinkSpec],
+    payload: Payload | None,
+    arm_mass: float,
+    joints: Sequence = (),
 ) -> tuple[FreeParameter, ...]:
     """The :class:`FreeParameter` of each name (a comma-separated string or a sequence).
 
@@ -84,6 +94,7 @@ def parse_free(
         specs: The arm's flexible links (nominal values).
         payload: The payload, needed for ``payload.mass``.
         arm_mass: The arm's total mass [kg] (the payload's bounds and scale).
+        joints: The arm's flexible joints (:class:`~flexarm.joint_spec.FlexibleJointSpec`).
 
     Raises:
         InvalidInputError: an unknown or repeated name (field ``free``), a link the
@@ -98,12 +109,16 @@ def parse_free(
     if dup:
         raise InvalidInputError("free", dup[0], "each parameter named once")
     links = {s.link: s for s in specs}
-    return tuple(_parameter(n, links, payload, arm_mass) for n in names)
+    by_joint = {j.joint: j for j in joints}
+    return tuple(_parameter(n, links, payload, arm_mass, by_joint) for n in names)
 
 
-def _parameter(name: str, links: dict, payload, arm_mass: float) -> FreeParameter:
+def _parameter(name: str, links: dict, payload, arm_mass: float, joints: dict) -> FreeParameter:
     owner, _, field = name.rpartition(".")
     known = [f"{link}.{f}" for link in links for f in FIELDS] + ["payload.mass"]
+    known += [f"{j}.{f}" for j in joints for f in JOINT_FIELDS]
+    if owner in joints and field in JOINT_FIELDS:
+        return _joint_parameter(name, joints[owner], field)
     if owner == "payload" and field == "mass":
         if payload is None:
             raise InvalidInputError(
@@ -130,6 +145,24 @@ def _parameter(name: str, links: dict, payload, arm_mass: float) -> FreeParamete
     return FreeParameter(name, owner, field, nominal, lo, hi, nominal, FIELDS[field])
 
 
+def _joint_parameter(name: str, joint, field: str) -> FreeParameter:
+    k = joint.stiffness
+    if field == "stiffness":
+        lo, hi = k / STIFFNESS_RANGE, k * STIFFNESS_RANGE
+        return FreeParameter(name, joint.joint, field, k, lo, hi, k, "N m/rad or N/m")
+    scale = joint.damping if joint.damping > 0 else 0.01 * k
+    return FreeParameter(name, joint.joint, field, joint.damping, 0.0, k, scale, "N m s/rad")
+
+
+def apply_joint_parameters(joints: Sequence, free: Sequence[FreeParameter], values) -> list:
+    """The flexible joints with the free joint parameters at ``values`` [their units]."""
+    out = {j.joint: j for j in joints}
+    for p, v in zip(free, np.asarray(values, dtype=float), strict=True):
+        if p.owner in out and p.field in JOINT_FIELDS:
+            out[p.owner] = dataclasses.replace(out[p.owner], **{p.field: float(v)})
+    return [out[j.joint] for j in joints]
+
+
 def apply_parameters(
     specs: Sequence[FlexibleLinkSpec],
     payload: Payload | None,
@@ -145,6 +178,8 @@ def apply_parameters(
     for s in specs:
         out[s.link] = dataclasses.replace(s, GJ=s.torsional_stiffness)
     for p, v in zip(free, np.asarray(values, dtype=float), strict=True):
+        if p.field in JOINT_FIELDS:
+            continue  # apply_joint_parameters
         if p.owner == "payload":
             payload = dataclasses.replace(payload, mass=float(v))
             continue

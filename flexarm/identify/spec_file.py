@@ -28,7 +28,10 @@ _ORDER = (
 
 
 def spec_text(
-    specs: Sequence[FlexibleLinkSpec], payload: Payload | None = None, header: str = ""
+    specs: Sequence[FlexibleLinkSpec],
+    payload: Payload | None = None,
+    header: str = "",
+    joints: Sequence = (),
 ) -> str:
     """The TOML text of a spec file (module docstring).
 
@@ -36,6 +39,8 @@ def spec_text(
         specs: The links.
         payload: A payload (written when its mass is > 0).
         header: Comment lines for the top of the file (without ``#``).
+        joints: Flexible joints (:class:`~flexarm.joint_spec.FlexibleJointSpec`), one
+            ``[[joint]]`` table each.
     """
     lines = [f"# {line}".rstrip() for line in header.splitlines()] if header else []
     defaults = {f.name: f.default for f in dataclasses.fields(FlexibleLinkSpec)}
@@ -48,16 +53,21 @@ def spec_text(
             ):
                 continue
             lines.append(f"{name} = {_toml(value)}")
+    for joint in joints:
+        lines += ["", "[[joint]]", f"joint = {_toml(joint.joint)}",
+                  f"stiffness = {_toml(joint.stiffness)}", f"damping = {_toml(joint.damping)}"]  # fmt: skip
+        if joint.rotor_inertia is not None:
+            lines.append(f"rotor_inertia = {_toml(joint.rotor_inertia)}")
     if payload is not None and payload.mass > 0:
         lines += ["", "[payload]", f"frame = {_toml(payload.frame)}",
                   f"position = {_toml(payload.position)}", f"mass = {_toml(payload.mass)}"]  # fmt: skip
     return "\n".join(lines).lstrip("\n") + "\n"
 
 
-def write_spec(path, specs, payload: Payload | None = None, header: str = "") -> Path:
+def write_spec(path, specs, payload: Payload | None = None, header: str = "", joints=()) -> Path:
     """Write :func:`spec_text` to ``path`` (checked first: nothing is written on error)."""
     target = check_output_file("output", path)
-    target.write_text(spec_text(specs, payload, header))
+    target.write_text(spec_text(specs, payload, header, joints))
     return target
 
 
