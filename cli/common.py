@@ -1,10 +1,26 @@
-"""What several subcommands share: the link-model options, flexarm: paths, the run report."""
+"""What several subcommands share: the arms argument, the link-model options, paths, the run report."""
 
 from __future__ import annotations
 
 import sys
 
-__all__ = ["TORSION_HELP", "add_model_options", "add_torsion_option", "package_path", "report_runs"]
+__all__ = [
+    "ARMS_HELP",
+    "TORSION_HELP",
+    "add_arms_arguments",
+    "add_model_options",
+    "add_torsion_option",
+    "named_arms",
+    "package_path",
+    "report_runs",
+]
+
+#: The arms argument's help, shared by every command that takes it.
+ARMS_HELP = (
+    "the arms: a pair configuration CONFIG.toml (as flexarm run takes it), or one arm's rigid "
+    "URDF with --spec SPEC (as make-flexible takes them); flexarm: and example-robot-data: "
+    "paths work (default: none, the built-in ADAM pair)"
+)
 
 TORSION_HELP = (
     "give beam / beam2 / beam2c links a twist coordinate (a revolute joint about the link "
@@ -12,30 +28,67 @@ TORSION_HELP = (
 )
 
 
-def add_model_options(p, default_model) -> None:
+def add_model_options(p, default_model, arms: bool = False) -> None:
+    """``--model`` and ``--segments``.
+
+    Args:
+        p: The subcommand's parser.
+        default_model: The default link model (``None``: each link's own).
+        arms: The command takes the arms argument: the defaults (``default_model``,
+            10 segments) are the ADAM pair's; a configuration's or URDF's links keep
+            their own unless the option is given (the parsed value is then ``None``).
+    """
     from flexarm.spec import LINK_MODELS
 
+    if arms:
+        model_default = f"{default_model} for the ADAM pair, each link's own otherwise"
+        segments_default = "10 for the ADAM pair, each link's own otherwise"
+    elif default_model is None:
+        model_default, segments_default = "each link's model in the spec, else paper", (
+            "the spec's, else 10"
+        )
+    else:
+        model_default, segments_default = "%(default)s", "%(default)s"
     p.add_argument(
         "--model",
         choices=LINK_MODELS,
-        default=default_model,
+        default=None if arms else default_model,
         help="link model of every flexible link: paper (the paper's two lumped springs, "
         "Fig. 5), beam (cantilever-consistent pivot), beam2 (deflection and slope per "
         "plane), beam2c (beam2's stiffness on a chord, better second mode), precise "
-        "(segmented reference) (default: "
-        + (
-            "each link's model in the spec, else paper)"
-            if default_model is None
-            else "%(default)s)"
-        ),
+        f"(segmented reference) (default: {model_default})",
     )
     p.add_argument(
         "--segments",
         type=int,
-        default=None if default_model is None else 10,
+        default=None if (arms or default_model is None) else 10,
         help="rigid segments per link of the precise model, an integer >= 1 (default: "
-        + ("the spec's, else 10)" if default_model is None else "%(default)s)"),
+        f"{segments_default})",
     )
+
+
+def add_arms_arguments(p, posture: bool = True) -> None:
+    """The positional ``CONFIG.toml | URDF`` and ``--spec`` (and ``--posture``) of a command."""
+    p.add_argument("arms", nargs="?", metavar="CONFIG.toml | URDF", help=ARMS_HELP)
+    p.add_argument(
+        "--spec",
+        help="TOML spec file of the URDF's flexible links, one [[link]] table per link "
+        "(required with a URDF; default: none)",
+    )
+    if posture:
+        p.add_argument(
+            "--posture",
+            metavar="JOINT=VALUE,...",
+            help="the URDF arm's joint values [rad or m], e.g. shoulder_lift_joint=-1.57,"
+            "elbow_joint=1.57 (default: the URDF's neutral configuration, all zero)",
+        )
+
+
+def named_arms(args):
+    """The :class:`~flexarm.control.config.arms.NamedArms` of a command's arguments."""
+    from flexarm.control.config.arms import resolve_arms
+
+    return resolve_arms(args.arms, args.spec, getattr(args, "posture", None))
 
 
 def add_torsion_option(p, what: str) -> None:
@@ -43,10 +96,19 @@ def add_torsion_option(p, what: str) -> None:
 
 
 def package_path(value: str, field: str) -> str:
-    """``value`` with a ``flexarm:<folder>/<file>`` path resolved to the installed file."""
-    from flexarm.package_files import PACKAGE_PREFIX, package_file
+    """``value`` with a ``flexarm:...`` or ``example-robot-data:...`` path resolved to its file.
 
-    return str(package_file(value, field)) if value.startswith(PACKAGE_PREFIX) else value
+    Other paths are returned as written (the command's reader names a missing file).
+    """
+    from pathlib import Path
+
+    from flexarm.control.config.schema import ERD_PREFIX
+    from flexarm.control.config.tables import resolve_path
+    from flexarm.package_files import PACKAGE_PREFIX
+
+    if value.startswith((PACKAGE_PREFIX, ERD_PREFIX)):
+        return str(resolve_path(value, Path.cwd(), field))
+    return value
 
 
 def report_runs(summaries, files) -> int:
