@@ -44,8 +44,9 @@ def add_model_options(p, default_model, arms: bool = False) -> None:
         model_default = f"{default_model} for the ADAM pair, each link's own otherwise"
         segments_default = "10 for the ADAM pair, each link's own otherwise"
     elif default_model is None:
-        model_default, segments_default = "each link's model in the spec, else paper", (
-            "the spec's, else 10"
+        model_default, segments_default = (
+            "each link's model in the spec, else paper",
+            ("the spec's, else 10"),
         )
     else:
         model_default, segments_default = "%(default)s", "%(default)s"

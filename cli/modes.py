@@ -116,7 +116,8 @@ def _arm(arm, args) -> dict:
     models = ", ".join(sorted({s.model for s in fm.links}))
     print(f"{arm.label}, {models} model: natural modes at the static equilibrium of the posture")
     posture = ", ".join(f"{k} = {v:.4f}" for k, v in arm.posture)
-    print(f"  {arm.posture_name} [rad or m]: {posture or 'the URDF's neutral configuration'}")
+    posture = posture or "the URDF's neutral configuration"
+    print(f"  {arm.posture_name} [rad or m]: {posture}")
     print(f"\n{_TITLES['locked']}")
     print(format_modal_table(table, char))
     data = {"system": str(arm.urdf), "model": args.model, "segments": args.segments}

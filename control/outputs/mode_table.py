@@ -103,7 +103,7 @@ def column_values(text: str, heading: str) -> list[float]:
     lines = text.splitlines()
     head = lines[0]
     end = head.index(heading) + len(heading)
-    columns = COLUMNS + (ABS_Z,)
+    columns = (*COLUMNS, ABS_Z)
     (width,) = [w for h, w, _ in columns if h == heading]
     start = end - max(width, len(heading))
     out = []
