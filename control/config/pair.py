@@ -38,6 +38,7 @@ __all__ = [
     "build_pair",
     "config_controller",
     "config_plant",
+    "pair_servo",
     "run_pair",
     "write_run_files",
 ]
@@ -148,6 +149,15 @@ def _prefixed(config: PairConfig, key: str) -> dict[str, float]:
         for p, arm in zip(PREFIXES, config.arms, strict=True)
         for n, v in getattr(arm, key).items()
     }
+
+
+def pair_servo(system: CooperativeSystem, config: PairConfig) -> VelocityServo:
+    """The servos of ``config``'s ``[servo]`` on ``system``, a pair built from the same arms.
+
+    What :func:`build_pair` gives its :class:`Pair`; a sweep over a servo gain
+    reuses one built pair with each point's servos.
+    """
+    return _servos(system.model, system.fmodel.theta_idx_v, config)[1]
 
 
 def _servos(model, theta, config: PairConfig) -> tuple[list[str], VelocityServo]:

@@ -30,7 +30,7 @@ import numpy as np
 from flexarm.control.scenario.run import Experiment
 from flexarm.control.sweep.grid import SweepGrid
 from flexarm.control.sweep.metrics import METRIC_NAMES, StabilityBounds
-from flexarm.control.sweep.runner import PointResult, make_point, run_point
+from flexarm.control.sweep.runner import PointResult, execute_point, make_point
 from flexarm.control.sweep.store import CSV_NAME, Journal, write_sweep_csv
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import check_positive
@@ -190,9 +190,9 @@ def _local_client(stack: ExitStack, workers: int):
 def run_sweep(
     grid,
     out_dir: str | Path,
-    law: str = "paper",
-    model: str = "paper",
-    segments: int = 10,
+    law: str | None = None,
+    model: str | None = None,
+    segments: int | None = None,
     experiment: Experiment | None = None,
     bounds: StabilityBounds | None = None,
     workers: int | None = None,
@@ -202,19 +202,20 @@ def run_sweep(
     progress: bool = True,
     plot: bool = True,
     metric: str = "F_rx_error",
-    torsion: bool = False,
+    torsion: bool | None = None,
+    config: str | Path | None = None,
 ) -> SweepResult:
     """Run every point of ``grid`` and write ``sweep.csv`` and ``sweep.png`` to ``out_dir``.
 
     Args:
         grid: A :class:`SweepGrid`, ``{name: values}`` or ``["NAME=v1,v2", ...]``.
         out_dir: Output folder; its journal makes a repeated call resume.
-        law: ``"paper"`` or ``"integral"``.
-        model: Link model variant: ``"paper"``, ``"beam"``, ``"beam2"`` or ``"precise"``.
-        segments: Segments per link of the ``"precise"`` model.
-        torsion: Twist coordinates of ``"beam"`` / ``"beam2"`` links.
+        law: ``"paper"`` or ``"integral"`` (default: ``"paper"``; the configuration's).
+        model: Link model variant (default: ``"paper"``; each link's own in a configuration).
+        segments: Segments per link of the ``"precise"`` model (default: 10; the links').
+        torsion: Twist coordinates of ``beam`` / ``beam2`` / ``beam2c`` links.
         experiment: Values of the parameters the grid does not vary (default
-            :class:`Experiment`, the paper's section 6).
+            :class:`Experiment`, the paper's section 6; not with ``config``).
         bounds: Stability and wall-time bounds.
         workers: Worker processes of the local cluster (default: the CPU count).
         scheduler: Address of a running Dask scheduler instead of a local cluster.
@@ -223,28 +224,62 @@ def run_sweep(
         progress: Show a tqdm progress bar of the points done.
         plot: Write ``sweep.png``.
         metric: Quantity of the heat map (see :func:`~flexarm.control.sweep.plot.plot_sweep`).
+        config: A pair configuration: the grid's names are its keys
+            (:mod:`~flexarm.control.sweep.config_keys`); default: the ADAM pair.
 
     Raises:
         InvalidInputError: For a bad grid, law, model or value (before anything
             runs), ``workers`` < 1, both ``workers`` and ``scheduler`` given, or a
             scheduler that does not answer.
     """
-    grid = _as_grid(grid)
     workers = _check_cluster(workers, scheduler, client)
-    points = [
-        make_point(v, law, model, experiment, bounds, segments, torsion) for v in grid.points()
-    ]
+    models = (model, segments, torsion)
+    grid, points = _sweep_points(grid, config, law, models, experiment, bounds)
     if plot:
         _check_plot_metric(metric)
     out = Path(out_dir)
     cluster = (workers, scheduler, client, connect_timeout)
+    law = points[0].law if points else (law or "paper")
     ordered, computed, reused = _run_points(
         points, Journal(out), cluster, progress, desc=f"sweep [{law}]"
     )
     csv_path = out / CSV_NAME
     write_sweep_csv(csv_path, grid.names, ordered)
-    sweep = SweepResult(grid, law, model, ordered, computed, reused, csv_path, None)
+    label = points[0].model_name if points else (model or "paper")
+    sweep = SweepResult(grid, law, label, ordered, computed, reused, csv_path, None)
     return _plotted(sweep, out, metric) if plot else sweep
+
+
+def _sweep_points(grid, config, law, models, experiment, bounds) -> tuple[SweepGrid, list]:
+    """The grid and its validated points: the ADAM pair's, or a configuration's.
+
+    Args:
+        grid: As :func:`run_sweep` takes it.
+        config: A configuration file, or ``None`` (ADAM).
+        law: The law (``None``: ``"paper"``, or the configuration's).
+        models: ``(model, segments, torsion)`` (``None``: the default, or the links' own).
+        experiment: The ADAM sweep's base experiment.
+        bounds: Stability and wall-time bounds.
+    """
+    model, segments, torsion = models
+    if config is not None:
+        from flexarm.control.sweep.config_sweep import make_config_points
+
+        if experiment is not None:
+            raise InvalidInputError(
+                "experiment", experiment, "None with a configuration (its [task] is the base)"
+            )
+        return make_config_points(config, grid, law, bounds, model, segments, torsion)
+    from flexarm.control.sweep.config_keys import refuse_dotted
+
+    refuse_dotted(grid)
+    grid = _as_grid(grid)
+    model, segments = model or "paper", 10 if segments is None else segments
+    points = [
+        make_point(v, law or "paper", model, experiment, bounds, segments, bool(torsion))
+        for v in grid.points()
+    ]
+    return grid, points
 
 
 def _check_cluster(workers, scheduler, client) -> int | None:
@@ -327,7 +362,7 @@ def _compute(points, pending, results, journal, cluster, progress, desc) -> None
                 disable=not progress,
             )
         )
-        futures = client.map(run_point, [points[i] for i in pending], pure=False)
+        futures = client.map(execute_point, [points[i] for i in pending], pure=False)
         index = {f.key: i for f, i in zip(futures, pending, strict=True)}
         try:
             for future in as_completed(futures, loop=client.loop):

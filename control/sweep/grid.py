@@ -35,6 +35,7 @@ __all__ = [
     "SweepGrid",
     "check_grid_value",
     "parse_axis",
+    "split_axis",
 ]
 
 #: Scalar fields of :class:`Experiment` a grid may vary (``selection`` is not a scalar).
@@ -179,35 +180,29 @@ def parse_axis(text: str) -> GridAxis:
             ``=``, an unknown name, an empty list, a non-number, or a range whose
             count is not an integer >= 1.
     """
+    name, values = split_axis(text)
+    if name not in GRID_NAMES:
+        raise InvalidInputError("grid", name, f"a name among {', '.join(GRID_NAMES)}")
+    return GridAxis(name, values)
+
+
+def split_axis(text: str) -> tuple[str, tuple[float, ...]]:
+    """``(NAME, values)`` of ``NAME=v1,v2,...`` or ``NAME=start:stop:count``, any NAME.
+
+    Raises:
+        InvalidInputError: Naming the ``grid`` field and the text for a missing
+            ``=``, an empty name or list, a non-number, or a bad range.
+    """
     if not isinstance(text, str) or "=" not in text:
         raise InvalidInputError("grid", text, "NAME=v1,v2,... or NAME=start:stop:count")
     name, _, rhs = text.partition("=")
     name, rhs = name.strip(), rhs.strip()
-    if name not in GRID_NAMES:
-        raise InvalidInputError("grid", name, f"a name among {', '.join(GRID_NAMES)}")
+    if not name:
+        raise InvalidInputError("grid", text, "NAME=v1,v2,... or NAME=start:stop:count")
     if not rhs:
         raise InvalidInputError("grid", text, f"at least one value after '{name}='")
     if ":" in rhs:
-        parts = [p.strip() for p in rhs.split(":")]
-        if len(parts) != 3:
-            raise InvalidInputError("grid", text, f"{name}=start:stop:count")
-        try:
-            start, stop = float(parts[0]), float(parts[1])
-            count = int(parts[2])
-        except ValueError as exc:
-            raise InvalidInputError(
-                "grid", text, f"{name}=start:stop:count with numbers and an integer count"
-            ) from exc
-        if count < 1:
-            raise InvalidInputError("grid", text, "a range count >= 1")
-        if count > MAX_GRID_POINTS:
-            raise InvalidInputError(
-                "grid", text, f"a range count <= {MAX_GRID_POINTS} (MAX_GRID_POINTS)"
-            )
-        if not (math.isfinite(start) and math.isfinite(stop)):
-            raise InvalidInputError("grid", text, f"{name}=start:stop:count with finite numbers")
-        values = np.linspace(start, stop, count).tolist() if count > 1 else [start]
-        return GridAxis(name, tuple(values))
+        return name, _range_values(name, rhs, text)
     values = []
     for item in rhs.split(","):
         item = item.strip()
@@ -217,4 +212,27 @@ def parse_axis(text: str) -> GridAxis:
             raise InvalidInputError(
                 "grid", text, f"comma-separated numbers after '{name}='", f"bad item {item!r}"
             ) from exc
-    return GridAxis(name, tuple(values))
+    return name, tuple(values)
+
+
+def _range_values(name: str, rhs: str, text: str) -> tuple[float, ...]:
+    """The values of the range form ``start:stop:count`` (:func:`numpy.linspace`)."""
+    parts = [p.strip() for p in rhs.split(":")]
+    if len(parts) != 3:
+        raise InvalidInputError("grid", text, f"{name}=start:stop:count")
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+        count = int(parts[2])
+    except ValueError as exc:
+        raise InvalidInputError(
+            "grid", text, f"{name}=start:stop:count with numbers and an integer count"
+        ) from exc
+    if count < 1:
+        raise InvalidInputError("grid", text, "a range count >= 1")
+    if count > MAX_GRID_POINTS:
+        raise InvalidInputError(
+            "grid", text, f"a range count <= {MAX_GRID_POINTS} (MAX_GRID_POINTS)"
+        )
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise InvalidInputError("grid", text, f"{name}=start:stop:count with finite numbers")
+    return tuple(np.linspace(start, stop, count).tolist() if count > 1 else [start])

@@ -26,19 +26,39 @@ from flexarm.control.scenario.servo import VelocityServo
 from flexarm.exceptions import FlexarmError
 from flexarm.linearize import linearize, rest_operating_point
 
-__all__ = ["loop_spectral_radius"]
+__all__ = ["loop_spectral_radius", "sampled_loop_radius"]
 
 _PLANTS: dict = {}
 
 
-def _plant(system, key, control_period: float) -> LinearPlant:
-    cache_key = (key, control_period)
+def _plant(system, key, control_period: float, gain: np.ndarray) -> LinearPlant:
+    cache_key = (key, control_period, np.asarray(gain, float).tobytes())
     plant = _PLANTS.get(cache_key)
     if plant is None:
-        gain = VelocityServo.adam().gain
         point = rest_operating_point(system, gain)
         plant = _PLANTS[cache_key] = LinearPlant(system, linearize(system, point), control_period)
     return plant
+
+
+def sampled_loop_radius(system, key, servo_gain, experiment, law: str) -> float:
+    """:math:`\\max|z|` of the sampled closed loop (NaN if it cannot be linearised).
+
+    Args:
+        system: The (cached) cooperative system.
+        key: What names ``system`` in the plant cache (its model key).
+        servo_gain: :math:`\\Lambda` per actuated joint [N m s/rad].
+        experiment: The point's :class:`~flexarm.control.Experiment` (gains, sample time).
+        law: ``"paper"`` or ``"integral"``.
+    """
+    gain = np.asarray(servo_gain, float)
+    try:
+        with np.errstate(all="ignore"):
+            plant = _plant(system, key, experiment.control_period, gain)
+            ctrl = experiment_controller(system, gain, experiment, law)
+            radius = sampled_loop(plant, ctrl).spectral_radius
+    except (FlexarmError, ArithmeticError, np.linalg.LinAlgError):
+        return math.nan
+    return radius if math.isfinite(radius) else math.nan
 
 
 def loop_spectral_radius(system, point) -> float:
@@ -46,15 +66,7 @@ def loop_spectral_radius(system, point) -> float:
 
     Args:
         system: The point's (cached) cooperative system.
-        point: The :class:`~flexarm.control.sweep.runner.SweepPoint`.
+        point: The :class:`~flexarm.control.sweep.runner.SweepPoint` (ADAM's servo).
     """
-    exp = point.experiment
-    try:
-        with np.errstate(all="ignore"):
-            plant = _plant(system, point.model, exp.control_period)
-            gain = VelocityServo.adam().gain
-            ctrl = experiment_controller(system, gain, exp, point.law)
-            radius = sampled_loop(plant, ctrl).spectral_radius
-    except (FlexarmError, ArithmeticError, np.linalg.LinAlgError):
-        return math.nan
-    return radius if math.isfinite(radius) else math.nan
+    gain = VelocityServo.adam().gain
+    return sampled_loop_radius(system, point.model, gain, point.experiment, point.law)

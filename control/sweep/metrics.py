@@ -29,7 +29,11 @@ components, the pose (``x_a``, ``y_a``, ``gamma_a``) and every deflection,
 each by its alternating part (a second difference, which ignores the
 motion's smooth trend), against a floor in the channel's unit: 2 % of the
 target force or moment (``growth_floor``), 1e-3 of ``max_deflection`` for
-lengths (50 µm), and that over ``max_deflection`` in radians for the yaw.
+lengths (50 µm), and that over ``max_deflection`` in radians for the yaw. A
+zero target takes its scale from the other one over :data:`LEVER_ARM`: with no
+moment asked, 2 % of the moment the asked squeeze makes at 0.1 m (a pair that
+only squeezes, such as ``examples/panda_pair.toml``, would otherwise count any
+ripple of its moment, millinewton-metres, as growing).
 
 The paper gives no stability criterion for the nonlinear runs; the bounds
 below are flexarm's, chosen from the nominal ADAM run (peak deflection about
@@ -47,7 +51,11 @@ import numpy as np
 from flexarm.control.scenario.run import Experiment, ExperimentResult
 from flexarm.input_checks import check_positive
 
-__all__ = ["METRIC_NAMES", "PointMetrics", "StabilityBounds", "point_metrics"]
+__all__ = ["LEVER_ARM", "METRIC_NAMES", "PointMetrics", "StabilityBounds", "point_metrics"]
+
+#: The lever arm that turns a force target into a moment scale and back, for a
+#: channel whose target is zero [m] (the size of a grasped box's half-length).
+LEVER_ARM = 0.1
 
 
 @dataclass(frozen=True)
@@ -143,8 +151,9 @@ def _channels(result: ExperimentResult, experiment: Experiment, bounds: Stabilit
     """``(name, series, floor)`` of every reported channel (floors in the channel's unit)."""
     F_d = float(np.linalg.norm(np.atleast_1d(experiment.internal_force)))
     N_d = float(np.linalg.norm(np.atleast_1d(experiment.internal_moment)))
-    force_floor = bounds.growth_floor * max(F_d, 1e-9)
-    moment_floor = bounds.growth_floor * max(N_d, 1e-9)
+    # A zero target takes its scale from the other one, over a grasp's lever arm.
+    force_floor = bounds.growth_floor * max(F_d if F_d > 0 else N_d / LEVER_ARM, 1e-9)
+    moment_floor = bounds.growth_floor * max(N_d if N_d > 0 else F_d * LEVER_ARM, 1e-9)
     length_floor = 1e-3 * bounds.max_deflection
     names = ("F_rx", "F_ry", "F_rz", "N_rx", "N_ry", "N_rz")
     for i, name in enumerate(names):
@@ -196,6 +205,12 @@ def _with_linear_verdict(reason: str, run_stable: bool, radius: float) -> str:
     return reason
 
 
+def _component(target, index: int) -> float:
+    """A target's ``F_rx`` (``index`` 0) or ``N_rz`` (2) part: a number, or that entry of three."""
+    arr = np.atleast_1d(np.asarray(target, dtype=float))
+    return float(arr[0] if arr.size == 1 else arr[index])
+
+
 def point_metrics(
     result: ExperimentResult,
     experiment: Experiment,
@@ -225,7 +240,7 @@ def point_metrics(
         first = float(t[np.flatnonzero(bad)[0]]) if bad.any() else float(t[0])
         return PointMetrics.failed(f"non-finite state at t = {first:.3f} s", spectral_radius)
     F_last, N_last = float(np.mean(F[last])), float(np.mean(N[last]))
-    F_d, N_d = experiment.internal_force, experiment.internal_moment
+    F_d, N_d = _component(experiment.internal_force, 0), _component(experiment.internal_moment, 2)
     overshoot, settling = _step_response(t, F, F_last, 1e-6 * max(abs(F_d), 1.0))
     reason = ""
     if peak > bounds.max_deflection:

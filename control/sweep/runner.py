@@ -43,7 +43,15 @@ from flexarm.control.sweep.metrics import PointMetrics, StabilityBounds, point_m
 from flexarm.control.sweep.systems import ModelKey, cached_system
 from flexarm.exceptions import FlexarmError, FlexarmWarning, InvalidInputError
 
-__all__ = ["TIMEOUT_REASON", "PointResult", "SweepPoint", "make_point", "run_point"]
+__all__ = [
+    "TIMEOUT_REASON",
+    "PointResult",
+    "SweepPoint",
+    "bounded_metrics",
+    "execute_point",
+    "make_point",
+    "run_point",
+]
 
 
 @dataclass(frozen=True)
@@ -63,6 +71,11 @@ class SweepPoint:
     model: ModelKey
     experiment: Experiment
     bounds: StabilityBounds
+
+    @property
+    def model_name(self) -> str:
+        """The link model variant (``sweep.csv``'s ``model`` column)."""
+        return self.model.model
 
     def identity(self) -> str:
         """Canonical JSON of everything that determines the result (the resume key).
@@ -179,6 +192,39 @@ def _time_limit(seconds: float):
         timer.cancel()
 
 
+def bounded_metrics(run, experiment, bounds: StabilityBounds, radius: float, judge=None):
+    """The metrics of ``run()`` (a run's result), stopped at ``bounds.max_wall_time``.
+
+    Never raises for a diverging run: a flexarm, arithmetic or linear-algebra
+    error, or the time bound, becomes the metrics' reason.
+
+    Args:
+        run: Runs the point's experiment and returns its result.
+        experiment: Its :class:`~flexarm.control.Experiment`.
+        bounds: Stability and wall-time bounds.
+        radius: The linear loop's spectral radius at the point (NaN: unknown).
+        judge: ``judge(result, experiment, bounds, radius) -> PointMetrics``
+            (default :func:`~flexarm.control.sweep.metrics.point_metrics`).
+    """
+    judge = point_metrics if judge is None else judge
+    try:
+        with (
+            _time_limit(bounds.max_wall_time),
+            np.errstate(all="ignore"),
+            warnings.catch_warnings(),
+        ):
+            # The sweep judges the deflections itself (StabilityBounds.max_deflection).
+            warnings.simplefilter("ignore", FlexarmWarning)
+            result = run()
+        return judge(result, experiment, bounds, radius)
+    except _PointTimeout:
+        return PointMetrics.failed(
+            f"{TIMEOUT_REASON}: stopped after {bounds.max_wall_time:g} s of wall time"
+        )
+    except (FlexarmError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        return PointMetrics.failed(f"{type(exc).__name__}: {exc}", radius)
+
+
 def run_point(point: SweepPoint) -> PointResult:
     """Run ``point`` with :func:`run_experiment` on this process's cached system.
 
@@ -187,20 +233,15 @@ def run_point(point: SweepPoint) -> PointResult:
     system = cached_system(point.model)
     start = time.perf_counter()
     radius = loop_spectral_radius(system, point)
-    try:
-        with (
-            _time_limit(point.bounds.max_wall_time),
-            np.errstate(all="ignore"),
-            warnings.catch_warnings(),
-        ):
-            # The sweep judges the deflections itself (StabilityBounds.max_deflection).
-            warnings.simplefilter("ignore", FlexarmWarning)
-            result = run_experiment(system, point.law, point.experiment)
-        metrics = point_metrics(result, point.experiment, point.bounds, radius)
-    except _PointTimeout:
-        metrics = PointMetrics.failed(
-            f"{TIMEOUT_REASON}: stopped after {point.bounds.max_wall_time:g} s of wall time"
-        )
-    except (FlexarmError, ArithmeticError, np.linalg.LinAlgError) as exc:
-        metrics = PointMetrics.failed(f"{type(exc).__name__}: {exc}", radius)
+    metrics = bounded_metrics(
+        lambda: run_experiment(system, point.law, point.experiment),
+        point.experiment,
+        point.bounds,
+        radius,
+    )
     return PointResult(point, metrics, time.perf_counter() - start)
+
+
+def execute_point(point) -> PointResult:
+    """Run any sweep point: a :class:`SweepPoint` here, another kind by its own ``run()``."""
+    return run_point(point) if isinstance(point, SweepPoint) else point.run()

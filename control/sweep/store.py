@@ -198,7 +198,7 @@ def write_sweep_csv(path: str | Path, names: Sequence[str], results: Sequence[Po
         for r in results:
             values = dict(r.point.values)
             row = [values[n] for n in names]
-            row += [r.point.law, r.point.model.model, *r.metrics, r.wall_time]
+            row += [r.point.law, r.point.model_name, *r.metrics, r.wall_time]
             w.writerow([_cell(x) for x in row])
 
 
