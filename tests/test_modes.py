@@ -11,6 +11,7 @@ frame, and a generalised eigenproblem on the null space of those weld Jacobians
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -258,3 +259,92 @@ def test_mode_shape_figure(adam_lin, tmp_path):
     assert "Hz" in fig.axes[0].get_title()
     with pytest.raises(InvalidInputError, match="n_modes"):
         plot_mode_shapes(system, lin.point.q, table, n_modes=0)
+
+
+# ------------------------------------------------------------------ any pair, one arm
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def ur5_config_modes(tmp_path_factory):
+    """``flexarm modes examples/ur5_pair.toml --json``: printed text and the JSON."""
+    out = tmp_path_factory.mktemp("modes") / "ur5.json"
+    import contextlib
+    import io
+
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        assert main(["modes", str(REPO / "examples" / "ur5_pair.toml"), "--json", str(out)]) == 0
+    return text.getvalue(), json.loads(out.read_text())
+
+
+def test_cli_modes_of_the_ur5_configuration_match_the_free_flyer_formulation(ur5_config_modes):
+    """The configuration's closed chain, locked: the independent eigenproblem, ADAM's tolerance."""
+    from flexarm.control.config import build_pair, load_config
+
+    _, data = ur5_config_modes
+    pair = build_pair(load_config(REPO / "examples" / "ur5_pair.toml"))
+    q = rest_operating_point(pair.system, pair.servo.gain).q
+    M, _, K = free_flyer_reduced(pair.system, q, keep_theta=False)
+    expected = np.sqrt(scipy.linalg.eigh(K, M, eigvals_only=True)) / (2 * np.pi)
+    got = [m["frequency_hz"] for m in data["locked"]["modes"]]
+    assert len(got) == expected.size > 0
+    np.testing.assert_allclose(got, expected, rtol=1e-6)
+    assert data["system"].endswith("ur5_pair.toml") and {"servo", "loop"} <= set(data)
+
+
+def test_cli_modes_of_a_configuration_print_what_the_json_holds(ur5_config_modes):
+    from flexarm.control.outputs.mode_table import column_values
+
+    text, data = ur5_config_modes
+    assert "sampled loop with the hybrid controller (integral law, 10 ms)" in text
+    block = text.split("joints locked\n")[1].split("\n\n")[0]
+    lines = [line[2:] for line in block.splitlines()]
+    printed = column_values("\n".join(lines), "f [Hz]")
+    np.testing.assert_allclose(
+        printed, [m["frequency_hz"] for m in data["locked"]["modes"]], atol=5e-5
+    )  # printed to 4 decimals
+    radius = float(text.split("spectral radius: ")[1].split()[0])
+    assert radius == pytest.approx(data["loop_spectral_radius"], abs=5e-7)
+
+
+def test_panda_configurations_loop_radius_is_the_sweeps(tmp_path, capsys):
+    """modes' sampled-loop radius and the sweep's linear verdict: two code paths, one loop."""
+    from flexarm.control.config import build_pair, load_config
+    from flexarm.control.sweep.linear import sampled_loop_radius
+
+    path = REPO / "examples" / "panda_pair.toml"
+    out = tmp_path / "panda.json"
+    assert main(["modes", str(path), "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    config = load_config(path)
+    pair = build_pair(config)
+    radius = sampled_loop_radius(
+        pair.system, "panda", pair.servo.gain, config.experiment, "integral"
+    )
+    assert data["loop_spectral_radius"] == pytest.approx(radius, rel=1e-9)
+    assert 0.0 < radius < 1.0
+
+
+def test_cli_modes_of_one_arm_are_adams_from_its_urdf_and_spec(tmp_path, capsys):
+    """The ADAM arm named by URDF and spec at the experiment's posture, against adam_arm_model."""
+    from flexarm.adam.arm import adam_arm_model
+    from flexarm.mechanics import locked_joint_modes, static_equilibrium
+
+    posture = ",".join(
+        f"{n}={v!r}"
+        for n, v in zip(PARAMS.value("joint_names"), PARAMS.value("posture_arm1"), strict=True)
+    )
+    out = tmp_path / "arm.json"
+    args = ["flexarm:urdf/adam_arm.urdf", "--spec", "flexarm:urdf/adam_arm_spec.toml"]
+    assert main(["modes", *args, "--posture", posture, "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    fm = adam_arm_model()
+    q = fm.neutral()
+    q[fm.theta_idx_v] = PARAMS.value("posture_arm1")
+    ref = locked_joint_modes(fm, static_equilibrium(fm, q).q).frequencies
+    got = [m["frequency_hz"] for m in data["locked"]["modes"]]
+    np.testing.assert_allclose(got, ref, rtol=1e-9)
+    assert set(data) >= {"system", "posture", "locked"} and "servo" not in data
+    text = capsys.readouterr().out
+    assert "joints locked" in text and "link3 in-plane" in text

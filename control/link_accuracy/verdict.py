@@ -124,8 +124,8 @@ def _status(v: ModelVerdict, tolerance: float) -> str:
 def format_verdicts(found: list[ModelVerdict], label: str, tolerance: float = TOLERANCE) -> str:
     """The verdict table and its conclusion: which model to use for ``label``, at what cost."""
     head = (
-        f"  {'model':15s} {'nv':>5s} {'worst |f error| %':>18s} {'at':20s} "
-        f"{'least overlap':>13s}  verdict"
+        f"  {'model':15s}  {'nv':>5s}  {'worst |f error| %':>17s}  {'least overlap':>13s}  "
+        f"{'at':18s}  verdict"
     )
     lines = [head]
     for v in found:
@@ -133,7 +133,7 @@ def format_verdicts(found: list[ModelVerdict], label: str, tolerance: float = TO
         at = "-" if v.reference else v.worst_at
         mark = "  <- use" if v.use else ""
         lines.append(
-            f"  {v.model:15s} {v.nv:5.0f} {err:>18s} {at:20s} {v.least_overlap:13.3f}  "
+            f"  {v.model:15s}  {v.nv:5.0f}  {err:>17s}  {v.least_overlap:13.3f}  {at:18s}  "
             f"{_status(v, tolerance)}{mark}"
         )
     (chosen,) = [v for v in found if v.use]

@@ -233,8 +233,7 @@ def run_sweep(
             scheduler that does not answer.
     """
     workers = _check_cluster(workers, scheduler, client)
-    models = (model, segments, torsion)
-    grid, points = _sweep_points(grid, config, law, models, experiment, bounds)
+    grid, points = _sweep_points(grid, config, law, (model, segments, torsion), experiment, bounds)
     if plot:
         _check_plot_metric(metric)
     out = Path(out_dir)
