@@ -104,7 +104,7 @@ def test_bad_postures_are_named(text, field):
 def test_unknown_posture_joint_is_named_when_placed():
     arm = resolve_arms(UR5_URDF, UR5_SPEC, "elbow=1.0").arm
     fm = arm.model()
-    with pytest.raises(InvalidInputError, match="posture.elbow"):
+    with pytest.raises(InvalidInputError, match=r"posture\.elbow"):
         arm.configuration(fm)
 
 
@@ -133,9 +133,7 @@ def test_a_configuration_without_flexible_links_is_named(tmp_path):
     rigid = "\n".join(
         line
         for line in text.splitlines()
-        if not line.startswith(
-            ("[[arm.link]]", "link =", "length", "EI", "axes", "damping_ratio")
-        )
+        if not line.startswith(("[[arm.link]]", "link =", "length", "EI", "axes", "damping_ratio"))
     )
     path = tmp_path / "rigid.toml"
     path.write_text(rigid)

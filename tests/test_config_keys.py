@@ -167,12 +167,12 @@ def test_a_grid_over_a_non_numeric_key_is_refused(panda, name, words):
 def test_a_value_the_parser_refuses_is_named_as_in_the_file():
     with pytest.raises(InvalidInputError, match=r"arm\[0\].link\[1\].EI: got -5.0"):
         make_config_points(EXAMPLES / "panda_pair.toml", ["arm.panda_link4.EI=-5"])
-    with pytest.raises(InvalidInputError, match="task.duration"):
+    with pytest.raises(InvalidInputError, match=r"task\.duration"):
         make_config_points(EXAMPLES / "panda_pair.toml", ["task.duration=0"])
 
 
 def test_a_dotted_key_on_the_adam_pair_says_how(tmp_path):
-    with pytest.raises(InvalidInputError, match="flexarm:examples/adam_pair.toml"):
+    with pytest.raises(InvalidInputError, match=r"flexarm:examples/adam_pair\.toml"):
         run_sweep(["task.K_hp=0.2"], tmp_path, workers=1)
 
 

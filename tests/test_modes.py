@@ -348,3 +348,18 @@ def test_cli_modes_of_one_arm_are_adams_from_its_urdf_and_spec(tmp_path, capsys)
     assert set(data) >= {"system", "posture", "locked"} and "servo" not in data
     text = capsys.readouterr().out
     assert "joints locked" in text and "link3 in-plane" in text
+
+
+def test_cli_modes_of_adams_configuration_are_the_defaults(tmp_path, capsys):
+    """No argument and flexarm:examples/adam_pair.toml: two code paths to one pair's tables."""
+    a, b = tmp_path / "default.json", tmp_path / "config.json"
+    assert main(["modes", "--json", str(a)]) == 0
+    assert main(["modes", "flexarm:examples/adam_pair.toml", "--json", str(b)]) == 0
+    default, config = json.loads(a.read_text()), json.loads(b.read_text())
+    for case in ("locked", "servo", "loop"):
+        for x, y in zip(default[case]["modes"], config[case]["modes"], strict=True):
+            assert x["kind"] == y["kind"]
+            np.testing.assert_allclose(x["frequency_hz"], y["frequency_hz"], rtol=1e-9, atol=1e-12)
+    assert default["loop_spectral_radius"] == pytest.approx(
+        config["loop_spectral_radius"], rel=1e-9
+    )

@@ -34,7 +34,7 @@ def adam_one_arm():
 @pytest.mark.parametrize("model", ["paper", "beam2"])
 def test_adam_from_urdf_and_spec_has_adams_modes(adam_one_arm, model):
     fm = adam_one_arm.model(model)
-    table, q = adam_one_arm.locked_modes(fm)
+    table, _ = adam_one_arm.locked_modes(fm)
     ref = adam_arm_model(model=model)
     q_ref = ref.neutral()
     q_ref[ref.theta_idx_v] = PARAMS.value("posture_arm1")

@@ -91,7 +91,9 @@ def test_the_compiled_loop_records_what_the_python_loop_does(logs):
     np.testing.assert_allclose(ck.q, py.q, rtol=0, atol=1e-10)
     np.testing.assert_allclose(ck.z, py.z, rtol=0, atol=1e-10)
     np.testing.assert_allclose(ck.h, py.h, rtol=0, atol=1e-8)
-    np.testing.assert_allclose(ck.rotation_object_to_world, py.rotation_object_to_world, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        ck.rotation_object_to_world, py.rotation_object_to_world, rtol=0, atol=1e-12
+    )
     np.testing.assert_allclose(ck.theta_dot, py.theta_dot, rtol=0, atol=1e-9)
     scale = np.max(np.abs(py.command))
     np.testing.assert_allclose(ck.command, py.command, rtol=0, atol=1e-9 * scale)
