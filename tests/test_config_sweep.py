@@ -122,9 +122,10 @@ def test_panda_ei_sweep_resumes_after_sigkill_with_the_uninterrupted_table(tmp_p
     assert len(ids) == len(set(ids)) == 2  # no finished point ran twice
 
 
-def test_cli_sweep_of_a_configuration(tmp_path, capsys):
+def test_cli_sweep_of_a_configuration(tmp_path, capsys, client):
+    """The command on the Panda pair, on this module's in-process cluster (no worker processes)."""
     args = ["sweep", str(PANDA), "--grid", "arm.panda_link4.EI=800", "--grid", "task.duration=0.04",
-            "--workers", "1", "--quiet", "--out", str(tmp_path)]  # fmt: skip
+            "--scheduler", client.scheduler.address, "--quiet", "--out", str(tmp_path)]  # fmt: skip
     assert main(args) == 0
     assert "1 points (1 run, 0 reused)" in capsys.readouterr().out
     (row,) = _rows(tmp_path / CSV_NAME)
