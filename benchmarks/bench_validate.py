@@ -51,9 +51,7 @@ def _line(name: str, m: dict) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeat", type=int, default=2, help="runs of the default (default: 2)")
-    p.add_argument(
-        "--no-experiment", action="store_true", help="skip the --experiment baseline"
-    )
+    p.add_argument("--no-experiment", action="store_true", help="skip the --experiment baseline")
     args = p.parse_args(argv)
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     print(f"load average {load[0]:.2f}, {os.cpu_count()} cores")

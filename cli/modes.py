@@ -4,9 +4,11 @@ A pair (no argument: ADAM, the default; ``CONFIG.toml``: the configuration's)
 gets three tables at its rest posture, joints locked, servo loop closed with the
 controller off, and the sampled loop with the hybrid controller
 (:func:`flexarm.control.scenario.linear_loop.modal_analysis`); one arm
-(``URDF --spec SPEC [--posture ...]``) one table, joints locked at the static
-equilibrium of its posture (:meth:`flexarm.one_arm.OneArm.locked_modes`). The
-columns are :mod:`flexarm.control.outputs.mode_table`'s.
+(``URDF --spec SPEC [--posture ...]``) its joints locked at the static
+equilibrium of its posture (:meth:`flexarm.one_arm.OneArm.locked_modes`) and, with
+flexible joints, its motors free (no servo, :meth:`~flexarm.one_arm.OneArm.free_modes`). With flexible
+joints (``[[joint]]`` tables, :mod:`flexarm.joint_spec`) a pair gets a fourth
+table, its motors free. The columns are :mod:`flexarm.control.outputs.mode_table`'s.
 """
 
 from __future__ import annotations
@@ -32,8 +34,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "CONFIG.toml: the configuration's pair, at the posture in which it holds the object): "
         "three tables, joints locked, servo loop closed with the controller off, and the "
         "sampled loop with the hybrid controller of its [task] (gains, law, sample time). "
-        "One arm (URDF --spec SPEC [--posture ...]): its joints locked, at the static "
-        "equilibrium of the posture. Oscillatory modes show their frequency [Hz] and damping "
+        "With flexible joints, also the motors free (no servo). One arm (URDF --spec SPEC "
+        "[--posture ...], the spec's [[link]] and [[joint]] tables): its joints locked, at "
+        "the static equilibrium of the posture, and with flexible joints its motors free. Oscillatory modes show their frequency [Hz] and damping "
         "ratio; real (overdamped) modes their decay rate [1/s]; rigid modes no strain-energy "
         "shares. Exit status 0, 2 on an input error.",
     )
@@ -48,6 +51,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
 _TITLES = {
     "locked": "joints locked",
     "servo": "servo loop closed, controller off",
+    "free": "motors free (no servo)",
 }
 
 
@@ -91,7 +95,9 @@ def _pair(named, args) -> dict:
 
     title, system, analysis, loop_title, header = _pair_tables(named, args)
     q0 = analysis.linearization.point.q
-    tables = (analysis.locked, analysis.servo, analysis.loop)
+    tables = (analysis.locked, analysis.servo)
+    tables += (analysis.free,) if analysis.free is not None else ()
+    tables += (analysis.loop,)
     chars = {t.case: mode_character(system.fmodel, t.shapes, q0) for t in tables}
     titles = {**_TITLES, "loop": loop_title}
     print(title)
@@ -111,20 +117,22 @@ def _arm(arm, args) -> dict:
     from flexarm.modes import mode_character
 
     fm = arm.model(args.model, args.segments)
-    table, q = arm.locked_modes(fm)
-    char = mode_character(fm, table.shapes, q)
-    models = ", ".join(sorted({s.model for s in fm.links}))
+    locked, q = arm.locked_modes(fm)
+    tables = (locked, arm.free_modes(fm)[0]) if arm.joints else (locked,)
+    models = ", ".join(sorted({s.model for s in fm.links})) or "no flexible link"
     print(f"{arm.label}, {models} model: natural modes at the static equilibrium of the posture")
     posture = ", ".join(f"{k} = {v:.4f}" for k, v in arm.posture)
     posture = posture or "the URDF's neutral configuration"
     print(f"  {arm.posture_name} [rad or m]: {posture}")
-    print(f"\n{_TITLES['locked']}")
-    print(format_modal_table(table, char))
     data = {"system": str(arm.urdf), "model": args.model, "segments": args.segments}
     data["posture"] = dict(arm.posture)
-    data["locked"] = table.to_dict()
-    for i, row in enumerate(data["locked"]["modes"]):
-        row["character"] = char.to_dict(i)
+    for table in tables:
+        char = mode_character(fm, table.shapes, q)
+        print(f"\n{_TITLES[table.case]}")
+        print(format_modal_table(table, char))
+        data[table.case] = table.to_dict()
+        for i, row in enumerate(data[table.case]["modes"]):
+            row["character"] = char.to_dict(i)
     return data
 
 

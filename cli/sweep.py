@@ -11,6 +11,23 @@ __all__ = ["NAME", "add_parser", "handle"]
 #: The subcommand.
 NAME = "sweep"
 
+_DESCRIPTION = (
+    "Run the section-6 experiment on the ADAM pair (no argument), or the task "
+    "of a pair configuration CONFIG.toml as flexarm run runs it, at every point of a grid "
+    "on a Dask cluster; write sweep.csv and sweep.png, with the run's and the linear "
+    "loop's stability verdict per point. ADAM's names: the Experiment fields (K_zp, K_hp, "
+    "K_i, control_period, internal_force, duration, ...), object_mass [kg], "
+    "stiffness_scale [-] and joint2.stiffness, joint4.stiffness, joint6.stiffness "
+    "[N m/rad] (that joint of both arms flexible). A configuration's names: any numeric key by its dotted name: "
+    "task.K_hp, servo.K_sv, qp.position_gain, grasp.friction_coefficient, object.mass, "
+    "task.internal_force[0] (a list's element), arm[0].velocity_scale (one arm), "
+    "arm.panda_link4.EI (that link of every arm; arm[1].panda_link4.EI: of arm 1 only), "
+    "arm.panda_joint2.stiffness (a [[arm.joint]] table's, likewise); "
+    "ADAM's names work there too (K_hp is task.K_hp, object_mass object.mass, "
+    "stiffness_scale every link's EI and GJ). A folder that holds an interrupted sweep "
+    "resumes it. Exit status 0, 2 on an input error."
+)
+
 
 def add_parser(sub) -> argparse.ArgumentParser:
     """The ``sweep`` subcommand's options."""
@@ -18,18 +35,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "sweep",
         help="run the section-6 experiment, or a configuration's task, over a parameter grid "
         "on Dask (stability maps)",
-        description="Run the section-6 experiment on the ADAM pair (no argument), or the task "
-        "of a pair configuration CONFIG.toml as flexarm run runs it, at every point of a grid "
-        "on a Dask cluster; write sweep.csv and sweep.png, with the run's and the linear "
-        "loop's stability verdict per point. ADAM's names: the Experiment fields (K_zp, K_hp, "
-        "K_i, control_period, internal_force, duration, ...), object_mass [kg] and "
-        "stiffness_scale [-]. A configuration's names: any numeric key by its dotted name: "
-        "task.K_hp, servo.K_sv, qp.position_gain, grasp.friction_coefficient, object.mass, "
-        "task.internal_force[0] (a list's element), arm[0].velocity_scale (one arm), "
-        "arm.panda_link4.EI (that link of every arm; arm[1].panda_link4.EI: of arm 1 only); "
-        "ADAM's names work there too (K_hp is task.K_hp, object_mass object.mass, "
-        "stiffness_scale every link's EI and GJ). A folder that holds an interrupted sweep "
-        "resumes it. Exit status 0, 2 on an input error.",
+        description=_DESCRIPTION,
     )
     p.add_argument(
         "config",

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .exceptions import InvalidSpecError, URDFError
+from .joint_spec import FlexibleJointSpec
 from .joints import set_joint_values
 from .model import FlexibleModel
 from .spec import FlexibleLinkSpec
@@ -57,13 +58,15 @@ class OneArm:
 
     Attributes:
         urdf: The rigid arm's URDF file.
-        links: Its flexible links (at least one).
+        links: Its flexible links.
         posture: Joint values of the posture, ``((joint, value), ...)`` [rad or m];
             the joints not named stay at the URDF's neutral configuration.
         locked: Joints kept rigid, ``((joint, value), ...)`` [rad or m].
         label: How the commands name the arm (``"ur5_robot.urdf"``, ``"arm 1 of ur5_pair.toml"``).
         posture_name: How the commands name the posture (``"posture"``, ``"grasp"``).
         gravity: World gravity [m/s^2].
+        joints: Its flexible joints (:mod:`flexarm.joint_spec`); with ``links``, at
+            least one flexible link or joint.
     """
 
     urdf: Path
@@ -73,12 +76,20 @@ class OneArm:
     label: str = ""
     posture_name: str = "posture"
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    joints: tuple[FlexibleJointSpec, ...] = ()
 
     def __post_init__(self):
-        links = tuple(self.links)
-        if not links or not all(isinstance(s, FlexibleLinkSpec) for s in links):
-            raise InvalidSpecError("link", self.links, "one or more flexible links ([[link]])")
+        links, joints = tuple(self.links), tuple(self.joints)
+        if not all(isinstance(s, FlexibleLinkSpec) for s in links) or not all(
+            isinstance(j, FlexibleJointSpec) for j in joints
+        ):
+            raise InvalidSpecError("link", self.links, "flexible links ([[link]] tables)")
+        if not links and not joints:
+            raise InvalidSpecError(
+                "link", self.links, "one or more flexible links or joints ([[link]], [[joint]])"
+            )
         object.__setattr__(self, "links", links)
+        object.__setattr__(self, "joints", joints)
         object.__setattr__(self, "urdf", Path(self.urdf))
         for name in ("posture", "locked"):
             pairs = tuple((str(k), float(v)) for k, v in dict(getattr(self, name)).items())
@@ -105,7 +116,7 @@ class OneArm:
         self, model: str | None = None, segments: int | None = None, torsion: bool | None = None
     ) -> FlexibleModel:
         """The flexible arm in link model ``model`` (default: each link's own), locked joints removed."""
-        urdf = make_flexible(self.urdf, self.specs(model, segments, torsion))
+        urdf = make_flexible(self.urdf, self.specs(model, segments, torsion), joints=self.joints)
         return FlexibleModel.from_urdf(urdf, gravity=self.gravity, locked=dict(self.locked) or None)
 
     def configuration(self, fm: FlexibleModel, posture=None) -> np.ndarray:
@@ -145,18 +156,44 @@ class OneArm:
             ``(table, q)``: the table and the equilibrium configuration [rad, m].
         """
         from .mechanics import locked_joint_modes, static_equilibrium
-        from .modes import continuous_modes
 
         q = static_equilibrium(fm, self.configuration(fm, posture)).q
         modes = locked_joint_modes(fm, q)
-        e = fm.e_idx_v
-        C = fm.C[np.ix_(e, e)]
-        w = 2 * np.pi * modes.frequencies
-        phi = modes.shapes
-        zeta = np.array(
-            [phi[:, i] @ C @ phi[:, i] / (2 * w[i]) if w[i] > 0 else 0.0 for i in range(w.size)]
-        )
-        s = -zeta * w + 1j * w * np.sqrt(np.maximum(1 - zeta**2, 0.0))
-        shapes = np.zeros((fm.nv, w.size))
-        shapes[e] = phi
-        return continuous_modes("locked", s, shapes), q
+        shapes = np.zeros((fm.nv, modes.frequencies.size))
+        shapes[fm.e_idx_v] = modes.shapes
+        return _table("locked", fm, modes.frequencies, shapes), q
+
+    def free_modes(self, fm: FlexibleModel, posture=None):
+        """The arm's modes with its motors free (no servo), at the same equilibrium.
+
+        :func:`~flexarm.mechanics.motor_free_modes` (the springs' stiffness on all of
+        ``v``; the joint directions are rigid modes), each with its modal damping
+        ratio, as a :class:`~flexarm.modes.ModalTable` of case ``"free"``.
+
+        Returns:
+            ``(table, q)``: the table and the configuration [rad, m].
+        """
+        from .mechanics import motor_free_modes, static_equilibrium
+
+        q = static_equilibrium(fm, self.configuration(fm, posture)).q
+        modes = motor_free_modes(fm, q)
+        return _table("free", fm, modes.frequencies, modes.shapes), q
+
+
+def _table(case: str, fm: FlexibleModel, frequencies, shapes):
+    """A modal table of undamped modes ``shapes`` (mass-normalised, over ``v``) with modal damping.
+
+    :math:`\\zeta = \\phi^T C \\phi / 2\\omega`; a mode below
+    :data:`~flexarm.modes.RIGID_TOL` [rad/s], or below 1e-6 of the highest (the
+    eigensolver's rounding of a zero), is rigid.
+    """
+    from .modes import RIGID_TOL, continuous_modes
+
+    w = 2 * np.pi * np.asarray(frequencies, float)
+    rigid = w < max(RIGID_TOL, 1e-6 * float(np.max(w, initial=0.0)))
+    zeta = np.array(
+        [0.0 if r else shapes[:, i] @ fm.C @ shapes[:, i] / (2 * w[i]) for i, r in enumerate(rigid)]
+    )
+    s = -zeta * w + 1j * w * np.sqrt(np.maximum(1 - zeta**2, 0.0))
+    s[rigid] = 0.0
+    return continuous_modes(case, s, shapes)

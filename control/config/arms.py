@@ -31,8 +31,8 @@ from flexarm.control.config.loader import PairConfig, load_config
 from flexarm.control.config.tables import resolve_path
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import MAX_MAGNITUDE
+from flexarm.joint_spec import load_arm_spec
 from flexarm.one_arm import OneArm
-from flexarm.spec import load_specs
 
 __all__ = [
     "ARM_KINDS",
@@ -145,9 +145,9 @@ def resolve_arms(
             f"{target!r} is a URDF; a pair configuration ends in .toml",
         )
     urdf = resolve_path(target, base, "URDF")
-    links = load_specs(resolve_path(str(spec), base, "--spec"))
+    springs = load_arm_spec(resolve_path(str(spec), base, "--spec"))
     values = parse_posture(posture) if not isinstance(posture, dict) else posture
-    arm = OneArm(urdf, tuple(links), tuple(values.items()), label=urdf.name)
+    arm = OneArm(urdf, springs.links, tuple(values.items()), label=urdf.name, joints=springs.joints)
     return NamedArms("arm", urdf, arm=arm)
 
 
@@ -159,8 +159,8 @@ def pair_arms(named: NamedArms, pair=None) -> tuple[OneArm, ...]:
         pair: Its built :class:`~flexarm.control.config.pair.Pair` (default: built here).
 
     Returns:
-        One :class:`~flexarm.one_arm.OneArm` per ``[[arm]]`` with flexible links (a
-        rigid arm is left out), its posture the grasp solution's joint angles
+        One :class:`~flexarm.one_arm.OneArm` per ``[[arm]]`` with flexible links or
+        joints (a rigid arm is left out), its posture the grasp solution's joint angles
         (``posture_name = "grasp"``), its locked joints the file's.
 
     Raises:
@@ -175,7 +175,7 @@ def pair_arms(named: NamedArms, pair=None) -> tuple[OneArm, ...]:
     theta = {int(v) for v in pair.system.fmodel.theta_idx_v}
     arms = []
     for i, (prefix, arm) in enumerate(zip(PREFIXES, named.config.arms, strict=True)):
-        if not arm.links:  # a rigid arm: nothing flexible to describe
+        if not arm.links and not arm.joints:  # a rigid arm: nothing flexible to describe
             continue
         posture = {}
         for jid in range(1, model.njoints):
@@ -194,11 +194,12 @@ def pair_arms(named: NamedArms, pair=None) -> tuple[OneArm, ...]:
                 label=f"arm {i + 1} of {named.source.name}",
                 posture_name="grasp",
                 gravity=named.config.gravity,
+                joints=arm.joints,
             )
         )
     if not arms:
         raise InvalidInputError(
-            "CONFIG", str(named.source), "an arm with flexible links ([[arm.link]] or spec)"
+            "CONFIG", str(named.source), "an arm with flexible links or joints (or a spec)"
         )
     return tuple(arms)
 

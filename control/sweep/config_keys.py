@@ -7,8 +7,8 @@ A key names one value of the configuration file:
   ``task.internal_force[0]``, ``object.grasp[1].xyz[2]``;
 * one arm's value by the arm's index, as the loader names it:
   ``arm[0].velocity_scale``, ``arm[1].q_guess.panda_joint2``;
-* an arm's flexible link (or any named table of the arm, such as a joint's) by its
-  **name**: ``arm[0].panda_link4.EI`` (the link ``panda_link4`` of arm 0, its
+* an arm's flexible link or joint (any named table of the arm: ``[[arm.link]]`` by
+  its ``link``, ``[[arm.joint]]`` by its ``joint``) by its **name**: ``arm[0].panda_link4.EI`` (the link ``panda_link4`` of arm 0, its
   ``[[arm.link]]`` table or its spec file's ``[[link]]``), and ``arm.panda_link4.EI``:
   that link of **every** arm that has it (the two arms of a pair are usually
   the same arm); ``arm.velocity_scale`` likewise;
@@ -20,7 +20,8 @@ A key names one value of the configuration file:
 Beyond the values the file writes, the keys the parser would accept in a table
 the file has are keys too: every numeric :class:`~flexarm.control.Experiment`
 field under ``task``, every numeric :class:`~flexarm.spec.FlexibleLinkSpec` field
-(and ``EI``) of a link, the numeric contact parameters of a compliant
+(and ``EI``) of a link and :class:`~flexarm.joint_spec.FlexibleJointSpec` field of a joint
+(``arm.panda_joint2.stiffness``), the numeric contact parameters of a compliant
 ``[grasp]`` and the numeric ``[qp]`` options of ``controller = "qp"``. A link's
 ``EI`` replaces its ``EI_y``/``EI_z`` and the other way round.
 
@@ -47,6 +48,7 @@ from flexarm.control.config.tables import resolve_path
 from flexarm.control.sweep.grid import EXPERIMENT_NAMES
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import read_text_file
+from flexarm.joint_spec import FlexibleJointSpec
 from flexarm.spec import FlexibleLinkSpec
 
 try:  # Python >= 3.11
@@ -80,6 +82,8 @@ LINK_FIELDS = (
         if f.name not in ("link", "axes", "tip", "model", "torsion")
     ),
 )
+#: Numeric fields of a flexible joint's table (``[[arm.joint]]``, :mod:`flexarm.joint_spec`).
+JOINT_FIELDS = tuple(f.name for f in dataclasses.fields(FlexibleJointSpec) if f.name != "joint")
 _CONTACT_FIELDS = tuple(
     f.name for f in dataclasses.fields(ContactParameters) if f.name != "friction_model"
 )
@@ -172,8 +176,7 @@ def _arm_keys(arm: Mapping, i: int) -> dict:
             _leaves(v, k, ("arm", i, k), found)
     for key, j, name, entry in _entries(arm):
         fields = dict.fromkeys(entry)
-        if key == "link":
-            fields.update(dict.fromkeys(LINK_FIELDS))
+        fields.update(dict.fromkeys({"link": LINK_FIELDS, "joint": JOINT_FIELDS}.get(key, ())))
         for field in fields:
             if field not in _NAME_KEYS and f"{name}.{field}" not in found:
                 value = entry.get(field)
@@ -210,7 +213,9 @@ def configuration_keys(data: Mapping, base_dir: str | Path = ".") -> dict[str, C
         if not isinstance(arm, Mapping):
             continue
         for name, (value, path) in _arm_keys(arm, i).items():
-            numeric = _is_number(value) or (value is None and path[-1] in LINK_FIELDS)
+            numeric = _is_number(value) or (
+                value is None and path[-1] in (*LINK_FIELDS, *JOINT_FIELDS)
+            )
             keys[f"arm[{i}].{name}"] = ConfigKey(f"arm[{i}].{name}", value, numeric, (path,))
             collective.setdefault(name, []).append(keys[f"arm[{i}].{name}"])
     for name, members in collective.items():
@@ -331,11 +336,12 @@ def with_values(
     return out
 
 
-def refuse_dotted(grid) -> None:
+def refuse_dotted(grid, names_of_adam=()) -> None:
     """Refuse a configuration's key (``task.K_hp``) in a grid of the ADAM pair, saying how.
 
     Args:
         grid: The ADAM sweep's grid, as :func:`~flexarm.control.sweep.run_sweep` takes it.
+        names_of_adam: The ADAM sweep's own names (some hold a dot: ``joint2.stiffness``).
     """
     if isinstance(grid, Mapping) or hasattr(grid, "names"):
         names = list(grid.names if hasattr(grid, "names") else grid)
@@ -344,7 +350,7 @@ def refuse_dotted(grid) -> None:
     else:
         return
     for name in names:
-        if "." in str(name):
+        if "." in str(name) and name not in names_of_adam:
             raise InvalidInputError(
                 "grid",
                 name,

@@ -28,7 +28,7 @@ from typing import NamedTuple
 import numpy as np
 
 from flexarm.control.scenario.run import Experiment
-from flexarm.control.sweep.grid import SweepGrid
+from flexarm.control.sweep.grid import GRID_NAMES, SweepGrid
 from flexarm.control.sweep.metrics import METRIC_NAMES, StabilityBounds
 from flexarm.control.sweep.runner import PointResult, execute_point, make_point
 from flexarm.control.sweep.store import CSV_NAME, Journal, write_sweep_csv
@@ -271,7 +271,7 @@ def _sweep_points(grid, config, law, models, experiment, bounds) -> tuple[SweepG
         return make_config_points(config, grid, law, bounds, model, segments, torsion)
     from flexarm.control.sweep.config_keys import refuse_dotted
 
-    refuse_dotted(grid)
+    refuse_dotted(grid, GRID_NAMES)
     grid = _as_grid(grid)
     model, segments = model or "paper", 10 if segments is None else segments
     points = [
