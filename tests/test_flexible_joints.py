@@ -169,7 +169,7 @@ def test_flexarm_modes_prints_one_arms_two_frequencies(tmp_path, capsys):
     urdf, spec, out = tmp_path / "one.urdf", tmp_path / "spec.toml", tmp_path / "modes.json"
     urdf.write_text(PENDULUM)
     spec.write_text(f'[[joint]]\njoint = "j"\nstiffness = {K}\nrotor_inertia = {J_M}\n')
-    assert main(["modes", "--urdf", str(urdf), "--spec", str(spec), "--json", str(out)]) == 0
+    assert main(["modes", str(urdf), "--spec", str(spec), "--json", str(out)]) == 0
     text = capsys.readouterr().out
     data = json.loads(out.read_text())
     f_locked, f_free = _frequencies(J_M)
@@ -180,7 +180,7 @@ def test_flexarm_modes_prints_one_arms_two_frequencies(tmp_path, capsys):
         [m["frequency_hz"] for m in data["free"]["modes"]], [0.0, f_free], rtol=1e-6, atol=1e-9
     )
     assert data["free"]["modes"][1]["character"] == {"j": {"joint": pytest.approx(1.0)}}
-    assert "motors free (no servo)" in text and f"{f_free:.8g}" in text
+    assert "motors free (no servo)" in text and f"{f_free:.4f}" in text  # f [Hz]: 4 decimals
 
 
 # ------------------------------------------------------------ bad input
