@@ -97,5 +97,10 @@ def _abbreviate(value: Any) -> str:
             return f"array of shape {value.shape}"
     except ImportError:  # pragma: no cover
         pass
-    text = repr(value)
+    if isinstance(value, int) and value.bit_length() > 660:  # 200 digits: never printed whole
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    try:
+        text = repr(value)
+    except Exception:  # a user's object whose repr fails
+        text = f"<{type(value).__name__}>"
     return text if len(text) <= 200 else text[:197] + "..."

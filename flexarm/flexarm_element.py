@@ -174,10 +174,9 @@ def read_flexarm_element(xml: str) -> FlexarmElement:
     Raises:
         URDFError: malformed XML or a malformed ``<flexarm>`` element.
     """
-    try:
-        root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
-    except etree.XMLSyntaxError as exc:
-        raise URDFError(f"not well-formed XML: {exc}") from exc
+    from .urdf_read import parse_urdf_xml
+
+    root = parse_urdf_xml(xml, "the URDF")
     specs, records, couplings = [], [], []
     for el in root.findall(FLEXARM_TAG):
         try:

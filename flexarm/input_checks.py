@@ -15,8 +15,6 @@ end as one clear error naming the command-line option or argument.
 
 from __future__ import annotations
 
-import math
-import numbers
 import os
 from pathlib import Path
 from typing import Any
@@ -24,6 +22,8 @@ from typing import Any
 import numpy as np
 
 from .exceptions import InvalidInputError
+from .input_files import FILE_LIMITS, field_error, read_text
+from .input_numbers import MAX_MAGNITUDE, checked_number
 
 __all__ = [
     "MAX_MAGNITUDE",
@@ -37,8 +37,15 @@ __all__ = [
     "read_text_file",
 ]
 
-#: Largest magnitude of any physical input in SI units (see the module docstring).
-MAX_MAGNITUDE = 1e12
+#: Largest integer :func:`check_integer` converts (2^53: every integer a float holds exactly).
+_INTEGER_BOUND = 2.0**53
+
+
+def _holds_bool(value: Any, ndim: int) -> bool:
+    """Whether the nested lists ``value`` (``ndim`` deep) hold a bool (NumPy takes it as 0 or 1)."""
+    if ndim == 0 or not isinstance(value, list | tuple):
+        return isinstance(value, bool | np.bool_)
+    return any(_holds_bool(v, ndim - 1) for v in value)
 
 
 def _real_array(name: str, value: Any, expected: str, error) -> np.ndarray:
@@ -48,11 +55,13 @@ def _real_array(name: str, value: Any, expected: str, error) -> np.ndarray:
         raise error(name, value, expected)
     try:
         raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, RecursionError) as exc:
         raise error(name, value, expected) from exc
-    if raw.dtype == object or raw.dtype.kind not in "biuf":
-        kind = "complex" if raw.dtype.kind == "c" else "non-numeric"
+    if raw.dtype == object or raw.dtype.kind not in "iuf":
+        kind = {"c": "complex", "b": "boolean"}.get(raw.dtype.kind, "non-numeric")
         raise error(name, value, expected, f"got {kind} values")
+    if not isinstance(value, np.ndarray) and _holds_bool(value, raw.ndim):
+        raise error(name, value, expected, "got boolean values")
     return raw.astype(float)
 
 
@@ -94,13 +103,6 @@ def as_finite_matrix(
     return arr
 
 
-def _scalar(value: Any) -> Any:
-    """A 0-d NumPy array as its item (NumPy scalars and Python numbers pass through)."""
-    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "biuf":
-        return value.item()
-    return value
-
-
 def check_real(
     name: str,
     value: Any,
@@ -111,14 +113,10 @@ def check_real(
 ) -> float:
     """Return ``value`` as a finite float in ``[low, high]`` (default ``±MAX_MAGNITUDE``).
 
-    Booleans and strings (``"6"``) are refused: a number must be written as one.
+    Booleans and strings (``"6"``) are refused: a number must be written as one
+    (:func:`flexarm.input_numbers.checked_number` first).
     """
-    value = _scalar(value)
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise error(name, value, f"a real number{unit and ' [' + unit + ']'}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise error(name, value, "a finite number")
+    x = float(checked_number(name, value, error, expected=f"a real number{unit and ' [' + unit + ']'}"))
     lo = -MAX_MAGNITUDE if low is None else low
     hi = MAX_MAGNITUDE if high is None else high
     if not lo <= x <= hi:
@@ -133,18 +131,13 @@ def check_positive(
 
     ``high`` defaults to :data:`MAX_MAGNITUDE`.
     """
-    value = _scalar(value)
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise error(name, value, "a real number")
-    x = float(value)
-    if not math.isfinite(x):
-        raise error(name, value, "a finite number")
+    hi = MAX_MAGNITUDE if high is None else high
+    x = float(checked_number(name, value, error, bound=max(hi, MAX_MAGNITUDE)))
     if allow_zero:
         if x < 0.0:
             raise error(name, value, "a number >= 0")
     elif x <= 0.0:
         raise error(name, value, "a number > 0")
-    hi = MAX_MAGNITUDE if high is None else high
     if x > hi:
         raise error(name, value, f"a number at most {hi:g}")
     return x
@@ -154,47 +147,33 @@ def check_integer(
     name: str, value: Any, low: int = 0, high: int | None = None, error=InvalidInputError
 ) -> int:
     """Return ``value`` as an int in ``[low, high]``; a float is accepted only if whole."""
-    value = _scalar(value)
     bad = f"an integer >= {low}" + ("" if high is None else f" and <= {high}")
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise error(name, value, bad)
-    if isinstance(value, numbers.Integral):
-        n = int(value)
-    else:
-        x = float(value)
-        if not math.isfinite(x) or x != int(x):
+    x = checked_number(name, value, error, bound=_INTEGER_BOUND, expected=bad)
+    if isinstance(x, float):
+        if x != int(x):
             raise error(name, value, bad)
-        n = int(x)
-    if n < low or (high is not None and n > high):
+        x = int(x)
+    if x < low or (high is not None and x > high):
         raise error(name, value, bad)
-    return n
+    return x
 
 
-def read_text_file(name: str, path: Any, what: str, error=InvalidInputError) -> str:
-    """The UTF-8 text of file ``path``; any failure raises ``error`` naming ``name``.
+def read_text_file(
+    name: str, path: Any, what: str, error=InvalidInputError, limit: int = FILE_LIMITS["toml"]
+) -> str:
+    """The UTF-8 text of the regular file ``path``; any failure raises ``error`` naming ``name``.
+
+    The file is opened by :func:`flexarm.input_files.read_text`: a regular
+    file (never a FIFO or a device), at most ``limit`` bytes, a byte-order
+    mark dropped.
 
     Args:
         name: The field or option as the user wrote it (``config``, ``--spec``).
         path: The file.
         what: What the file should be, for the message (``"a TOML file"``).
+        limit: Largest size accepted [B].
     """
-    if not isinstance(path, str | os.PathLike) or not str(path):
-        raise error(name, path, f"a path to {what}")
-    p = Path(path)
-    if p.is_dir():
-        raise error(name, str(p), f"{what}, not a folder")
-    if not p.exists():
-        raise error(name, str(p), f"an existing file ({what})", "no such file")
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise error(name, str(p), f"a readable file ({what})", exc.strerror or str(exc)) from exc
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise error(
-            name, str(p), f"UTF-8 text ({what})", f"undecodable byte at offset {exc.start}"
-        ) from exc
+    return read_text(path, field_error(name, path, what, error), limit)
 
 
 def check_output_file(name: str, path: Any, error=InvalidInputError) -> Path:

@@ -112,12 +112,9 @@ def check_dynamics_elements(urdf_text: str) -> None:
     Raises:
         URDFError: naming the joint, the attribute and the value.
     """
-    from lxml import etree
+    from .urdf_read import parse_urdf_xml
 
-    try:
-        root = etree.fromstring(urdf_text.encode() if isinstance(urdf_text, str) else urdf_text)
-    except etree.XMLSyntaxError as exc:
-        raise URDFError(f"not well-formed XML: {exc}") from exc
+    root = parse_urdf_xml(urdf_text, "the URDF")
     for joint in root.iter("joint"):
         for dyn in joint.findall("dynamics"):
             for attr, unit in (("damping", "N m s/rad or N s/m"), ("friction", "N m or N")):

@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from lxml import etree
 
 from .exceptions import InvalidInputError, URDFError
 from .flexarm_element import CouplingRecord, SpringRecord, read_flexarm_element
@@ -34,7 +33,7 @@ from .spec import FlexibleLinkSpec
 from .springs import Spring, spring_layout
 from .tip_gauge import TipGauge
 from .urdf_check import check_urdf_tree
-from .urdf_read import read_urdf_text, urdf_label
+from .urdf_read import parse_urdf_xml, read_urdf_text, urdf_label
 
 __all__ = ["FlexibleModel", "Spring"]
 
@@ -318,7 +317,7 @@ def _pinocchio_model(text: str, label: str) -> pin.Model:
             recurse through, or a URDF Pinocchio refuses.
         InvalidInputError: a model whose data would not fit in memory.
     """
-    check_urdf_tree(etree.fromstring(text.encode()), label)
+    check_urdf_tree(parse_urdf_xml(text, label), label)
     check_dynamics_elements(text)
     n_joints = text.count("<joint")
     if n_joints > MAX_URDF_JOINTS:

@@ -35,13 +35,10 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import FlexarmWarning, InvalidSpecError
-from .input_checks import MAX_MAGNITUDE, check_integer, check_positive, read_text_file
+from .input_checks import MAX_MAGNITUDE, check_integer, check_positive
+from .input_files import field_error
 from .sizes import MAX_SEGMENTS
-
-try:  # Python >= 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
+from .toml_file import read_toml
 
 __all__ = [
     "DEFAULT_DENSITY",
@@ -369,12 +366,8 @@ def load_specs(
         InvalidSpecError: unreadable file, unknown top-level key or field, or a
             field with a bad value.
     """
-    text = read_text_file("spec file", path, "a TOML spec file", InvalidSpecError)
-    path = Path(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidSpecError("spec file", str(path), "valid TOML", str(exc)) from exc
+    fail = field_error("spec file", path, "a TOML spec file", InvalidSpecError)
+    data = read_toml(path, fail, InvalidSpecError)  # a regular file, numbers and depth checked
     unknown = sorted(set(data) - {"link", *_DEFAULT_KEYS})
     if unknown:
         raise InvalidSpecError(

@@ -16,7 +16,7 @@ from lxml import etree
 
 from .exceptions import URDFError
 from .urdf_passthrough import MODELLED_ELEMENTS, rename_references
-from .urdf_read import read_urdf_text
+from .urdf_read import parse_urdf_xml, read_urdf_text
 from .urdf_swap import FLEXARM_TAG
 
 __all__ = ["combine_urdfs"]
@@ -78,10 +78,7 @@ def combine_urdfs(
     etree.SubElement(robot, "link", name="world")
     for urdf, base, prefix in zip(urdfs, base_placements, prefixes, strict=True):
         text = read_urdf_text(urdf)
-        try:
-            root = etree.fromstring(text.encode())
-        except etree.XMLSyntaxError as exc:
-            raise URDFError(f"arm URDF is not well-formed XML: {exc}") from exc
+        root = parse_urdf_xml(text, "arm URDF")
         links = [el.get("name") for el in root.findall("link")]
         children = {j.find("child").get("link") for j in root.findall("joint")}
         roots = [n for n in links if n not in children]

@@ -1,9 +1,14 @@
 """Reading a URDF: its text from a path or a string, checked before a parser sees it.
 
-:func:`read_urdf_text` (a path or the XML itself, as UTF-8 text),
+:func:`read_urdf_text` (a path or the XML itself, as UTF-8 text; a path is
+opened by :mod:`flexarm.input_files`: a regular file of at most 256 MiB, never
+a FIFO or a device), :func:`parse_urdf_xml` (lxml with no limit on the size of
+one text node: libxml2's default refuses a comment above 10 MB, "Comment too
+big found", in a valid 60 MB URDF; entities are never expanded),
 :func:`load_rigid_urdf` (yourdfpy's model, without meshes, after flexarm's own
-checks of the element structure and of the tree, :mod:`flexarm.urdf_check`) and
-:func:`urdf_label`, the name a message gives a URDF.
+checks of the element structure and of the tree, :mod:`flexarm.urdf_check`;
+yourdfpy gets the text without comments, so that its own parser never logs
+an error of its own) and :func:`urdf_label`, the name a message gives a URDF.
 """
 
 from __future__ import annotations
@@ -15,9 +20,27 @@ import yourdfpy
 from lxml import etree
 
 from .exceptions import URDFError
+from .input_files import FILE_LIMITS, read_text
 from .urdf_check import check_urdf_tree
 
-__all__ = ["load_rigid_urdf", "read_urdf_text", "urdf_label"]
+__all__ = ["load_rigid_urdf", "parse_urdf_xml", "read_urdf_text", "urdf_label"]
+
+#: lxml's parser of URDF text: no size limit on a text node (huge_tree), no entity
+#: expansion (a URDF needs none, and unlimited expansion is the "billion laughs").
+_PARSER = etree.XMLParser(huge_tree=True, resolve_entities=False, no_network=True)
+
+
+def parse_urdf_xml(xml: str | bytes, label: str = "URDF text"):
+    """The root element of URDF text (:data:`_PARSER`).
+
+    Raises:
+        URDFError: text that is not well-formed XML, naming ``label``.
+    """
+    data = xml.encode() if isinstance(xml, str) else xml
+    try:
+        return etree.fromstring(data, _PARSER)
+    except (etree.XMLSyntaxError, ValueError) as exc:
+        raise URDFError(f"{label} is not well-formed XML: {exc}") from exc
 
 
 def load_rigid_urdf(urdf: str | Path) -> yourdfpy.URDF:
@@ -26,16 +49,13 @@ def load_rigid_urdf(urdf: str | Path) -> yourdfpy.URDF:
     Raises:
         URDFError: the file does not exist or is not a well-formed URDF.
     """
-    text = read_urdf_text(urdf)
-    try:
-        root = etree.fromstring(text.encode())
-    except etree.XMLSyntaxError as exc:
-        raise URDFError(f"{urdf_label(urdf)} is not well-formed XML: {exc}") from exc
+    root = parse_urdf_xml(read_urdf_text(urdf), urdf_label(urdf))
     _check_structure(root, urdf_label(urdf))
     check_urdf_tree(root, urdf_label(urdf))
+    etree.strip_tags(root, etree.Comment)  # yourdfpy's parser refuses comments above 10 MB
     try:
         robot = yourdfpy.URDF.load(
-            io.BytesIO(text.encode()),
+            io.BytesIO(etree.tostring(root)),
             build_scene_graph=False,
             load_meshes=False,
             load_collision_meshes=False,
@@ -82,21 +102,16 @@ def read_urdf_text(urdf: str | Path) -> str:
             or neither a path nor a string.
     """
     if isinstance(urdf, Path) or (isinstance(urdf, str) and not urdf.lstrip().startswith("<")):
-        path = Path(urdf)
-        if path.is_dir():
-            raise URDFError(f"URDF {str(path)!r} is a folder, not a URDF file")
-        if not path.exists():
-            raise URDFError(f"URDF {str(path)!r} not found")
-        try:
-            data = path.read_bytes()
-        except OSError as exc:
-            raise URDFError(f"cannot read URDF {str(path)!r}: {exc.strerror or exc}") from exc
-        try:
-            return data.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise URDFError(
-                f"URDF {str(path)!r} is not UTF-8 text (undecodable byte at offset {exc.start})"
-            ) from exc
+
+        def fail(problem: str, expected: str) -> URDFError:
+            if expected == "UTF-8 text":
+                return URDFError(f"URDF {str(urdf)!r} is not UTF-8 text ({problem})")
+            if problem in ("not found", "is a folder"):
+                tail = ", not a URDF file" if problem == "is a folder" else ""
+                return URDFError(f"URDF {str(urdf)!r} {problem}{tail}")
+            return URDFError(f"URDF {str(urdf)!r}: {problem}; expected {expected}")
+
+        return read_text(urdf, fail, FILE_LIMITS["urdf"])
     if isinstance(urdf, str):
         return urdf
     raise URDFError(f"expected a URDF path or XML text, got {type(urdf).__name__}")

@@ -44,7 +44,7 @@ from .links.chains import build_chain, link_geometry
 from .links.urdf import keep_rest_on_root, urdf_joint, urdf_link
 from .spec import LINK_MODELS, FlexibleLinkSpec
 from .urdf_passthrough import carry_through
-from .urdf_read import load_rigid_urdf, read_urdf_text
+from .urdf_read import load_rigid_urdf, parse_urdf_xml, read_urdf_text
 
 __all__ = [
     "FLEXARM_TAG",
@@ -310,7 +310,7 @@ def _write_xml(build: _Build, urdf) -> str:
     root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
     # What yourdfpy dropped (transmissions, gazebo, mimic, ...) goes back in (the split renames
     # nothing, see urdf_passthrough); an input's own <flexarm> springs join the new element.
-    source = etree.fromstring(read_urdf_text(urdf).encode())
+    source = parse_urdf_xml(read_urdf_text(urdf))
     carry_through(source, root)
     element = flexarm_element(build.link_rows, build.records, build.couplings)
     for old in source.findall(FLEXARM_TAG):

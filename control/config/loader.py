@@ -52,7 +52,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import numpy as np
 import pinocchio as pin
 
 from flexarm.contact.patch import ContactParameters
@@ -77,6 +76,7 @@ from flexarm.control.config.tables import (
     check_hand_frame,
     fraction,
     joint_map,
+    numbers,
     pose,
     resolve_path,
     table,
@@ -85,13 +85,10 @@ from flexarm.control.config.tables import (
 from flexarm.control.scenario.experiment import Experiment
 from flexarm.control.scenario.experiment_checks import prefixed
 from flexarm.exceptions import InvalidInputError
-from flexarm.input_checks import read_text_file
+from flexarm.input_files import field_error
+from flexarm.input_numbers import check_tree
 from flexarm.spec import load_specs, specs_from_dicts
-
-try:  # Python >= 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
+from flexarm.toml_file import read_toml
 
 __all__ = [
     "ARM_KEYS",
@@ -147,7 +144,9 @@ def _object(data) -> ObjectConfig:
     if min(size) <= 0:
         raise InvalidInputError("object.size", d["size"], "three sizes > 0 [m]")
     placement = d["placement"]
-    if d.get("grasp") in GRASP_MODELS:
+    if placement != "between_hands" and not isinstance(placement, Mapping):
+        raise InvalidInputError("object.placement", placement, "'between_hands' or a pose table")
+    if isinstance(d.get("grasp"), str) and d["grasp"] in GRASP_MODELS:
         raise InvalidInputError(
             "object.grasp",
             d["grasp"],
@@ -160,8 +159,6 @@ def _object(data) -> ObjectConfig:
                 "object.grasp", d["grasp"], "no grasp points with placement = 'between_hands'"
             )
         return ObjectConfig(float(mass), size, None, None)
-    if isinstance(placement, str):
-        raise InvalidInputError("object.placement", placement, "'between_hands' or a pose table")
     if "grasp" not in d:
         raise InvalidInputError("object.grasp", None, "a value (key missing)")
     grasp = d["grasp"]
@@ -214,13 +211,7 @@ def _task(data):
 
 def _servo(data) -> dict:
     d = table(data, "servo", SERVO_KEYS, SERVO_KEYS)
-    out = {}
-    for key, value in d.items():
-        arr = np.atleast_1d(np.asarray(value, dtype=float))
-        if arr.ndim != 1 or not np.all(np.isfinite(arr)):
-            raise InvalidInputError(f"servo.{key}", value, "a number or a list of numbers")
-        out[key] = tuple(float(x) for x in arr)
-    return out
+    return {key: numbers(value, f"servo.{key}") for key, value in d.items()}
 
 
 def _grasp(data) -> tuple[str, ContactParameters | None]:
@@ -249,6 +240,7 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
             named by its path in the file (``task.K_zp``, ``arm[1].hand``).
     """
     base_dir = Path(base_dir)
+    check_tree("", data)  # every number finite and bounded, the nesting bounded
     d = table(data, "", TOP_KEYS, ("arm", "object", "task", "servo"))
     arms = d["arm"]
     if not isinstance(arms, list) or len(arms) != 2:
@@ -288,10 +280,6 @@ def load_config(path: str | Path) -> PairConfig:
         InvalidInputError: unreadable file or invalid TOML (field ``config``),
             or any error of :func:`parse_config`.
     """
-    text = read_text_file("config", path, "a TOML configuration file")
+    data = read_toml(path, field_error("config", path, "a TOML configuration file"))
     path = Path(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidInputError("config", str(path), "valid TOML", str(exc)) from exc
     return parse_config(data, path.resolve().parent, path.resolve())

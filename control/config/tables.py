@@ -18,9 +18,19 @@ import pinocchio as pin
 
 from flexarm.control.config.schema import ERD_PREFIX, POSE_KEYS
 from flexarm.exceptions import InvalidInputError
+from flexarm.input_checks import check_real
 from flexarm.package_files import PACKAGE_PREFIX, package_file
 
-__all__ = ["check_hand_frame", "fraction", "joint_map", "pose", "resolve_path", "table", "vector"]
+__all__ = [
+    "check_hand_frame",
+    "fraction",
+    "joint_map",
+    "numbers",
+    "pose",
+    "resolve_path",
+    "table",
+    "vector",
+]
 
 
 def check_hand_frame(model: pin.Model, prefix: str, hand: str, field: str) -> None:
@@ -80,14 +90,21 @@ def table(data, field: str, keys, required=()) -> dict:
 
 
 def vector(value, field: str, size: int) -> tuple[float, ...]:
-    """``size`` finite numbers."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InvalidInputError(field, value, f"{size} numbers") from exc
-    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
+    """``size`` finite numbers (a list of them: no text, booleans or tables)."""
+    if isinstance(value, np.ndarray) and value.ndim == 1:
+        value = value.tolist()
+    if not isinstance(value, list | tuple) or len(value) != size:
         raise InvalidInputError(field, value, f"{size} finite numbers")
-    return tuple(float(x) for x in arr)
+    return tuple(check_real(f"{field}[{i}]", x) for i, x in enumerate(value))
+
+
+def numbers(value, field: str) -> tuple[float, ...]:
+    """A number or a non-empty list of numbers (a servo's per-joint values)."""
+    if not isinstance(value, list | tuple):
+        return (check_real(field, value),)
+    if not value:
+        raise InvalidInputError(field, value, "a number or a list of numbers")
+    return tuple(check_real(f"{field}[{i}]", x) for i, x in enumerate(value))
 
 
 def pose(data, field: str) -> pin.SE3:
@@ -105,9 +122,7 @@ def joint_map(data, field: str) -> dict[str, float]:
     d = table(data, field, tuple(data) if isinstance(data, Mapping) else ())
     out = {}
     for name, value in d.items():
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise InvalidInputError(f"{field}.{name}", value, "a number [rad or m]")
-        out[str(name)] = float(value)
+        out[str(name)] = check_real(f"{field}.{name}", value, unit="rad or m")
     return out
 
 
