@@ -183,10 +183,10 @@ def clamped_link_reference(
     The rod carries :math:`\\rho A` per length; the rest of ``spec.mass`` is
     the tip point mass. Deflection and frequency use ``EI_y``; the torsion
     frequency is :func:`~flexarm.links.beam_theory.shaft_torsion_frequency` with
-    the rod's :math:`\\rho I_p = \\rho A d^2/8` and the disk ``tip_inertia``
+    the rod's :math:`\\rho I_p = \\rho A (d^2 + d_i^2)/8` and the disk ``tip_inertia``
     [kg m^2] (NaN without a diameter).
     """
-    rip = spec.rod_mass_per_length * (spec.diameter or 0.0) ** 2 / 8.0
+    rip = spec.rod_mass_per_length * (2.0 * spec.inertia_radius) ** 2 / 8.0
     f_t = (
         shaft_torsion_frequency(spec.torsional_stiffness, rip, spec.length, tip_inertia)
         if rip > 0.0 or tip_inertia > 0.0

@@ -107,7 +107,7 @@ def flexarm_element(link_rows, records, couplings=()) -> etree._Element:
                 attrs["segments"] = str(spec.segments)
             if spec.torsion:
                 attrs["torsion"] = "true"
-            for key in ("diameter", "density", "mass_per_length"):
+            for key in ("diameter", "density", "mass_per_length", "inner_diameter"):
                 if getattr(spec, key) is not None:
                     attrs[key] = repr(getattr(spec, key))
         etree.SubElement(el, "flexible_link", attrs)
@@ -211,7 +211,7 @@ def _link_spec(a: dict) -> FlexibleLinkSpec:
         if a["torsion"] not in ("true", "false"):
             raise ValueError(f"torsion must be 'true' or 'false', is {a['torsion']!r}")
         kwargs["torsion"] = a["torsion"] == "true"
-    for key in ("diameter", "density", "mass_per_length"):
+    for key in ("diameter", "density", "mass_per_length", "inner_diameter"):
         if key in a:
             kwargs[key] = float(a[key])
     return FlexibleLinkSpec(**kwargs)

@@ -15,6 +15,8 @@ end as one clear error naming the command-line option or argument.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import os
 from pathlib import Path
 from typing import Any
@@ -34,6 +36,7 @@ __all__ = [
     "check_output_file",
     "check_positive",
     "check_real",
+    "guard_keywords",
     "read_text_file",
 ]
 
@@ -208,3 +211,32 @@ def check_output_dir(name: str, path: Any, error=InvalidInputError) -> Path:
     if not os.access(p, os.W_OK | os.X_OK):
         raise error(name, str(p), "a writable folder", "permission denied")
     return p
+
+
+def guard_keywords(cls=None, *, error=InvalidInputError):
+    """Wrap the dataclass ``__init__`` of ``cls``: unknown keywords raise ``error``, not ``TypeError``.
+
+    ``FlexibleLinkSpec(colour="red")`` names ``colour`` and lists the fields;
+    too many positional values are named too. Used as ``@guard_keywords`` or
+    ``@guard_keywords(error=InvalidSpecError)``.
+    """
+    if cls is None:
+        return functools.partial(guard_keywords, error=error)
+    init = cls.__init__
+    names = tuple(f.name for f in dataclasses.fields(cls))
+
+    @functools.wraps(init)
+    def __init__(self, *args, **kwargs):
+        unknown = sorted(set(kwargs) - set(names))
+        if unknown:
+            raise error(
+                unknown[0], kwargs[unknown[0]], f"a field of {cls.__name__} ({', '.join(names)})"
+            )
+        if len(args) > len(names):
+            raise error(
+                cls.__name__, args, f"at most {len(names)} positional values ({', '.join(names)})"
+            )
+        init(self, *args, **kwargs)
+
+    cls.__init__ = __init__
+    return cls

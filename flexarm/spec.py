@@ -28,15 +28,15 @@ link and the rest of ``mass`` is a point mass at the elastic tip.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from .exceptions import FlexarmWarning, InvalidSpecError
-from .input_checks import MAX_MAGNITUDE, check_integer, check_positive
+from .exceptions import InvalidSpecError
+from .input_checks import MAX_MAGNITUDE, check_integer, check_positive, guard_keywords
 from .input_files import field_error
+from .rod_section import check_beam_rod, check_section, inertia_radius, section_area
 from .sizes import MAX_SEGMENTS
 from .toml_file import read_toml
 
@@ -71,7 +71,19 @@ MAX_LENGTH = 1e3
 #: disagree by more than 10x (a likely unit slip).
 STEEL_YOUNGS_MODULUS = 206e9
 
+#: Largest structural damping ratio of a link [-] (the message says why).
+MAX_DAMPING_RATIO = 10.0
 
+
+def rod_heavier_detail(link: str) -> str:
+    """Why a rod heavier than its link is refused, and the ways out."""
+    return (
+        f"link {link!r}: the rod is heavier than the link; a tube (inner_diameter) or the "
+        "rod's own mass_per_length [kg/m] makes it lighter"
+    )
+
+
+@guard_keywords(error=InvalidSpecError)
 @dataclass(frozen=True)
 class FlexibleLinkSpec:
     """One flexible link of a rigid-arm URDF.
@@ -99,7 +111,7 @@ class FlexibleLinkSpec:
         model: Link model, one of :data:`LINK_MODELS` (default ``"paper"``).
         segments: Number of rigid segments of the ``"precise"`` model (an
             integer >= 1, default 10); ignored by the other models.
-        diameter: Diameter of the (round, solid) elastic rod [m], optional.
+        diameter: Outer diameter of the round elastic rod [m], optional.
         density: Density of the rod [kg/m^3]; default :data:`DEFAULT_DENSITY`
             when ``diameter`` is given.
         mass_per_length: Mass of the rod per length [kg/m]; overrides
@@ -109,6 +121,9 @@ class FlexibleLinkSpec:
             stiffness :math:`GJ/l` [N m/rad] (default ``False``; needs
             ``diameter`` for the rod's polar inertia). ``"precise"`` always
             twists; ``"paper"`` has no twist coordinate.
+        inner_diameter: Bore of a tube [m] (``0 <= inner_diameter < diameter``;
+            ``None``: a solid rod). Sets the rod's mass (with ``density``), its
+            rotary and polar inertia (:mod:`flexarm.rod_section`).
     """
 
     link: str
@@ -126,6 +141,7 @@ class FlexibleLinkSpec:
     density: float | None = None
     mass_per_length: float | None = None
     torsion: bool = False
+    inner_diameter: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.link, str) or not self.link:
@@ -142,10 +158,15 @@ class FlexibleLinkSpec:
             set_("GJ", check_positive("GJ", self.GJ, InvalidSpecError))
         if self.mass is not None:
             set_("mass", check_positive("mass", self.mass, InvalidSpecError))
-        set_(
-            "damping_ratio",
-            check_positive("damping_ratio", self.damping_ratio, InvalidSpecError, allow_zero=True),
-        )
+        zeta = check_positive("damping_ratio", self.damping_ratio, InvalidSpecError, allow_zero=True)
+        if zeta > MAX_DAMPING_RATIO:
+            raise InvalidSpecError(
+                "damping_ratio",
+                self.damping_ratio,
+                f"a structural damping ratio at most {MAX_DAMPING_RATIO:g} [-]",
+                "metal links damp 0.001-0.05, 1 is critical; above 10 a spring is a dashpot",
+            )
+        set_("damping_ratio", zeta)
         if self.axes is not None:
             axes = self.axes
             if isinstance(axes, str):
@@ -186,47 +207,25 @@ class FlexibleLinkSpec:
         for name in ("diameter", "density", "mass_per_length"):
             if getattr(self, name) is not None:
                 set_(name, check_positive(name, getattr(self, name), InvalidSpecError))
+        if self.inner_diameter is not None:
+            bore = check_positive("inner_diameter", self.inner_diameter, InvalidSpecError, True)
+            set_("inner_diameter", bore)
         if self.density is not None and self.diameter is None:
             raise InvalidSpecError("density", self.density, "a diameter to go with it [m]")
+        check_section(self, STEEL_YOUNGS_MODULUS)
         if self.mass is not None and self.rod_mass > self.mass * (1.0 + 1e-12):
             raise InvalidSpecError(
                 "mass",
                 self.mass,
                 f"at least the rod's own mass {self.rod_mass:.6g} kg [kg]",
-                f"link {self.link!r}: the rod is heavier than the link",
+                rod_heavier_detail(self.link),
             )
         if self.model == "precise" and self.diameter is None:
             raise InvalidSpecError(
                 "diameter", None, "a rod diameter [m] for the 'precise' model (rotary inertia)"
             )
         self._check_torsion()
-        if self.model in ("beam", "beam2", "beam2c") and self.rod_mass_per_length == 0.0:
-            why = {
-                "beam": "the rod's own mass",
-                "beam2": "slope inertia",
-                "beam2c": "slope inertia",
-            }
-            raise InvalidSpecError(
-                "mass_per_length",
-                None,
-                f"rod data (diameter or mass_per_length) for the {self.model!r} model "
-                f"({why[self.model]})",
-                "without it the rod would be massless with all of the mass at the tip, "
-                "which is not the documented model",
-            )
-        if self.diameter is not None:
-            ei = STEEL_YOUNGS_MODULUS * math.pi * self.diameter**4 / 64.0
-            for name in ("EI_y", "EI_z"):
-                ratio = getattr(self, name) / ei
-                if not 0.1 <= ratio <= 10.0:
-                    warnings.warn(
-                        f"link {self.link!r}: {name} = {getattr(self, name):g} N m^2 is "
-                        f"{ratio:.3g} x the EI of a steel rod of diameter {self.diameter:g} m "
-                        f"({ei:.4g} N m^2); check the units",
-                        FlexarmWarning,
-                        stacklevel=4,
-                    )
-                    break
+        check_beam_rod(self)
 
     def _check_torsion(self) -> None:
         if not isinstance(self.torsion, bool):
@@ -252,8 +251,17 @@ class FlexibleLinkSpec:
 
     @property
     def section_area(self) -> float:
-        """Cross-section area of the rod :math:`\\pi d^2/4` [m^2] (0 without a diameter)."""
-        return 0.0 if self.diameter is None else math.pi * self.diameter**2 / 4.0
+        """Cross-section area :math:`\\pi (d^2 - d_i^2)/4` [m^2] (0 without a diameter)."""
+        return section_area(self.diameter, self.inner_diameter)
+
+    @property
+    def inertia_radius(self) -> float:
+        """Radius of the solid rod of the same section inertia per mass [m] (0 without a diameter).
+
+        :math:`\\sqrt{d^2 + d_i^2}/2`: :math:`d/2` for a solid rod
+        (:func:`flexarm.rod_section.inertia_radius`).
+        """
+        return inertia_radius(self.diameter, self.inner_diameter)
 
     @property
     def rod_mass_per_length(self) -> float:
@@ -274,8 +282,9 @@ class FlexibleLinkSpec:
     def torsional_stiffness(self) -> float:
         """``GJ`` [N m^2]; without it, :math:`EI/(1+\\nu)` with :math:`\\nu = 0.3`.
 
-        For a round solid section :math:`J = 2I` and :math:`G = E/(2(1+\\nu))`, so
-        :math:`GJ = EI/(1+\\nu)`; Poisson's ratio 0.3 (steel) is an assumption.
+        For a round section, solid or a tube, :math:`J = 2I` and
+        :math:`G = E/(2(1+\\nu))`, so :math:`GJ = EI/(1+\\nu)`; Poisson's ratio
+        0.3 (steel) is an assumption.
         """
         return self.GJ if self.GJ is not None else min(self.EI_y, self.EI_z) / 1.3
 

@@ -17,13 +17,10 @@ Baumgarte gain in ``[0, 2]`` (the closure error of a step is multiplied by
 
 from __future__ import annotations
 
-import dataclasses
-import functools
-
 import numpy as np
 
 from flexarm.exceptions import InvalidInputError
-from flexarm.input_checks import as_finite_vector, check_positive, check_real
+from flexarm.input_checks import as_finite_vector, check_positive, check_real, guard_keywords
 
 __all__ = ["MIN_STEP", "check_experiment", "guard_keywords", "prefixed"]
 
@@ -91,28 +88,6 @@ def check_experiment(exp) -> dict:
             raise InvalidInputError(name, getattr(exp, name), "True or False")
         out[name] = bool(getattr(exp, name))
     return out
-
-
-def guard_keywords(cls):
-    """Wrap the dataclass ``__init__`` of ``cls``: unknown keywords raise a flexarm error."""
-    init = cls.__init__
-    names = tuple(f.name for f in dataclasses.fields(cls))
-
-    @functools.wraps(init)
-    def __init__(self, *args, **kwargs):
-        unknown = sorted(set(kwargs) - set(names))
-        if unknown:
-            raise InvalidInputError(
-                unknown[0], kwargs[unknown[0]], f"a field of {cls.__name__} ({', '.join(names)})"
-            )
-        if len(args) > len(names):
-            raise InvalidInputError(
-                cls.__name__, args, f"at most {len(names)} positional values ({', '.join(names)})"
-            )
-        init(self, *args, **kwargs)
-
-    cls.__init__ = __init__
-    return cls
 
 
 def prefixed(exc: InvalidInputError, prefix: str) -> InvalidInputError:

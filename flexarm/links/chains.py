@@ -190,7 +190,7 @@ def build_chain(spec: FlexibleLinkSpec, geom: LinkGeometry, elastic_mass: float)
     builders = {"beam": _beam, "beam2": _beam2, "beam2c": beam2c, "precise": _precise}
     if spec.model not in builders:
         raise InvalidSpecError("model", spec.model, f"one of {', '.join(builders)} here")
-    radius = 0.0 if spec.diameter is None else 0.5 * spec.diameter
+    radius = spec.inertia_radius  # d/2, or sqrt(d^2 + d_i^2)/2 of a tube (flexarm.rod_section)
     rod = uniform_rod(m_rod, geom.root, geom.direction, spec.length, radius)
     EIs = (spec.EI_y, spec.EI_z)
     betas = []
