@@ -94,6 +94,26 @@ def _check_step(system, dt: float, method: str, omega_max: float) -> None:
         )
 
 
+def spring_treatment(system, dt: float, implicit_springs: bool | None) -> tuple[bool, float]:
+    """Whether a semi-implicit step of ``dt`` [s] treats the springs implicitly, and ``omega_max``.
+
+    ``None`` follows the model: implicit when :math:`\\omega_{max}\\Delta t > 1`
+    (half the explicit limit; the paper model's steps stay explicit, a
+    ``beam2`` link with torsion at 1 ms does not). ``False`` with a step
+    beyond the explicit limit :math:`2/\\omega_{max}` is refused, naming it.
+    Shared by :class:`SemiImplicitEuler` and :class:`flexarm.kernel.StepKernel`.
+
+    Raises:
+        InvalidInputError: ``implicit_springs=False`` and ``dt`` above the limit (field ``dt``).
+    """
+    omega_max = highest_spring_frequency(system)
+    if implicit_springs is None:
+        return omega_max * dt > 1.0, omega_max
+    if not implicit_springs:
+        _check_step(system, dt, "semi-implicit", omega_max)
+    return bool(implicit_springs), omega_max
+
+
 def implicit_spring_terms(fm, nv: int, dt: float, damping: bool, implicit_springs: bool):
     """The springs' and structural damping's share of a semi-implicit step matrix.
 
@@ -160,12 +180,7 @@ class SemiImplicitEuler:
         self.dt = check_positive("dt", dt)
         self.beta = check_positive("beta", beta, allow_zero=True)
         fm = system.fmodel
-        self.omega_max = highest_spring_frequency(system)
-        if implicit_springs is None:
-            implicit_springs = self.omega_max * self.dt > 1.0
-        elif not implicit_springs:
-            _check_step(system, self.dt, "semi-implicit", self.omega_max)
-        self.implicit_springs = bool(implicit_springs)
+        self.implicit_springs, self.omega_max = spring_treatment(system, self.dt, implicit_springs)
         self._d_struct, self._H_extra = implicit_spring_terms(
             fm, system.nv, self.dt, damping, self.implicit_springs
         )

@@ -49,6 +49,7 @@ import pinocchio as pin
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError, SolverError
 from .input_checks import as_finite_vector, check_positive
+from .integrator import spring_treatment
 from .kernel_path import (
     AVAILABLE,
     KERNEL_ENV,
@@ -91,7 +92,11 @@ class StepKernel:
         dt: Physics step [s].
         beta: Loop-closure gain [-].
         damping: Structural damping (implicit).
-        implicit_springs: Add :math:`\\Delta t^2 K` to the step matrix.
+        implicit_springs: Add :math:`\\Delta t^2 K` to the step matrix; ``None``
+            (default) follows the model as :class:`~flexarm.integrator.SemiImplicitEuler`
+            does (implicit when :math:`\\omega_{max}\\Delta t > 1`); ``False`` with a
+            step beyond the explicit limit is refused, naming it
+            (:func:`~flexarm.integrator.spring_treatment`).
         eps_abs: ProxSuite absolute tolerance (as :class:`~flexarm.kkt.KKTSolver`).
         rank_tol: Relative rank tolerance of the constraint rows.
         max_iter: ProxSuite iteration limit.
@@ -107,7 +112,7 @@ class StepKernel:
         dt: float,
         beta: float = 0.2,
         damping: bool = True,
-        implicit_springs: bool = False,
+        implicit_springs: bool | None = None,
         eps_abs: float = 1e-10,
         rank_tol: float = 1e-7,
         max_iter: int = 1000,
@@ -124,6 +129,7 @@ class StepKernel:
         self.system = system
         self.dt = check_positive("dt", dt)
         self.beta = check_positive("beta", beta, allow_zero=True)
+        implicit_springs = spring_treatment(system, self.dt, implicit_springs)[0]
         fm = system.fmodel
         ev = fm.e_idx_v
         obj = system.object

@@ -48,12 +48,14 @@ from flexarm.control.scenario.result import (
     report_columns,
     write_csv,
 )
+from flexarm.control.scenario.run_cost import DEFAULT_MAX_STEPS, check_run_cost
+from flexarm.control.scenario.run_diagnosis import explain_failure
 from flexarm.control.scenario.run_setup import RunSetup, prepare_run
 from flexarm.control.scenario.sample_loop import run_samples
 from flexarm.control.scenario.servo import VelocityServo
 from flexarm.cooperative import CooperativeSystem
 from flexarm.deflection_range import deflection_warning
-from flexarm.exceptions import FlexarmWarning, InvalidInputError
+from flexarm.exceptions import ConvergenceError, FlexarmWarning, InvalidInputError, SolverError
 from flexarm.kernel import use_kernel
 
 __all__ = [
@@ -81,6 +83,7 @@ def run_experiment(
     kernel: bool | str | None = None,
     controller=None,
     contact=None,
+    max_steps: float = DEFAULT_MAX_STEPS,
 ) -> ExperimentResult | CompliantExperimentResult:
     """Run the section-6 experiment on a plant.
 
@@ -110,6 +113,8 @@ def run_experiment(
         contact: The compliant grasp's :class:`~flexarm.contact.ContactParameters`
             (default: the paper's) or a prebuilt :class:`~flexarm.contact.CompliantSystem`
             of ``system``; with ``plant="compliant"`` only.
+        max_steps: Most physics steps the run may take
+            (:mod:`flexarm.control.scenario.run_cost`; the CLI's ``--max-steps``).
 
     Returns:
         An :class:`ExperimentResult`; on the compliant grasp a
@@ -124,12 +129,20 @@ def run_experiment(
     system = _adam() if system is None else system
     exp = Experiment() if experiment is None else experiment
     check_run_inputs(system, law, exp, servo, controller)
+    pre_roll = choice.pre_roll if isinstance(choice, CompliantGrasp) else 0.0
+    check_run_cost(exp, max_steps, pre_roll)
     if choice == "linear":
         check_linear_plant(system)
     setup = prepare_run(system, law, exp, servo, controller)
-    if isinstance(choice, CompliantGrasp):
-        return _run_compliant(system, setup, choice, exp, progress)
-    return _run_closed_chain(system, setup, choice == "linear", exp, kernel, progress)
+    try:
+        if isinstance(choice, CompliantGrasp):
+            return _run_compliant(system, setup, choice, exp, progress)
+        return _run_closed_chain(system, setup, choice == "linear", exp, kernel, progress)
+    except (SolverError, ConvergenceError) as exc:
+        named = explain_failure(system, setup.servo_gain, exp, law, controller, exc)
+        if named is None:
+            raise
+        raise named from exc
 
 
 def _adam() -> CooperativeSystem:
