@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from flexarm.cli.common import TORSION_HELP, add_model_options, add_torsion_option, report_runs
+from flexarm.cli.run import add_max_steps_option
 
 __all__ = ["NAME", "add_parser", "handle"]
 
@@ -34,6 +35,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     _add_plant_options(p)
     _add_task_options(p)
     add_torsion_option(p, TORSION_HELP)
+    add_max_steps_option(p)
     return p
 
 
@@ -125,5 +127,6 @@ def handle(args) -> int:
         internal_moment=args.internal_moment,
         object_mass=args.object_mass,
         torsion=args.torsion,
+        max_steps=args.max_steps,
     )
     return report_runs(done.summaries.values(), done.files.values())

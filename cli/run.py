@@ -32,7 +32,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="pair configuration (TOML), e.g. examples/panda_pair.toml or "
         "flexarm:examples/adam_pair.toml",
     )
-    p.add_argument("--out", help="output folder (required to run; no default)")
+    p.add_argument(
+        "--out",
+        help="output folder (default: results/<CONFIG's name without .toml>, as `flexarm "
+        "reproduce` writes to results)",
+    )
     p.add_argument(
         "--template",
         action="store_true",
@@ -48,7 +52,30 @@ def add_parser(sub) -> argparse.ArgumentParser:
         action="store_true",
         help="no progress bar (the summary and the written files are still printed)",
     )
+    add_max_steps_option(p)
     return p
+
+
+def add_max_steps_option(p) -> None:
+    """``--max-steps``: the limit of the run's cost estimate (shared with ``reproduce``)."""
+    from flexarm.control.scenario.run_cost import DEFAULT_MAX_STEPS
+
+    p.add_argument(
+        "--max-steps",
+        type=float,
+        default=DEFAULT_MAX_STEPS,
+        help="most physics steps a run may take, rest start included ((rest_time + duration) "
+        "/ physics_step); a longer run is refused before it starts with its estimate "
+        "(default: %(default).0e)",
+    )
+
+
+def default_out(config: str) -> str:
+    """``results/<name>`` for a configuration path or ``flexarm:`` name (``--out``'s default)."""
+    from pathlib import PurePath
+
+    name = PurePath(config.split(":", 1)[-1]).stem or "run"
+    return str(PurePath("results") / name)
 
 
 def handle(args) -> int:
@@ -60,15 +87,13 @@ def handle(args) -> int:
 
         print(config_template(), end="")
         return 0
-    if args.config is None or args.out is None:
+    if args.config is None:
         from flexarm.exceptions import InvalidInputError
 
-        missing = "CONFIG" if args.config is None else "--out"
-        raise InvalidInputError(missing, None, "a value (flexarm run CONFIG --out DIR)")
+        raise InvalidInputError("CONFIG", None, "a value (flexarm run CONFIG [--out DIR])")
     config = package_path(args.config, "config")
-    out = run_pair(
-        config, check_output_dir("--out", args.out), law=args.law, progress=not args.quiet
-    )
+    out_dir = check_output_dir("--out", default_out(args.config) if args.out is None else args.out)
+    out = run_pair(config, out_dir, law=args.law, progress=not args.quiet, max_steps=args.max_steps)
     ex = out.summary.excursions
     if ex is not None and (ex[0] or ex[2]):
         print(

@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
+    "ControllerError",
     "ConvergenceError",
     "FlexarmError",
     "FlexarmWarning",
@@ -85,6 +86,24 @@ class SolverError(FlexarmError):
 
 class ConvergenceError(FlexarmError):
     """An iterative computation (statics, projection) did not converge."""
+
+
+class ControllerError(FlexarmError):
+    """A user's own control law raised an exception of its own (kept as ``__cause__``).
+
+    Attributes:
+        law: How the law is named (its class, ``package.module.Class``).
+        error: The exception the law raised.
+    """
+
+    def __init__(self, law: str, error: BaseException, where: str = ""):
+        self.law = law
+        self.error = error
+        at = f" {where}" if where else ""
+        super().__init__(
+            f"controller {law} raised {type(error).__name__}: {error}{at} (your law's own "
+            "error; --debug shows its traceback)"
+        )
 
 
 def _abbreviate(value: Any) -> str:

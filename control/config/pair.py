@@ -22,7 +22,9 @@ import numpy as np
 from flexarm.control.config.loader import PairConfig, check_hand_frame, load_config
 from flexarm.control.config.qp_table import qp_factory
 from flexarm.control.outputs.summary import RunSummary, summarize
-from flexarm.control.scenario.run import ExperimentResult, run_experiment, write_csv
+from flexarm.control.scenario.experiment_checks import prefixed
+from flexarm.control.scenario.run import ExperimentResult, plant_choice, run_experiment, write_csv
+from flexarm.control.scenario.run_cost import DEFAULT_MAX_STEPS, check_run_cost
 from flexarm.control.scenario.servo import VelocityServo
 from flexarm.cooperative import CooperativeSystem, RigidObject, box_between_hands, combine_urdfs
 from flexarm.exceptions import InvalidInputError
@@ -191,11 +193,20 @@ def config_plant(config: PairConfig) -> tuple[str, object]:
     return "nonlinear", None
 
 
+def _check_cost(exp, max_steps, choice) -> None:
+    """The run's cost (:func:`~flexarm.control.scenario.run_cost.check_run_cost`), named ``task.duration``."""
+    try:
+        check_run_cost(exp, max_steps, getattr(choice, "pre_roll", 0.0))
+    except InvalidInputError as exc:
+        raise (prefixed(exc, "task") if exc.field == "duration" else exc) from exc
+
+
 def run_pair(
     config: PairConfig | str | Path,
     out_dir: str | Path | None = None,
     law: str | None = None,
     progress: bool = False,
+    max_steps: float = DEFAULT_MAX_STEPS,
     **experiment_overrides,
 ) -> RunOutput:
     """Build the pair of ``config``, run its task, write the files to ``out_dir``.
@@ -205,16 +216,19 @@ def run_pair(
         out_dir: Output folder (created); ``None`` writes nothing.
         law: Override of the configuration's law.
         progress: Show a progress bar.
+        max_steps: Most physics steps of the run, checked before the pair is built
+            (:mod:`flexarm.control.scenario.run_cost`, ``--max-steps``).
         **experiment_overrides: Override fields of the task's
             :class:`~flexarm.control.scenario.run.Experiment` (``duration=1.0``).
     """
     if not isinstance(config, PairConfig):
         config = load_config(config)
+    exp = replace(config.experiment, **experiment_overrides)
+    plant, contact = config_plant(config)
+    _check_cost(exp, max_steps, plant_choice(plant, contact))  # before the pair is built
     pair = build_pair(config)
     law = law or config.law
-    exp = replace(config.experiment, **experiment_overrides)
     controller = config_controller(config)
-    plant, contact = config_plant(config)
     result = run_experiment(
         pair.system,
         law,
@@ -224,6 +238,7 @@ def run_pair(
         controller=controller,
         plant=plant,
         contact=contact,
+        max_steps=max_steps,
     )
     files = {} if out_dir is None else write_run_files(pair, result, exp, out_dir)
     return RunOutput(pair, result, files, summarize(pair.system, result, exp))

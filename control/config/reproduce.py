@@ -15,6 +15,7 @@ from flexarm.contact.patch import ContactParameters
 from flexarm.control.outputs.summary import RunSummary, summarize
 from flexarm.control.scenario.result import write_csv
 from flexarm.control.scenario.run import Experiment, plant_choice, run_experiment
+from flexarm.control.scenario.run_cost import DEFAULT_MAX_STEPS, check_run_cost
 from flexarm.exceptions import InvalidInputError
 
 __all__ = ["GRASPS", "ReproduceOutput", "grasp_plant", "reproduce"]
@@ -74,6 +75,7 @@ def reproduce(
     internal_moment: float | None = None,
     object_mass: float | None = None,
     torsion: bool = False,
+    max_steps: float = DEFAULT_MAX_STEPS,
 ) -> ReproduceOutput:
     """``flexarm reproduce``: both laws on ADAM, two CSV files and Fig. 8.
 
@@ -100,19 +102,29 @@ def reproduce(
         object_mass: Mass of the box [kg] (default: ``object_mass`` of
             :mod:`flexarm.adam.params`, 0.5 kg).
         torsion: Twist coordinates for ``beam`` / ``beam2`` links (``--torsion``).
+        max_steps: Most physics steps of each run, checked before anything is built
+            (:mod:`flexarm.control.scenario.run_cost`, ``--max-steps``).
     """
     from flexarm.adam.system import adam_system
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     experiment = _squeeze(experiment or Experiment(), internal_force, internal_moment)
+    run_plant, run_contact = grasp_plant(grasp, plant, contact)
+    pre_roll = getattr(plant_choice(run_plant, run_contact), "pre_roll", 0.0)
+    check_run_cost(experiment, max_steps, pre_roll)  # before the pair is built
     params = _params(object_mass)
     system = adam_system(params, model=model, segments=segments, torsion=torsion)
-    run_plant, run_contact = grasp_plant(grasp, plant, contact)
     results, files = {}, {}
     for law in ("paper", "integral"):
         results[law] = run_experiment(
-            system, law, experiment, progress=progress, plant=run_plant, contact=run_contact
+            system,
+            law,
+            experiment,
+            progress=progress,
+            plant=run_plant,
+            contact=run_contact,
+            max_steps=max_steps,
         )
         files[f"{law}.csv"] = _write_csv(results[law], out / f"{law}.csv", joints)
     title = _title(plant, grasp, model, params, object_mass is not None)

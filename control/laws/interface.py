@@ -46,6 +46,7 @@ import numpy as np
 
 from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError
+from flexarm.input_checks import as_finite_vector
 from flexarm.joints import bounded_joints
 from flexarm.state import SystemState
 from flexarm.workspace import (
@@ -280,21 +281,10 @@ def has_trusted_output(law) -> bool:
 
 def as_law_output(out, n_theta: int) -> LawOutput:
     """A law's return value as a validated :class:`LawOutput` (field ``controller``)."""
-    if isinstance(out, LawOutput):
-        cmd, tau = out
-    else:
-        cmd, tau = out, None
-    cmd = np.asarray(cmd, dtype=float)
-    if cmd.shape != (n_theta,) or not np.all(np.isfinite(cmd)):
-        raise InvalidInputError(
-            "controller.command", cmd, f"a finite ({n_theta},) velocity command [rad/s]"
-        )
+    cmd, tau = out if isinstance(out, LawOutput) else (out, None)
+    cmd = as_finite_vector("controller.command", cmd, n_theta)  # no text, dict, bool, complex
     if tau is not None:
-        tau = np.asarray(tau, dtype=float)
-        if tau.shape != (n_theta,) or not np.all(np.isfinite(tau)):
-            raise InvalidInputError(
-                "controller.feedforward_torque", tau, f"a finite ({n_theta},) torque [N m]"
-            )
+        tau = as_finite_vector("controller.feedforward_torque", tau, n_theta)
     return LawOutput(cmd, tau)
 
 

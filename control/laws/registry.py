@@ -19,7 +19,7 @@ import importlib
 import numpy as np
 
 from flexarm.control.laws.interface import check_law
-from flexarm.exceptions import InvalidInputError
+from flexarm.exceptions import FlexarmError, InvalidInputError
 
 __all__ = ["CONTROLLERS", "make_controller"]
 
@@ -44,11 +44,31 @@ def _import_factory(spec: str):
         obj = importlib.import_module(module)
         for part in attr.split("."):
             obj = getattr(obj, part)
-    except (ImportError, AttributeError) as exc:
+    except Exception as exc:  # not found, "a..b:c", or the module's own error at import
         raise InvalidInputError(
             "controller", spec, "an importable 'package.module:factory'", str(exc)
         ) from exc
     return obj
+
+
+_FACTORY = "a factory f(system, servo_gain, experiment, law) returning a control law"
+
+
+def _call_factory(spec, factory, *args):
+    """``factory(*args)``; its own exception (``math:sqrt``, a wrong signature) names ``controller``."""
+    try:
+        made = factory(*args)
+    except FlexarmError:
+        raise
+    except Exception as exc:
+        raise InvalidInputError(
+            "controller", spec, _FACTORY, f"calling it raised {type(exc).__name__}: {exc}"
+        ) from exc
+    if not callable(getattr(made, "command", None)):
+        raise InvalidInputError(
+            "controller", spec, _FACTORY, f"it returned {type(made).__name__}, not a law"
+        )
+    return made
 
 
 def make_controller(spec, system, servo_gain, experiment, law: str = "paper"):
@@ -79,7 +99,7 @@ def make_controller(spec, system, servo_gain, experiment, law: str = "paper"):
     if not callable(getattr(obj, "command", None)):
         if not callable(obj):
             raise InvalidInputError("controller", spec, "a control law, a factory or a name")
-        obj = obj(system, np.asarray(servo_gain, dtype=float), experiment, law)
+        obj = _call_factory(spec, obj, system, np.asarray(servo_gain, dtype=float), experiment, law)
     check_law(obj)
     if abs(obj.control_period - experiment.control_period) > 1e-12 * experiment.control_period:
         raise InvalidInputError(

@@ -44,6 +44,7 @@ from flexarm.control.laws.interface import (
     has_trusted_output,
 )
 from flexarm.control.laws.posture import joint_angles, theta_q_indices
+from flexarm.control.laws.user_law import call_user_law
 from flexarm.control.scenario.sample_log import RestStart, SampleLog
 from flexarm.control.scenario.trajectory import QuinticTrajectory
 from flexarm.cooperative import CooperativeSystem
@@ -156,10 +157,11 @@ def _prepare_law(ctrl, desired: DesiredTask) -> None:
     check_law(ctrl)
     reset = getattr(ctrl, "reset", None)
     if callable(reset):
-        reset()
+        call_user_law(ctrl, reset, where="in reset()")
     plan = getattr(ctrl, "plan", None)
     if callable(plan) and desired.trajectory is not None:
-        plan(desired.trajectory)  # a law that re-times the plan (flexarm.control.laws.retiming)
+        # a law that re-times the plan (flexarm.control.laws.retiming)
+        call_user_law(ctrl, plan, desired.trajectory, where="in plan()")
 
 
 def _sample_run(plant, ctx, held, n_sub: int, first: int, progress_label):
@@ -246,8 +248,10 @@ class _LoopContext:
             s.pre,
             z_dot_next,
         )
-        out = self.law.command(sample)
-        if not self.trusted:
+        if self.trusted:
+            out = self.law.command(sample)
+        else:  # a user's law: its own exception is one line naming it (ControllerError)
+            out = call_user_law(self.law, self.law.command, sample, where=f"at t = {t:.4g} s")
             out = as_law_output(out, self.n_theta)
         if out.feedforward_torque is not None and k >= 0:
             self.torques[k] = out.feedforward_torque
