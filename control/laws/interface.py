@@ -44,6 +44,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
+from flexarm.control.laws.option_checks import check_joint_limits
 from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import as_finite_vector
@@ -123,6 +124,9 @@ class JointLimits:
     velocity: np.ndarray
     effort: np.ndarray
     names: tuple[str, ...]
+
+    def __post_init__(self):
+        check_joint_limits(self)  # ordered, no NaN, velocity and effort >= 0
 
     @classmethod
     def from_system(cls, system: CooperativeSystem) -> JointLimits:

@@ -49,6 +49,7 @@ from typing import NamedTuple
 import numpy as np
 
 from flexarm.control.laws.interface import JointLimits, trusted_output
+from flexarm.control.laws.option_checks import check_position_margin
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import check_positive
 
@@ -177,6 +178,7 @@ class PositionLimit(Limit):
 
     def setup(self, law: LimitSetup) -> None:
         lim = law.joint_limits
+        check_position_margin(self.margin, lim)
         self.rate_gain = self.gain / law.control_period
         self.lower = lim.lower + self.margin
         self.upper = lim.upper - self.margin

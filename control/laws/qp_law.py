@@ -66,6 +66,7 @@ from flexarm.control.laws.limits import (
     VelocityLimit,
     default_limits,
 )
+from flexarm.control.laws.option_checks import check_finite_angles, check_law_keywords
 from flexarm.control.laws.qp_prediction import CommandPredictor
 from flexarm.control.laws.retiming import PlanRetimer
 from flexarm.exceptions import InvalidInputError
@@ -175,6 +176,7 @@ class QPHybridController(SymmetricHybridController):
         retime: bool = False,
         **kwargs,
     ):
+        check_law_keywords(type(self), kwargs)  # position_gain=...: the limits' (named)
         super().__init__(*args, **kwargs)
         if not isinstance(retime, bool | np.bool_):
             raise InvalidInputError("retime", retime, "True or False")
@@ -282,6 +284,7 @@ class QPHybridController(SymmetricHybridController):
 
     def box(self, sample: ControlSample) -> tuple:
         """:meth:`bounds` of a sample (with :math:`g_\\theta` for the effort bound)."""
+        check_finite_angles(sample.theta)  # NaN angles made NaN bounds
         return self.bounds(sample.theta, sample.theta_dot, self._limit_torque(sample))
 
     def inside_box(self, sample: ControlSample, command) -> bool:
