@@ -34,7 +34,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     add_model_options(p, "paper")
     _add_plant_options(p)
     _add_task_options(p)
-    add_torsion_option(p, TORSION_HELP)
+    add_torsion_option(p, TORSION_HELP + " (default: off)")
     add_max_steps_option(p)
     return p
 

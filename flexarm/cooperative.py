@@ -157,6 +157,7 @@ class CooperativeSystem:
             friction_band=friction_band,
             locked=self.locked,
         )
+        _check_object_mass(self.fmodel.model, obj)
         self.object = obj
         self.constrained_idx = np.array([DIRECTIONS.index(c) for c in constrained], dtype=int)
         self.base_placements = tuple(base_placements)
@@ -277,3 +278,25 @@ class CooperativeSystem:
             for j in range(1, model.njoints)
             if model.names[j].startswith(self.prefixes[i])
         ]
+
+
+#: Heaviest object accepted, as a multiple of the two arms' own mass [-].
+MAX_OBJECT_TO_ARMS_MASS = 100.0
+
+
+def _check_object_mass(model: pin.Model, obj: RigidObject) -> None:
+    """Refuse an object heavier than :data:`MAX_OBJECT_TO_ARMS_MASS` times both arms (``object.mass``).
+
+    Industrial arms carry up to about their own mass; 1e6 kg held by ADAM
+    ended as "closed-chain statics did not converge" far from its cause.
+    """
+    arms = float(sum(model.inertias[j].mass for j in range(1, model.njoints)))
+    if arms > 0.0 and obj.mass > MAX_OBJECT_TO_ARMS_MASS * arms:
+        raise InvalidInputError(
+            "object.mass",
+            obj.mass,
+            f"an object of at most {MAX_OBJECT_TO_ARMS_MASS:g} times the arms' own mass "
+            f"({arms:.4g} kg, so {MAX_OBJECT_TO_ARMS_MASS * arms:.4g} kg) [kg]",
+            "no arm holds a hundred times its own mass (industrial arms carry up to about "
+            "their own); check the unit",
+        )

@@ -28,9 +28,11 @@ from .input_files import FILE_LIMITS, field_error, read_text
 from .input_numbers import MAX_MAGNITUDE, checked_number
 
 __all__ = [
+    "MAX_GRAVITY",
     "MAX_MAGNITUDE",
     "as_finite_matrix",
     "as_finite_vector",
+    "check_gravity",
     "check_integer",
     "check_output_dir",
     "check_output_file",
@@ -40,6 +42,8 @@ __all__ = [
     "read_text_file",
 ]
 
+#: Largest gravity accepted [m/s^2]: ten times the Earth's (:func:`check_gravity`).
+MAX_GRAVITY = 100.0
 #: Largest integer :func:`check_integer` converts (2^53: every integer a float holds exactly).
 _INTEGER_BOUND = 2.0**53
 
@@ -240,3 +244,21 @@ def guard_keywords(cls=None, *, error=InvalidInputError):
 
     cls.__init__ = __init__
     return cls
+
+
+def check_gravity(name: str, value: Any, error=InvalidInputError) -> np.ndarray:
+    """A gravity vector ``(3,)`` [m/s^2] of magnitude at most :data:`MAX_GRAVITY`.
+
+    Ten times the Earth's (Jupiter's surface gravity is 24.8 m/s^2): the link
+    models are linear beams, and 1e9 m/s^2 bent ADAM's links by 212 km.
+    """
+    g = as_finite_vector(name, value, 3, error)
+    norm = float(np.linalg.norm(g))
+    if norm > MAX_GRAVITY:
+        raise error(
+            name,
+            value,
+            f"a gravity of magnitude at most {MAX_GRAVITY:g} m/s^2 (10 g; the Earth's is 9.81)",
+            f"got |g| = {norm:.4g} m/s^2: the link models are linear beams for small deflections",
+        )
+    return g

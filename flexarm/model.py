@@ -20,7 +20,7 @@ import pinocchio as pin
 from .exceptions import InvalidInputError, URDFError
 from .flexarm_element import CouplingRecord, SpringRecord, read_flexarm_element
 from .frames import frame_id
-from .input_checks import as_finite_vector
+from .input_checks import as_finite_vector, check_gravity
 from .joint_dynamics import (
     DEFAULT_FRICTION_BAND,
     JointDynamics,
@@ -115,7 +115,7 @@ class FlexibleModel:
         if locked:
             model = lock_joints(model, locked)
         if gravity is not None:
-            model.gravity.linear = as_finite_vector("gravity", gravity, 3)
+            model.gravity.linear = check_gravity("gravity", gravity)  # |g| <= 100 m/s^2
         if armature:
             _set_armature(model, armature)
         fm = cls._build(model, specs, records, text, couplings)

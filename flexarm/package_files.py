@@ -16,10 +16,20 @@ from pathlib import Path
 
 from .exceptions import InvalidInputError
 
-__all__ = ["PACKAGE_FOLDERS", "PACKAGE_PREFIX", "package_file", "package_roots"]
+__all__ = [
+    "ERD_PREFIX",
+    "PACKAGE_FOLDERS",
+    "PACKAGE_PREFIX",
+    "example_robot_file",
+    "input_path",
+    "package_file",
+    "package_roots",
+]
 
 #: Prefix of a path inside flexarm's own files.
 PACKAGE_PREFIX = "flexarm:"
+#: Prefix of a path under example-robot-data's ``robots/`` folder.
+ERD_PREFIX = "example-robot-data:"
 #: The folders a ``flexarm:`` path may name (shipped as package data).
 PACKAGE_FOLDERS = ("urdf", "examples")
 
@@ -70,3 +80,29 @@ def package_file(value: str, field: str = "path") -> Path:
     raise InvalidInputError(
         field, value, "one of flexarm's own files", f"shipped: {', '.join(shipped) or 'none'}"
     )
+
+
+def example_robot_file(value: str, field: str = "path") -> Path:
+    """The file named by ``example-robot-data:<path>`` (under that package's ``robots/``).
+
+    Raises:
+        InvalidInputError: example-robot-data is not installed (field ``field``).
+    """
+    try:
+        import cmeel
+    except ImportError as exc:  # pragma: no cover (a dependency of flexarm)
+        raise InvalidInputError(field, value, "an installed example-robot-data") from exc
+    root = Path(cmeel.__file__).resolve().parent.parent / "cmeel.prefix" / "share"
+    return root / "example-robot-data" / "robots" / value[len(ERD_PREFIX) :]
+
+
+def input_path(value: str, field: str = "path") -> str:
+    """A command-line path: ``flexarm:<folder>/<file>``, ``example-robot-data:<path>`` or as written.
+
+    The same prefixes a configuration file takes (:func:`flexarm.control.config.tables.resolve_path`).
+    """
+    if value.startswith(PACKAGE_PREFIX):
+        return str(package_file(value, field))
+    if value.startswith(ERD_PREFIX):
+        return str(example_robot_file(value, field))
+    return value

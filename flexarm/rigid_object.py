@@ -92,6 +92,7 @@ def box_between_hands(
     pin.framesForwardKinematics(model, data, q)
     h1, h2 = (data.oMf[frame_id(model, name, "hand_frames")] for name in hand_frames)
     x_axis = h2.translation - h1.translation
+    _check_hands_hold(float(np.linalg.norm(x_axis)), size, hand_frames)
     x_axis /= np.linalg.norm(x_axis)
     z_axis = np.array([0.0, 0.0, 1.0]) - x_axis[2] * x_axis
     z_axis /= np.linalg.norm(z_axis)
@@ -99,3 +100,25 @@ def box_between_hands(
     placement = pin.SE3(R, 0.5 * (h1.translation + h2.translation))
     grasps = (placement.inverse() * h1, placement.inverse() * h2)
     return RigidObject.box(mass, size, placement, grasps)
+
+
+#: Most a hand may be from the box it holds, beyond the box's own diagonal [m] (hand geometry).
+HAND_REACH_MARGIN = 1.0
+
+
+def _check_hands_hold(distance: float, size, hand_frames) -> None:
+    """The two hands close enough to hold a box of ``size`` [m] between them (field ``hand_frames``).
+
+    The hands are the box's grasp points, so they are at most its diagonal
+    apart plus :data:`HAND_REACH_MARGIN` (a grasp frame inside the fingers);
+    a base 1e9 m away made a box 1e9 m long, and closed-chain statics failed.
+    """
+    diagonal = float(np.linalg.norm(np.asarray(size, dtype=float)))
+    if not distance <= diagonal + HAND_REACH_MARGIN:  # NaN too
+        raise InvalidInputError(
+            "hand_frames",
+            tuple(hand_frames),
+            f"hands that hold the box between them (at most its diagonal {diagonal:.3g} m "
+            f"+ {HAND_REACH_MARGIN:g} m apart)",
+            f"they are {distance:.4g} m apart: check the arms' base placements and joint guess",
+        )

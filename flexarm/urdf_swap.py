@@ -40,6 +40,7 @@ from .flexarm_element import (
     read_flexarm_element,
 )
 from .input_checks import check_output_file
+from .input_files import check_not_an_input
 from .links.chains import build_chain, link_geometry
 from .links.urdf import keep_rest_on_root, urdf_joint, urdf_link
 from .spec import LINK_MODELS, FlexibleLinkSpec
@@ -149,6 +150,8 @@ def make_flexible(
             (or several) child joints, or asks for more mass than the link has.
     """
     target = None if output is None else check_output_file("output", output)
+    if isinstance(urdf, str | Path) and not str(urdf).lstrip().startswith("<"):
+        check_not_an_input("output", output, (urdf,))  # never overwrite the input URDF
     specs = _checked_specs(specs, model, segments, torsion)
     robot = copy.deepcopy(load_rigid_urdf(urdf).robot)
     links = {link.name: link for link in robot.links}

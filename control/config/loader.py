@@ -85,6 +85,7 @@ from flexarm.control.config.tables import (
 from flexarm.control.scenario.experiment import Experiment
 from flexarm.control.scenario.experiment_checks import prefixed
 from flexarm.exceptions import InvalidInputError
+from flexarm.input_checks import check_gravity
 from flexarm.input_files import field_error
 from flexarm.input_numbers import check_tree
 from flexarm.spec import load_specs, specs_from_dicts
@@ -176,6 +177,7 @@ def _task(data):
     if law == "integral" and "K_i" not in d:
         raise InvalidInputError("task.K_i", None, "a value (the integral law needs K_i)")
     gravity = vector(d.pop("gravity", (0.0, 0.0, -9.81)), "task.gravity", 3)
+    check_gravity("task.gravity", gravity)  # at most 10 g
     controller = d.pop("controller", None)
     if controller is not None and (not isinstance(controller, str) or not controller):
         raise InvalidInputError(

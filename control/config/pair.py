@@ -119,7 +119,14 @@ def build_pair(config: PairConfig | str | Path) -> Pair:
     hands = [p + arm.hand for p, arm in zip(PREFIXES, config.arms, strict=True)]
     ob = config.object
     if ob.placement is None:
-        obj = box_between_hands(model, q_guess, hands, ob.mass, ob.size)
+        try:
+            obj = box_between_hands(model, q_guess, hands, ob.mass, ob.size)
+        except InvalidInputError as exc:  # the hands too far apart: the bases' fault
+            if exc.field != "hand_frames":
+                raise
+            raise InvalidInputError(
+                "arm[1].base", config.arms[1].base.translation.tolist(), exc.expected, exc.detail
+            ) from exc
     else:
         obj = RigidObject.box(ob.mass, ob.size, ob.placement, ob.grasps)
     targets = [obj.placement * g for g in obj.grasp_placements]

@@ -19,7 +19,7 @@ import pinocchio as pin
 from flexarm.control.config.schema import ERD_PREFIX, POSE_KEYS
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import check_real
-from flexarm.package_files import PACKAGE_PREFIX, package_file
+from flexarm.package_files import PACKAGE_PREFIX, example_robot_file, package_file
 
 __all__ = [
     "check_hand_frame",
@@ -59,10 +59,7 @@ def resolve_path(value, base_dir: Path, field: str) -> Path:
     if value.startswith(PACKAGE_PREFIX):
         return package_file(value, field)
     if value.startswith(ERD_PREFIX):
-        import cmeel
-
-        root = Path(cmeel.__file__).resolve().parent.parent / "cmeel.prefix" / "share"
-        path = root / "example-robot-data" / "robots" / value[len(ERD_PREFIX) :]
+        path = example_robot_file(value, field)
     else:
         path = Path(value)
         if not path.is_absolute():

@@ -22,10 +22,13 @@ import numpy as np
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import as_finite_vector, check_positive, check_real, guard_keywords
 
-__all__ = ["MIN_STEP", "check_experiment", "guard_keywords", "prefixed"]
+__all__ = ["MAX_MOTION_TO_RUN", "MIN_STEP", "check_experiment", "guard_keywords", "prefixed"]
 
 #: Smallest physics step and control period [s].
 MIN_STEP = 1e-6
+#: Longest motion, as a multiple of the run's duration [-]: the quintic reaches
+#: ``10 x^3`` of its distance at ``x = t/T`` of its time, 1e-8 at ``x = 1e-3``.
+MAX_MOTION_TO_RUN = 1000.0
 
 _NONNEGATIVE = ("K_zp", "K_hp", "K_i", "K_zi", "rest_time")
 _POSITIVE = (
@@ -59,6 +62,13 @@ def check_experiment(exp) -> dict:
     if out["duration"] < out["control_period"]:
         raise InvalidInputError(
             "duration", out["duration"], f">= control_period = {out['control_period']:g} s"
+        )
+    if out["motion_duration"] > MAX_MOTION_TO_RUN * out["duration"]:
+        raise InvalidInputError(
+            "motion_duration",
+            out["motion_duration"],
+            f"at most {MAX_MOTION_TO_RUN:g} x duration = {MAX_MOTION_TO_RUN * out['duration']:g} s",
+            "a slower quintic covers less than 1e-8 of motion_distance within the run",
         )
     out["motion_distance"] = check_real("motion_distance", exp.motion_distance)
     out["baumgarte_beta"] = check_real("baumgarte_beta", exp.baumgarte_beta, low=0.0, high=2.0)

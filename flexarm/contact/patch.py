@@ -46,13 +46,22 @@ import pinocchio as pin
 from ..exceptions import InvalidInputError
 from ..input_checks import as_finite_vector, check_positive
 
-__all__ = ["FRICTION_MODELS", "ContactParameters", "ContactPatch", "default_patches"]
+__all__ = [
+    "FRICTION_MODELS",
+    "MAX_FRICTION_COEFFICIENT",
+    "ContactParameters",
+    "ContactPatch",
+    "default_patches",
+]
 
 #: ``"elasto-plastic"``: bristle spring anchored while sticking, sliding at the
 #: Coulomb limit (sticks without creep). ``"regularized"``: the paper's ADAMS
 #: law, friction :math:`\\mu F_n` saturated outside ``±velocity_band`` (creeps).
 FRICTION_MODELS = ("elasto-plastic", "regularized")
 
+
+#: Largest Coulomb friction coefficient of a patch [-] (real materials: below about 2).
+MAX_FRICTION_COEFFICIENT = 10.0
 
 @dataclass(frozen=True)
 class ContactParameters:
@@ -62,7 +71,7 @@ class ContactParameters:
         normal_stiffness: :math:`k_n` [N/m], > 0.
         normal_damping: :math:`c_n` [N s/m], >= 0. The normal force
             :math:`\\max(0, k_n\\delta + c_n\\dot\\delta)` never pulls.
-        friction_coefficient: Coulomb :math:`\\mu` [-], >= 0.
+        friction_coefficient: Coulomb :math:`\\mu` [-], in [0, :data:`MAX_FRICTION_COEFFICIENT`].
         patch_radius: :math:`r` [m] of the circular patch, > 0 (tilting and
             torsional stiffness, torsional friction).
         friction_model: One of :data:`FRICTION_MODELS`.
@@ -89,10 +98,16 @@ class ContactParameters:
             "normal_damping",
             check_positive("normal_damping", self.normal_damping, allow_zero=True),
         )
-        set_(
-            "friction_coefficient",
-            check_positive("friction_coefficient", self.friction_coefficient, allow_zero=True),
-        )
+        mu = check_positive("friction_coefficient", self.friction_coefficient, allow_zero=True)
+        if mu > MAX_FRICTION_COEFFICIENT:
+            raise InvalidInputError(
+                "friction_coefficient",
+                self.friction_coefficient,
+                f"a Coulomb coefficient at most {MAX_FRICTION_COEFFICIENT:g} [-]",
+                "dry friction of real materials is below about 2 (rubber on rubber ~1-2); a "
+                "grip that never slips is the rigid grasp",
+            )
+        set_("friction_coefficient", mu)
         set_("patch_radius", check_positive("patch_radius", self.patch_radius))
         set_("velocity_band", check_positive("velocity_band", self.velocity_band))
         if self.friction_model not in FRICTION_MODELS:

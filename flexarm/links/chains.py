@@ -75,7 +75,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import InvalidSpecError
-from ..spec import TORSION_MODELS, FlexibleLinkSpec
+from ..spec import TORSION_MODELS, FlexibleLinkSpec, rod_heavier_detail
 from .beam_theory import cantilever_first_frequency, cantilever_first_torsion_frequency
 from .bodies import Body, point_mass, uniform_rod
 from .parts import CouplingDef, JointDef, LinkChain, LinkDef, SpringDef
@@ -182,7 +182,7 @@ def build_chain(spec: FlexibleLinkSpec, geom: LinkGeometry, elastic_mass: float)
             "mass",
             elastic_mass,
             f"at least the rod's own mass {m_rod:.6g} kg [kg]",
-            f"link {spec.link!r}: the rod is heavier than the link",
+            rod_heavier_detail(spec.link),
         )
     m_point = max(m_point, 0.0)
     from .chord import beam2c
