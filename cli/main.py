@@ -21,6 +21,8 @@ __all__ = ["DEBUG_FLAG", "build_parser", "check_arguments", "main"]
 
 #: The flag that adds the traceback to an error's one line.
 DEBUG_FLAG = "--debug"
+#: Arguments that name a file or folder: empty text is refused, not taken as "not given".
+PATH_ARGUMENTS = ("out", "json", "output", "spec", "config", "urdf", "run_dir")
 
 
 def _names(parser, command: str) -> dict[str, str]:
@@ -47,12 +49,8 @@ def check_arguments(parser, args) -> None:
         name = names.get(dest, dest)
         if isinstance(value, float):
             checked_number(name, value)
-        elif isinstance(value, str) and not value.strip():
-            raise InvalidInputError(name, value, "a non-empty value")
-        elif isinstance(value, list):
-            for item in value:
-                if isinstance(item, str) and not item.strip():
-                    raise InvalidInputError(name, item, "a non-empty value")
+        elif dest in PATH_ARGUMENTS and isinstance(value, str) and not value.strip():
+            raise InvalidInputError(name, value, "a path (not empty)")
 
 
 def _check_size_options(args) -> None:

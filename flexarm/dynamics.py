@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .constraint import grasp_constraint
+from .exceptions import InvalidInputError
 from .input_checks import as_finite_vector
 from .kkt import KKTSolution, KKTSolver, KKTSystem
 from .state import SystemState
@@ -173,9 +174,15 @@ def forward_dynamics(
         damping: Include structural damping.
         baumgarte: Constraint stabilisation gains (see :func:`build_forward_dynamics_kkt`).
         wrenches: Compute the object wrenches ``f_a``, ``f_b``, ``f_h`` (else ``None``).
-        check: Validate ``tau``.
+        check: Validate ``state``, ``solver`` and ``tau``.
+
+    Raises:
+        InvalidInputError: ``state`` not a :class:`~flexarm.state.SystemState`,
+            ``solver`` not a :class:`~flexarm.kkt.KKTSolver`, a bad ``tau``.
     """
-    solver = solver or KKTSolver()
+    if check:
+        _check_state(state, solver)
+    solver = KKTSolver() if solver is None else solver
     kkt = build_forward_dynamics_kkt(state, tau, damping, baumgarte, check)
     sol = solver.solve(kkt, check=False)
     sel = state.system.constrained_idx
@@ -191,6 +198,13 @@ def forward_dynamics(
     else:
         residual = float(np.max(np.abs(kkt.A @ sol.x + grasp_drift(state)))) if sel.size else 0.0
     return ForwardDynamics(sol.x, f_r, f_a, f_b, f_h, residual, sol.rank, sol)
+
+
+def _check_state(state, solver) -> None:
+    if not isinstance(state, SystemState):
+        raise InvalidInputError("state", state, "a SystemState (flexarm.state) of the system")
+    if solver is not None and not isinstance(solver, KKTSolver):
+        raise InvalidInputError("solver", solver, "a KKTSolver (flexarm.kkt) or None")
 
 
 def grasp_drift(state: SystemState) -> np.ndarray:

@@ -161,7 +161,8 @@ def _probe(scheduler: str, timeout: float) -> None:
         )
     host = m["host"].strip("[]")
     try:
-        socket.create_connection((host, int(m["port"])), timeout=timeout).close()
+        with socket.create_connection((host, int(m["port"])), timeout=timeout) as sock:
+            _greeting(sock, scheduler, timeout)
     except OSError as exc:
         reason = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
         raise InvalidInputError(
@@ -170,6 +171,30 @@ def _probe(scheduler: str, timeout: float) -> None:
             "the address of a running Dask scheduler (tcp://host:port)",
             f"no connection within {timeout:g} s: {reason}",
         ) from None
+
+
+def _greeting(sock, scheduler: str, timeout: float) -> None:
+    """Refuse a server that does not greet as a Dask scheduler does (an HTTP server hung the Client).
+
+    A Dask scheduler writes its binary handshake frame as soon as a connection
+    is accepted; an HTTP server waits for a request, and a ``Client`` then
+    waited for its handshake forever.
+    """
+    sock.settimeout(timeout)
+    try:
+        first = sock.recv(8)
+    except TimeoutError:
+        first = None
+    if first and any(b < 9 or 13 < b < 32 or b > 126 for b in first):
+        return  # binary: Dask's length-prefixed frame (an SSH or SMTP server greets in text)
+    said = "nothing" if first is None else ("closed the connection" if not first else "text")
+    raise InvalidInputError(
+        "scheduler",
+        scheduler,
+        "the address of a running Dask scheduler (tcp://host:port)",
+        f"something listens there but is not Dask: it said {said} within {timeout:g} s "
+        "(a Dask scheduler greets every connection with its handshake at once)",
+    )
 
 
 def _local_client(stack: ExitStack, workers: int):
@@ -181,7 +206,7 @@ def _local_client(stack: ExitStack, workers: int):
             threads_per_worker=1,
             processes=True,
             dashboard_address=":0",
-            silence_logs=logging.ERROR,
+            silence_logs=logging.CRITICAL,  # a point's failure is its row, not a log line
         )
     )
     return stack.enter_context(Client(cluster, set_as_default=False))

@@ -104,7 +104,13 @@ class GridAxis:
             raise InvalidInputError(
                 self.name, f"{len(self.values)} values", f"at most {MAX_GRID_POINTS} values"
             )
-        values = tuple(check_grid_value(self.name, v) for v in self.values)
+        # at most MAX_GRID_POINTS + 1 taken: an endless iterator is refused, not followed forever
+        values = tuple(itertools.islice(self.values, MAX_GRID_POINTS + 1))
+        if len(values) > MAX_GRID_POINTS:
+            raise InvalidInputError(
+                self.name, f"more than {MAX_GRID_POINTS} values", f"at most {MAX_GRID_POINTS}"
+            )
+        values = tuple(check_grid_value(self.name, v) for v in values)
         if not values:
             raise InvalidInputError(self.name, self.values, "at least one value")
         if len(set(values)) != len(values):
@@ -123,7 +129,9 @@ class SweepGrid:
     axes: tuple[GridAxis, ...]
 
     def __post_init__(self):
-        axes = tuple(self.axes)
+        if not isinstance(self.axes, Iterable) or isinstance(self.axes, str | bytes):
+            raise InvalidInputError("grid", self.axes, "a sequence of GridAxis")
+        axes = tuple(itertools.islice(self.axes, len(GRID_NAMES) + 1))  # each name once at most
         if not axes:
             raise InvalidInputError("grid", axes, "at least one axis NAME=v1,v2,...")
         names = [a.name for a in axes]

@@ -203,4 +203,6 @@ def run_point(point: SweepPoint) -> PointResult:
         )
     except (FlexarmError, ArithmeticError, np.linalg.LinAlgError) as exc:
         metrics = PointMetrics.failed(f"{type(exc).__name__}: {exc}", radius)
+    except MemoryError:  # a row, not Dask's "Compute Failed" traceback
+        metrics = PointMetrics.failed("out of memory (the point's model or run is too large)")
     return PointResult(point, metrics, time.perf_counter() - start)

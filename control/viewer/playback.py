@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from flexarm.exceptions import InvalidInputError
+from flexarm.input_files import FILE_LIMITS, field_error, open_regular_file, read_text
+from flexarm.input_numbers import MAX_MAGNITUDE
 
 __all__ = ["REQUIRED_KEYS", "Playback", "load_playback"]
 
@@ -79,12 +81,18 @@ def _bad(path: Path, what: str) -> InvalidInputError:
 
 
 def _read_npz(path: Path) -> dict:
+    """The arrays of the archive: a regular file of at most 4 GiB, unpacking to at most as much."""
+    limit = FILE_LIMITS["playback"]
     try:
-        z = np.load(path, allow_pickle=False)
-        if not isinstance(z, np.lib.npyio.NpzFile):
-            raise _bad(path, "a single array, not an archive")
-        with z:
-            return {k: z[k] for k in z.files}
+        with open_regular_file(path, field_error("playback.npz", path, _EXPECTED), limit) as fh:
+            z = np.load(fh, allow_pickle=False)
+            if not isinstance(z, np.lib.npyio.NpzFile):
+                raise _bad(path, "a single array, not an archive")
+            with z:
+                unpacked = sum(info.file_size for info in z.zip.infolist())
+                if unpacked > limit:
+                    raise _bad(path, f"its arrays unpack to {unpacked} B, more than {limit} B")
+                return {k: z[k] for k in z.files}
     except InvalidInputError:
         raise
     except (ValueError, OSError, EOFError, zipfile.BadZipFile, KeyError) as exc:
@@ -100,6 +108,8 @@ def _array(path, d, key, ndim, dtype=float, finite=True):
         a = a.astype(float)
         if finite and not np.all(np.isfinite(a)):
             raise _bad(path, f"{key!r} holds NaN or inf")
+        if finite and a.size and float(np.max(np.abs(a))) > MAX_MAGNITUDE:
+            raise _bad(path, f"{key!r} holds values above {MAX_MAGNITUDE:g} (SI units)")
     return a
 
 
@@ -144,10 +154,7 @@ def load_playback(run_dir: str | Path) -> Playback:
         if p.shape != (len(t), 3) or r.shape != (len(t), 3):
             raise _bad(npz, "'object_position' and 'object_rotation' must be (N, 3)")
         pose = (p, r)
-    try:
-        text = urdf.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInputError("pair.urdf", str(urdf), "a UTF-8 URDF", str(exc)) from exc
+    text = read_text(urdf, field_error("pair.urdf", urdf, "a UTF-8 URDF"), FILE_LIMITS["urdf"])
     return Playback(
         npz, text, str(_array(npz, d, "name", 0, str)), t, q, e_idx, e_rest, size,
         str(_array(npz, d, "hand1_frame", 0, str)), M, pose,
