@@ -12,8 +12,14 @@ or the compliant grasp's ``CompliantExperimentResult``) against its
   the target [N, N m];
 * the final object position error [m] and orientation error [rad] (the norm of
   ``pin.log3`` of the rotation between the held orientation and the final one);
-* the peak tip deflection of each flexible link [m] (norm of its two tip
-  deflections, :meth:`~flexarm.model.FlexibleModel.tip_deflection_rows`);
+* the peak tip deflection of each flexible link along each of its two
+  bending axes [m] (:meth:`~flexarm.model.FlexibleModel.tip_deflection_rows`),
+  named as the CSV's columns (``delta_y13``: Fig. 8's panels (g)-(j) plot the
+  ``delta_y`` ones; ``delta_z`` holds gravity's sag), :mod:`~flexarm.control.outputs.summary_notes`;
+* with the paper's law, that it settles at :math:`K_{hp}/(1+K_{hp})` of the target by design;
+* the largest deviation of the internal force and moment from their targets
+  over the run, with its component and time (a spike the mean hides);
+* why a final pose error remains when a joint ends at its position limit;
 * the range of the squeeze :math:`{}^aF_{rx}` over the whole run [N] (a swing
   the last-second mean hides);
 * the joint-limit excursions: joint-samples outside a position limit and
@@ -35,6 +41,12 @@ import numpy as np
 import pinocchio as pin
 
 from flexarm.control.laws.interface import JointLimits, limit_excursions
+from flexarm.control.outputs.summary_notes import (
+    limit_note,
+    paper_fraction,
+    tip_peaks,
+    wrench_excursions,
+)
 from flexarm.control.scenario.experiment import Experiment
 from flexarm.cooperative import CooperativeSystem
 
@@ -72,6 +84,12 @@ class RunSummary:
             rad/s or m/s] (``None``: not recorded).
         qp: Samples with an active QP bound, samples, and the largest task
             velocity given up [m/s and rad/s mixed] (``None``: not the QP law).
+        tip_peaks: ``(column, peak)`` per link and bending axis [m]
+            (:func:`~flexarm.control.outputs.summary_notes.tip_peaks`).
+        paper_fraction: :math:`K_{hp}/(1+K_{hp})` with the paper's law (else ``None``).
+        wrench_excursions: ``(component, largest excursion, t)`` of the internal
+            force [N] and moment [N m] over the run (beyond a target, or off 0).
+        limit_note: Why the final pose error remains ("" when no joint ends at a limit).
     """
 
     law: str
@@ -92,6 +110,10 @@ class RunSummary:
     force_range: tuple[float, float] = (float("nan"), float("nan"))
     excursions: tuple | None = None
     qp: tuple[int, int, float] | None = None
+    tip_peaks: tuple = ()
+    paper_fraction: float | None = None
+    wrench_excursions: tuple = ()
+    limit_note: str = ""
 
 
 def _held(result) -> tuple[bool, str]:
@@ -117,6 +139,15 @@ def _excursions(system: CooperativeSystem, base) -> tuple | None:
         int(ex.velocity_count.sum()),
         (float(ex.velocity_depth[jv]), limits.names[jv]),
     )
+
+
+def _limit_note(system, base, position_error: float) -> str:
+    theta = getattr(base, "theta", None)
+    if theta is None:
+        return ""
+    log = getattr(base, "law_log", None) or {}
+    active = "active_bounds" in log and bool(log["active_bounds"][-1])
+    return limit_note(JointLimits.from_system(system), theta[-1], position_error, active)
 
 
 def _qp_report(base) -> tuple[int, int, float] | None:
@@ -154,6 +185,7 @@ def summarize(system: CooperativeSystem, result, experiment: Experiment) -> RunS
     slip = None
     if hasattr(result, "contact"):
         slip = (float(result.column("slip_1").max()), float(result.column("slip_2").max()))
+    qp = _qp_report(base)
     return RunSummary(
         law=base.law,
         duration=float(experiment.duration),
@@ -172,7 +204,11 @@ def summarize(system: CooperativeSystem, result, experiment: Experiment) -> RunS
         held=held,
         force_range=(float(base.h[:, 6].min()), float(base.h[:, 6].max())),
         excursions=_excursions(system, base),
-        qp=_qp_report(base),
+        qp=qp,
+        tip_peaks=tip_peaks(fm, tips),
+        paper_fraction=paper_fraction(base.law, experiment),
+        wrench_excursions=wrench_excursions(t, base.h[:, 6:12], experiment.internal_wrench()),
+        limit_note=_limit_note(system, base, pos_err),
     )
 
 
@@ -195,15 +231,16 @@ def format_summary(summary: RunSummary) -> str:
         f"reached {_vec(s.wrench_reached[:3])} ({window})",
         f"  internal moment N_r [N m]: asked {_vec(s.wrench_target[3:], 4)}, "
         f"reached {_vec(s.wrench_reached[3:], 4)}",
+        *_paper_line(s),
         f"  final object pose error: {1e3 * s.position_error:.3f} mm, "
-        f"{s.orientation_error:.2e} rad",
-        "  peak tip deflection [mm]: "
-        + ", ".join(f"{k} {1e3 * v:.3f}" for k, v in s.peak_deflection.items()),
+        f"{s.orientation_error:.2e} rad" + (f" ({s.limit_note})" if s.limit_note else ""),
+        *_deflection_lines(s),
     ]
     lines.append(
         f"  internal force F_rx over the run: from {s.force_range[0]:.3f} "
         f"to {s.force_range[1]:.3f} N"
     )
+    lines += _excursion_lines(s)
     lines.append(_limits_line(s))
     if s.qp is not None:
         lines.append(
@@ -215,6 +252,49 @@ def format_summary(summary: RunSummary) -> str:
             f"  largest slip: hand 1 {1e3 * s.slip[0]:.3f} mm, hand 2 {1e3 * s.slip[1]:.3f} mm"
         )
     return "\n".join(lines)
+
+
+def _paper_line(s: RunSummary) -> list[str]:
+    """The paper law's shortfall, by design (``[]`` for the other laws)."""
+    if s.paper_fraction is None:
+        return []
+    f, target = s.paper_fraction, np.asarray(s.wrench_target)
+    k = int(np.argmax(np.abs(target)))
+    unit = "N" if k < 3 else "N m"
+    return [
+        f"  (the paper's law settles at K_hp/(1+K_hp) = {f:.3f} of a force or moment asked, "
+        f"by design: {f * target[k]:.4g} {unit} of {target[k]:.4g} {unit} here; the "
+        "integral law reaches it)"
+    ]
+
+
+def _deflection_lines(s: RunSummary) -> list[str]:
+    """The peak tip deflections per bending axis (the CSV's columns), or per link (norm)."""
+    if not s.tip_peaks:
+        return [
+            "  peak tip deflection [mm]: "
+            + ", ".join(f"{k} {1e3 * v:.3f}" for k, v in s.peak_deflection.items())
+        ]
+    adam = s.tip_peaks[0][0].startswith("delta_")
+    what = (
+        "Fig. 8 (g)-(j) plot the delta_y columns; delta_z holds gravity's sag"
+        if adam
+        else "along each link's two bending axes, gravity's sag included"
+    )
+    return [
+        f"  peak tip deflection |delta| [mm] ({what}): "
+        + ", ".join(f"{k} {1e3 * v:.3f}" for k, v in s.tip_peaks)
+    ]
+
+
+def _excursion_lines(s: RunSummary) -> list[str]:
+    if not s.wrench_excursions:
+        return []
+    (fc, fv, ft), (mc, mv, mt) = s.wrench_excursions
+    return [
+        f"  largest excursion over the run (beyond a target, or off 0): {fc} {fv:.3g} N at "
+        f"t = {ft:.3f} s, {mc} {mv:.3g} N m at t = {mt:.3f} s"
+    ]
 
 
 def _limits_line(s: RunSummary) -> str:
