@@ -15,7 +15,7 @@ __all__ = ["config_template"]
 _TEMPLATE = """\
 # A flexarm pair configuration: `flexarm run THIS.toml --out DIR`.
 # Every value in SI units. Commented lines show optional keys with their default.
-name = "ADAM pair, section-6 experiment"   # title of the figure (every layout)
+name = "ADAM pair, section-6 experiment (flexarm lumped model)"   # title of the figure
 
 # ---- the two arms (exactly two [[arm]] tables) -------------------------------
 # Paths: relative to this file, example-robot-data:<path> (under its robots/
@@ -26,7 +26,7 @@ spec = "flexarm:urdf/adam_arm_spec.toml"    # flexible links; or [[arm.link]] ta
 hand = "grasp"                              # grasp frame of the arm's URDF
 base = { xyz = [0.0, 0.35, 0.0] }           # base pose: xyz [m], rpy [rad] (default 0)
 q_guess = { joint2 = 0.6590363255530588, joint4 = -1.807986572140926, joint6 = -0.42184608020702946 }  # [rad or m]
-# locked = { some_joint = 0.0 }             # joints kept rigid [rad or m] (default none)
+# locked = {}                              # joints kept rigid, { name = value } [rad or m]
 # velocity_scale = 1.0                      # fraction of the URDF's velocity limits used [-]
 # [[arm.link]]                              # instead of spec: one table per link,
 # link = "link3"                            #   the keys of `flexarm make-flexible --help`
@@ -64,12 +64,13 @@ control_period = 0.015             # controller sample time [s]
 physics_step = 0.001               # integration step [s]; control_period a multiple
 baumgarte_beta = 0.2               # loop-closure gain [-]
 # selection = [1,1,1,1,1,1, 0,0,0,0,0,0]   # diagonal of S: 1 position, 0 force
-# posture_gain = 1.0               # null-space posture gain of redundant arms [1/s]
+# posture_gain = 10.0              # null-space posture gain [1/s]: 10 on redundant arms
+#                                  # (more joints than the task needs), 0 (none) on the others
 # motion_direction = [0.0, 1.0, 0.0]       # in the object's initial frame
 # gravity_compensation = false     # add g(q) to the servo torque
 # velocity_feedforward = false     # add the motion's velocity to the position law
-# controller = "qp"                # the law: "hybrid" (default, the law above), "qp" (joint
-#                                  # limits in a QP) or "package.module:factory" (your own)
+# controller = "hybrid"            # the law: "hybrid" (the law above), "qp" (joint limits
+#                                  # in a QP) or "package.module:factory" (your own)
 # joint_dynamics = true            # apply the URDFs' joint damping and Coulomb friction
 # friction_feedforward = false     # add that friction at the commanded motion to the torque
 # inertia_feedforward = false      # add the torque M_theta theta_dd of the planned motion

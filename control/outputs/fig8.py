@@ -73,7 +73,9 @@ def plot_fig8(results: dict, path: str | Path | None = None, title: str | None =
     :data:`SLIP_PANELS`: each run in its colour and line style, as in the
     other panels, hand 2 with round markers. A run whose object was lost (its
     last ``held`` is 0) gets a vertical line "object lost" on every panel and
-    the title says so.
+    the title says so, and the figure a last row (m) with the box's height
+    :math:`z - z(0)` [mm] of every compliant run (the fall is in z, which no
+    other panel shows; a held box keeps the figure as it was).
 
     Args:
         results: ``{label: ExperimentResult}``.
@@ -84,20 +86,28 @@ def plot_fig8(results: dict, path: str | Path | None = None, title: str | None =
         The matplotlib figure.
     """
     compliant = any(hasattr(r, "contact") for r in results.values())
+    lost = _lost(results)
     n_rows, size = (6, (11, 15.5)) if compliant else (5, (11, 13))
+    if lost:
+        n_rows, size = 7, (11, 18)
     fig, axes = _figure(n_rows, size, path)
+    if lost:
+        _draw_drop_panel(axes[-1, 0], results)
+        axes[-1, 1].set_visible(False)
     for ax, panel in zip(
         axes.flat[len(FIG8_PANELS) :], SLIP_PANELS if compliant else (), strict=False
     ):
         _draw_slip_panel(ax, results, *panel)
     for ax, panel in zip(axes.flat, FIG8_PANELS, strict=False):
         _draw_panel(ax, results, *panel)
-    lost = _lost(results)
     for ax in axes.flat:
         for name, t_lost in lost:
             ax.axvline(t_lost, color="r", lw=0.8, ls=(0, (1, 1)), label=f"object lost ({name})")
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
+    if lost:
+        axes[-2, 1].set_xlabel("t [s]")
+        axes[-2, 1].xaxis.set_tick_params(labelbottom=True)
     _figure_legend(fig, axes)
     title = FIG8_TITLE if title is None else title
     if lost:
@@ -132,6 +142,16 @@ def _draw_slip_panel(ax, results: dict, cols: tuple, label: str, scale: float) -
                     zorder=2 + i,
                 )
     ax.set_ylabel(label)
+    ax.grid(alpha=0.3)
+
+
+def _draw_drop_panel(ax, results: dict) -> None:
+    """(m): the box's height change :math:`z - z(0)` [mm] of every compliant run (its fall)."""
+    for i, (name, r) in enumerate(results.items()):
+        if hasattr(r, "object_position"):
+            z = r.object_position[:, 2]
+            ax.plot(r.t, 1e3 * (z - z[0]), **_run_style(i), label=name, zorder=2 + i)
+    ax.set_ylabel("(m) box height $z - z(0)$ [mm]")
     ax.grid(alpha=0.3)
 
 
