@@ -9,7 +9,39 @@ keys of a ``flexarm run`` configuration (tests/test_config.py keeps it equal to
 
 from __future__ import annotations
 
-__all__ = ["RUN_EPILOG", "plain_text", "spec_keys_help"]
+__all__ = [
+    "EXIT_STATUSES",
+    "MODES_DESCRIPTION",
+    "REPRODUCE_DESCRIPTION",
+    "RUN_EPILOG",
+    "plain_text",
+    "spec_keys_help",
+]
+
+#: The exit statuses of the commands that run the experiment (``run``, ``reproduce``).
+EXIT_STATUSES = (
+    "Exit status 0 when every run reached its duration, 2 on an input error (one line "
+    "'flexarm: error: ...'; --debug adds the traceback), 3 if a run ended early (the "
+    "compliant grasp lost the object)."
+)
+
+#: ``flexarm reproduce --help``'s description.
+REPRODUCE_DESCRIPTION = (
+    "Run the paper's section-6 experiment on the built-in ADAM pair, once with the paper's "
+    "force law (eq. 29; it settles at K_hp/(1+K_hp) of the squeeze by design) and once with "
+    "the integral law, print each run's summary (asked against reached) and write paper.csv, "
+    "integral.csv and fig8.png (the paper's Fig. 8 layout) to --out. The options change the "
+    "link model, the plant, the grasp and the task; each says its default. " + EXIT_STATUSES
+)
+
+#: ``flexarm modes --help``'s description.
+MODES_DESCRIPTION = (
+    "Linearise the ADAM pair at its rest and print its modes in three cases: the joints "
+    "locked, the velocity servos closed with the controller off, and the full sampled loop "
+    "with the hybrid controller (eq. 34; stable when every |z| < 1). Each mode's frequency "
+    "[Hz], damping ratio and character (which links and directions it moves); --json also "
+    "writes them to a file. Exit status 0, 2 on an input error."
+)
 
 #: ``flexarm run --help``'s list of the configuration's sections and keys (kept equal to
 #: flexarm.control.config.loader's key tuples by tests/test_config.py).

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from flexarm.cli.common import add_model_options
+from flexarm.cli.help_text import MODES_DESCRIPTION
 
 __all__ = ["NAME", "add_parser", "handle"]
 
@@ -18,6 +19,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "modes",
         help="print the ADAM pair's modal table at rest (locked / servo / sampled loop)",
+        description=MODES_DESCRIPTION,
     )
     add_model_options(p, "paper")
     p.add_argument(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from flexarm.cli.common import TORSION_HELP, add_model_options, add_torsion_option, report_runs
+from flexarm.cli.help_text import REPRODUCE_DESCRIPTION
 from flexarm.cli.run import add_max_steps_option
 
 __all__ = ["NAME", "add_parser", "handle"]
@@ -18,6 +19,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "reproduce",
         help="run the paper's section-6 experiment on ADAM (paper and integral laws)",
+        description=REPRODUCE_DESCRIPTION,
     )
     p.add_argument("--out", default="results", help="output folder (default: %(default)s)")
     p.add_argument(

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from flexarm.cli.common import package_path, report_runs
-from flexarm.cli.help_text import RUN_EPILOG
+from flexarm.cli.help_text import EXIT_STATUSES, RUN_EPILOG
 
 __all__ = ["NAME", "add_parser", "handle"]
 
@@ -21,8 +21,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         help="build a pair from a TOML configuration and run its task",
         description="Build the two flexible arms, the object and the grasp of CONFIG, run the "
         "task, print the summary (asked against reached) and write run.csv, run.png, the "
-        "flexible URDFs and a playback for `flexarm view`. Exit status 0, 2 on an input "
-        "error, 3 if the run ended early (the object lost).",
+        "flexible URDFs and a playback for `flexarm view`. " + EXIT_STATUSES,
         epilog=RUN_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
