@@ -8,6 +8,9 @@ compile definitions Pinocchio's CMake configuration exports. The extension is
 optional: if it does not compile, the install still succeeds and flexarm runs
 its Python path (``flexarm.kernel`` says so on import).
 
+**In parallel, and said** (``kernel/parallel_compile.py``): the units one per
+core, longest first, each announced with its time, on the terminal too.
+
 **Compile once** (``kernel/build_cache.py``): the built library is kept under a
 key of everything that goes into it (sources, this file, flags, compiler,
 Python ABI, library path, the versions of pin/proxsuite/cmeel-*/pybind11), in
@@ -20,18 +23,19 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from pybind11.setup_helpers import ParallelCompile, build_ext
+from pybind11.setup_helpers import build_ext
 from setuptools import setup
-
-# Up to two translation units at once (the dynamics and serialization ones take
-# about a minute each); NPY_NUM_BUILD_JOBS overrides.
-ParallelCompile("NPY_NUM_BUILD_JOBS", default=2).install()
-
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "kernel"))
 import build_cache  # noqa: E402  (kernel/build_cache.py)
+import parallel_compile  # noqa: E402  (kernel/parallel_compile.py)
 from kernel_extension import kernel_extension  # noqa: E402  (kernel/kernel_extension.py)
+
+# The translation units in parallel, longest first, one per core (FLEXARM_BUILD_JOBS or
+# NPY_NUM_BUILD_JOBS overrides), and the install told what it compiles and for how long
+# (on the terminal too: pip hides a backend's output), kernel/parallel_compile.py.
+parallel_compile.install()
 
 
 class CachedBuildExt(build_ext):
@@ -45,14 +49,14 @@ class CachedBuildExt(build_ext):
         inputs = build_cache.kernel_inputs(HERE, ext)
         key = build_cache.kernel_key(inputs)
         if build_cache.fetch(root, key, target):
-            print(f"flexarm: reusing the compiled kernel {root / key} (same inputs)", flush=True)
+            parallel_compile.say(f"reusing the compiled kernel {root / key} (same inputs)")
             return None
         super().build_extension(ext)
         if target.is_file():
             try:
                 build_cache.store(root, key, target, inputs)
             except OSError as exc:  # a read-only source tree: no cache, same build
-                print(f"flexarm: kernel cache not written ({exc})", flush=True)
+                parallel_compile.say(f"kernel cache not written ({exc})")
         return None
 
 

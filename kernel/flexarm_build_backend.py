@@ -23,6 +23,7 @@ if str(_KERNEL) not in sys.path:
     sys.path.insert(0, str(_KERNEL))
 
 import build_cache  # noqa: E402
+import parallel_compile  # noqa: E402
 
 
 def _kernel_requires() -> list[str]:
@@ -31,11 +32,16 @@ def _kernel_requires() -> list[str]:
     try:
         entry = build_cache.cached_entry(source_root)
     except Exception as exc:  # any doubt: compile
-        print(f"flexarm: kernel cache not consulted ({exc})", flush=True)
+        parallel_compile.say(f"kernel cache not consulted ({exc})")
         return pins
     if entry is None:
+        parallel_compile.say(
+            "the C++ kernel is not compiled yet: installing its build requirements (Pinocchio, "
+            "ProxSuite, Eigen, Boost: about 600 MB), then compiling it (a few minutes; "
+            "docs/install.md)"
+        )
         return pins
-    print(f"flexarm: the kernel is cached ({entry}); no compiler requirements", flush=True)
+    parallel_compile.say(f"the kernel is cached ({entry}): reusing it, nothing to compile")
     return []
 
 
