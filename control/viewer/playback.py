@@ -122,7 +122,7 @@ def load_playback(run_dir: str | Path) -> Playback:
     run_dir = Path(run_dir)
     npz, urdf = run_dir / "playback.npz", run_dir / "pair.urdf"
     for f in (npz, urdf):
-        if not f.is_file():
+        if not f.exists():  # a FIFO or a folder there: the opener names it
             raise InvalidInputError(
                 "run_dir", str(run_dir), "a folder written by `flexarm run`", f"no {f.name}"
             )
