@@ -124,7 +124,7 @@ def check_tree(
         error: a number that is not finite or too large, or data nested more
             than ``depth`` levels.
     """
-    if _level > depth:
+    if _level > depth and isinstance(data, Mapping | list | tuple):
         raise error(name, "...", f"data nested at most {depth} deep", "tables or lists deeper")
     if isinstance(data, Mapping):
         for key, value in data.items():
