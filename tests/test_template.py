@@ -14,10 +14,10 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import re
-import tomllib
 from pathlib import Path
 
 import pytest
+import tomllib
 
 from flexarm.contact import ContactParameters
 from flexarm.control.config.schema import ArmConfig
