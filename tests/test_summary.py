@@ -174,3 +174,77 @@ def test_the_summary_reports_what_the_limits_and_the_qp_cost(limit_runs):
                 log["task_rate_error"].max(),
             )
             assert f"{s.qp[0]} of {s.qp[1]} samples" in text
+
+
+# ------------------------------------------------- issue 30: what the numbers show, and why
+def test_the_peak_tip_deflections_are_the_figures(rigid):
+    """The summary's delta_y peaks are the peaks of Fig. 8's panels (g)-(j), in mm as drawn."""
+    system, result = rigid
+    s = summarize(system, result, SHORT)
+    peaks = dict(s.tip_peaks)
+    assert list(peaks)[:2] == ["delta_y13", "delta_z13"]
+    fig = plot_fig8({"paper": result}, title="t")
+    panels = fig.axes[6:10]
+    for ax, col in zip(panels, ("delta_y13", "delta_y15", "delta_y23", "delta_y25"), strict=True):
+        drawn = np.max(np.abs(ax.lines[0].get_ydata()))  # the figure's own data [mm]
+        assert drawn == pytest.approx(1e3 * peaks[col], rel=1e-12)
+        assert peaks[col] == np.max(np.abs(result.column(col)))
+    text = format_summary(s)
+    assert "Fig. 8 (g)-(j) plot the delta_y columns" in text and "gravity's sag" in text
+
+
+@pytest.fixture(scope="module")
+def settled():
+    system = adam_system()
+    exp = Experiment()
+    return system, exp, {law: run_experiment(system, law, exp) for law in ("paper", "integral")}
+
+
+def test_the_paper_laws_shortfall_is_said_where_it_is_seen(settled):
+    system, exp, runs = settled
+    fraction = exp.K_hp / (1.0 + exp.K_hp)
+    s = summarize(system, runs["paper"], exp)
+    assert s.paper_fraction == fraction
+    # The run settles there (the last second's mean, the servo's K_hp/(1+K_hp), eq. 24).
+    assert s.wrench_reached[0] == pytest.approx(fraction * exp.internal_force, rel=1e-3)
+    text = format_summary(s)
+    assert f"K_hp/(1+K_hp) = {fraction:.3f}" in text and "by design" in text
+    integral = summarize(system, runs["integral"], exp)
+    assert integral.paper_fraction is None and "K_hp/(1+K_hp)" not in format_summary(integral)
+
+
+def test_the_limit_scenario_says_why_its_pose_error_remains(limit_runs):
+    from flexarm.control.laws.interface import JointLimits
+    from flexarm.control.outputs.summary_notes import LIMIT_NEAR, POSE_ERROR_NOTE
+
+    pair, runs = limit_runs
+    result = runs["qp"]
+    s = summarize(pair.system, result, pair.config.experiment)
+    limits = JointLimits.from_system(pair.system)
+    gap = np.minimum(result.theta[-1] - limits.lower, limits.upper - result.theta[-1])
+    j = int(np.argmin(gap))
+    assert s.position_error > POSE_ERROR_NOTE and gap[j] <= LIMIT_NEAR
+    assert limits.names[j] in s.limit_note and "past the limit" in s.limit_note
+    assert s.limit_note in format_summary(s)
+    # The moment spike at the start: a component asked to stay 0, its largest |N|.
+    name, value, t = s.wrench_excursions[1]
+    col = 6 + ("F_rx", "F_ry", "F_rz", "N_rx", "N_ry", "N_rz").index(name)
+    k = int(np.argmax(np.abs(result.h[:, col])))
+    assert value == abs(result.h[k, col]) and t == result.t[k]
+    assert f"{name} {value:.3g} N m" in format_summary(s)
+
+
+def test_fig8_of_a_lost_box_shows_its_fall():
+    p = PARAMS.object_mass
+    params = dataclasses.replace(PARAMS, object_mass=dataclasses.replace(p, value=1.0))
+    system = adam_system(params)
+    exp = dataclasses.replace(SHORT, internal_force=20.0)
+    contact = ContactParameters(friction_coefficient=0.2)
+    lost = run_experiment(system, "paper", exp, plant="compliant", contact=contact)
+    assert lost.column("held")[-1] == 0.0
+    fig = plot_fig8({"paper": lost}, title="t")
+    drop = fig.axes[12]
+    z = lost.object_position[:, 2]
+    np.testing.assert_allclose(drop.lines[0].get_ydata(), 1e3 * (z - z[0]), rtol=0, atol=0)
+    assert "box height" in drop.get_ylabel() and not fig.axes[13].get_visible()
+    assert np.min(drop.lines[0].get_ydata()) < -10.0  # it fell (1 kg, 2 mu F_n < m g)
