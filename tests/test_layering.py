@@ -21,8 +21,12 @@ ROOT = Path(__file__).resolve().parents[1]
 BASE = {
     "flexarm.exceptions",
     "flexarm.input_checks",
+    "flexarm.input_files",
+    "flexarm.input_numbers",
+    "flexarm.rod_section",
     "flexarm.sizes",
     "flexarm.spec",
+    "flexarm.toml_file",
     "flexarm._proxsuite",
 }
 ENTRY = {"flexarm.__main__"}

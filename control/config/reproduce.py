@@ -102,35 +102,33 @@ def reproduce(
         object_mass: Mass of the box [kg] (default: ``object_mass`` of
             :mod:`flexarm.adam.params`, 0.5 kg).
         torsion: Twist coordinates for ``beam`` / ``beam2`` links (``--torsion``).
-        max_steps: Most physics steps of each run, checked before anything is built
-            (:mod:`flexarm.control.scenario.run_cost`, ``--max-steps``).
+        max_steps: Most physics steps of each run, checked first (``--max-steps``).
     """
     from flexarm.adam.system import adam_system
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     experiment = _squeeze(experiment or Experiment(), internal_force, internal_moment)
-    run_plant, run_contact = grasp_plant(grasp, plant, contact)
-    pre_roll = getattr(plant_choice(run_plant, run_contact), "pre_roll", 0.0)
-    check_run_cost(experiment, max_steps, pre_roll)  # before the pair is built
+    run_plant, run_contact = _checked_plant(experiment, grasp, plant, contact, max_steps)
     params = _params(object_mass)
     system = adam_system(params, model=model, segments=segments, torsion=torsion)
     results, files = {}, {}
     for law in ("paper", "integral"):
-        results[law] = run_experiment(
-            system,
-            law,
-            experiment,
-            progress=progress,
-            plant=run_plant,
-            contact=run_contact,
-            max_steps=max_steps,
-        )
+        run = {"plant": run_plant, "contact": run_contact, "max_steps": max_steps}
+        results[law] = run_experiment(system, law, experiment, progress=progress, **run)
         files[f"{law}.csv"] = _write_csv(results[law], out / f"{law}.csv", joints)
     title = _title(plant, grasp, model, params, object_mass is not None)
     files.update(_figures(results, out, title, joints))
     summaries = {law: summarize(system, r, experiment) for law, r in results.items()}
     return ReproduceOutput(results, summaries, files)
+
+
+def _checked_plant(experiment, grasp, plant, contact, max_steps):
+    """The runs' plant and contact; their cost checked before the pair is built (``--max-steps``)."""
+    run_plant, run_contact = grasp_plant(grasp, plant, contact)
+    pre_roll = getattr(plant_choice(run_plant, run_contact), "pre_roll", 0.0)
+    check_run_cost(experiment, max_steps, pre_roll)
+    return run_plant, run_contact
 
 
 def _write_csv(result, path: Path, joints: bool) -> Path:

@@ -174,7 +174,7 @@ def experiment_controller(
         law: ``"paper"`` or ``"integral"``.
         K_hp: Force gain [-] replacing the experiment's (for root loci).
     """
-    from flexarm.control.scenario.run import Experiment
+    from flexarm.control.scenario.experiment import Experiment
 
     return (experiment or Experiment()).controller(system, servo_gain, law, K_hp=K_hp)
 
@@ -263,7 +263,7 @@ def modal_analysis(
         law: Control law of the loop case.
         q: Posture whose joint angles are held for the rest state (default ``system.q0``).
     """
-    from flexarm.control.scenario.run import Experiment
+    from flexarm.control.scenario.experiment import Experiment
     from flexarm.control.scenario.servo import VelocityServo
 
     if system is None:

@@ -93,18 +93,15 @@ def run_experiment(
         experiment: Scenario parameters.
         servo: Velocity servos (default: ADAM's), of the system's armature.
         progress: Show a tqdm progress bar.
-        plant: ``"nonlinear"`` (the closed chain with the rigid grasp, the KKT
-            weld; semi-implicit Euler), ``"linear"`` (the ZOH model of eq. 34 at
-            the run's rest, :mod:`flexarm.control.scenario.linear_plant`),
-            ``"compliant"`` (the box held by friction,
-            :mod:`flexarm.control.scenario.compliant`, with ``contact``), or a
-            :class:`~flexarm.control.scenario.compliant.CompliantGrasp` (its
-            held start's options).
-        kernel: ``"python"``, ``"compiled"`` or ``"auto"`` (default: the
-            ``FLEXARM_KERNEL`` variable, else ``"auto"``): the rigid plant (the
-            linear plant's rest start) on :class:`flexarm.kernel.StepKernel`
-            (same scheme, same results to rounding) or on the Python path. The
-            compliant grasp runs on the Python path.
+        plant: ``"nonlinear"`` (the closed chain, the rigid grasp's KKT weld;
+            semi-implicit Euler), ``"linear"`` (eq. 34's ZOH model at the run's rest,
+            :mod:`~flexarm.control.scenario.linear_plant`), ``"compliant"`` (the box held
+            by friction, :mod:`~flexarm.control.scenario.compliant`, with ``contact``),
+            or a :class:`~flexarm.control.scenario.compliant.CompliantGrasp`.
+        kernel: ``"python"``, ``"compiled"`` or ``"auto"`` (default: ``FLEXARM_KERNEL``,
+            else ``"auto"``): the rigid plant (the linear plant's rest start) on
+            :class:`flexarm.kernel.StepKernel` (same results to rounding) or in Python.
+            The compliant grasp runs on the Python path.
         controller: The control law, replacing the hybrid law ``law`` names:
             a law object (:mod:`flexarm.control.laws.interface`), a factory
             ``f(system, servo_gain, experiment, law)`` returning one, or the name
@@ -113,8 +110,7 @@ def run_experiment(
         contact: The compliant grasp's :class:`~flexarm.contact.ContactParameters`
             (default: the paper's) or a prebuilt :class:`~flexarm.contact.CompliantSystem`
             of ``system``; with ``plant="compliant"`` only.
-        max_steps: Most physics steps the run may take
-            (:mod:`flexarm.control.scenario.run_cost`; the CLI's ``--max-steps``).
+        max_steps: Most physics steps, rest and pre-roll included (``--max-steps``).
 
     Returns:
         An :class:`ExperimentResult`; on the compliant grasp a
@@ -123,26 +119,38 @@ def run_experiment(
     Raises:
         InvalidInputError: an unknown plant; ``contact`` without the compliant
             plant; a pair the linear plant cannot model (field ``plant``, with the
-            physical reason); a servo whose size or armature differs from the system's.
+            physical reason); a servo whose size or armature differs from the system's;
+            a run above ``max_steps`` (``duration``); on failure, a gain outside the
+            loop's stable range or a target (:mod:`~flexarm.control.scenario.run_diagnosis`).
     """
-    choice = plant_choice(plant, contact)
-    system = _adam() if system is None else system
-    exp = Experiment() if experiment is None else experiment
-    check_run_inputs(system, law, exp, servo, controller)
-    pre_roll = choice.pre_roll if isinstance(choice, CompliantGrasp) else 0.0
-    check_run_cost(exp, max_steps, pre_roll)
-    if choice == "linear":
-        check_linear_plant(system)
+    choice, system, exp = _checked(plant, contact, system, law, experiment, servo, controller)
+    check_run_cost(exp, max_steps, choice.pre_roll if isinstance(choice, CompliantGrasp) else 0)
     setup = prepare_run(system, law, exp, servo, controller)
     try:
-        if isinstance(choice, CompliantGrasp):
-            return _run_compliant(system, setup, choice, exp, progress)
-        return _run_closed_chain(system, setup, choice == "linear", exp, kernel, progress)
+        return _run_on(choice, system, setup, exp, kernel, progress)
     except (SolverError, ConvergenceError) as exc:
         named = explain_failure(system, setup.servo_gain, exp, law, controller, exc)
         if named is None:
             raise
         raise named from exc
+
+
+def _checked(plant, contact, system, law, experiment, servo, controller):
+    """The plant choice, the system and the experiment of a run, its inputs checked."""
+    choice = plant_choice(plant, contact)
+    system = _adam() if system is None else system
+    exp = Experiment() if experiment is None else experiment
+    check_run_inputs(system, law, exp, servo, controller)
+    if choice == "linear":
+        check_linear_plant(system)
+    return choice, system, exp
+
+
+def _run_on(choice, system, setup: RunSetup, exp, kernel, progress):
+    """The run of ``setup`` on the plant ``choice`` (:func:`plant_choice`)."""
+    if isinstance(choice, CompliantGrasp):
+        return _run_compliant(system, setup, choice, exp, progress)
+    return _run_closed_chain(system, setup, choice == "linear", exp, kernel, progress)
 
 
 def _adam() -> CooperativeSystem:
