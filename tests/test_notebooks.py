@@ -76,3 +76,10 @@ def test_notebook_runs_without_errors(path):
     assert not errors, f"{path.name}: {errors[0].ename}: {errors[0].evalue}"
     # Every code cell ran.
     assert all(c.execution_count is not None for c in nb.cells if c.cell_type == "code")
+
+
+def test_every_notebook_is_in_the_development_table():
+    """docs/development.md lists each notebook (issue 30: 10_your_own_law was missing)."""
+    table = (NOTEBOOKS.parent / "docs" / "development.md").read_text()
+    missing = [p.name for p in PATHS if f"`notebooks/{p.name}`" not in table]
+    assert missing == []
