@@ -123,8 +123,8 @@ def run_experiment(
             a run above ``max_steps`` (``duration``); on failure, a gain outside the
             loop's stable range or a target (:mod:`~flexarm.control.scenario.run_diagnosis`).
     """
-    choice, system, exp = _checked(plant, contact, system, law, experiment, servo, controller)
-    check_run_cost(exp, max_steps, choice.pre_roll if isinstance(choice, CompliantGrasp) else 0)
+    given = (plant, contact, system, law, experiment, servo, controller, max_steps)
+    choice, system, exp = _checked_inputs(*given)
     setup = prepare_run(system, law, exp, servo, controller)
     try:
         return _run_on(choice, system, setup, exp, kernel, progress)
@@ -135,12 +135,13 @@ def run_experiment(
         raise named from exc
 
 
-def _checked(plant, contact, system, law, experiment, servo, controller):
-    """The plant choice, the system and the experiment of a run, its inputs checked."""
+def _checked_inputs(plant, contact, system, law, experiment, servo, controller, max_steps):
+    """The plant choice, the system and the experiment of a run, its inputs and cost checked."""
     choice = plant_choice(plant, contact)
     system = _adam() if system is None else system
     exp = Experiment() if experiment is None else experiment
     check_run_inputs(system, law, exp, servo, controller)
+    check_run_cost(exp, max_steps, choice.pre_roll if isinstance(choice, CompliantGrasp) else 0)
     if choice == "linear":
         check_linear_plant(system)
     return choice, system, exp
