@@ -157,3 +157,40 @@ def test_a_point_out_of_memory_is_a_row(monkeypatch):
     monkeypatch.setattr(runner, "run_experiment", oom)
     result = run_point(make_point({"K_hp": 0.4}))
     assert not result.metrics.stable and "out of memory" in result.metrics.reason
+
+
+def test_the_sweep_journal_is_read_as_a_regular_file(tmp_path):
+    """A FIFO as the journal is refused at once; a line nested thousands deep is skipped."""
+    import os
+    import warnings
+
+    from flexarm.control.sweep.store import JOURNAL_NAME, Journal
+    from flexarm.exceptions import FlexarmWarning
+
+    fifo_dir = tmp_path / "fifo"
+    fifo_dir.mkdir()
+    os.mkfifo(fifo_dir / JOURNAL_NAME)
+    done = {}
+
+    def load():
+        try:
+            Journal(fifo_dir).load()
+        except InvalidInputError as exc:
+            done["error"] = exc
+
+    thread = threading.Thread(target=load, daemon=True)
+    thread.start()
+    thread.join(30.0)
+    if thread.is_alive():  # release a reader stuck in open() before failing
+        os.close(os.open(fifo_dir / JOURNAL_NAME, os.O_WRONLY | os.O_NONBLOCK))
+    assert not thread.is_alive() and "FIFO" in str(done["error"])
+    deep = tmp_path / "deep"
+    deep.mkdir()
+    (deep / JOURNAL_NAME).write_bytes(b"[" * 100000 + b"]" * 100000 + b"\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert Journal(deep).load() == {}
+    assert any(
+        issubclass(w.category, FlexarmWarning) and "nested too deep" in str(w.message)
+        for w in caught
+    )

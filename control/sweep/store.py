@@ -30,6 +30,7 @@ from flexarm.control.sweep.metrics import METRIC_NAMES, PointMetrics
 from flexarm.control.sweep.runner import TIMEOUT_REASON, PointResult
 from flexarm.exceptions import FlexarmWarning
 from flexarm.input_checks import check_output_dir
+from flexarm.input_files import FILE_LIMITS, field_error, read_file_bytes
 
 __all__ = [
     "CSV_NAME",
@@ -79,9 +80,10 @@ class Journal:
         Points stopped by the wall-time bound are left out (they run again).
         """
         done: dict[str, tuple[PointMetrics, float]] = {}
-        if not self.path.is_file():
+        if not self.path.exists():
             return done
-        data = self.path.read_bytes()
+        fail = field_error("journal", self.path, "the sweep's journal (a regular file)")
+        data = read_file_bytes(self.path, fail, FILE_LIMITS["journal"])  # never a FIFO
         lines = data.split(b"\n")
         for number, raw in enumerate(lines, start=1):
             if not raw.strip():
@@ -155,6 +157,8 @@ def _parse_entry(raw: bytes) -> tuple[str, PointMetrics, float]:
         raise ValueError(f"not UTF-8 text at byte {exc.start}") from None
     except json.JSONDecodeError as exc:
         raise ValueError(f"not JSON: {exc.msg} at column {exc.colno}") from None
+    except RecursionError:  # nested thousands deep
+        raise ValueError("not a journal entry: nested too deep") from None
     if not isinstance(entry, dict):
         raise ValueError("not a JSON object")
     key, metrics, wall = entry.get("id"), entry.get("metrics"), entry.get("wall_time")
