@@ -243,3 +243,36 @@ class FigureChecks:
 def figure_checks() -> FigureChecks:
     """:class:`FigureChecks` (legend over data, labels and units) for figure tests."""
     return FigureChecks()
+
+
+#: Longest a refusal that once hung may take in a test [s] (a stat, a check, a message).
+HANG_LIMIT = 60.0
+
+
+@pytest.fixture
+def bounded():
+    """``bounded(call)``: ``call()``'s result (or exception) if it returns within HANG_LIMIT.
+
+    The call runs in a daemon thread: a case that used to hang fails its test
+    instead of hanging the suite.
+    """
+    import threading
+
+    def run(call, limit: float = HANG_LIMIT):
+        out = {}
+
+        def target():
+            try:
+                out["value"] = call()
+            except BaseException as exc:  # handed to the test
+                out["error"] = exc
+
+        thread = threading.Thread(target=target, daemon=True)
+        thread.start()
+        thread.join(limit)
+        assert not thread.is_alive(), f"did not return within {limit} s (a hang)"
+        if "error" in out:
+            raise out["error"]
+        return out.get("value")
+
+    return run

@@ -33,12 +33,10 @@ def test_the_estimate_is_simulated_time_over_the_step():
     assert run_cost(no_rest).steps == pytest.approx(2.0 / 5e-4, rel=1e-12)
 
 
-def test_a_day_long_run_is_refused_at_once_with_its_estimate():
+def test_a_day_long_run_is_refused_at_once_with_its_estimate(bounded):
     exp = Experiment(duration=1e5)
-    start = time.perf_counter()
     with pytest.raises(InvalidInputError) as err:
-        run_experiment(experiment=exp)  # before the ADAM pair is even built
-    assert time.perf_counter() - start < 30.0
+        bounded(lambda: run_experiment(experiment=exp))  # before the pair is even built
     message = str(err.value)
     steps = (exp.rest_time + exp.duration) / exp.physics_step
     assert err.value.field == "duration" and f"{steps:.4g} steps" in message

@@ -14,7 +14,6 @@ from __future__ import annotations
 import http.server
 import socketserver
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -114,15 +113,13 @@ def test_the_kernels_springs_follow_the_model():
     assert err.value.field == "dt" and f"{limit:.3g} s" in str(err.value)
 
 
-def test_a_sweep_grid_from_an_endless_iterator_is_refused():
+def test_a_sweep_grid_from_an_endless_iterator_is_refused(bounded):
     import itertools
 
     from flexarm.control.sweep.grid import MAX_GRID_POINTS, GridAxis
 
-    start = time.perf_counter()
     with pytest.raises(InvalidInputError, match=f"more than {MAX_GRID_POINTS}"):
-        GridAxis("K_hp", itertools.count(0.1))
-    assert time.perf_counter() - start < 30.0
+        bounded(lambda: GridAxis("K_hp", itertools.count(0.1)))
 
 
 class _Quiet(http.server.SimpleHTTPRequestHandler):
@@ -130,20 +127,18 @@ class _Quiet(http.server.SimpleHTTPRequestHandler):
         pass
 
 
-def test_a_scheduler_address_that_speaks_http_is_refused_not_awaited(tmp_path):
+def test_a_scheduler_address_that_speaks_http_is_refused_not_awaited(tmp_path, bounded):
     from flexarm.control.sweep.driver import connect
 
     with socketserver.TCPServer(("127.0.0.1", 0), _Quiet) as server:
         thread = threading.Thread(target=server.serve_forever, daemon=True)
         thread.start()
         address = f"tcp://127.0.0.1:{server.server_address[1]}"
-        start = time.perf_counter()
         try:
             with pytest.raises(InvalidInputError) as err:
-                connect(address, timeout=2.0)
+                bounded(lambda: connect(address, timeout=2.0))
         finally:
             server.shutdown()
-    assert time.perf_counter() - start < 30.0
     assert err.value.field == "scheduler" and "not Dask" in str(err.value)
 
 

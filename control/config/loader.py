@@ -91,6 +91,11 @@ from flexarm.input_numbers import check_tree
 from flexarm.spec import load_specs, specs_from_dicts
 from flexarm.toml_file import read_toml
 
+try:  # Python >= 3.11 (re-exported: tests parse TOML through this module's name)
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover
+    import tomli as tomllib  # noqa: F401
+
 __all__ = [
     "ARM_KEYS",
     "GRASP_KEYS",
