@@ -26,7 +26,8 @@ link or joint and the attribute:
   :data:`MAX_LINK_INERTIA` (1e6 kg m^2: 100 t at 3 m), a joint's position
   limits ordered (``lower <= upper``), its velocity and effort limits not
   negative (the URDF specification's absolute values; a negative one reached
-  the QP law as an empty box).
+  the QP law as an empty box), its Coulomb friction at most its effort limit
+  (none of the 810 joints of example-robot-data with both exceeds it).
 """
 
 from __future__ import annotations
@@ -226,6 +227,15 @@ def _check_limits(joint, label: str) -> None:
                 f"{label}: joint {name!r} <limit {key}={limit.get(key)!r}>, expected >= 0 "
                 f"[{unit}] (a limit is a magnitude; the URDF specification's absolute value)"
             )
+    dynamics = joint.find("dynamics")
+    friction = None if dynamics is None else dynamics.get("friction")
+    effort = value.get("effort", 0.0)
+    if friction and effort > 0.0 and float(friction) > effort:
+        raise URDFError(
+            f"{label}: joint {name!r} <dynamics friction={friction!r}> above its <limit "
+            f"effort={limit.get('effort')!r}>, expected at most the effort limit [N m or N] "
+            "(the motor could never move the joint)"
+        )
 
 
 def _check_tree_shape(root, links: list, label: str) -> None:

@@ -95,6 +95,14 @@ CASES = {
         _robot(_link("a"), _link("b"), _joint("j", "a", "b", limit=(-1.0, 1.0, -10.0, 2.0))),
         ["<limit effort='-10.0'>"],
     ),
+    "friction above the effort limit": (
+        _robot(
+            _link("a"),
+            _link("b"),
+            _joint("j", "a", "b", extra='<dynamics damping="0.1" friction="20.0"/>'),
+        ),
+        ["<dynamics friction='20.0'>", "effort"],
+    ),
     "garbage rgba": (
         _robot(
             _link("a"),
