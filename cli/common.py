@@ -11,7 +11,6 @@ __all__ = [
     "add_model_options",
     "add_torsion_option",
     "named_arms",
-    "package_path",
     "report_runs",
 ]
 
@@ -94,22 +93,6 @@ def named_arms(args):
 
 def add_torsion_option(p, what: str) -> None:
     p.add_argument("--torsion", action="store_true", help=what)
-
-
-def package_path(value: str, field: str) -> str:
-    """``value`` with a ``flexarm:...`` or ``example-robot-data:...`` path resolved to its file.
-
-    Other paths are returned as written (the command's reader names a missing file).
-    """
-    from pathlib import Path
-
-    from flexarm.control.config.schema import ERD_PREFIX
-    from flexarm.control.config.tables import resolve_path
-    from flexarm.package_files import PACKAGE_PREFIX
-
-    if value.startswith((PACKAGE_PREFIX, ERD_PREFIX)):
-        return str(resolve_path(value, Path.cwd(), field))
-    return value
 
 
 def report_runs(summaries, files) -> int:

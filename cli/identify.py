@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from flexarm.cli.common import package_path
+from flexarm.package_files import input_path
 
 __all__ = ["NAME", "add_parser", "handle", "parse_payload_option"]
 
@@ -141,7 +141,7 @@ def _handle_modes(args) -> int:
         raise InvalidInputError(
             "--spec", None, "the arm's spec file (flexarm identify URDF --spec SPEC)"
         )
-    urdf, spec = package_path(args.urdf, "URDF"), package_path(args.spec, "--spec")
+    urdf, spec = input_path(args.urdf, "URDF"), input_path(args.spec, "--spec")
     arm_spec = load_arm_spec(spec)
     payload = load_payload(spec)
     if args.payload:
@@ -171,7 +171,7 @@ def _handle_run(args) -> int:
     from flexarm.control.config.fit_run import format_run_fit, identify_run, run_fit_dict
     from flexarm.identify import write_spec
 
-    config = package_path(args.urdf, "config")
+    config = input_path(args.urdf, "config")
     fit = identify_run(config, args.measured, args.free)
     print(format_run_fit(fit, f"identify {args.urdf}"))
     header = f"Calibrated by flexarm identify from the run {args.measured} (free: {args.free})."

@@ -17,6 +17,7 @@ import argparse
 from pathlib import Path
 
 from flexarm.cli.common import add_arms_arguments, add_model_options, named_arms
+from flexarm.cli.help_text import MODES_DESCRIPTION
 
 __all__ = ["NAME", "add_parser", "handle"]
 
@@ -30,15 +31,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "modes",
         help="print the modal table at rest: the ADAM pair's, a configuration's pair's "
         "(locked / servo / sampled loop) or one arm's (joints locked)",
-        description="Natural modes at rest. A pair (no argument: the built-in ADAM pair; "
-        "CONFIG.toml: the configuration's pair, at the posture in which it holds the object): "
-        "three tables, joints locked, servo loop closed with the controller off, and the "
-        "sampled loop with the hybrid controller of its [task] (gains, law, sample time). "
-        "With flexible joints, also the motors free (no servo). One arm (URDF --spec SPEC "
-        "[--posture ...], the spec's [[link]] and [[joint]] tables): its joints locked, at "
-        "the static equilibrium of the posture, and with flexible joints its motors free. Oscillatory modes show their frequency [Hz] and damping "
-        "ratio; real (overdamped) modes their decay rate [1/s]; rigid modes no strain-energy "
-        "shares. Exit status 0, 2 on an input error.",
+        description=MODES_DESCRIPTION,
     )
     add_arms_arguments(p)
     add_model_options(p, "paper", arms=True)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 
 from flexarm.cli.common import TORSION_HELP, add_model_options, add_torsion_option, report_runs
+from flexarm.cli.help_text import REPRODUCE_DESCRIPTION
+from flexarm.cli.run import add_max_steps_option
 
 __all__ = ["NAME", "add_parser", "handle"]
 
@@ -17,6 +19,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p = sub.add_parser(
         "reproduce",
         help="run the paper's section-6 experiment on ADAM (paper and integral laws)",
+        description=REPRODUCE_DESCRIPTION,
     )
     p.add_argument("--out", default="results", help="output folder (default: %(default)s)")
     p.add_argument(
@@ -33,7 +36,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     add_model_options(p, "paper")
     _add_plant_options(p)
     _add_task_options(p)
-    add_torsion_option(p, TORSION_HELP)
+    add_torsion_option(p, TORSION_HELP + " (default: off)")
+    add_max_steps_option(p)
     return p
 
 
@@ -125,5 +129,6 @@ def handle(args) -> int:
         internal_moment=args.internal_moment,
         object_mass=args.object_mass,
         torsion=args.torsion,
+        max_steps=args.max_steps,
     )
     return report_runs(done.summaries.values(), done.files.values())

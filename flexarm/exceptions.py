@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 __all__ = [
+    "ControllerError",
     "ConvergenceError",
     "FlexarmError",
     "FlexarmWarning",
@@ -87,6 +88,24 @@ class ConvergenceError(FlexarmError):
     """An iterative computation (statics, projection) did not converge."""
 
 
+class ControllerError(FlexarmError):
+    """A user's own control law raised an exception of its own (kept as ``__cause__``).
+
+    Attributes:
+        law: How the law is named (its class, ``package.module.Class``).
+        error: The exception the law raised.
+    """
+
+    def __init__(self, law: str, error: BaseException, where: str = ""):
+        self.law = law
+        self.error = error
+        at = f" {where}" if where else ""
+        super().__init__(
+            f"controller {law} raised {type(error).__name__}: {error}{at} (your law's own "
+            "error; --debug shows its traceback)"
+        )
+
+
 def _abbreviate(value: Any) -> str:
     try:
         import numpy as np
@@ -97,5 +116,10 @@ def _abbreviate(value: Any) -> str:
             return f"array of shape {value.shape}"
     except ImportError:  # pragma: no cover
         pass
-    text = repr(value)
+    if isinstance(value, int) and value.bit_length() > 660:  # 200 digits: never printed whole
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    try:
+        text = repr(value)
+    except Exception:  # a user's object whose repr fails
+        text = f"<{type(value).__name__}>"
     return text if len(text) <= 200 else text[:197] + "..."

@@ -133,7 +133,7 @@ def flexarm_element(link_rows, records, couplings=(), joint_rows=()) -> etree._E
                 attrs["segments"] = str(spec.segments)
             if spec.torsion:
                 attrs["torsion"] = "true"
-            for key in ("diameter", "density", "mass_per_length"):
+            for key in ("diameter", "density", "mass_per_length", "inner_diameter"):
                 if getattr(spec, key) is not None:
                     attrs[key] = repr(getattr(spec, key))
         etree.SubElement(el, "flexible_link", attrs)
@@ -215,10 +215,9 @@ def read_flexarm_element(xml: str) -> FlexarmElement:
     Raises:
         URDFError: malformed XML or a malformed ``<flexarm>`` element.
     """
-    try:
-        root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
-    except etree.XMLSyntaxError as exc:
-        raise URDFError(f"not well-formed XML: {exc}") from exc
+    from .urdf_read import parse_urdf_xml
+
+    root = parse_urdf_xml(xml, "the URDF")
     specs, records, couplings = [], [], []
     for el in root.findall(FLEXARM_TAG):
         try:
@@ -282,7 +281,7 @@ def _link_spec(a: dict) -> FlexibleLinkSpec:
         if a["torsion"] not in ("true", "false"):
             raise ValueError(f"torsion must be 'true' or 'false', is {a['torsion']!r}")
         kwargs["torsion"] = a["torsion"] == "true"
-    for key in ("diameter", "density", "mass_per_length"):
+    for key in ("diameter", "density", "mass_per_length", "inner_diameter"):
         if key in a:
             kwargs[key] = float(a[key])
     return FlexibleLinkSpec(**kwargs)

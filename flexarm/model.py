@@ -30,7 +30,7 @@ from .flexarm_element import (
     read_flexible_joints,
 )
 from .frames import frame_id
-from .input_checks import as_finite_vector
+from .input_checks import as_finite_vector, check_gravity
 from .joint_dynamics import (
     DEFAULT_FRICTION_BAND,
     JointDynamics,
@@ -145,7 +145,7 @@ class FlexibleModel:
             check_locked(locked, joint_rows)
             model = lock_joints(model, locked)
         if gravity is not None:
-            model.gravity.linear = as_finite_vector("gravity", gravity, 3)
+            model.gravity.linear = check_gravity("gravity", gravity)  # |g| <= 100 m/s^2
         if armature:
             set_armature(model, armature)
         fm = cls._build(model, specs, records, text, couplings)

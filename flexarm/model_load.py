@@ -14,12 +14,12 @@ from collections.abc import Mapping
 
 import numpy as np
 import pinocchio as pin
-from lxml import etree
 
 from .exceptions import InvalidInputError, URDFError
 from .joint_dynamics import check_dynamics_elements
 from .sizes import MAX_URDF_JOINTS, check_fits, data_bytes
 from .urdf_check import check_urdf_tree
+from .urdf_read import parse_urdf_xml
 
 __all__ = [
     "check_link_side_inertia",
@@ -43,7 +43,7 @@ def pinocchio_model(text: str, label: str) -> pin.Model:
             recurse through, or a URDF Pinocchio refuses.
         InvalidInputError: a model whose data would not fit in memory.
     """
-    check_urdf_tree(etree.fromstring(text.encode()), label)
+    check_urdf_tree(parse_urdf_xml(text, label), label)
     check_dynamics_elements(text)
     n_joints = text.count("<joint")
     if n_joints > MAX_URDF_JOINTS:

@@ -10,12 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from .exceptions import InvalidSpecError
-from .input_checks import read_text_file
-
-try:  # Python >= 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
+from .input_files import field_error
+from .toml_file import read_toml
 
 __all__ = ["SPEC_DEFAULT_KEYS", "read_spec_file"]
 
@@ -27,15 +23,13 @@ def read_spec_file(path: str | Path) -> dict:
     """A spec file's TOML data, its top-level keys checked (``[[link]]`` or ``[[joint]]`` given).
 
     Raises:
-        InvalidSpecError: unreadable file, invalid TOML, an unknown top-level
+        InvalidSpecError: unreadable file (not a regular file, too large),
+            invalid or too deeply nested TOML, a number not finite or beyond
+            1e12 (:mod:`flexarm.toml_file`), an unknown top-level
             key, or neither ``[[link]]`` nor ``[[joint]]`` tables.
     """
-    text = read_text_file("spec file", path, "a TOML spec file", InvalidSpecError)
-    path = Path(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidSpecError("spec file", str(path), "valid TOML", str(exc)) from exc
+    fail = field_error("spec file", path, "a TOML spec file", InvalidSpecError)
+    data = read_toml(path, fail, InvalidSpecError)  # a regular file, numbers and depth checked
     unknown = sorted(set(data) - {"link", "joint", "payload", *SPEC_DEFAULT_KEYS})
     if unknown:
         raise InvalidSpecError(

@@ -46,12 +46,13 @@ from .flexarm_element import (
 )
 from .flexible_joints import insert_flexible_joint
 from .input_checks import check_output_file
+from .input_files import check_not_an_input
 from .joint_spec import FlexibleJointSpec
 from .links.chains import build_chain, link_geometry
 from .links.urdf import keep_rest_on_root, urdf_joint, urdf_link
 from .spec import LINK_MODELS, FlexibleLinkSpec
 from .urdf_passthrough import carry_through
-from .urdf_read import load_rigid_urdf, read_urdf_text
+from .urdf_read import load_rigid_urdf, parse_urdf_xml, read_urdf_text
 
 __all__ = [
     "FLEXARM_TAG",
@@ -162,6 +163,8 @@ def make_flexible(
             or a continuous one (field ``joint[i].joint``).
     """
     target = None if output is None else check_output_file("output", output)
+    if isinstance(urdf, str | Path) and not str(urdf).lstrip().startswith("<"):
+        check_not_an_input("output", output, (urdf,))  # never overwrite the input URDF
     joints = _checked_joints(joints)
     specs = _checked_specs(specs, model, segments, torsion, allow_none=bool(joints))
     robot = copy.deepcopy(load_rigid_urdf(urdf).robot)
@@ -350,7 +353,7 @@ def _write_xml(build: _Build, urdf) -> str:
     root = etree.fromstring(xml.encode() if isinstance(xml, str) else xml)
     # What yourdfpy dropped (transmissions, gazebo, mimic, ...) goes back in (the split renames
     # nothing, see urdf_passthrough); an input's own <flexarm> springs join the new element.
-    source = etree.fromstring(read_urdf_text(urdf).encode())
+    source = parse_urdf_xml(read_urdf_text(urdf))
     carry_through(source, root)
     element = flexarm_element(build.link_rows, build.records, build.couplings, build.joint_rows)
     for old in source.findall(FLEXARM_TAG):

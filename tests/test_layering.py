@@ -21,9 +21,13 @@ ROOT = Path(__file__).resolve().parents[1]
 BASE = {
     "flexarm.exceptions",
     "flexarm.input_checks",
+    "flexarm.input_files",
+    "flexarm.input_numbers",
+    "flexarm.rod_section",
     "flexarm.sizes",
     "flexarm.spec",
     "flexarm.spec_file",  # a spec file's TOML, read for flexarm.spec and flexarm.joint_spec
+    "flexarm.toml_file",  # a TOML file read with its numbers and nesting checked
     "flexarm._proxsuite",
 }
 ENTRY = {"flexarm.__main__"}

@@ -56,7 +56,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import numpy as np
 import pinocchio as pin
 
 from flexarm.contact.patch import ContactParameters
@@ -81,6 +80,7 @@ from flexarm.control.config.tables import (
     check_hand_frame,
     fraction,
     joint_map,
+    numbers,
     pose,
     resolve_path,
     table,
@@ -89,14 +89,17 @@ from flexarm.control.config.tables import (
 from flexarm.control.scenario.experiment import Experiment
 from flexarm.control.scenario.experiment_checks import prefixed
 from flexarm.exceptions import InvalidInputError
-from flexarm.input_checks import read_text_file
+from flexarm.input_checks import check_gravity
+from flexarm.input_files import field_error
+from flexarm.input_numbers import check_tree
 from flexarm.joint_spec import joint_specs_from_dicts, load_arm_spec
 from flexarm.spec import specs_from_dicts
+from flexarm.toml_file import read_toml
 
-try:  # Python >= 3.11
+try:  # Python >= 3.11 (re-exported: tests parse TOML through this module's name)
     import tomllib
 except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
+    import tomli as tomllib  # noqa: F401
 
 __all__ = [
     "ARM_KEYS",
@@ -176,7 +179,9 @@ def _object(data) -> ObjectConfig:
     if min(size) <= 0:
         raise InvalidInputError("object.size", d["size"], "three sizes > 0 [m]")
     placement = d["placement"]
-    if d.get("grasp") in GRASP_MODELS:
+    if placement != "between_hands" and not isinstance(placement, Mapping):
+        raise InvalidInputError("object.placement", placement, "'between_hands' or a pose table")
+    if isinstance(d.get("grasp"), str) and d["grasp"] in GRASP_MODELS:
         raise InvalidInputError(
             "object.grasp",
             d["grasp"],
@@ -189,8 +194,6 @@ def _object(data) -> ObjectConfig:
                 "object.grasp", d["grasp"], "no grasp points with placement = 'between_hands'"
             )
         return ObjectConfig(float(mass), size, None, None)
-    if isinstance(placement, str):
-        raise InvalidInputError("object.placement", placement, "'between_hands' or a pose table")
     if "grasp" not in d:
         raise InvalidInputError("object.grasp", None, "a value (key missing)")
     grasp = d["grasp"]
@@ -208,6 +211,7 @@ def _task(data):
     if law == "integral" and "K_i" not in d:
         raise InvalidInputError("task.K_i", None, "a value (the integral law needs K_i)")
     gravity = vector(d.pop("gravity", (0.0, 0.0, -9.81)), "task.gravity", 3)
+    check_gravity("task.gravity", gravity)  # at most 10 g
     controller = d.pop("controller", None)
     if controller is not None and (not isinstance(controller, str) or not controller):
         raise InvalidInputError(
@@ -243,13 +247,7 @@ def _task(data):
 
 def _servo(data) -> dict:
     d = table(data, "servo", SERVO_KEYS, SERVO_KEYS)
-    out = {}
-    for key, value in d.items():
-        arr = np.atleast_1d(np.asarray(value, dtype=float))
-        if arr.ndim != 1 or not np.all(np.isfinite(arr)):
-            raise InvalidInputError(f"servo.{key}", value, "a number or a list of numbers")
-        out[key] = tuple(float(x) for x in arr)
-    return out
+    return {key: numbers(value, f"servo.{key}") for key, value in d.items()}
 
 
 def _grasp(data) -> tuple[str, ContactParameters | None]:
@@ -278,6 +276,7 @@ def parse_config(data: Mapping, base_dir: str | Path = ".", source=None) -> Pair
             named by its path in the file (``task.K_zp``, ``arm[1].hand``).
     """
     base_dir = Path(base_dir)
+    check_tree("", data)  # every number finite and bounded, the nesting bounded
     d = table(data, "", TOP_KEYS, ("arm", "object", "task", "servo"))
     arms = d["arm"]
     if not isinstance(arms, list) or len(arms) != 2:
@@ -317,10 +316,6 @@ def load_config(path: str | Path) -> PairConfig:
         InvalidInputError: unreadable file or invalid TOML (field ``config``),
             or any error of :func:`parse_config`.
     """
-    text = read_text_file("config", path, "a TOML configuration file")
+    data = read_toml(path, field_error("config", path, "a TOML configuration file"))
     path = Path(path)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidInputError("config", str(path), "valid TOML", str(exc)) from exc
     return parse_config(data, path.resolve().parent, path.resolve())

@@ -23,7 +23,6 @@ from flexarm.spec import FlexibleLinkSpec
 
 __all__ = [
     "ARM_KEYS",
-    "ERD_PREFIX",
     "GRASP_KEYS",
     "GRASP_MODELS",
     "LAYOUTS",
@@ -40,8 +39,6 @@ __all__ = [
     "PairConfig",
 ]
 
-#: Prefix of a path under example-robot-data's ``robots/`` folder.
-ERD_PREFIX = "example-robot-data:"
 TOP_KEYS = ("name", "arm", "object", "task", "servo", "grasp", "output", "qp")
 ARM_KEYS = (
     "urdf",

@@ -47,14 +47,10 @@ from flexarm.control.config.qp_table import QP_KEYS
 from flexarm.control.config.tables import resolve_path
 from flexarm.control.sweep.grid import EXPERIMENT_NAMES
 from flexarm.exceptions import InvalidInputError
-from flexarm.input_checks import read_text_file
+from flexarm.input_files import field_error
+from flexarm.toml_file import read_toml
 from flexarm.joint_spec import FlexibleJointSpec
 from flexarm.spec import FlexibleLinkSpec
-
-try:  # Python >= 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
 
 __all__ = [
     "ALIASES",
@@ -135,7 +131,7 @@ def _leaves(value, name: str, path: tuple, out: dict) -> None:
 def _spec_entries(arm: Mapping, base_dir: Path, field: str) -> dict:
     """A spec file's tables as the arm's own: ``link`` (file defaults merged) and any other list."""
     path = resolve_path(arm["spec"], base_dir, f"{field}.spec")
-    data = tomllib.loads(read_text_file(f"{field}.spec", path, "a TOML spec file"))
+    data = read_toml(path, field_error(f"{field}.spec", path, "a TOML spec file"))
     defaults = {k: data[k] for k in ("model", "segments", "torsion") if k in data}
     out = {k: v for k, v in data.items() if isinstance(v, list)}
     out["link"] = [{**defaults, **e} for e in data.get("link", [])]

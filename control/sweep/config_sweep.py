@@ -34,12 +34,8 @@ from flexarm.control.sweep.grid import SweepGrid, split_axis
 from flexarm.control.sweep.metrics import PointMetrics, StabilityBounds, point_metrics
 from flexarm.control.sweep.runner import PointResult, bounded_metrics
 from flexarm.exceptions import InvalidInputError
-from flexarm.input_checks import read_text_file
-
-try:  # Python >= 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
+from flexarm.input_files import field_error
+from flexarm.toml_file import read_toml
 
 __all__ = [
     "ConfigAxis",
@@ -174,7 +170,7 @@ def make_config_points(
             value the configuration's parser refuses (named as in the file).
     """
     path = Path(config)
-    data = tomllib.loads(read_text_file("config", path, "a TOML configuration file"))
+    data = read_toml(path, field_error("config", path, "a TOML configuration file"))
     base_dir = str(path.resolve().parent)
     grid = config_grid(grid)
     keys = configuration_keys(data, base_dir)

@@ -238,6 +238,8 @@ def bounded_metrics(run, experiment, bounds: StabilityBounds, radius: float, jud
         )
     except (FlexarmError, ArithmeticError, np.linalg.LinAlgError) as exc:
         return PointMetrics.failed(f"{type(exc).__name__}: {exc}", radius)
+    except MemoryError:  # a row, not Dask's "Compute Failed" traceback
+        return PointMetrics.failed("out of memory (the point's model or run is too large)")
 
 
 def run_point(point: SweepPoint) -> PointResult:

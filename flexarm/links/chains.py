@@ -75,7 +75,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import InvalidSpecError
-from ..spec import TORSION_MODELS, FlexibleLinkSpec
+from ..spec import TORSION_MODELS, FlexibleLinkSpec, rod_heavier_detail
 from .beam_theory import cantilever_first_frequency, cantilever_first_torsion_frequency
 from .bodies import Body, point_mass, uniform_rod
 from .parts import CouplingDef, JointDef, LinkChain, LinkDef, SpringDef
@@ -182,7 +182,7 @@ def build_chain(spec: FlexibleLinkSpec, geom: LinkGeometry, elastic_mass: float)
             "mass",
             elastic_mass,
             f"at least the rod's own mass {m_rod:.6g} kg [kg]",
-            f"link {spec.link!r}: the rod is heavier than the link",
+            rod_heavier_detail(spec.link),
         )
     m_point = max(m_point, 0.0)
     from .chord import beam2c
@@ -190,7 +190,7 @@ def build_chain(spec: FlexibleLinkSpec, geom: LinkGeometry, elastic_mass: float)
     builders = {"beam": _beam, "beam2": _beam2, "beam2c": beam2c, "precise": _precise}
     if spec.model not in builders:
         raise InvalidSpecError("model", spec.model, f"one of {', '.join(builders)} here")
-    radius = 0.0 if spec.diameter is None else 0.5 * spec.diameter
+    radius = spec.inertia_radius  # d/2, or sqrt(d^2 + d_i^2)/2 of a tube (flexarm.rod_section)
     rod = uniform_rod(m_rod, geom.root, geom.direction, spec.length, radius)
     EIs = (spec.EI_y, spec.EI_z)
     betas = []
