@@ -48,9 +48,9 @@ from flexarm.control.config.tables import resolve_path
 from flexarm.control.sweep.grid import EXPERIMENT_NAMES
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_files import field_error
-from flexarm.toml_file import read_toml
 from flexarm.joint_spec import FlexibleJointSpec
 from flexarm.spec import FlexibleLinkSpec
+from flexarm.toml_file import read_toml
 
 __all__ = [
     "ALIASES",
