@@ -44,7 +44,7 @@ from .dynamics import forward_dynamics
 from .exceptions import ConvergenceError, InvalidInputError, SolverError
 from .input_checks import as_finite_vector, check_positive
 from .kernel import kernel_trajectory, use_kernel
-from .kkt import KKTSolver, KKTSystem
+from .kkt import KKTSolver, KKTSystem, SchurKKTSolver
 from .state import SystemState
 
 __all__ = [
@@ -167,7 +167,12 @@ class SemiImplicitEuler:
         dt: Step [s].
         beta: Loop-closure gain [-], :math:`A v^+ = -\\beta c / \\Delta t`.
         damping: Include structural damping (implicit).
-        solver: KKT solver to reuse.
+        solver: ``None`` (default): the step's KKT system solved directly for
+            :math:`\\Delta v = v^+ - v` (:class:`~flexarm.kkt.SchurKKTSolver`: Cholesky of
+            the step matrix, Schur complement of the rows; the compiled kernel's
+            step, ``step_solver="tree"``, solves the same system). A
+            :class:`~flexarm.kkt.KKTSolver`: the earlier step, :math:`v^+` from
+            ProxSuite's QP to its tolerance (the kernel's ``step_solver="proxsuite"``).
         implicit_springs: Treat the springs implicitly (adds :math:`\\Delta t^2 K`
             to the step matrix). ``None`` (default): only when the stiffest
             spring mode has :math:`\\omega_{max}\\Delta t > 1`. ``False`` with a
@@ -202,7 +207,8 @@ class SemiImplicitEuler:
         self._d_struct, self._H_extra = implicit_spring_terms(
             fm, system.nv, self.dt, damping, self.implicit_springs
         )
-        self.solver = solver or KKTSolver(residuals=False)
+        self.solver = solver
+        self._direct = SchurKKTSolver(residuals=False) if solver is None else None
         self.last_impulse = np.zeros(system.n_constraints)
         self._diag = np.diag_indices(system.nv)
 
@@ -250,18 +256,28 @@ class SemiImplicitEuler:
             d[th] += lin.slope
             f[th] += lin.torque + lin.slope * v_th
         H = state.M.copy()
-        H[self._diag] += dt * d
+        dd = dt * d
+        H[self._diag] += dd
         if self._H_extra is not None:
             H += self._H_extra
         con = grasp_constraint(state)
-        kkt = KKTSystem(H, -(state.M @ state.v + dt * f), con.A, (-self.beta / dt) * con.error)
+        b = (-self.beta / dt) * con.error
+        if self._direct is not None:
+            # H dv + A^T mu = dt f - (H - M) v,  A dv = b - A v  (dv = v+ - v)
+            rhs = dt * f
+            rhs -= dd * state.v
+            if self._H_extra is not None:
+                rhs -= self._H_extra @ state.v
+            kkt = KKTSystem(H, -rhs, con.A, b - con.velocity_error)
+        else:
+            kkt = KKTSystem(H, -(state.M @ state.v + dt * f), con.A, b)
         try:
-            sol = self.solver.solve(kkt, check=False)
+            sol = (self._direct or self.solver).solve(kkt, check=False)
         except SolverError as exc:
             raise SolverError(
                 f"{exc} {_drivers(state, tau, servo_gain, velocity_command)}"
             ) from exc
-        v_next = sol.x
+        v_next = state.v + sol.x if self._direct is not None else sol.x
         q_next = pin.integrate(state.model, state.q, v_next * dt)
         self.last_impulse = sol.multiplier
         state.update(q_next, v_next, check=False)

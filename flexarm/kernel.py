@@ -65,6 +65,7 @@ from .kernel_path import (
 __all__ = [
     "AVAILABLE",
     "KERNEL_ENV",
+    "STEP_SOLVERS",
     "UNAVAILABLE_REASON",
     "KernelUnavailableError",
     "KernelUnavailableWarning",
@@ -113,6 +114,10 @@ class Sensors(NamedTuple):
     f_b: np.ndarray
     f_h: np.ndarray
     rank: int
+
+
+#: How :class:`StepKernel` solves the step's KKT system (``step_solver``).
+STEP_SOLVERS = ("tree", "proxsuite")
 
 
 def _model_bytes(model: pin.Model) -> bytes:
@@ -167,6 +172,11 @@ class StepKernel:
         eps_abs: ProxSuite absolute tolerance (as :class:`~flexarm.kkt.KKTSolver`).
         rank_tol: Relative rank tolerance of the constraint rows.
         max_iter: ProxSuite iteration limit.
+        step_solver: ``"tree"`` (default): the step's KKT system solved directly, the
+            step matrix factorised on the kinematic tree (cost linear in ``nv``);
+            ``"proxsuite"``: the earlier step, the dense step matrix and ProxSuite's
+            QP to ``eps_abs`` (its results differ by that tolerance, see
+            ``docs/kernel.md``).
 
     Raises:
         KernelUnavailableError: the extension is not usable here.
@@ -183,6 +193,7 @@ class StepKernel:
         eps_abs: float = 1e-10,
         rank_tol: float = 1e-7,
         max_iter: int = 1000,
+        step_solver: str = "tree",
     ):
         if not AVAILABLE:
             raise KernelUnavailableError(
@@ -193,9 +204,12 @@ class StepKernel:
         why = unsupported(system)
         if why:
             raise KernelUnavailableError(f"the compiled kernel cannot run this system: {why}")
+        if step_solver not in STEP_SOLVERS:
+            raise InvalidInputError("step_solver", step_solver, f"one of {STEP_SOLVERS}")
         self.system = system
         self.dt = check_positive("dt", dt)
         self.beta = check_positive("beta", beta, allow_zero=True)
+        self.step_solver = step_solver
         fm = system.fmodel
         ev = fm.e_idx_v
         obj = system.object
@@ -228,6 +242,7 @@ class StepKernel:
             joint_damping=self._none if jd is None else jd.damping,
             joint_friction=self._none if jd is None else jd.friction,
             friction_band=1e-3 if jd is None else jd.velocity_band,
+            step_solver=step_solver,
         )
         self.set_state(system.q0, np.zeros(system.nv))
 

@@ -41,9 +41,20 @@ from .exceptions import InvalidInputError, SolverError
 
 _dsyevd = scipy.linalg.lapack.dsyevd
 _dpstrf = scipy.linalg.lapack.dpstrf
+_dposv = scipy.linalg.lapack.dposv
+_EMPTY = np.zeros(0)
+_EMPTY.flags.writeable = False
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
-__all__ = ["WHITEN_CONDITION", "KKTSolution", "KKTSolver", "KKTSystem"]
+__all__ = [
+    "WHITEN_CONDITION",
+    "KKTSolution",
+    "KKTSolver",
+    "KKTSystem",
+    "RowReduction",
+    "SchurKKTSolver",
+    "reduce_rows",
+]
 
 #: Condition number of ``H`` above which :class:`KKTSolver` whitens by default.
 WHITEN_CONDITION = 1e5
@@ -94,6 +105,83 @@ class KKTSolution(NamedTuple):
     dual_residual: float
     inconsistency: float
     iterations: int
+
+
+class RowReduction(NamedTuple):
+    """The constraint rows of a :class:`KKTSystem` reduced to independent ones.
+
+    Attributes:
+        A: The rows solved with ``(r, n)``.
+        b: Their right-hand side ``(r,)``.
+        rank: ``r``.
+        rows: Boolean mask of the rows kept when zero rows were dropped (else ``None``).
+        basis: The range basis :math:`U_r` ``(m, r)`` when the rows were dependent
+            (else ``None``): ``A = U_r^T A_{all}``.
+        m: The number of rows given.
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    rank: int
+    rows: np.ndarray | None
+    basis: np.ndarray | None
+    m: int
+
+    def expand(self, y: np.ndarray) -> np.ndarray:
+        """The minimum-norm multiplier of all ``m`` rows from that of the rows solved."""
+        if self.basis is not None:
+            return self.basis @ y
+        if self.rows is not None:
+            lam = np.zeros(self.m)
+            lam[self.rows] = y
+            return lam
+        return y.copy()
+
+
+def reduce_rows(A: np.ndarray, b: np.ndarray, rank_tol: float) -> RowReduction:
+    """The rank-revealing reduction of the module docstring.
+
+    Numerically zero rows (squared norm at most ``rank_tol^2 max(1, max_i |a_i|^2)``)
+    are dropped; the rest are checked with a pivoted Cholesky of :math:`A A^T`
+    (LAPACK ``dpstrf``) and, only if that finds a dependency, replaced by the
+    range basis of the eigendecomposition of :math:`A A^T` (``dsyevd``).
+    """
+    m = A.shape[0]
+    Ur, Ar, br, rows = None, A, b, None
+    r = m
+    if m:
+        rn = np.einsum("ij,ij->i", A, A)
+        tol2 = rank_tol**2 * max(1.0, float(rn.max()))
+        nz = rn > tol2
+        if not nz.all():
+            rows = nz
+            Ar, br = A[nz], b[nz]
+        r = Ar.shape[0]
+        if r > 1:
+            _, _, rank, _ = _dpstrf(Ar @ Ar.T, tol=tol2)
+            if rank < r:
+                s2, Uf, _ = _dsyevd(A @ A.T)
+                keep = s2 > tol2
+                Ur = Uf[:, keep]
+                rows = None
+                Ar, br = Ur.T @ A, Ur.T @ b
+                r = Ar.shape[0]
+    return RowReduction(Ar, br, r, rows, Ur, m)
+
+
+def _with_residuals(kkt: KKTSystem, red: RowReduction, x, lam, iterations: int) -> KKTSolution:
+    """A :class:`KKTSolution` with its residual fields."""
+    H, g, A, b = kkt
+    primal = float(np.max(np.abs(A @ x - b))) if red.m else 0.0
+    dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
+    if red.basis is not None:
+        inconsistency = float(np.linalg.norm(b - red.basis @ red.b))
+    elif red.rows is not None:
+        dropped = b[~red.rows]
+        inconsistency = math.sqrt(float(dropped @ dropped))
+    else:
+        inconsistency = 0.0
+    return KKTSolution(x, lam, red.rank, primal, dual, inconsistency, iterations)
 
 
 class KKTSolver:
@@ -163,30 +251,9 @@ class KKTSolver:
         H, g, A, b = kkt
         n = H.shape[0]
         if check:
-            self._check(H, g, A, b)
-        m = A.shape[0]
-        # Rank-revealing reduction of the constraint rows: drop (numerically) zero
-        # rows, check the rest with a pivoted Cholesky of A A^T, and only if that
-        # finds a dependency fall back to the eigendecomposition of A A^T.
-        Ur, Ar, br, rows = None, A, b, None
-        r = m
-        if m:
-            rn = np.einsum("ij,ij->i", A, A)
-            tol2 = self.rank_tol**2 * max(1.0, float(rn.max()))
-            nz = rn > tol2
-            if not nz.all():
-                rows = nz
-                Ar, br = A[nz], b[nz]
-            r = Ar.shape[0]
-            if r > 1:
-                _, _, rank, _ = _dpstrf(Ar @ Ar.T, tol=tol2)
-                if rank < r:
-                    s2, Uf, _ = _dsyevd(A @ A.T)
-                    keep = s2 > tol2
-                    Ur = Uf[:, keep]
-                    rows = None
-                    Ar, br = Ur.T @ A, Ur.T @ b
-                    r = Ar.shape[0]
+            _check_kkt(H, g, A, b)
+        red = reduce_rows(A, b, self.rank_tol)
+        Ar, br, r = red.A, red.b, red.rank
         whiten = self._whiten_by_size.get(n) if self.whiten is None else self.whiten
         if whiten is None:
             w = np.linalg.eigvalsh(H)
@@ -215,40 +282,85 @@ class KKTSolver:
         x = res.x.copy()
         if whiten:
             x = scipy.linalg.solve_triangular(Lc.T, x, lower=False)
-        if Ur is not None:
-            lam = Ur @ res.y
-        elif rows is not None:
-            lam = np.zeros(m)
-            lam[rows] = res.y
-        else:
-            lam = res.y.copy()
+        lam = red.expand(res.y)
         if not self.residuals:
             nan = float("nan")
             return KKTSolution(x, lam, r, nan, nan, nan, int(res.info.iter))
-        primal = float(np.max(np.abs(A @ x - b))) if m else 0.0
-        dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
-        if Ur is not None:
-            inconsistency = float(np.linalg.norm(b - Ur @ br))
-        elif rows is not None:
-            dropped = b[~rows]
-            inconsistency = math.sqrt(float(dropped @ dropped))
-        else:
-            inconsistency = 0.0
-        return KKTSolution(x, lam, r, primal, dual, inconsistency, int(res.info.iter))
+        return _with_residuals(kkt, red, x, lam, int(res.info.iter))
 
-    @staticmethod
-    def _check(H, g, A, b) -> None:
-        n = H.shape[0] if H.ndim == 2 else -1
-        if H.shape != (n, n) or g.shape != (n,) or A.ndim != 2 or A.shape[1] != n:
-            raise InvalidInputError(
-                "kkt", (H.shape, g.shape, A.shape, b.shape), "H (n,n), g (n,), A (m,n), b (m,)"
-            )
-        if b.shape != (A.shape[0],):
-            raise InvalidInputError("kkt.b", b.shape, f"shape ({A.shape[0]},)")
-        if not (
-            np.isfinite(H).all()
-            and np.isfinite(g).all()
-            and np.isfinite(A).all()
-            and np.isfinite(b).all()
-        ):
-            raise InvalidInputError("kkt", "non-finite entries", "finite H, g, A, b")
+
+class SchurKKTSolver:
+    """Solves :class:`KKTSystem` directly: Cholesky of ``H``, Schur complement of the rows.
+
+    The rows are reduced as :class:`KKTSolver` reduces them (:func:`reduce_rows`);
+    then with the Cholesky factorisation of :math:`H`, :math:`x_0 = -H^{-1}g` and
+    :math:`Y = H^{-1}A_r^T` (one LAPACK ``dposv`` on ``1 + r`` columns), the
+    :math:`r \\times r` Schur complement :math:`S = A_r Y` (``dposv`` again) gives
+
+    .. math::
+
+        S\\,\\lambda_r = A_r x_0 - b_r, \\qquad x = x_0 - Y\\lambda_r,
+        \\qquad \\lambda = \\text{the minimum-norm multiplier of all rows.}
+
+    Exact to rounding, no iterations and no tolerance: the Python twin of the
+    compiled step's solve (``kernel/src/schur.cpp``, which factorises ``H`` on the
+    kinematic tree instead). ``H`` must be positive definite.
+
+    Args:
+        rank_tol: As :class:`KKTSolver`.
+        residuals: Fill the residual fields of :class:`KKTSolution` (else NaN).
+    """
+
+    def __init__(self, rank_tol: float = 1e-7, residuals: bool = True):
+        self.rank_tol = float(rank_tol)
+        self.residuals = bool(residuals)
+
+    def solve(self, kkt: KKTSystem, check: bool = True) -> KKTSolution:
+        """Solve one KKT system (``iterations`` is 0).
+
+        Raises:
+            InvalidInputError: inconsistent shapes or non-finite entries (``check``).
+            SolverError: ``H`` or the Schur complement is not positive definite.
+        """
+        H, g, A, b = kkt
+        if check:
+            _check_kkt(H, g, A, b)
+        red = reduce_rows(A, b, self.rank_tol)
+        r = red.rank
+        R = np.empty((H.shape[0], 1 + r), order="F")
+        R[:, 0] = -g
+        R[:, 1:] = red.A.T
+        _, Y, info = _dposv(H, R, lower=False)
+        if info != 0:
+            raise SolverError("the step matrix H is not positive definite (Cholesky failed)")
+        x = Y[:, 0]
+        y = _EMPTY
+        if r:
+            Yc = Y[:, 1:]
+            _, y, info = _dposv(red.A @ Yc, red.A @ x - red.b, lower=False)
+            if info != 0:
+                raise SolverError("the constraint rows' Schur complement is not positive definite")
+            x = x - Yc @ y
+        lam = red.expand(y)
+        if not self.residuals:
+            nan = float("nan")
+            return KKTSolution(x, lam, r, nan, nan, nan, 0)
+        return _with_residuals(kkt, red, x, lam, 0)
+
+
+def _check_kkt(H, g, A, b) -> None:
+    """Shapes and finiteness of a :class:`KKTSystem` (``InvalidInputError``)."""
+    n = H.shape[0] if H.ndim == 2 else -1
+    if H.shape != (n, n) or g.shape != (n,) or A.ndim != 2 or A.shape[1] != n:
+        raise InvalidInputError(
+            "kkt", (H.shape, g.shape, A.shape, b.shape), "H (n,n), g (n,), A (m,n), b (m,)"
+        )
+    if b.shape != (A.shape[0],):
+        raise InvalidInputError("kkt.b", b.shape, f"shape ({A.shape[0]},)")
+    if not (
+        np.isfinite(H).all()
+        and np.isfinite(g).all()
+        and np.isfinite(A).all()
+        and np.isfinite(b).all()
+    ):
+        raise InvalidInputError("kkt", "non-finite entries", "finite H, g, A, b")

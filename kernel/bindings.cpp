@@ -24,8 +24,14 @@ std::unique_ptr<StepKernel> make_kernel(
     bool damping, bool implicit_springs, double eps_abs, double rank_tol, int max_iter,
     double object_mass, const Matrix3& object_inertia, const Vector3& grasp1,
     const Vector3& grasp2, const Vector& joint_damping, const Vector& joint_friction,
-    double friction_band) {
+    double friction_band, const std::string& step_solver) {
   Config c;
+  if (step_solver == "tree")
+    c.step_solver = StepSolver::Tree;
+  else if (step_solver == "proxsuite")
+    c.step_solver = StepSolver::ProxSuite;
+  else
+    throw InputError("step_solver must be 'tree' or 'proxsuite'");
   c.model = std::string(model);
   c.constrained = std::move(constrained);
   c.object_frames = object_frames;
@@ -139,7 +145,8 @@ PYBIND11_MODULE(_kernel, m) {
            py::arg("dt"), py::arg("beta"), py::arg("damping"), py::arg("implicit_springs"),
            py::arg("eps_abs"), py::arg("rank_tol"), py::arg("max_iter"), py::arg("object_mass"),
            py::arg("object_inertia"), py::arg("grasp1"), py::arg("grasp2"),
-           py::arg("joint_damping"), py::arg("joint_friction"), py::arg("friction_band"))
+           py::arg("joint_damping"), py::arg("joint_friction"), py::arg("friction_band"),
+           py::arg("step_solver") = "tree")
       .def_property_readonly("nq", &StepKernel::nq)
       .def_property_readonly("nv", &StepKernel::nv)
       .def_property_readonly("n_constraints", &StepKernel::n_constraints)
@@ -150,6 +157,19 @@ PYBIND11_MODULE(_kernel, m) {
       .def("closure_error", &StepKernel::closure_error)
       .def("mass_matrix", &StepKernel::mass_matrix)
       .def("nonlinear_effects", &StepKernel::nonlinear_effects)
+      .def("tree_factorize", &StepKernel::tree_factorize, py::arg("d"),
+           "factorise H = M + diag(d) + X (X: the constant springs' and damping's part)")
+      .def("tree_solve", &StepKernel::tree_solve, py::arg("R"), "H^{-1} R (last tree_factorize)")
+      .def(
+          "tree_kkt",
+          [](StepKernel& k, const Vector& rhs, const Matrix& A, const Vector& b) {
+            Vector x, mu;
+            int rank = 0;
+            k.tree_kkt(rhs, A, b, x, mu, rank);
+            return py::make_tuple(x, mu, rank);
+          },
+          py::arg("rhs"), py::arg("A"), py::arg("b"),
+          "[H A^T; A 0] [x; mu] = [rhs; b] with the last tree_factorize: (x, mu, rank)")
       .def(
           "advance",
           [](StepKernel& k, int n, const Vector& tau, const Vector& gain, const Vector& command) {

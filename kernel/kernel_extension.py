@@ -21,6 +21,8 @@ SOURCES = [
     "kernel/bindings.cpp",
     "kernel/src/step.cpp",
     "kernel/src/kkt.cpp",
+    "kernel/src/tree.cpp",
+    "kernel/src/schur.cpp",
     "kernel/src/control.cpp",
     "kernel/src/model_io.cpp",
 ]

@@ -67,6 +67,12 @@ struct SampleBuffers {
   double* Vt = nullptr;         // (r, n_theta)
 };
 
+/// How the step's KKT system is solved.
+enum class StepSolver {
+  Tree,       // directly: H factorised on the kinematic tree, Schur complement (tree.hpp)
+  ProxSuite,  // as flexarm.kkt.KKTSolver: dense M (crba), ProxSuite's dense QP (eps_abs)
+};
+
 /// Everything the kernel needs of a CooperativeSystem and its integrator.
 struct Config {
   std::string model;                // pinocchio::Model binary serialization (saveToBinary)
@@ -85,6 +91,7 @@ struct Config {
   double eps_abs = 1e-10;           // ProxSuite absolute tolerance
   double rank_tol = 1e-7;           // relative rank tolerance of the constraint rows
   int max_iter = 1000;              // ProxSuite iteration limit
+  StepSolver step_solver = StepSolver::Tree;
   // URDF joint dynamics of the actuated joints (flexarm.joint_dynamics; empty: none):
   // tau_f = -c theta_dot - F_c tanh(theta_dot / v_b), implicit in the step
   // (linearised about the current velocity, as SemiImplicitEuler).
@@ -168,6 +175,14 @@ class StepKernel {
   /// Joint-space mass matrix (symmetric) and nonlinear effects h + g of the current state.
   Matrix mass_matrix() const;
   Vector nonlinear_effects() const;
+
+  /// The tree solve, for checks: factorise H = M + diag(d) + X at the current
+  /// state (X the constant springs' and damping's part of the step matrix), then
+  /// H^{-1} R, or the step's KKT system [H A^T; A 0] [x; mu] = [rhs; b].
+  void tree_factorize(const Vector& d);
+  Matrix tree_solve(const Matrix& R);
+  void tree_kkt(const Vector& rhs, const Matrix& A, const Vector& b, Vector& x, Vector& mu,
+                int& rank);
 
  private:
   struct Impl;

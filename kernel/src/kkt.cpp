@@ -54,57 +54,74 @@ int pivoted_cholesky_rank(Matrix& G, double tol) {
   return static_cast<int>(r);
 }
 
+void RowReduction::reduce(const Matrix& A_in, const Vector& b_in, double rank_tol) {
+  const long n = A_in.cols();
+  const long m = A_in.rows();
+  mode = 0;
+  rows.clear();
+  r = m;
+  A = &A_in;
+  b = &b_in;
+  if (!m) return;
+  rn_ = A_in.rowwise().squaredNorm();
+  const double tol2 = rank_tol * rank_tol * std::max(1.0, rn_.maxCoeff());
+  for (long i = 0; i < m; ++i)
+    if (rn_(i) > tol2) rows.push_back(i);
+  if (static_cast<long>(rows.size()) != m) {
+    mode = 1;
+    Ar.resize(rows.size(), n);
+    br.resize(rows.size());
+    for (size_t k = 0; k < rows.size(); ++k) {
+      Ar.row(k) = A_in.row(rows[k]);
+      br(k) = b_in(rows[k]);
+    }
+    A = &Ar;
+    b = &br;
+  }
+  r = A->rows();
+  if (r > 1) {
+    G_.noalias() = A->lazyProduct(A->transpose());
+    const int rank = pivoted_cholesky_rank(G_, tol2);
+    if (rank < r) {
+      Matrix AAt = A_in * A_in.transpose();
+      Eigen::SelfAdjointEigenSolver<Matrix> eig(AAt);
+      const Vector& s2 = eig.eigenvalues();
+      long keep = 0;
+      for (long i = 0; i < m; ++i)
+        if (s2(i) > tol2) ++keep;
+      Ur.resize(m, keep);
+      long c = 0;
+      for (long i = 0; i < m; ++i)
+        if (s2(i) > tol2) Ur.col(c++) = eig.eigenvectors().col(i);
+      mode = 2;
+      Ar = Ur.transpose() * A_in;
+      br = Ur.transpose() * b_in;
+      A = &Ar;
+      b = &br;
+      r = keep;
+    }
+  }
+}
+
+void RowReduction::expand(const Vector& y, long m, Vector& out) const {
+  if (mode == 2) {
+    out.noalias() = Ur * y;
+  } else if (mode == 1) {
+    out.setZero(m);
+    for (size_t k = 0; k < rows.size(); ++k) out(rows[k]) = y(k);
+  } else {
+    out = y;
+  }
+}
+
 void KKTSolver::solve(const Matrix& H, const Vector& g, const Matrix& A, const Vector& b,
                       KKTResult& out) {
   const long n = H.rows();
   const long m = A.rows();
-  // Row reduction (flexarm.kkt.KKTSolver.solve): 0 = none, 1 = rows dropped, 2 = eigen basis.
-  int mode = 0;
-  std::vector<long>& rows = rows_;
-  rows.clear();
-  long r = m;
-  const Matrix* Ause = &A;
-  const Vector* buse = &b;
-  if (m) {
-    rn_ = A.rowwise().squaredNorm();
-    const double tol2 = rank_tol_ * rank_tol_ * std::max(1.0, rn_.maxCoeff());
-    for (long i = 0; i < m; ++i)
-      if (rn_(i) > tol2) rows.push_back(i);
-    if (static_cast<long>(rows.size()) != m) {
-      mode = 1;
-      Ar_.resize(rows.size(), n);
-      br_.resize(rows.size());
-      for (size_t k = 0; k < rows.size(); ++k) {
-        Ar_.row(k) = A.row(rows[k]);
-        br_(k) = b(rows[k]);
-      }
-      Ause = &Ar_;
-      buse = &br_;
-    }
-    r = Ause->rows();
-    if (r > 1) {
-      G_.noalias() = (*Ause) * Ause->transpose();
-      const int rank = pivoted_cholesky_rank(G_, tol2);
-      if (rank < r) {
-        Matrix AAt = A * A.transpose();
-        Eigen::SelfAdjointEigenSolver<Matrix> eig(AAt);
-        const Vector& s2 = eig.eigenvalues();
-        long keep = 0;
-        for (long i = 0; i < m; ++i)
-          if (s2(i) > tol2) ++keep;
-        Ur_.resize(m, keep);
-        long c = 0;
-        for (long i = 0; i < m; ++i)
-          if (s2(i) > tol2) Ur_.col(c++) = eig.eigenvectors().col(i);
-        mode = 2;
-        Ar_ = Ur_.transpose() * A;
-        br_ = Ur_.transpose() * b;
-        Ause = &Ar_;
-        buse = &br_;
-        r = keep;
-      }
-    }
-  }
+  red_.reduce(A, b, rank_tol_);
+  const Matrix* Ause = red_.A;
+  const Vector* buse = red_.b;
+  const long r = red_.r;
   // Whitening (flexarm.kkt.KKTSolver, whiten=None): decided on the first solve of each size.
   auto wit = whiten_by_size_.find(n);
   if (wit == whiten_by_size_.end()) {
@@ -163,14 +180,7 @@ void KKTSolver::solve(const Matrix& H, const Vector& g, const Matrix& A, const V
   if (whiten) out.x = llt.matrixU().solve(out.x);
   out.rank = static_cast<int>(r);
   out.iterations = static_cast<int>(res.info.iter);
-  if (mode == 2) {
-    out.multiplier.noalias() = Ur_ * res.y;
-  } else if (mode == 1) {
-    out.multiplier.setZero(m);
-    for (size_t k = 0; k < rows.size(); ++k) out.multiplier(rows[k]) = res.y(k);
-  } else {
-    out.multiplier = res.y;
-  }
+  red_.expand(res.y, m, out.multiplier);
 }
 
 }  // namespace flexarm_kernel

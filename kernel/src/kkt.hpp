@@ -4,6 +4,7 @@
 #include <map>
 #include <memory>
 #include <utility>
+#include <vector>
 
 #include "kernel.hpp"
 
@@ -17,6 +18,27 @@ struct KKTResult {
   Vector multiplier;
   int rank = 0;
   int iterations = 0;
+};
+
+/// The constraint rows as flexarm.kkt.KKTSolver reduces them: numerically zero
+/// rows dropped, the rest checked by a pivoted Cholesky of A A^T, replaced by the
+/// range basis of the eigendecomposition A A^T = U S^2 U^T if dependent.
+struct RowReduction {
+  int mode = 0;               // 0: the rows as given, 1: zero rows dropped, 2: eigen basis
+  std::vector<long> rows;     // mode 1: the rows kept
+  Matrix Ur;                  // mode 2: the range basis (m x r)
+  Matrix Ar;                  // modes 1 and 2: the reduced rows (r x n)
+  Vector br;
+  const Matrix* A = nullptr;  // the rows to solve with (the given A in mode 0)
+  const Vector* b = nullptr;
+  long r = 0;                 // their number (the rank)
+  void reduce(const Matrix& A_in, const Vector& b_in, double rank_tol);
+  /// The minimum-norm multiplier of all m rows from that of the reduced rows.
+  void expand(const Vector& y, long m, Vector& out) const;
+
+ private:
+  Matrix G_;
+  Vector rn_;
 };
 
 /// Mirrors flexarm.kkt.KKTSolver: zero rows dropped, a pivoted Cholesky of
@@ -40,10 +62,7 @@ class KKTSolver {
   int max_iter_;
   std::map<std::pair<long, long>, std::unique_ptr<QPHolder>> qps_;
   std::map<long, bool> whiten_by_size_;
-  // scratch
-  Matrix Ar_, G_, Ur_;
-  Vector br_, rn_;
-  std::vector<long> rows_;
+  RowReduction red_;
 };
 
 /// Rank of a symmetric positive semi-definite matrix by a pivoted Cholesky

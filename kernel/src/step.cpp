@@ -10,8 +10,19 @@
 // (actuated joints), both implicit; the bracketed dt^2 K only with
 // implicit_springs. URDF joint friction tau_f(theta_dot) enters linearised about
 // the current velocity: D += dtau_f/dtheta_dot, f += tau_f + D theta_dot
-// (flexarm.joint_dynamics.JointDynamics.linearization). The operations follow
-// the Python code's order so that both paths agree to rounding.
+// (flexarm.joint_dynamics.JointDynamics.linearization).
+//
+// StepSolver::Tree (the default) solves the step for dv = v+ - v,
+//
+//   H dv + A^T mu = dt f - (H - M) v,      A dv = -beta c(q) / dt - A v,
+//
+// directly: H factorised on the kinematic tree (tree.hpp, M never formed) and the
+// Schur complement of the constraint rows (schur.hpp); per step one pass of
+// Pinocchio's joint visitors (forward_pass: placements, world joint Jacobians,
+// inertias, and the bias forces whose J^T sum is nle, which enters the solve as
+// body forces), O(nv). StepSolver::ProxSuite is the earlier step: M from crba, the KKT
+// system to ProxSuite's tolerance (kkt.cpp). The operations follow the Python
+// code's order so that both paths agree to rounding.
 #include <cmath>
 
 #include <pinocchio/algorithm/crba.hpp>
@@ -25,6 +36,8 @@
 #include "kernel.hpp"
 #include "kkt.hpp"
 #include "model_io.hpp"
+#include "schur.hpp"
+#include "tree.hpp"
 
 namespace flexarm_kernel {
 
@@ -43,6 +56,12 @@ struct StepKernel::Impl {
   pinocchio::Model model;
   pinocchio::Data data;
   KKTSolver step_solver, sensor_solver;
+  bool tree_mode = true;  // StepSolver::Tree
+  TreeFactor tree;
+  SchurKKT schur;
+  bool m_current = false;     // M holds the mass matrix of the current state
+  bool nle_current = false;   // nle holds the nonlinear effects of the current state
+  bool pass_current = false;  // data holds forward_pass() of the current state
   long nv = 0, nq = 0, m = 0, n_theta = 0, n_e = 0;
   Vector q, v;
   Matrix M;
@@ -62,7 +81,9 @@ struct StepKernel::Impl {
   explicit Impl(const Config& c)
       : cfg(c),
         step_solver(c.eps_abs, c.rank_tol, c.max_iter),
-        sensor_solver(c.eps_abs, c.rank_tol, c.max_iter) {
+        sensor_solver(c.eps_abs, c.rank_tol, c.max_iter),
+        tree_mode(c.step_solver == StepSolver::Tree),
+        schur(c.rank_tol) {
     load_model(cfg.model, model);
     data = pinocchio::Data(model);
     nv = model.nv;
@@ -96,6 +117,7 @@ struct StepKernel::Impl {
           H_extra(cfg.e_idx_v[a], cfg.e_idx_v[b]) += dt2 * cfg.K_ee(a, b);
     }
     has_extra = (H_extra.array() != 0.0).any();
+    if (tree_mode) tree = TreeFactor(model, H_extra);
     q = pinocchio::neutral(model);
     v.setZero(nv);
     update();
@@ -127,18 +149,26 @@ struct StepKernel::Impl {
   }
 
   // Pinocchio passes at (q, v), as flexarm.state.SystemState.update. The step
-  // needs M, nle, the object-frame Jacobians and placements: crba (world
-  // convention, which also fills the joint Jacobians and placements) and
-  // nonLinearEffects give them bit for bit as computeAllTerms does, for less
-  // work. The zero-acceleration bias of the wrist-sensor solve (data.a) is
-  // computed only there (bias_accelerations()).
+  // needs nle, the object-frame Jacobians and placements, and (ProxSuite step) M.
+  // Tree step: forward_pass (tree.hpp: placements, world Jacobians and inertias,
+  // bias forces), M and nle only when asked for (mass(), nonlinear(): the wrist
+  // sensors and the checks). ProxSuite step: crba (world convention, which also fills
+  // the joint Jacobians and placements) and nonLinearEffects give them bit for
+  // bit as computeAllTerms does. The zero-acceleration bias of the wrist-sensor
+  // solve (data.a) is computed only there (bias_accelerations()).
   void update() {
-    pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
-    pinocchio::nonLinearEffects(model, data, q, v);
+    if (tree_mode) {
+      forward_pass(model, data, q, v);
+      pass_current = true;
+      m_current = nle_current = false;
+    } else {
+      pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
+      symmetric_mass_matrix();
+      pinocchio::nonLinearEffects(model, data, q, v);
+      nle = data.nle;
+      nle_current = true;
+    }
     a_current = false;
-    M = data.M;
-    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
-    nle = data.nle;
     for (int i = 0; i < 2; ++i) {
       const auto fid = static_cast<pinocchio::FrameIndex>(cfg.object_frames[i]);
       J[i].setZero();
@@ -148,12 +178,40 @@ struct StepKernel::Impl {
     closure_now = closure();
   }
 
+  // nle of the current state (the tree step folds it into the solve as body forces).
+  const Vector& nonlinear() {
+    if (!nle_current) {
+      pinocchio::nonLinearEffects(model, data, q, v);
+      nle = data.nle;
+      nle_current = true;
+      pass_current = false;
+    }
+    return nle;
+  }
+
+  void symmetric_mass_matrix() {
+    M = data.M;
+    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+    m_current = true;
+  }
+
+  // The mass matrix of the current state (the tree step does not form it).
+  const Matrix& mass() {
+    if (!m_current) {
+      pinocchio::crba(model, data, q, pinocchio::Convention::WORLD);
+      symmetric_mass_matrix();
+      pass_current = false;
+    }
+    return M;
+  }
+
   // data.a (classical accelerations at zero ddq), as computeAllTerms leaves it.
   void bias_accelerations() {
     if (a_current) return;
     zero_a.setZero(nv);
     pinocchio::forwardKinematics(model, data, q, v, zero_a);
     a_current = true;
+    pass_current = false;
   }
 
   Vector6 closure() const {
@@ -179,8 +237,12 @@ struct StepKernel::Impl {
 
   void step(const Vector& tau, const Vector& gain, const Vector& command) {
     const double dt = cfg.dt;
-    // f = -nle; f[e] -= K (q_e - e0); f[th] += tau; f[th] += Lambda theta_c
-    f = -nle;
+    // f = -nle; f[e] -= K (q_e - e0); f[th] += tau; f[th] += Lambda theta_c (the
+    // tree step leaves -nle out of f: it enters the solve as the bodies' bias forces)
+    if (tree_mode)
+      f.setZero(nv);
+    else
+      f = -nle;
     deflection(e);
     Ke.noalias() = cfg.K_ee * e;  // FlexibleModel.elastic_force(e) = -K_ee e
     for (long k = 0; k < n_e; ++k) f(cfg.e_idx_v[k]) -= Ke(k);
@@ -205,16 +267,32 @@ struct StepKernel::Impl {
         f(i) += torque + slope * vk;
       }
     }
-    H = M;
-    H.diagonal() += dt * dvec;
-    if (has_extra) H += H_extra;
-    g.noalias() = M * v;
-    g += dt * f;
-    g = -g;
     constraint_rows(closure_now, bvec);
     bvec *= (-cfg.beta / dt);
-    step_solver.solve(H, g, A, bvec, sol);
-    v = sol.x;
+    if (tree_mode) {
+      // H dv + A^T mu = dt f - (H - M) v, A dv = b - A v.
+      // -dt nle = sum_i J_i^T (-dt of_i): the bodies' bias forces of forward_pass().
+      if (!pass_current) forward_pass(model, data, q, v);
+      dvec *= dt;
+      tree.factorize(model, data, dvec);
+      auto& w = tree.body_forces();
+      for (size_t i = 1; i < w.size(); ++i) w[i] = -dt * data.of[i].toVector();
+      g.noalias() = dt * f;
+      g -= dvec.cwiseProduct(v);
+      if (has_extra) g.noalias() -= H_extra * v;
+      bvec.noalias() -= A * v;
+      schur.solve(tree, g, A, bvec, sol, true);
+      v += sol.x;
+    } else {
+      H = M;
+      H.diagonal() += dt * dvec;
+      if (has_extra) H += H_extra;
+      g.noalias() = M * v;
+      g += dt * f;
+      g = -g;
+      step_solver.solve(H, g, A, bvec, sol);
+      v = sol.x;
+    }
     dq = v * dt;
     q_next.resize(nq);
     pinocchio::integrate(model, q, dq, q_next);
@@ -273,7 +351,7 @@ void StepKernel::sense_into(const Vector& tau, Sensors& out) {
   Impl& s = *impl_;
   if (tau.size() != s.n_theta) throw InputError("tau must have one entry per actuated joint");
   // generalized_force (flexarm.dynamics): -nle, springs and damping, tau.
-  Vector f = -s.nle;
+  Vector f = -s.nonlinear();
   Vector e;
   s.deflection(e);
   Vector ve(s.n_e);
@@ -301,7 +379,7 @@ void StepKernel::sense_into(const Vector& tau, Sensors& out) {
   s.constraint_rows(rhs, b);
   const Vector g = -f;
   KKTResult& sol = s.sensor_sol;
-  s.sensor_solver.solve(s.M, g, s.A, b, sol);
+  s.sensor_solver.solve(s.mass(), g, s.A, b, sol);
   out.ddq = sol.x;
   out.rank = sol.rank;
   out.f_r.setZero();
@@ -346,7 +424,36 @@ std::array<Vector3, 2> StepKernel::grasp_translations() const {
   return impl_->cfg.grasp_translations;
 }
 
-Matrix StepKernel::mass_matrix() const { return impl_->M; }
-Vector StepKernel::nonlinear_effects() const { return impl_->nle; }
+Matrix StepKernel::mass_matrix() const { return impl_->mass(); }
+Vector StepKernel::nonlinear_effects() const { return impl_->nonlinear(); }
+
+void StepKernel::tree_factorize(const Vector& d) {
+  Impl& s = *impl_;
+  if (d.size() != s.nv || !d.allFinite()) throw InputError("d must be finite, one entry per v");
+  if (!s.tree_mode) s.tree = TreeFactor(s.model, s.H_extra);
+  forward_pass(s.model, s.data, s.q, s.v);
+  s.pass_current = true;
+  s.tree.factorize(s.model, s.data, d);
+}
+
+Matrix StepKernel::tree_solve(const Matrix& R) {
+  if (R.rows() != impl_->nv) throw InputError("R must have nv rows");
+  Matrix X = R;
+  impl_->tree.solve_in_place(X);
+  return X;
+}
+
+void StepKernel::tree_kkt(const Vector& rhs, const Matrix& A, const Vector& b, Vector& x,
+                          Vector& mu, int& rank) {
+  Impl& s = *impl_;
+  if (rhs.size() != s.nv || A.cols() != s.nv || b.size() != A.rows())
+    throw InputError("rhs (nv,), A (m, nv) and b (m,) disagree in size");
+  KKTResult r;
+  SchurKKT kkt(s.cfg.rank_tol);
+  kkt.solve(s.tree, rhs, A, b, r);
+  x = r.x;
+  mu = r.multiplier;
+  rank = r.rank;
+}
 
 }  // namespace flexarm_kernel

@@ -1,0 +1,293 @@
+// Articulated-body factorisation of H = M(q) + X on the kinematic tree (tree.hpp).
+//
+// Joint i's subtree, its own coordinates x_i eliminated, leaves a quadratic form
+// in w = [a_p; x_O]: a_p the spatial velocity change of the parent body (world
+// frame, 6) and x_O the open ancestor coordinates it is coupled with through X.
+// Before elimination the form is F on [a_i; x_i; x_O] (body i's inertia, the
+// children's reduced forms, X's entries of joint i); with a_i = a_p + S_i x_i it
+// becomes G on [a_p; x_i; x_O] and x_i is eliminated by its Schur complement:
+//
+//   G_pi = F_aa S + F_ai,  G_ii = F_ii + S^T G_pi + F_ai^T S,  G_Oi = F_aO^T S + F_Oi,
+//   U = [G_pi; G_Oi],  P = G_ww - U G_ii^{-1} U^T  (added to the parent's F).
+//
+// A joint with one coordinate and nothing open ("simple") is ABA's step:
+// u = F_aa S, d = S^T u + X_ii, P = F_aa - u u^T / d.
+#include "tree.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <Eigen/Cholesky>
+#include <pinocchio/multibody/visitor.hpp>
+
+namespace flexarm_kernel {
+
+namespace {
+struct ForwardStep : pinocchio::fusion::JointUnaryVisitorBase<ForwardStep> {
+  typedef boost::fusion::vector<const pinocchio::Model&, pinocchio::Data&, const Vector&,
+                                const Vector&>
+      ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
+                   pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const pinocchio::Model& model, pinocchio::Data& data, const Vector& q,
+                   const Vector& v) {
+    const pinocchio::JointIndex i = jmodel.id();
+    const pinocchio::JointIndex parent = model.parents[i];
+    jmodel.calc(jdata.derived(), q, v);
+    data.liMi[i] = model.jointPlacements[i] * jdata.M();
+    if (parent > 0)
+      data.oMi[i] = data.oMi[parent] * data.liMi[i];
+    else
+      data.oMi[i] = data.liMi[i];
+    jmodel.jointCols(data.J) = data.oMi[i].act(jdata.S());
+    data.ov[i] = data.oMi[i].act(jdata.v());
+    data.oa_gf[i] = data.oMi[i].act(jdata.c());
+    if (parent > 0) {
+      data.oa_gf[i] += (data.ov[parent] ^ data.ov[i]);
+      data.ov[i] += data.ov[parent];
+    }
+    data.oa_gf[i] += data.oa_gf[parent];
+    data.oinertias[i] = data.oMi[i].act(model.inertias[i]);
+    data.oh[i] = data.oinertias[i] * data.ov[i];
+    data.of[i] = data.oinertias[i] * data.oa_gf[i] + data.ov[i].cross(data.oh[i]);
+  }
+};
+
+bool is_ancestor(const pinocchio::Model& model, int anc, int j) {
+  for (int k = j; k > 0; k = static_cast<int>(model.parents[k]))
+    if (k == anc) return true;
+  return anc == 0;
+}
+}  // namespace
+
+void forward_pass(const pinocchio::Model& model, pinocchio::Data& data, const Vector& q,
+                  const Vector& v) {
+  data.oa_gf[0] = -model.gravity;
+  data.ov[0].setZero();
+  for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
+    ForwardStep::run(model.joints[i], data.joints[i],
+                     ForwardStep::ArgsType(model, data, q, v));
+}
+
+TreeFactor::TreeFactor(const pinocchio::Model& model, const Matrix& X_const) : nv_(model.nv) {
+  const int nj = static_cast<int>(model.njoints);
+  if (X_const.rows() != nv_ || X_const.cols() != nv_)
+    throw InputError("the constant step matrix part has the wrong size");
+  if (!(X_const.array() == X_const.transpose().array()).all())
+    throw InputError("the step matrix's spring and damping part must be symmetric");
+  joints_.resize(nj);
+  body_forces_.assign(nj, Vector6::Zero());
+  std::vector<int> joint_of(nv_, 0);
+  for (int i = 1; i < nj; ++i) {
+    Joint& J = joints_[i];
+    J.parent = static_cast<int>(model.parents[i]);
+    J.iv = model.idx_vs[i];
+    J.nv = model.nvs[i];
+    for (int k = 0; k < J.nv; ++k) joint_of[J.iv + k] = i;
+  }
+  // Open sets: an entry X(a, b), joint(a) a strict ancestor of joint(b), is open on
+  // the path from joint(b) up to, not including, joint(a).
+  for (long a = 0; a < nv_; ++a)
+    for (long b = a + 1; b < nv_; ++b) {
+      if (X_const(a, b) == 0.0) continue;
+      int ja = joint_of[a], jb = joint_of[b];
+      if (ja == jb) continue;
+      long anc = a;
+      if (is_ancestor(model, jb, ja)) {
+        std::swap(ja, jb);
+        anc = b;
+      } else if (!is_ancestor(model, ja, jb)) {
+        throw InputError("the springs or damping couple coordinates " + std::to_string(a) +
+                         " and " + std::to_string(b) +
+                         " of joints on different branches; the kernel's tree solve needs "
+                         "couplings between a joint and its ancestors only");
+      }
+      for (int j = jb; j != ja; j = joints_[j].parent) {
+        auto& o = joints_[j].open;
+        if (std::find(o.begin(), o.end(), anc) == o.end()) o.push_back(static_cast<int>(anc));
+      }
+    }
+  for (int i = 1; i < nj; ++i) {
+    Joint& J = joints_[i];
+    std::sort(J.open.begin(), J.open.end());
+    max_open_ = std::max<int>(max_open_, static_cast<int>(J.open.size()));
+    J.simple = J.simple && J.nv == 1 && J.open.empty();
+    if (!J.open.empty() && J.parent > 0) joints_[J.parent].simple = false;
+  }
+  for (int i = 1; i < nj; ++i) {
+    Joint& J = joints_[i];
+    const long c = static_cast<long>(J.open.size()), k = J.nv + c;
+    J.X_rest.setZero(J.nv, k);
+    for (int r = 0; r < J.nv; ++r) {
+      for (int s = 0; s < J.nv; ++s)
+        if (r != s) J.X_rest(r, s) = X_const(J.iv + r, J.iv + s);
+      for (long m = 0; m < c; ++m) J.X_rest(r, J.nv + m) = X_const(J.iv + r, J.open[m]);
+    }
+    if (J.parent > 0) {
+      const Joint& P = joints_[J.parent];
+      for (int o : J.open) {
+        if (o >= P.iv && o < P.iv + P.nv) {
+          J.to_parent.push_back(o - P.iv);
+        } else {
+          const auto it = std::find(P.open.begin(), P.open.end(), o);
+          J.to_parent.push_back(P.nv + static_cast<int>(it - P.open.begin()));
+        }
+      }
+    }
+    if (!J.simple) {
+      J.Far.setZero(6, k);
+      J.Frr.setZero(k, k);
+      J.U.setZero(6 + c, J.nv);
+      J.Dinv.setZero(J.nv, J.nv);
+    }
+    J.S.setZero(6, J.nv);
+  }
+  xdiag_ = X_const.diagonal() + model.armature;  // crba's M holds the rotor inertias
+}
+
+void TreeFactor::factorize(const pinocchio::Model& model, const pinocchio::Data& data,
+                           const Vector& d) {
+  const int nj = static_cast<int>(joints_.size());
+  for (int i = 1; i < nj; ++i) {
+    Joint& J = joints_[i];
+    J.S = data.J.middleCols(J.iv, J.nv);
+    J.Faa = data.oinertias[i].matrix();
+    if (!J.simple) {
+      const long c = static_cast<long>(J.open.size());
+      J.Far.setZero();
+      J.Frr.setZero();
+      for (int r = 0; r < J.nv; ++r) J.Frr(r, r) = d(J.iv + r) + xdiag_(J.iv + r);
+      J.Frr.topRows(J.nv) += J.X_rest;
+      J.Frr.bottomLeftCorner(c, J.nv) += J.X_rest.rightCols(c).transpose();
+    }
+  }
+  for (int i = nj - 1; i > 0; --i) {
+    Joint& J = joints_[i];
+    if (!J.simple) {
+      factor_generic(J, d);
+      continue;
+    }
+    J.u.noalias() = J.Faa * J.S.col(0);
+    const double dd = J.S.col(0).dot(J.u) + d(J.iv) + xdiag_(J.iv);
+    if (!(dd > 0.0) || !std::isfinite(dd))
+      throw SolverError("the step matrix is not positive definite (joint " + std::to_string(i) +
+                        ")");
+    J.dinv = 1.0 / dd;
+    if (J.parent > 0) {
+      Matrix6& Fp = joints_[J.parent].Faa;
+      Fp += J.Faa;
+      Fp.noalias() -= (J.dinv * J.u) * J.u.transpose();
+    }
+  }
+}
+
+void TreeFactor::factor_generic(Joint& J, const Vector& d) {
+  (void)d;
+  const long nv = J.nv, c = static_cast<long>(J.open.size());
+  const auto S = J.S.leftCols(nv);
+  const Matrix Fai = J.Far.leftCols(nv);
+  Matrix Gpi = J.Faa * S + Fai;
+  Matrix Gii = J.Frr.topLeftCorner(nv, nv);
+  Gii.noalias() += S.transpose() * Gpi;
+  Gii.noalias() += Fai.transpose() * S;
+  J.U.topRows(6) = Gpi;
+  J.U.bottomRows(c).noalias() = J.Far.rightCols(c).transpose() * S;
+  J.U.bottomRows(c) += J.Frr.bottomLeftCorner(c, nv);
+  Eigen::LLT<Matrix> llt(Gii);
+  if (llt.info() != Eigen::Success || !Gii.allFinite())
+    throw SolverError("the step matrix is not positive definite (a coupled joint)");
+  J.Dinv = llt.solve(Matrix::Identity(nv, nv));
+  if (J.parent == 0) return;
+  Joint& P = joints_[J.parent];
+  const Matrix K = J.U * J.Dinv;
+  const Matrix Pw = -K * J.U.transpose();  // - U G_ii^{-1} U^T on w = [a_p; x_O]
+  P.Faa += J.Faa + Pw.topLeftCorner<6, 6>();
+  for (long m = 0; m < c; ++m) {
+    const int pm = J.to_parent[m];
+    P.Far.col(pm) += J.Far.col(nv + m) + Pw.block(0, 6 + m, 6, 1);
+    for (long n = 0; n < c; ++n)
+      P.Frr(pm, J.to_parent[n]) += J.Frr(nv + m, nv + n) + Pw(6 + m, 6 + n);
+  }
+}
+
+void TreeFactor::solve_in_place(Eigen::Ref<Matrix> R, bool with_body_forces) {
+  for (long c0 = 0; c0 < R.cols(); c0 += MAX_COLS)
+    solve_chunk(R.middleCols(c0, std::min<long>(MAX_COLS, R.cols() - c0)),
+                with_body_forces && c0 == 0);
+}
+
+void TreeFactor::solve_chunk(Eigen::Ref<Matrix> R, bool with_body_forces) {
+  const int nj = static_cast<int>(joints_.size());
+  const long k = R.cols();
+  for (int i = 1; i < nj; ++i) {
+    Joint& J = joints_[i];
+    J.la.setZero(6, k);
+    if (with_body_forces) J.la.col(0) = body_forces_[i];
+    if (!J.simple) {
+      J.lr.setZero(J.nv + static_cast<long>(J.open.size()), k);
+      J.lr.topRows(J.nv) = R.middleRows(J.iv, J.nv);
+    }
+    J.ys.resize(k);
+  }
+  for (int i = nj - 1; i > 0; --i) {  // backward: eliminate x_i
+    Joint& J = joints_[i];
+    Cols6* lp = J.parent > 0 ? &joints_[J.parent].la : nullptr;
+    if (J.simple) {
+      const auto s = J.S.col(0);
+      for (long c = 0; c < k; ++c) {
+        const auto la = J.la.col(c);
+        const double y = J.dinv * (s.dot(la) + R(J.iv, c));
+        J.ys(c) = y;
+        if (lp) lp->col(c) += la - y * J.u;
+      }
+      continue;
+    }
+    const long nv = J.nv, c = static_cast<long>(J.open.size());
+    Matrix lpi = J.lr.topRows(nv);
+    lpi.noalias() += J.S.leftCols(nv).transpose() * J.la;
+    J.y.noalias() = J.Dinv * lpi;
+    if (!lp) continue;
+    *lp += J.la;
+    lp->noalias() -= J.U.topRows(6) * J.y;
+    Joint& P = joints_[J.parent];
+    for (long m = 0; m < c; ++m)
+      P.lr.row(J.to_parent[m]) += J.lr.row(nv + m) - J.U.row(6 + m) * J.y;
+  }
+  for (int i = 1; i < nj; ++i) {  // forward: x_i from the parent's motion and x_O
+    Joint& J = joints_[i];
+    const Cols6* ap = J.parent > 0 ? &joints_[J.parent].a : nullptr;
+    J.a.resize(6, k);
+    if (J.simple) {
+      const auto s = J.S.col(0);
+      for (long c = 0; c < k; ++c) {
+        double x = J.ys(c);
+        if (ap) {
+          x -= J.dinv * J.u.dot(ap->col(c));
+          J.a.col(c) = ap->col(c) + x * s;
+        } else {
+          J.a.col(c) = x * s;
+        }
+        R(J.iv, c) = x;
+      }
+      continue;
+    }
+    const long nv = J.nv, c = static_cast<long>(J.open.size());
+    Matrix w = Matrix::Zero(6 + c, k);
+    if (ap) w.topRows(6) = *ap;
+    for (long m = 0; m < c; ++m) w.row(6 + m) = R.row(J.open[m]);
+    Matrix t = J.U.transpose() * w;
+    Matrix x = J.y;
+    x.noalias() -= J.Dinv * t;
+    if (ap)
+      J.a = *ap;
+    else
+      J.a.setZero(6, k);
+    J.a.noalias() += J.S.leftCols(nv) * x;
+    R.middleRows(J.iv, nv) = x;
+  }
+}
+
+}  // namespace flexarm_kernel
