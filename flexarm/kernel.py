@@ -127,6 +127,43 @@ def _model_bytes(model: pin.Model) -> bytes:
     return buf.tobytes()
 
 
+def _kernel_args(
+    system, dt, beta, damping, implicit_springs, eps_abs, rank_tol, max_iter, step_solver
+) -> dict:
+    """The keyword arguments of ``flexarm._kernel.StepKernel`` for ``system`` (checked inputs)."""
+    fm = system.fmodel
+    ev = fm.e_idx_v
+    obj = system.object
+    jd = getattr(fm, "joint_dynamics", None)
+    none = np.zeros(0)
+    return dict(
+        model=_model_bytes(system.model),
+        constrained=[int(i) for i in system.constrained_idx],
+        object_frames=[int(a.object_frame) for a in system.arms],
+        theta_idx_v=[int(i) for i in fm.theta_idx_v],
+        e_idx_v=[int(i) for i in ev],
+        e_idx_q=[int(i) for i in fm.e_idx_q],
+        K_ee=np.ascontiguousarray(fm.K[np.ix_(ev, ev)]),
+        C_ee=np.ascontiguousarray(fm.C[np.ix_(ev, ev)]),
+        e_rest=np.asarray(fm.e_rest, dtype=float),
+        dt=dt,
+        beta=beta,
+        damping=damping,
+        implicit_springs=implicit_springs,
+        eps_abs=eps_abs,
+        rank_tol=rank_tol,
+        max_iter=max_iter,
+        object_mass=obj.mass,
+        object_inertia=obj.inertia,
+        grasp1=obj.grasp_placements[0].translation,
+        grasp2=obj.grasp_placements[1].translation,
+        joint_damping=none if jd is None else jd.damping,
+        joint_friction=none if jd is None else jd.friction,
+        friction_band=1e-3 if jd is None else jd.velocity_band,
+        step_solver=step_solver,
+    )
+
+
 class SampleRecord(NamedTuple):
     """The record arrays of a run on the kernel (row ``k``: control sample ``k``).
 
@@ -211,39 +248,28 @@ class StepKernel:
         self.beta = check_positive("beta", beta, allow_zero=True)
         self.step_solver = step_solver
         fm = system.fmodel
-        ev = fm.e_idx_v
-        obj = system.object
         self._theta = fm.theta_idx_v
         self._n_theta = fm.n_theta
         self._sel = system.constrained_idx
         self._none = np.zeros(0)
-        jd = getattr(fm, "joint_dynamics", None)
-        self._k = _ext.StepKernel(
-            model=_model_bytes(system.model),
-            constrained=[int(i) for i in system.constrained_idx],
-            object_frames=[int(a.object_frame) for a in system.arms],
-            theta_idx_v=[int(i) for i in fm.theta_idx_v],
-            e_idx_v=[int(i) for i in ev],
-            e_idx_q=[int(i) for i in fm.e_idx_q],
-            K_ee=np.ascontiguousarray(fm.K[np.ix_(ev, ev)]),
-            C_ee=np.ascontiguousarray(fm.C[np.ix_(ev, ev)]),
-            e_rest=np.asarray(fm.e_rest, dtype=float),
-            dt=self.dt,
-            beta=self.beta,
-            damping=bool(damping),
-            implicit_springs=bool(implicit_springs),
-            eps_abs=check_positive("eps_abs", eps_abs),
-            rank_tol=check_positive("rank_tol", rank_tol),
-            max_iter=int(check_positive("max_iter", max_iter)),
-            object_mass=obj.mass,
-            object_inertia=obj.inertia,
-            grasp1=obj.grasp_placements[0].translation,
-            grasp2=obj.grasp_placements[1].translation,
-            joint_damping=self._none if jd is None else jd.damping,
-            joint_friction=self._none if jd is None else jd.friction,
-            friction_band=1e-3 if jd is None else jd.velocity_band,
-            step_solver=step_solver,
+        args = _kernel_args(
+            system,
+            self.dt,
+            self.beta,
+            bool(damping),
+            bool(implicit_springs),
+            check_positive("eps_abs", eps_abs),
+            check_positive("rank_tol", rank_tol),
+            int(check_positive("max_iter", max_iter)),
+            step_solver,
         )
+        try:
+            self._k = _ext.StepKernel(**args)
+        except _ext.KernelInputError as exc:
+            raise KernelUnavailableError(
+                f"the compiled kernel cannot run this system: {exc} (step_solver='proxsuite' "
+                "or the Python path can)"
+            ) from None
         self.set_state(system.q0, np.zeros(system.nv))
 
     # ------------------------------------------------------------------ state
