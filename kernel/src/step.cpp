@@ -71,6 +71,9 @@ struct StepKernel::Impl {
   Vector d_struct;  // structural damping on the diagonal (uncoupled springs), or zero
   Matrix H_extra;   // dt C (coupled springs) + dt^2 K (implicit springs), as SemiImplicitEuler
   bool has_extra = false;
+  // H_extra's nonzero entries (the tree step's H_extra v, O(nv) for the link models)
+  std::vector<std::array<long, 2>> extra_at;
+  std::vector<double> extra_value;
   // scratch
   Matrix H, A;
   Vector f, g, bvec, e, dq, Ke, dvec, q_next, zero_a;
@@ -117,6 +120,12 @@ struct StepKernel::Impl {
           H_extra(cfg.e_idx_v[a], cfg.e_idx_v[b]) += dt2 * cfg.K_ee(a, b);
     }
     has_extra = (H_extra.array() != 0.0).any();
+    for (long j = 0; j < nv; ++j)
+      for (long i = 0; i < nv; ++i)
+        if (H_extra(i, j) != 0.0) {
+          extra_at.push_back({i, j});
+          extra_value.push_back(H_extra(i, j));
+        }
     if (tree_mode) tree = TreeFactor(model, H_extra);
     q = pinocchio::neutral(model);
     v.setZero(nv);
@@ -158,7 +167,7 @@ struct StepKernel::Impl {
   // solve (data.a) is computed only there (bias_accelerations()).
   void update() {
     if (tree_mode) {
-      forward_pass(model, data, q, v);
+      tree.forward_pass(model, data, q, v);
       pass_current = true;
       m_current = nle_current = false;
     } else {
@@ -272,14 +281,15 @@ struct StepKernel::Impl {
     if (tree_mode) {
       // H dv + A^T mu = dt f - (H - M) v, A dv = b - A v.
       // -dt nle = sum_i J_i^T (-dt of_i): the bodies' bias forces of forward_pass().
-      if (!pass_current) forward_pass(model, data, q, v);
+      if (!pass_current) tree.forward_pass(model, data, q, v);
       dvec *= dt;
-      tree.factorize(model, data, dvec);
+      tree.factorize(data, dvec);
       auto& w = tree.body_forces();
       for (size_t i = 1; i < w.size(); ++i) w[i] = -dt * data.of[i].toVector();
       g.noalias() = dt * f;
       g -= dvec.cwiseProduct(v);
-      if (has_extra) g.noalias() -= H_extra * v;
+      for (size_t k = 0; k < extra_at.size(); ++k)
+        g(extra_at[k][0]) -= extra_value[k] * v(extra_at[k][1]);
       bvec.noalias() -= A * v;
       schur.solve(tree, g, A, bvec, sol, true);
       v += sol.x;
@@ -431,9 +441,9 @@ void StepKernel::tree_factorize(const Vector& d) {
   Impl& s = *impl_;
   if (d.size() != s.nv || !d.allFinite()) throw InputError("d must be finite, one entry per v");
   if (!s.tree_mode) s.tree = TreeFactor(s.model, s.H_extra);
-  forward_pass(s.model, s.data, s.q, s.v);
+  s.tree.forward_pass(s.model, s.data, s.q, s.v);
   s.pass_current = true;
-  s.tree.factorize(s.model, s.data, d);
+  s.tree.factorize(s.data, d);
 }
 
 Matrix StepKernel::tree_solve(const Matrix& R) {

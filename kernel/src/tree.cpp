@@ -11,7 +11,9 @@
 //   U = [G_pi; G_Oi],  P = G_ww - U G_ii^{-1} U^T  (added to the parent's F).
 //
 // A joint with one coordinate and nothing open ("simple") is ABA's step:
-// u = F_aa S, d = S^T u + X_ii, P = F_aa - u u^T / d.
+// u = F_aa S, d = S^T u + X_ii, P = F_aa - u u^T / d; one coordinate with open
+// ones ("scalar") is the same with the rows of x_O carried along; a joint of
+// several coordinates ("block") takes dense blocks.
 #include "tree.hpp"
 
 #include <algorithm>
@@ -26,14 +28,14 @@ namespace flexarm_kernel {
 namespace {
 struct ForwardStep : pinocchio::fusion::JointUnaryVisitorBase<ForwardStep> {
   typedef boost::fusion::vector<const pinocchio::Model&, pinocchio::Data&, const Vector&,
-                                const Vector&>
+                                const Vector&, bool>
       ArgsType;
 
   template <typename JointModel>
   static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
                    pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
                    const pinocchio::Model& model, pinocchio::Data& data, const Vector& q,
-                   const Vector& v) {
+                   const Vector& v, bool massless) {
     const pinocchio::JointIndex i = jmodel.id();
     const pinocchio::JointIndex parent = model.parents[i];
     jmodel.calc(jdata.derived(), q, v);
@@ -50,6 +52,12 @@ struct ForwardStep : pinocchio::fusion::JointUnaryVisitorBase<ForwardStep> {
       data.ov[i] += data.ov[parent];
     }
     data.oa_gf[i] += data.oa_gf[parent];
+    if (massless) {
+      data.oinertias[i].setZero();
+      data.oh[i].setZero();
+      data.of[i].setZero();
+      return;
+    }
     data.oinertias[i] = data.oMi[i].act(model.inertias[i]);
     data.oh[i] = data.oinertias[i] * data.ov[i];
     data.of[i] = data.oinertias[i] * data.oa_gf[i] + data.ov[i].cross(data.oh[i]);
@@ -61,15 +69,21 @@ bool is_ancestor(const pinocchio::Model& model, int anc, int j) {
     if (k == anc) return true;
   return anc == 0;
 }
+
+void check_pivot(double d, int joint) {
+  if (!(d > 0.0) || !std::isfinite(d))
+    throw SolverError("the step matrix is not positive definite (joint " +
+                      std::to_string(joint) + ")");
+}
 }  // namespace
 
-void forward_pass(const pinocchio::Model& model, pinocchio::Data& data, const Vector& q,
-                  const Vector& v) {
+void TreeFactor::forward_pass(const pinocchio::Model& model, pinocchio::Data& data,
+                              const Vector& q, const Vector& v) const {
   data.oa_gf[0] = -model.gravity;
   data.ov[0].setZero();
   for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
     ForwardStep::run(model.joints[i], data.joints[i],
-                     ForwardStep::ArgsType(model, data, q, v));
+                     ForwardStep::ArgsType(model, data, q, v, joints_[i].massless));
 }
 
 TreeFactor::TreeFactor(const pinocchio::Model& model, const Matrix& X_const) : nv_(model.nv) {
@@ -86,6 +100,7 @@ TreeFactor::TreeFactor(const pinocchio::Model& model, const Matrix& X_const) : n
     J.parent = static_cast<int>(model.parents[i]);
     J.iv = model.idx_vs[i];
     J.nv = model.nvs[i];
+    J.massless = model.inertias[i].matrix().isZero(0.0);
     for (int k = 0; k < J.nv; ++k) joint_of[J.iv + k] = i;
   }
   // Open sets: an entry X(a, b), joint(a) a strict ancestor of joint(b), is open on
@@ -114,8 +129,12 @@ TreeFactor::TreeFactor(const pinocchio::Model& model, const Matrix& X_const) : n
     Joint& J = joints_[i];
     std::sort(J.open.begin(), J.open.end());
     max_open_ = std::max<int>(max_open_, static_cast<int>(J.open.size()));
-    J.simple = J.simple && J.nv == 1 && J.open.empty();
-    if (!J.open.empty() && J.parent > 0) joints_[J.parent].simple = false;
+    if (J.nv != 1)
+      J.kind = Kind::Block;
+    else if (!J.open.empty() && J.kind == Kind::Simple)
+      J.kind = Kind::Scalar;
+    if (!J.open.empty() && J.parent > 0 && joints_[J.parent].kind == Kind::Simple)
+      joints_[J.parent].kind = Kind::Scalar;  // children's open rows reach the parent
   }
   for (int i = 1; i < nj; ++i) {
     Joint& J = joints_[i];
@@ -137,9 +156,14 @@ TreeFactor::TreeFactor(const pinocchio::Model& model, const Matrix& X_const) : n
         }
       }
     }
-    if (!J.simple) {
+    if (J.kind != Kind::Simple) {
       J.Far.setZero(6, k);
       J.Frr.setZero(k, k);
+      J.uo.setZero(c);
+      J.lr.setZero(k, MAX_COLS);
+      J.y.setZero(J.nv, MAX_COLS);
+    }
+    if (J.kind == Kind::Block) {
       J.U.setZero(6 + c, J.nv);
       J.Dinv.setZero(J.nv, J.nv);
     }
@@ -148,14 +172,16 @@ TreeFactor::TreeFactor(const pinocchio::Model& model, const Matrix& X_const) : n
   xdiag_ = X_const.diagonal() + model.armature;  // crba's M holds the rotor inertias
 }
 
-void TreeFactor::factorize(const pinocchio::Model& model, const pinocchio::Data& data,
-                           const Vector& d) {
+void TreeFactor::factorize(const pinocchio::Data& data, const Vector& d) {
   const int nj = static_cast<int>(joints_.size());
   for (int i = 1; i < nj; ++i) {
     Joint& J = joints_[i];
     J.S = data.J.middleCols(J.iv, J.nv);
-    J.Faa = data.oinertias[i].matrix();
-    if (!J.simple) {
+    if (J.massless)
+      J.Faa.setZero();
+    else
+      J.Faa = data.oinertias[i].matrix();
+    if (J.kind != Kind::Simple) {
       const long c = static_cast<long>(J.open.size());
       J.Far.setZero();
       J.Frr.setZero();
@@ -166,15 +192,17 @@ void TreeFactor::factorize(const pinocchio::Model& model, const pinocchio::Data&
   }
   for (int i = nj - 1; i > 0; --i) {
     Joint& J = joints_[i];
-    if (!J.simple) {
-      factor_generic(J, d);
+    if (J.kind == Kind::Scalar) {
+      factor_scalar(J);
+      continue;
+    }
+    if (J.kind == Kind::Block) {
+      factor_block(J);
       continue;
     }
     J.u.noalias() = J.Faa * J.S.col(0);
     const double dd = J.S.col(0).dot(J.u) + d(J.iv) + xdiag_(J.iv);
-    if (!(dd > 0.0) || !std::isfinite(dd))
-      throw SolverError("the step matrix is not positive definite (joint " + std::to_string(i) +
-                        ")");
+    check_pivot(dd, i);
     J.dinv = 1.0 / dd;
     if (J.parent > 0) {
       Matrix6& Fp = joints_[J.parent].Faa;
@@ -184,8 +212,29 @@ void TreeFactor::factorize(const pinocchio::Model& model, const pinocchio::Data&
   }
 }
 
-void TreeFactor::factor_generic(Joint& J, const Vector& d) {
-  (void)d;
+void TreeFactor::factor_scalar(Joint& J) {
+  const long c = static_cast<long>(J.open.size());
+  const auto s = J.S.col(0);
+  const auto Fai = J.Far.col(0);
+  J.u.noalias() = J.Faa * s;
+  const double gii = J.Frr(0, 0) + s.dot(J.u) + 2.0 * Fai.dot(s);
+  J.u += Fai;
+  for (long m = 0; m < c; ++m) J.uo(m) = J.Far.col(1 + m).dot(s) + J.Frr(1 + m, 0);
+  check_pivot(gii, static_cast<int>(&J - joints_.data()));
+  J.dinv = 1.0 / gii;
+  if (J.parent == 0) return;
+  Joint& P = joints_[J.parent];
+  P.Faa += J.Faa;
+  P.Faa.noalias() -= (J.dinv * J.u) * J.u.transpose();
+  for (long m = 0; m < c; ++m) {
+    const int pm = J.to_parent[m];
+    P.Far.col(pm) += J.Far.col(1 + m) - (J.dinv * J.uo(m)) * J.u;
+    for (long n = 0; n < c; ++n)
+      P.Frr(pm, J.to_parent[n]) += J.Frr(1 + m, 1 + n) - J.dinv * J.uo(m) * J.uo(n);
+  }
+}
+
+void TreeFactor::factor_block(Joint& J) {
   const long nv = J.nv, c = static_cast<long>(J.open.size());
   const auto S = J.S.leftCols(nv);
   const Matrix Fai = J.Far.leftCols(nv);
@@ -198,12 +247,11 @@ void TreeFactor::factor_generic(Joint& J, const Vector& d) {
   J.U.bottomRows(c) += J.Frr.bottomLeftCorner(c, nv);
   Eigen::LLT<Matrix> llt(Gii);
   if (llt.info() != Eigen::Success || !Gii.allFinite())
-    throw SolverError("the step matrix is not positive definite (a coupled joint)");
+    throw SolverError("the step matrix is not positive definite (a multi-coordinate joint)");
   J.Dinv = llt.solve(Matrix::Identity(nv, nv));
   if (J.parent == 0) return;
   Joint& P = joints_[J.parent];
-  const Matrix K = J.U * J.Dinv;
-  const Matrix Pw = -K * J.U.transpose();  // - U G_ii^{-1} U^T on w = [a_p; x_O]
+  const Matrix Pw = -(J.U * J.Dinv) * J.U.transpose();  // - U G_ii^{-1} U^T on [a_p; x_O]
   P.Faa += J.Faa + Pw.topLeftCorner<6, 6>();
   for (long m = 0; m < c; ++m) {
     const int pm = J.to_parent[m];
@@ -226,68 +274,102 @@ void TreeFactor::solve_chunk(Eigen::Ref<Matrix> R, bool with_body_forces) {
     Joint& J = joints_[i];
     J.la.setZero(6, k);
     if (with_body_forces) J.la.col(0) = body_forces_[i];
-    if (!J.simple) {
-      J.lr.setZero(J.nv + static_cast<long>(J.open.size()), k);
-      J.lr.topRows(J.nv) = R.middleRows(J.iv, J.nv);
+    if (J.kind != Kind::Simple) {
+      J.lr.leftCols(k).setZero();
+      J.lr.topLeftCorner(J.nv, k) = R.middleRows(J.iv, J.nv);
     }
     J.ys.resize(k);
+    J.a.resize(6, k);
   }
   for (int i = nj - 1; i > 0; --i) {  // backward: eliminate x_i
     Joint& J = joints_[i];
-    Cols6* lp = J.parent > 0 ? &joints_[J.parent].la : nullptr;
-    if (J.simple) {
-      const auto s = J.S.col(0);
-      for (long c = 0; c < k; ++c) {
-        const auto la = J.la.col(c);
-        const double y = J.dinv * (s.dot(la) + R(J.iv, c));
-        J.ys(c) = y;
-        if (lp) lp->col(c) += la - y * J.u;
-      }
+    if (J.kind != Kind::Simple) {
+      back_general(J, k);
       continue;
     }
-    const long nv = J.nv, c = static_cast<long>(J.open.size());
-    Matrix lpi = J.lr.topRows(nv);
-    lpi.noalias() += J.S.leftCols(nv).transpose() * J.la;
-    J.y.noalias() = J.Dinv * lpi;
-    if (!lp) continue;
-    *lp += J.la;
-    lp->noalias() -= J.U.topRows(6) * J.y;
-    Joint& P = joints_[J.parent];
-    for (long m = 0; m < c; ++m)
-      P.lr.row(J.to_parent[m]) += J.lr.row(nv + m) - J.U.row(6 + m) * J.y;
+    const auto s = J.S.col(0);
+    Cols6* lp = J.parent > 0 ? &joints_[J.parent].la : nullptr;
+    for (long c = 0; c < k; ++c) {
+      const auto la = J.la.col(c);
+      const double y = J.dinv * (s.dot(la) + R(J.iv, c));
+      J.ys(c) = y;
+      if (lp) lp->col(c) += la - y * J.u;
+    }
   }
   for (int i = 1; i < nj; ++i) {  // forward: x_i from the parent's motion and x_O
     Joint& J = joints_[i];
-    const Cols6* ap = J.parent > 0 ? &joints_[J.parent].a : nullptr;
-    J.a.resize(6, k);
-    if (J.simple) {
-      const auto s = J.S.col(0);
-      for (long c = 0; c < k; ++c) {
-        double x = J.ys(c);
-        if (ap) {
-          x -= J.dinv * J.u.dot(ap->col(c));
-          J.a.col(c) = ap->col(c) + x * s;
-        } else {
-          J.a.col(c) = x * s;
-        }
-        R(J.iv, c) = x;
-      }
+    if (J.kind != Kind::Simple) {
+      forward_general(J, R, k);
       continue;
     }
-    const long nv = J.nv, c = static_cast<long>(J.open.size());
-    Matrix w = Matrix::Zero(6 + c, k);
-    if (ap) w.topRows(6) = *ap;
-    for (long m = 0; m < c; ++m) w.row(6 + m) = R.row(J.open[m]);
-    Matrix t = J.U.transpose() * w;
-    Matrix x = J.y;
-    x.noalias() -= J.Dinv * t;
-    if (ap)
-      J.a = *ap;
-    else
-      J.a.setZero(6, k);
-    J.a.noalias() += J.S.leftCols(nv) * x;
-    R.middleRows(J.iv, nv) = x;
+    const auto s = J.S.col(0);
+    for (long c = 0; c < k; ++c) {
+      double x = J.ys(c);
+      if (J.parent > 0) {
+        const auto ap = joints_[J.parent].a.col(c);
+        x -= J.dinv * J.u.dot(ap);
+        J.a.col(c) = ap + x * s;
+      } else {
+        J.a.col(c) = x * s;
+      }
+      R(J.iv, c) = x;
+    }
   }
+}
+
+void TreeFactor::back_general(Joint& J, long k) {
+  const long nv = J.nv, c = static_cast<long>(J.open.size());
+  Joint* P = J.parent > 0 ? &joints_[J.parent] : nullptr;
+  if (J.kind == Kind::Scalar) {
+    const auto s = J.S.col(0);
+    for (long col = 0; col < k; ++col) {
+      const auto la = J.la.col(col);
+      const double y = J.dinv * (s.dot(la) + J.lr(0, col));
+      J.ys(col) = y;
+      if (!P) continue;
+      P->la.col(col) += la - y * J.u;
+      for (long m = 0; m < c; ++m) P->lr(J.to_parent[m], col) += J.lr(1 + m, col) - y * J.uo(m);
+    }
+    return;
+  }
+  Matrix lpi = J.lr.topLeftCorner(nv, k);
+  lpi.noalias() += J.S.leftCols(nv).transpose() * J.la;
+  J.y.leftCols(k).noalias() = J.Dinv * lpi;
+  if (!P) return;
+  P->la += J.la;
+  P->la.noalias() -= J.U.topRows(6) * J.y.leftCols(k);
+  for (long m = 0; m < c; ++m)
+    P->lr.row(J.to_parent[m]).head(k) += J.lr.row(nv + m).head(k) - J.U.row(6 + m) * J.y.leftCols(k);
+}
+
+void TreeFactor::forward_general(Joint& J, Eigen::Ref<Matrix> R, long k) {
+  const long nv = J.nv, c = static_cast<long>(J.open.size());
+  const Cols6* ap = J.parent > 0 ? &joints_[J.parent].a : nullptr;
+  if (J.kind == Kind::Scalar) {
+    const auto s = J.S.col(0);
+    for (long col = 0; col < k; ++col) {
+      double t = ap ? J.u.dot(ap->col(col)) : 0.0;
+      for (long m = 0; m < c; ++m) t += J.uo(m) * R(J.open[m], col);
+      const double x = J.ys(col) - J.dinv * t;
+      if (ap)
+        J.a.col(col) = ap->col(col) + x * s;
+      else
+        J.a.col(col) = x * s;
+      R(J.iv, col) = x;
+    }
+    return;
+  }
+  Matrix w = Matrix::Zero(6 + c, k);
+  if (ap) w.topRows(6) = *ap;
+  for (long m = 0; m < c; ++m) w.row(6 + m) = R.row(J.open[m]);
+  Matrix x = J.y.leftCols(k);
+  x.noalias() -= J.Dinv * (J.U.transpose() * w);
+  if (ap)
+    J.a = *ap;
+  else
+    J.a.setZero(6, k);
+  J.a.noalias() += J.S.leftCols(nv) * x;
+  R.middleRows(J.iv, nv) = x;
 }
 
 }  // namespace flexarm_kernel

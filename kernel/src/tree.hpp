@@ -25,15 +25,6 @@ namespace flexarm_kernel {
 
 using Matrix6 = Eigen::Matrix<double, 6, 6>;
 
-/// One pass over the joints at (q, v), Pinocchio's joint visitors as in the first
-/// pass of ABA (world convention): placements data.liMi, data.oMi, world joint
-/// Jacobians data.J, body velocities data.ov, the bias accelerations of zero
-/// ddq in the gravity field data.oa_gf (a - g), world inertias data.oinertias and
-/// momenta data.oh, and each body's bias force data.of = I (a - g) + v x* I v, so
-/// that nle = sum_i J_i^T of_i (what RNEA's backward pass sums).
-void forward_pass(const pinocchio::Model& model, pinocchio::Data& data, const Vector& q,
-                  const Vector& v);
-
 class TreeFactor {
  public:
   /// Right-hand sides solved together (more are solved in chunks of this size).
@@ -48,11 +39,19 @@ class TreeFactor {
   /// are added to the diagonal of each factorize().
   TreeFactor(const pinocchio::Model& model, const Matrix& X_const);
 
-  /// Factorise H = M(q) + diag(d) + X_const at the kinematics in data: the world
-  /// joint Jacobians data.J and the bodies' world inertias data.oinertias (from
-  /// forward_pass()).
+  /// One pass over the joints at (q, v), Pinocchio's joint visitors as in the first
+  /// pass of ABA (world convention): placements data.liMi, data.oMi, world joint
+  /// Jacobians data.J, body velocities data.ov, the bias accelerations of zero ddq
+  /// in the gravity field data.oa_gf (a - g), world inertias data.oinertias and
+  /// momenta data.oh, and each body's bias force data.of = I (a - g) + v x* I v, so
+  /// that nle = sum_i J_i^T of_i (what RNEA's backward pass sums). Massless bodies
+  /// (the lumped links' joint frames) skip their inertia terms (all zero).
+  void forward_pass(const pinocchio::Model& model, pinocchio::Data& data, const Vector& q,
+                    const Vector& v) const;
+
+  /// Factorise H = M(q) + diag(d) + X_const at data.J and data.oinertias (forward_pass()).
   /// Throws SolverError if H is not positive definite.
-  void factorize(const pinocchio::Model& model, const pinocchio::Data& data, const Vector& d);
+  void factorize(const pinocchio::Data& data, const Vector& d);
 
   /// R (nv x k) <- H^{-1} R with the last factorisation; with body_forces, column 0
   /// is H^{-1} (R_0 + sum_i J_i^T w_i), w_i = body_forces()[i] a world-frame spatial
@@ -65,25 +64,33 @@ class TreeFactor {
   int max_open() const { return max_open_; }
 
  private:
+  /// simple: one coordinate, nothing open here or below (ABA's step); scalar: one
+  /// coordinate with open ones; block: a multi-coordinate joint (dense blocks).
+  enum class Kind { Simple, Scalar, Block };
   struct Joint {
     int parent = 0, iv = 0, nv = 0;
-    bool simple = true;         // nv == 1, no open coordinates here or in the children
-    std::vector<int> open;      // open ancestor coordinates (v indices), ascending
-    std::vector<int> to_parent; // position of each open coordinate in the parent's rest
-    Matrix X_rest;              // constant X on x_i x [x_i; x_open] (nv x k)
-    // factorisation
-    Matrix6 Faa;                // reduced inertia of the subtree on its body's motion
-    Matrix Far, Frr;            // generic joints: the rest [x_i; x_open] (k = nv + c)
-    Matrix U, Dinv;             // generic: G_wi ((6 + c) x nv), G_ii^{-1}
-    Vector6 u;                  // simple: Faa S
-    double dinv = 0.0;          // simple: 1 / (S' Faa S + X_ii)
+    Kind kind = Kind::Simple;
+    bool massless = false;       // zero spatial inertia
+    std::vector<int> open;       // open ancestor coordinates (v indices), ascending
+    std::vector<int> to_parent;  // position of each open coordinate in the parent's rest
+    Matrix X_rest;               // constant X on x_i x [x_i; x_open] (nv x k)
+    // factorisation (rest = [x_i; x_open], k = nv + c)
+    Matrix6 Faa;                 // reduced inertia of the subtree on its body's motion
+    Matrix Far, Frr;             // scalar, block: the rest's rows and columns
+    Vector6 u;                   // simple, scalar: G_pi (= Faa S for simple joints)
+    Vector uo;                   // scalar: G_Oi
+    double dinv = 0.0;           // simple, scalar: 1 / G_ii
+    Matrix U, Dinv;              // block: G_wi ((6 + c) x nv), G_ii^{-1}
     Eigen::Matrix<double, 6, Eigen::Dynamic, Eigen::ColMajor, 6, 6> S;  // world subspace
     // solve scratch
     Cols6 la, a;
     Matrix lr, y;
     Row ys;
   };
-  void factor_generic(Joint& J, const Vector& d);
+  void factor_scalar(Joint& J);
+  void factor_block(Joint& J);
+  void back_general(Joint& J, long k);
+  void forward_general(Joint& J, Eigen::Ref<Matrix> R, long k);
   void solve_chunk(Eigen::Ref<Matrix> R, bool with_body_forces);
   std::vector<Joint> joints_;  // by Pinocchio joint index (0: the universe, unused)
   std::vector<Vector6> body_forces_;
