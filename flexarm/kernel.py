@@ -43,10 +43,7 @@ Python, so both paths are reproducible run after run; they agree to rounding
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
-import pinocchio as pin
 
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError, SolverError
@@ -61,6 +58,7 @@ from .kernel_path import (
     unsupported,
     use_kernel,
 )
+from .kernel_record import STEP_SOLVERS, Period, SampleRecord, Sensors, _kernel_args
 
 __all__ = [
     "AVAILABLE",
@@ -73,128 +71,9 @@ __all__ = [
     "SampleRecord",
     "Sensors",
     "StepKernel",
-    "kernel_trajectory",
     "unsupported",
     "use_kernel",
 ]
-
-
-class Period(NamedTuple):
-    """What :meth:`StepKernel.advance` returns for ``n`` steps.
-
-    Attributes:
-        closure_max: Largest closure error :math:`\\max|c(q)|` over the period
-            (after each step, all six directions) [m or rad].
-        closure_last: The same at the end of the period.
-        impulse: Last constraint impulse :math:`\\mu` (selected rows) [N s, N m s].
-        f_r: Last internal force :math:`\\mu/\\Delta t`, ``(6,)`` world-aligned [N, N m].
-        iterations: ProxSuite iterations of the last step.
-    """
-
-    closure_max: float
-    closure_last: float
-    impulse: np.ndarray
-    f_r: np.ndarray
-    iterations: int
-
-
-class Sensors(NamedTuple):
-    """The wrist-sensor solve of :meth:`StepKernel.sense` (as :class:`~flexarm.dynamics.ForwardDynamics`).
-
-    Attributes:
-        ddq: Accelerations [rad/s^2, m/s^2].
-        f_r: Internal force, world-aligned at the object frame, ``(6,)`` [N, N m].
-        f_b: Wrench of each hand on the object at :math:`O_{bi}`, ``(2, 6)``.
-        f_h: The same at the hand frames (the wrist sensors), ``(2, 6)``.
-        rank: Rank of the constraint rows.
-    """
-
-    ddq: np.ndarray
-    f_r: np.ndarray
-    f_b: np.ndarray
-    f_h: np.ndarray
-    rank: int
-
-
-#: How :class:`StepKernel` solves the step's KKT system (``step_solver``).
-STEP_SOLVERS = ("tree", "proxsuite")
-
-
-def _model_bytes(model: pin.Model) -> bytes:
-    """Pinocchio's binary serialization of ``model`` (what the kernel loads)."""
-    buf = pin.serialization.StreamBuffer()
-    model.saveToBinary(buf)
-    return buf.tobytes()
-
-
-def _kernel_args(
-    system, dt, beta, damping, implicit_springs, eps_abs, rank_tol, max_iter, step_solver
-) -> dict:
-    """The keyword arguments of ``flexarm._kernel.StepKernel`` for ``system`` (checked inputs)."""
-    fm = system.fmodel
-    ev = fm.e_idx_v
-    obj = system.object
-    jd = getattr(fm, "joint_dynamics", None)
-    none = np.zeros(0)
-    return dict(
-        model=_model_bytes(system.model),
-        constrained=[int(i) for i in system.constrained_idx],
-        object_frames=[int(a.object_frame) for a in system.arms],
-        theta_idx_v=[int(i) for i in fm.theta_idx_v],
-        e_idx_v=[int(i) for i in ev],
-        e_idx_q=[int(i) for i in fm.e_idx_q],
-        K_ee=np.ascontiguousarray(fm.K[np.ix_(ev, ev)]),
-        C_ee=np.ascontiguousarray(fm.C[np.ix_(ev, ev)]),
-        e_rest=np.asarray(fm.e_rest, dtype=float),
-        dt=dt,
-        beta=beta,
-        damping=damping,
-        implicit_springs=implicit_springs,
-        eps_abs=eps_abs,
-        rank_tol=rank_tol,
-        max_iter=max_iter,
-        object_mass=obj.mass,
-        object_inertia=obj.inertia,
-        grasp1=obj.grasp_placements[0].translation,
-        grasp2=obj.grasp_placements[1].translation,
-        joint_damping=none if jd is None else jd.damping,
-        joint_friction=none if jd is None else jd.friction,
-        friction_band=1e-3 if jd is None else jd.velocity_band,
-        step_solver=step_solver,
-    )
-
-
-class SampleRecord(NamedTuple):
-    """The record arrays of a run on the kernel (row ``k``: control sample ``k``).
-
-    Made by :meth:`StepKernel.sample_record`; :meth:`StepKernel.record` fills
-    them in place. ``task_jacobian`` and ``svd`` hold the latest sample only.
-
-    Attributes:
-        z: Task positions ``(n, 12)`` [m, rad] (internal parts in the object frame).
-        h: Task forces ``(n, 12)`` [N, N m].
-        rotation_object_to_world: :math:`R_a` ``(n, 3, 3)``.
-        f_r: Solver internal force, world-aligned at the object frame ``(n, 6)`` [N, N m].
-        q: Configurations ``(n, nq)`` [rad, m].
-        theta_dot: Actuated joint rates ``(n, n_theta)`` [rad/s].
-        tau: Servo torque held from each sample on ``(n, n_theta)`` [N m].
-        closure: Largest closure error of the period before each sample ``(n,)`` [m, rad].
-        task_jacobian: :math:`J_{D\\theta}` ``(12, n_theta)`` (eq. 30).
-        svd: Its thin SVD ``(U, s, Vt)``.
-        handle: The C++ binding of these arrays.
-    """
-
-    z: np.ndarray
-    h: np.ndarray
-    rotation_object_to_world: np.ndarray
-    f_r: np.ndarray
-    q: np.ndarray
-    theta_dot: np.ndarray
-    tau: np.ndarray
-    closure: np.ndarray
-    task_jacobian: np.ndarray
-    svd: tuple
-    handle: object
 
 
 class StepKernel:
@@ -212,11 +91,11 @@ class StepKernel:
         step_solver: ``"tree"`` (default): the step's KKT system solved directly, the
             step matrix factorised on the kinematic tree (cost linear in ``nv``);
             ``"proxsuite"``: the earlier step, the dense step matrix and ProxSuite's
-            QP to ``eps_abs`` (its results differ by that tolerance, see
-            ``docs/kernel.md``).
+            QP to ``eps_abs`` (results differ by that tolerance, ``docs/kernel.md``).
 
     Raises:
-        KernelUnavailableError: the extension is not usable here.
+        KernelUnavailableError: the extension is not usable here (or the tree step
+            cannot take the system's couplings: couplings across branches).
         InvalidInputError: a non-positive ``dt`` and the like.
     """
 
@@ -241,11 +120,11 @@ class StepKernel:
         why = unsupported(system)
         if why:
             raise KernelUnavailableError(f"the compiled kernel cannot run this system: {why}")
-        if step_solver not in STEP_SOLVERS:
-            raise InvalidInputError("step_solver", step_solver, f"one of {STEP_SOLVERS}")
         self.system = system
         self.dt = check_positive("dt", dt)
         self.beta = check_positive("beta", beta, allow_zero=True)
+        if step_solver not in STEP_SOLVERS:
+            raise InvalidInputError("step_solver", step_solver, f"one of {STEP_SOLVERS}")
         self.step_solver = step_solver
         fm = system.fmodel
         self._theta = fm.theta_idx_v
@@ -254,13 +133,12 @@ class StepKernel:
         self._none = np.zeros(0)
         args = _kernel_args(
             system,
-            self.dt,
-            self.beta,
-            bool(damping),
-            bool(implicit_springs),
-            check_positive("eps_abs", eps_abs),
-            check_positive("rank_tol", rank_tol),
-            int(check_positive("max_iter", max_iter)),
+            (self.dt, self.beta, bool(damping), bool(implicit_springs)),
+            (
+                check_positive("eps_abs", eps_abs),
+                check_positive("rank_tol", rank_tol),
+                int(check_positive("max_iter", max_iter)),
+            ),
             step_solver,
         )
         try:
@@ -475,58 +353,6 @@ class StepKernel:
             return self._k.task_sample(tau)
         except _ext.KernelSolverError as exc:
             raise SolverError(str(exc)) from None
-
-
-def kernel_trajectory(
-    system: CooperativeSystem,
-    n_steps: int,
-    dt: float,
-    q0,
-    v0,
-    torque=None,
-    damping: bool = True,
-    record_every: int = 1,
-    implicit_springs: bool = False,
-) -> tuple[np.ndarray, ...]:
-    """The loop of :func:`flexarm.integrator.simulate` (semi-implicit) on the kernel.
-
-    Returns:
-        ``(t, q, v, f_r, closure)`` arrays of :class:`~flexarm.integrator.Trajectory`.
-        With a ``torque(t, state)`` callback, a :class:`~flexarm.state.SystemState`
-        is updated at every step for it; without, the kernel runs
-        ``record_every`` steps per call.
-    """
-    from .state import SystemState
-
-    kern = StepKernel(system, dt, damping=damping, implicit_springs=implicit_springs)
-    kern.set_state(system.q0 if q0 is None else q0, np.zeros(system.nv) if v0 is None else v0)
-    n_theta = system.fmodel.n_theta
-    state = SystemState(system, kern.q, kern.v) if torque is not None else None
-    ts, qs, vs, frs, cls = [], [], [], [], []
-    f_r = np.zeros(6)
-    closure = float(np.max(np.abs(kern.closure_error())))
-    k = 0
-    while True:
-        if k % record_every == 0:
-            ts.append(k * dt)
-            qs.append(kern.q)
-            vs.append(kern.v)
-            frs.append(f_r.copy())
-            cls.append(closure)
-        if k == n_steps:
-            break
-        if torque is None:
-            n = min(record_every - k % record_every, n_steps - k)
-            tau = None
-        else:
-            n = 1
-            tau = as_finite_vector("torque", torque(k * dt, state), n_theta)
-        period = kern.advance(n, tau)
-        f_r, closure = period.f_r, period.closure_last
-        k += n
-        if state is not None:
-            state.update(kern.q, kern.v, check=False)
-    return np.array(ts), np.array(qs), np.array(vs), np.array(frs), np.array(cls)
 
 
 def _period_inputs(tau, gain, cmd) -> str:

@@ -51,7 +51,6 @@ __all__ = [
     "KKTSolution",
     "KKTSolver",
     "KKTSystem",
-    "RowReduction",
     "SchurKKTSolver",
     "reduce_rows",
 ]
@@ -105,83 +104,6 @@ class KKTSolution(NamedTuple):
     dual_residual: float
     inconsistency: float
     iterations: int
-
-
-class RowReduction(NamedTuple):
-    """The constraint rows of a :class:`KKTSystem` reduced to independent ones.
-
-    Attributes:
-        A: The rows solved with ``(r, n)``.
-        b: Their right-hand side ``(r,)``.
-        rank: ``r``.
-        rows: Boolean mask of the rows kept when zero rows were dropped (else ``None``).
-        basis: The range basis :math:`U_r` ``(m, r)`` when the rows were dependent
-            (else ``None``): ``A = U_r^T A_{all}``.
-        m: The number of rows given.
-    """
-
-    A: np.ndarray
-    b: np.ndarray
-    rank: int
-    rows: np.ndarray | None
-    basis: np.ndarray | None
-    m: int
-
-    def expand(self, y: np.ndarray) -> np.ndarray:
-        """The minimum-norm multiplier of all ``m`` rows from that of the rows solved."""
-        if self.basis is not None:
-            return self.basis @ y
-        if self.rows is not None:
-            lam = np.zeros(self.m)
-            lam[self.rows] = y
-            return lam
-        return y.copy()
-
-
-def reduce_rows(A: np.ndarray, b: np.ndarray, rank_tol: float) -> RowReduction:
-    """The rank-revealing reduction of the module docstring.
-
-    Numerically zero rows (squared norm at most ``rank_tol^2 max(1, max_i |a_i|^2)``)
-    are dropped; the rest are checked with a pivoted Cholesky of :math:`A A^T`
-    (LAPACK ``dpstrf``) and, only if that finds a dependency, replaced by the
-    range basis of the eigendecomposition of :math:`A A^T` (``dsyevd``).
-    """
-    m = A.shape[0]
-    Ur, Ar, br, rows = None, A, b, None
-    r = m
-    if m:
-        rn = np.einsum("ij,ij->i", A, A)
-        tol2 = rank_tol**2 * max(1.0, float(rn.max()))
-        nz = rn > tol2
-        if not nz.all():
-            rows = nz
-            Ar, br = A[nz], b[nz]
-        r = Ar.shape[0]
-        if r > 1:
-            _, _, rank, _ = _dpstrf(Ar @ Ar.T, tol=tol2)
-            if rank < r:
-                s2, Uf, _ = _dsyevd(A @ A.T)
-                keep = s2 > tol2
-                Ur = Uf[:, keep]
-                rows = None
-                Ar, br = Ur.T @ A, Ur.T @ b
-                r = Ar.shape[0]
-    return RowReduction(Ar, br, r, rows, Ur, m)
-
-
-def _with_residuals(kkt: KKTSystem, red: RowReduction, x, lam, iterations: int) -> KKTSolution:
-    """A :class:`KKTSolution` with its residual fields."""
-    H, g, A, b = kkt
-    primal = float(np.max(np.abs(A @ x - b))) if red.m else 0.0
-    dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
-    if red.basis is not None:
-        inconsistency = float(np.linalg.norm(b - red.basis @ red.b))
-    elif red.rows is not None:
-        dropped = b[~red.rows]
-        inconsistency = math.sqrt(float(dropped @ dropped))
-    else:
-        inconsistency = 0.0
-    return KKTSolution(x, lam, red.rank, primal, dual, inconsistency, iterations)
 
 
 class KKTSolver:
@@ -251,15 +173,14 @@ class KKTSolver:
         H, g, A, b = kkt
         n = H.shape[0]
         if check:
-            _check_kkt(H, g, A, b)
-        red = reduce_rows(A, b, self.rank_tol)
-        Ar, br, r = red.A, red.b, red.rank
+            self._check(H, g, A, b)
+        red = self._reduce_rows(A, b)
         whiten = self._whiten_by_size.get(n) if self.whiten is None else self.whiten
         if whiten is None:
             w = np.linalg.eigvalsh(H)
             whiten = bool(w[0] <= 0.0 or w[-1] > WHITEN_CONDITION * w[0])
             self._whiten_by_size[n] = whiten
-        Hq, gq, Aq = H, g, Ar
+        Hq, gq, Aq, Lc = H, g, red.A, None
         if whiten:
             try:
                 Lc = np.linalg.cholesky(H)
@@ -267,12 +188,12 @@ class KKTSolver:
                 raise SolverError("H is not positive definite (Cholesky failed)") from exc
             Hq = np.eye(n)
             gq = scipy.linalg.solve_triangular(Lc, g, lower=True)
-            Aq = scipy.linalg.solve_triangular(Lc, Ar.T, lower=True).T if r else Ar
-        qp, fresh = self._qp(n, r)
+            Aq = scipy.linalg.solve_triangular(Lc, red.A.T, lower=True).T if red.rank else red.A
+        qp, fresh = self._qp(n, red.rank)
         if fresh:
-            qp.init(Hq, gq, Aq, br, None, None, None)
+            qp.init(Hq, gq, Aq, red.b, None, None, None)
         else:
-            qp.update(Hq, gq, Aq, br, None, None, None, update_preconditioner=False)
+            qp.update(Hq, gq, Aq, red.b, None, None, None, update_preconditioner=False)
         qp.solve()
         res = qp.results
         if res.info.status != _SOLVED:
@@ -282,11 +203,64 @@ class KKTSolver:
         x = res.x.copy()
         if whiten:
             x = scipy.linalg.solve_triangular(Lc.T, x, lower=False)
-        lam = red.expand(res.y)
+        lam = red.multiplier(res.y, A.shape[0])
         if not self.residuals:
             nan = float("nan")
-            return KKTSolution(x, lam, r, nan, nan, nan, int(res.info.iter))
-        return _with_residuals(kkt, red, x, lam, int(res.info.iter))
+            return KKTSolution(x, lam, red.rank, nan, nan, nan, int(res.info.iter))
+        primal = float(np.max(np.abs(A @ x - b))) if A.shape[0] else 0.0
+        dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
+        inconsistency = red.inconsistency(b)
+        return KKTSolution(x, lam, red.rank, primal, dual, inconsistency, int(res.info.iter))
+
+    def _reduce_rows(self, A: np.ndarray, b: np.ndarray) -> _ReducedRows:
+        """Rank-revealing reduction of the constraint rows (:func:`reduce_rows`)."""
+        return reduce_rows(A, b, self.rank_tol)
+
+    @staticmethod
+    def _check(H, g, A, b) -> None:
+        n = H.shape[0] if H.ndim == 2 else -1
+        if H.shape != (n, n) or g.shape != (n,) or A.ndim != 2 or A.shape[1] != n:
+            raise InvalidInputError(
+                "kkt", (H.shape, g.shape, A.shape, b.shape), "H (n,n), g (n,), A (m,n), b (m,)"
+            )
+        if b.shape != (A.shape[0],):
+            raise InvalidInputError("kkt.b", b.shape, f"shape ({A.shape[0]},)")
+        if not (
+            np.isfinite(H).all()
+            and np.isfinite(g).all()
+            and np.isfinite(A).all()
+            and np.isfinite(b).all()
+        ):
+            raise InvalidInputError("kkt", "non-finite entries", "finite H, g, A, b")
+
+
+def reduce_rows(A: np.ndarray, b: np.ndarray, rank_tol: float) -> _ReducedRows:
+    """Rank-revealing reduction of the constraint rows (:class:`_ReducedRows`).
+
+    Drop (numerically) zero rows (squared norm at most
+    ``rank_tol**2 * max(1, largest squared row norm)``), check the rest with a
+    pivoted Cholesky of :math:`AA^T` (LAPACK ``dpstrf``), and only if that finds a
+    dependency fall back to the eigendecomposition of :math:`AA^T` (``dsyevd``; the
+    rows on its range). :class:`KKTSolver` and :class:`SchurKKTSolver` share it, as
+    the kernel's ``RowReduction`` (``kernel/src/kkt.cpp``) does the same.
+    """
+    m = A.shape[0]
+    if not m:
+        return _ReducedRows(A, b, 0, None, None)
+    rn = np.einsum("ij,ij->i", A, A)
+    tol2 = rank_tol**2 * max(1.0, float(rn.max()))
+    nz = rn > tol2
+    rows, Ar, br = None, A, b
+    if not nz.all():
+        rows, Ar, br = nz, A[nz], b[nz]
+    r = Ar.shape[0]
+    if r > 1:
+        _, _, rank, _ = _dpstrf(Ar @ Ar.T, tol=tol2)
+        if rank < r:
+            s2, Uf, _ = _dsyevd(A @ A.T)
+            Ur = Uf[:, s2 > tol2]
+            return _ReducedRows(Ur.T @ A, Ur.T @ b, Ur.shape[1], None, Ur)
+    return _ReducedRows(Ar, br, r, rows, None)
 
 
 class SchurKKTSolver:
@@ -300,10 +274,10 @@ class SchurKKTSolver:
     .. math::
 
         S\\,\\lambda_r = A_r x_0 - b_r, \\qquad x = x_0 - Y\\lambda_r,
-        \\qquad \\lambda = \\text{the minimum-norm multiplier of all rows.}
 
-    Exact to rounding, no iterations and no tolerance: the Python twin of the
-    compiled step's solve (``kernel/src/schur.cpp``, which factorises ``H`` on the
+    and :math:`\\lambda` the minimum-norm multiplier of all rows. Exact to
+    rounding, no iterations and no tolerance: the Python twin of the compiled
+    step's solve (``kernel/src/schur.cpp``, which factorises ``H`` on the
     kinematic tree instead). ``H`` must be positive definite.
 
     Args:
@@ -324,43 +298,62 @@ class SchurKKTSolver:
         """
         H, g, A, b = kkt
         if check:
-            _check_kkt(H, g, A, b)
+            KKTSolver._check(H, g, A, b)
         red = reduce_rows(A, b, self.rank_tol)
-        r = red.rank
-        R = np.empty((H.shape[0], 1 + r), order="F")
+        R = np.empty((H.shape[0], 1 + red.rank), order="F")
         R[:, 0] = -g
         R[:, 1:] = red.A.T
         _, Y, info = _dposv(H, R, lower=False)
         if info != 0:
             raise SolverError("the step matrix H is not positive definite (Cholesky failed)")
-        x = Y[:, 0]
-        y = _EMPTY
-        if r:
+        x, y = Y[:, 0], _EMPTY
+        if red.rank:
             Yc = Y[:, 1:]
             _, y, info = _dposv(red.A @ Yc, red.A @ x - red.b, lower=False)
             if info != 0:
                 raise SolverError("the constraint rows' Schur complement is not positive definite")
             x = x - Yc @ y
-        lam = red.expand(y)
+        lam = red.multiplier(y, A.shape[0])
         if not self.residuals:
             nan = float("nan")
-            return KKTSolution(x, lam, r, nan, nan, nan, 0)
-        return _with_residuals(kkt, red, x, lam, 0)
+            return KKTSolution(x, lam, red.rank, nan, nan, nan, 0)
+        primal = float(np.max(np.abs(A @ x - b))) if A.shape[0] else 0.0
+        dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
+        return KKTSolution(x, lam, red.rank, primal, dual, red.inconsistency(b), 0)
 
 
-def _check_kkt(H, g, A, b) -> None:
-    """Shapes and finiteness of a :class:`KKTSystem` (``InvalidInputError``)."""
-    n = H.shape[0] if H.ndim == 2 else -1
-    if H.shape != (n, n) or g.shape != (n,) or A.ndim != 2 or A.shape[1] != n:
-        raise InvalidInputError(
-            "kkt", (H.shape, g.shape, A.shape, b.shape), "H (n,n), g (n,), A (m,n), b (m,)"
-        )
-    if b.shape != (A.shape[0],):
-        raise InvalidInputError("kkt.b", b.shape, f"shape ({A.shape[0]},)")
-    if not (
-        np.isfinite(H).all()
-        and np.isfinite(g).all()
-        and np.isfinite(A).all()
-        and np.isfinite(b).all()
-    ):
-        raise InvalidInputError("kkt", "non-finite entries", "finite H, g, A, b")
+class _ReducedRows(NamedTuple):
+    """The constraint rows a KKT solve keeps (:func:`reduce_rows`).
+
+    Attributes:
+        A: The kept rows (or their combinations on the range of :math:`AA^T`).
+        b: Their right-hand side.
+        rank: How many.
+        rows: Mask of the rows kept when zero rows were dropped (else ``None``).
+        basis: :math:`U_r`, the eigen-basis of a rank-deficient :math:`AA^T` (else ``None``).
+    """
+
+    A: np.ndarray
+    b: np.ndarray
+    rank: int
+    rows: np.ndarray | None
+    basis: np.ndarray | None
+
+    def multiplier(self, y: np.ndarray, m: int) -> np.ndarray:
+        """The multiplier of all ``m`` original rows from the solver's ``y``."""
+        if self.basis is not None:
+            return self.basis @ y
+        if self.rows is not None:
+            lam = np.zeros(m)
+            lam[self.rows] = y
+            return lam
+        return y.copy()
+
+    def inconsistency(self, b: np.ndarray) -> float:
+        """The part of ``b`` no multiplier can balance (dropped or off the range of the rows)."""
+        if self.basis is not None:
+            return float(np.linalg.norm(b - self.basis @ self.b))
+        if self.rows is not None:
+            dropped = b[~self.rows]
+            return math.sqrt(float(dropped @ dropped))
+        return 0.0

@@ -26,6 +26,7 @@ from flexarm.control.laws.interface import (
     limit_excursions,
     task_jacobian,
 )
+from flexarm.control.laws.limits import default_limits
 from flexarm.control.laws.qp_law import QPHybridController
 from flexarm.exceptions import InvalidInputError
 from flexarm.state import SystemState
@@ -161,12 +162,28 @@ def test_a_configuration_switch_is_named(pair):
         parse_config(data, EXAMPLES)
 
 
-def test_the_compliant_grasp_refuses_it():
+def test_the_compliant_grasp_runs_it():
+    """The compliant plant gives the law its sampled state and next planned velocity: the
+    feed-forward acts while the plan moves, not after it, and without a motion changes nothing."""
     from flexarm.adam.system import adam_system
+    from flexarm.contact import ContactParameters
+    from flexarm.control.scenario.compliant import CompliantGrasp
 
-    system = adam_system(grasp="compliant")
-    with pytest.raises(InvalidInputError, match="inertia_feedforward"):
-        run_experiment(system, "integral", Experiment(inertia_feedforward=True))
+    system = adam_system()
+    grasp = CompliantGrasp(ContactParameters(friction_coefficient=1.0), pre_roll=0.1)  # held
+    exp = Experiment(duration=0.45, motion_duration=0.3, velocity_feedforward=True)
+    runs = {}
+    for move in (0.0, 0.1):
+        for on in (False, True):
+            changed = dataclasses.replace(exp, inertia_feedforward=on, motion_distance=move)
+            runs[move, on] = run_experiment(system, "integral", changed, plant=grasp).base
+    np.testing.assert_array_equal(runs[0.0, False].h, runs[0.0, True].h)
+    run = runs[0.1, True]
+    torque = np.abs(run.feedforward_torque).max(axis=1)
+    during = run.t < exp.motion_duration - exp.control_period
+    after = run.t > exp.motion_duration  # the plan at rest at this sample and the next
+    assert np.all(torque[during][1:] > 0.0) and np.all(torque[after] == 0.0)
+    assert not np.array_equal(run.h, runs[0.1, False].h)
 
 
 def _slow_wrist_motion(pair, inertia: bool):
@@ -183,7 +200,7 @@ def _slow_wrist_motion(pair, inertia: bool):
 def _qp(position_gain):
     def factory(system, gain, exp, law):
         return QPHybridController.from_experiment(
-            system, gain, exp, law, position_gain=position_gain
+            system, gain, exp, law, limits=default_limits(position_gain=position_gain)
         )
 
     return factory
@@ -252,3 +269,15 @@ def _swing_of(pair, exp, run_args) -> float:
     still = dataclasses.replace(exp, motion_distance=0.0)
     ref = run_experiment(pair.system, pair.config.law, still, **run_args)
     return float(np.abs(run.h[:, 6] - ref.h[:, 6]).max())
+
+
+def test_outside_the_loop_the_term_gives_no_torque(pair, law):
+    """update_measured without a control sample: no plan to feed forward (None)."""
+    rng = np.random.default_rng(9)
+    sample = _sample(pair, law, np.zeros(pair.system.nv), _planned_velocity(rng), None)
+    out = law.update_measured(
+        sample.measurement, sample.task_jacobian, sample.z_desired, sample.h_desired,
+        state=sample.state,
+    )  # fmt: skip
+    assert out.feedforward_torque is None
+    assert law.inertia_torque(sample, None, None) is None  # no next planned velocity

@@ -1,21 +1,28 @@
-"""The control-sample loop of the section-6 scenario, on either physics path.
+"""The control-sample loop of the section-6 scenario: one loop for every plant.
 
 :func:`run_samples` runs the sampled loop of :func:`flexarm.control.run_experiment`:
-at each control instant the wrist sensors (the closed-chain solve of eqs. 20-22
-with the servo torque held since the last sample), the task vectors and the
-hybrid law (eqs. 27-29), then one control period of physics with the new
-velocity command held. It returns the raw record of the run, a
-:class:`SampleLog`; :mod:`flexarm.control.scenario.run` derives the reported
-columns from it, for both paths alike.
+at each control instant the plant's sample (wrist sensors with the servo torque
+held since the last sample, task vectors, :math:`J_{D\\theta}`), the law's
+``command`` (:mod:`flexarm.control.laws.interface`), then one control period of
+the plant with the new command and torque held. Before ``t = 0`` the rest start
+(:mod:`flexarm.control.scenario.rest`) and the plant's own ``start`` (the
+compliant grasp's held start, the linear plant's operating point); a plant may
+end the run early (``ended``: the compliant grasp lost the object). It returns
+the plant's record (a :class:`SampleLog`); :mod:`flexarm.control.scenario.result`
+derives the reported columns from it, for every plant alike.
 
-* **Compiled** (:class:`flexarm.kernel.StepKernel`): one C++ call per sample
-  advances the period and writes the next sample (servo torque, sensors, task
-  vectors, :math:`J_{D\\theta}` and its SVD, state) into the record arrays in
-  place (:meth:`StepKernel.record`); only the law runs in Python, on views of
-  those arrays. Its inputs are the ones the Python path gives it, bit for bit,
-  so both paths share one implementation of the law.
-* **Python**: :func:`flexarm.dynamics.forward_dynamics`,
-  :meth:`SymmetricHybridController.update` and :class:`SemiImplicitEuler`.
+The plants (the contract: :mod:`flexarm.control.scenario.plants`):
+
+* **Compiled** (:class:`flexarm.kernel.StepKernel`, the rigid closed chain): one
+  C++ call per sample advances the period and writes the next sample (servo
+  torque, sensors, task vectors, :math:`J_{D\\theta}` and its SVD, state) into
+  the record arrays in place (:meth:`StepKernel.record`); only the law runs in
+  Python, on views of those arrays. Its inputs are the ones the Python path
+  gives it, bit for bit, so both paths share one implementation of the law.
+* **Python** (the rigid closed chain): :func:`flexarm.dynamics.forward_dynamics`
+  and :class:`SemiImplicitEuler`.
+* **Compliant grasp** (:mod:`flexarm.control.scenario.compliant_plant`) and the
+  **linear ZOH model** (:mod:`flexarm.control.scenario.linear_plant`).
 
 The desired task vectors of every sample are made before the loop
 (:meth:`QuinticTrajectory.positions`, the same values as ``position(t)``).
@@ -31,6 +38,7 @@ from flexarm.control.laws.interface import (
     ControlLaw,
     ControlSample,
     JointLimits,
+    add_torques,
     as_law_output,
     check_law,
     has_trusted_output,
@@ -97,6 +105,7 @@ def run_samples(
     progress_label: str | None = None,
     rest_periods: int = 0,
     rest_tolerance: float = 1e-6,
+    plant=None,
 ) -> SampleLog:
     """Run the sampled loop from rest at ``q0`` (see the module docstring).
 
@@ -114,10 +123,36 @@ def run_samples(
         rest_periods: Settle at most this many control periods before ``t = 0``
             (0: start at ``q0`` as given). See :mod:`flexarm.control.scenario.rest`.
         rest_tolerance: Settling ends when every velocity is below it [rad/s, m/s].
+        plant: Builds the plant, ``plant(ctx, q0, integrator, n_sub, n_rows)``
+            (the contract of :mod:`flexarm.control.scenario.plants`); ``None``:
+            :class:`~flexarm.control.scenario.plants.KernelPlant` if ``compiled``,
+            else :class:`~flexarm.control.scenario.plants.PythonPlant`.
+
+    Returns:
+        The plant's record (``plant.log``), as many rows as samples were taken
+        (fewer than ``desired`` has when the plant ended the run early).
     """
-    from flexarm.control.scenario.plants import KernelPlant, PythonPlant, add_torques
+    from flexarm.control.scenario.plants import KernelPlant, PythonPlant
     from flexarm.control.scenario.rest import settle
 
+    _prepare_law(ctrl, desired)
+    ctx = _LoopContext(system, ctrl, desired, servo_gain)
+    make = plant if plant is not None else (KernelPlant if compiled else PythonPlant)
+    plant = make(ctx, q0, integrator, n_sub, desired.t.size)
+    held = (np.zeros(ctx.n_theta), None, None)  # command, feed-forward, torque over the period
+    rest = None
+    if rest_periods:
+        *held, rest = settle(plant, ctx, q0, n_sub, rest_periods, rest_tolerance)
+    first = n_sub if rest is not None and rest.periods else 0
+    start = getattr(plant, "start", None)
+    if callable(start):  # the plant's own start (held grasp, operating point)
+        *held, first = start(ctx, *held, first)
+    commands, taken = _sample_run(plant, ctx, held, n_sub, first, progress_label)
+    return plant.log(commands[:taken], ctx.torques[:taken], rest)
+
+
+def _prepare_law(ctrl, desired: DesiredTask) -> None:
+    """Check the law, reset it, and give it the plan if it has a ``plan`` hook."""
     check_law(ctrl)
     reset = getattr(ctrl, "reset", None)
     if callable(reset):
@@ -125,25 +160,28 @@ def run_samples(
     plan = getattr(ctrl, "plan", None)
     if callable(plan) and desired.trajectory is not None:
         plan(desired.trajectory)  # a law that re-times the plan (flexarm.control.laws.retiming)
-    n = desired.t.size
+
+
+def _sample_run(plant, ctx, held, n_sub: int, first: int, progress_label):
+    """Samples ``k = 0, 1, ...`` until the end or the plant's ``ended``: ``(commands, taken)``."""
+    command, ff, tau_period = held
+    n = ctx.desired.t.size
     iterator = range(n)
     if progress_label is not None:
         from tqdm import tqdm
 
         iterator = tqdm(iterator, desc=progress_label, unit="sample")
-    ctx = _LoopContext(system, ctrl, desired, servo_gain)
-    plant = (KernelPlant if compiled else PythonPlant)(ctx, q0, integrator, n_sub, n)
-    command, ff, tau_period, rest = np.zeros(ctx.n_theta), None, None, None
-    if rest_periods:
-        command, ff, tau_period, rest = settle(plant, ctx, q0, n_sub, rest_periods, rest_tolerance)
-    first = n_sub if rest is not None and rest.periods else 0
     commands = np.zeros((n, ctx.n_theta))
+    taken = n
     for k in iterator:
         s = plant.sample(k, n_sub if k else first, command, tau_period, ff)
         command, ff = ctx.command(k, s)
         tau_period = add_torques(s.pre, ff)
         commands[k] = command
-    return plant.log(commands, ctx.torques, rest)
+        if getattr(plant, "ended", False):  # e.g. the compliant grasp lost the object
+            taken = k + 1
+            break
+    return commands, taken
 
 
 class _LoopContext:
