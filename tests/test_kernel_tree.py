@@ -23,6 +23,7 @@ import pinocchio as pin
 import pytest
 
 from flexarm import kernel as fk
+from flexarm import kernel_record
 from flexarm.adam.system import adam_system
 from flexarm.integrator import SemiImplicitEuler, implicit_spring_terms
 from flexarm.kkt import KKTSolver
@@ -147,28 +148,12 @@ def test_dependent_rows_take_the_range_basis_and_the_minimum_norm_multiplier(sys
     assert np.max(np.abs(left_null.T @ mu)) <= 100 * EPS * A.shape[0] * np.linalg.norm(mu)
 
 
-class _Recording:
-    """A KKT solver that keeps the last system it solved (the step's KKT system)."""
-
-    def __init__(self, solver):
-        self.solver, self.kkt = solver, None
-
-    def solve(self, kkt, check=True):
-        self.kkt = kkt
-        return self.solver.solve(kkt, check)
-
-
 def _python_step(system, q, v, gain, cmd, direct: bool):
     """One SemiImplicitEuler step; its KKT system (zero rows dropped) and its solution z."""
     integ = SemiImplicitEuler(system, 1e-3, solver=None if direct else KKTSolver(residuals=False))
-    rec = _Recording(integ._direct if direct else integ.solver)
-    if direct:
-        integ._direct = rec
-    else:
-        integ.solver = rec
     st = SystemState(system, q, v)
+    H, g, A, b = integ.step_system(st, None, gain, cmd)  # build, then solve
     integ.step(st, servo_gain=gain, velocity_command=cmd)
-    H, g, A, b = rec.kkt
     keep = np.einsum("ij,ij->i", A, A) > 1e-14 * max(1.0, np.max(np.einsum("ij,ij->i", A, A)))
     K = _kkt(H, A[keep])
     rhs = np.concatenate([-g, b[keep]])
@@ -230,7 +215,7 @@ def test_couplings_across_branches_are_refused():
     """The tree solve needs X to couple a joint with its ancestors only (kernel's check)."""
     system = adam_system()
     fm = system.fmodel
-    args = fk._kernel_args(system, 1e-3, 0.2, True, True, 1e-10, 1e-7, 1000, "tree")
+    args = kernel_record._kernel_args(system, (1e-3, 0.2, True, True), (1e-10, 1e-7, 1000), "tree")
     K = args["K_ee"].copy()
     K[0, -1] = K[-1, 0] = 1.0  # arm 1's first deflection with arm 2's last
     with pytest.raises(fk._ext.KernelInputError, match="different branches"):
