@@ -15,6 +15,9 @@ On the ADAM pair, rounds interleaved so that load changes hit every figure alike
   on every coordinate), where the warm-started ProxSuite needs 2-3 iterations
   per step instead of about 1.
 * **Python path vs kernel**: :meth:`SemiImplicitEuler.step` against the kernel's step.
+  Target <= 10x (issue 29).
+* **tree step vs the earlier step**: the default ``step_solver="tree"`` against
+  ``step_solver="proxsuite"`` (dense M, ProxSuite's QP), same state and inputs.
 * **scenario real-time factor**: the 6 s section-6 experiment
   (:func:`flexarm.control.run_experiment`, paper law, kernel) in simulated
   seconds per wall second. Target >= 50.
@@ -100,6 +103,7 @@ def main(argv=None) -> int:
     n = args.steps
 
     kern = fk.StepKernel(system, dt, exp.baumgarte_beta)
+    earlier = fk.StepKernel(system, dt, exp.baumgarte_beta, step_solver="proxsuite")
     integ = SemiImplicitEuler(system, dt, exp.baumgarte_beta)
     py_state = SystemState(system, q, v)
 
@@ -113,6 +117,12 @@ def main(argv=None) -> int:
         kern.set_state(q, v)
         t0 = time.perf_counter()
         kern.advance(n, None, gain, command)
+        return (time.perf_counter() - t0) / n
+
+    def earlier_step():
+        earlier.set_state(q, v)
+        t0 = time.perf_counter()
+        earlier.advance(n, None, gain, command)
         return (time.perf_counter() - t0) / n
 
     def python_step():
@@ -158,15 +168,25 @@ def main(argv=None) -> int:
             bare.advance(n_sub, None, gain, cmd)
         return time.perf_counter() - t0
 
+    load0 = os.getloadavg()
     steps = rounds_of(
-        {"pin": pinocchio_call, "kernel": kernel_step, "python": python_step}, args.rounds
+        {
+            "pin": pinocchio_call,
+            "kernel": kernel_step,
+            "earlier": earlier_step,
+            "python": python_step,
+        },
+        args.rounds,
     )
     scen = rounds_of(
         {"scenario": scenario, "bare": bare_loop, "pin_along": pinocchio_along}, args.rounds
     )
     scen["kernel_along"] = [t / n_total for t in scen["bare"]]
 
-    t_pin, t_k, t_py = (statistics.median(steps[k]) * 1e6 for k in ("pin", "kernel", "python"))
+    t_pin, t_k, t_e, t_py = (
+        statistics.median(steps[k]) * 1e6 for k in ("pin", "kernel", "earlier", "python")
+    )
+    r_e = ratio(steps, "kernel", "earlier")
     t_pin_a, t_k_a = (statistics.median(scen[k]) * 1e6 for k in ("pin_along", "kernel_along"))
     r_pin = ratio(scen, "kernel_along", "pin_along")
     r_pin_random = ratio(steps, "kernel", "pin")
@@ -181,7 +201,10 @@ def main(argv=None) -> int:
         f"{pin.__version__}; kernel built with {fk._ext.COMPILER}, ProxSuite "
         f"{fk._ext.PROXSUITE_VERSION}"
     )
-    print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
+    print(
+        f"load average (1, 5, 15 min) {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} at the start, "
+        f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the end, on {os.cpu_count()} cores"
+    )
     print(f"{args.rounds} interleaved rounds; times: medians, ratios: medians of per-round ratios")
     print("along the scenario's trajectory (commands replayed):")
     print(f"  {'pin.constraintDynamics, free-flyer, prox(1e-12, 1e-10, 20)':62s} {t_pin_a:8.1f} us")
@@ -192,9 +215,11 @@ def main(argv=None) -> int:
     print("at a violent random state (same state for all three):")
     print(f"  {'pin.constraintDynamics, free-flyer, prox(1e-12, 1e-10, 20)':62s} {t_pin:8.1f} us")
     print(f"  {'kernel physics step':62s} {t_k:8.1f} us")
+    print(f"  {'the earlier kernel step (step_solver=proxsuite)':62s} {t_e:8.1f} us")
     print(f"  {'Python path step (SemiImplicitEuler.step)':62s} {t_py:8.1f} us")
     print(f"  {'kernel step / constraintDynamics':62s} {r_pin_random:8.2f} x")
-    print(f"  {'Python path / kernel':62s} {r_py:8.1f} x")
+    print(f"  {'kernel step / the earlier kernel step':62s} {r_e:8.2f} x")
+    print(f"  {'Python path / kernel':62s} {r_py:8.1f} x (<= 10: {verdict(r_py <= 10)})")
     print(
         f"  {f'scenario, {exp.duration:g} s (run_experiment, paper law, kernel)':62s} {t_s:8.3f} s"
     )

@@ -177,6 +177,8 @@ class SemiImplicitEuler:
         )
         self.solver = SchurKKTSolver(residuals=False) if solver is None else solver
         self._increment = solver is None
+        sel = system.constrained_idx
+        self._select = None if sel.size == 6 else sel
         self.last_impulse = np.zeros(system.n_constraints)
         self._diag = np.diag_indices(system.nv)
 
@@ -245,15 +247,19 @@ class SemiImplicitEuler:
         H[self._diag] += dd
         if self._H_extra is not None:
             H += self._H_extra
-        con = grasp_constraint(state)
-        b = (-self.beta / dt) * con.error
         if not self._increment:
-            return KKTSystem(H, -(state.M @ state.v + dt * f), con.A, b)
-        rhs = dt * f
-        rhs -= dd * state.v
+            con = grasp_constraint(state)
+            return KKTSystem(H, -(state.M @ state.v + dt * f), con.A, (-self.beta / dt) * con.error)
+        # The rows of grasp_constraint (eqs. 17-18) without its drift term.
+        A = state.J_object[0] - state.J_object[1]
+        c = state.closure_error()
+        if self._select is not None:
+            A, c = A[self._select], c[self._select]
+        v = state.v
+        g = dd * v - dt * f  # -(dt f - (H - M) v)
         if self._H_extra is not None:
-            rhs -= self._H_extra @ state.v
-        return KKTSystem(H, -rhs, con.A, b - con.velocity_error)
+            g += self._H_extra @ v
+        return KKTSystem(H, g, A, (-self.beta / dt) * c - A @ v)
 
     def _step_terms(self, state, tau, servo_gain, velocity_command):
         """The implicit diagonal ``d`` (servo, structural and joint damping, friction

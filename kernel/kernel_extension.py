@@ -20,6 +20,7 @@ from pybind11.setup_helpers import Pybind11Extension
 SOURCES = [
     "kernel/bindings.cpp",
     "kernel/src/step.cpp",
+    "kernel/src/sensors.cpp",
     "kernel/src/kkt.cpp",
     "kernel/src/tree.cpp",
     "kernel/src/schur.cpp",

@@ -1,4 +1,5 @@
-"""KKTSolver (ProxSuite, rank-revealing row reduction) against dense linear algebra."""
+"""KKTSolver (ProxSuite, rank-revealing row reduction) and SchurKKTSolver (the direct
+solve of the step) against dense linear algebra."""
 
 from __future__ import annotations
 
@@ -6,8 +7,8 @@ import numpy as np
 import proxsuite
 import pytest
 
-from flexarm import FlexarmError, InvalidInputError
-from flexarm.kkt import KKTSolver, KKTSystem
+from flexarm import FlexarmError, InvalidInputError, SolverError
+from flexarm.kkt import KKTSolver, KKTSystem, SchurKKTSolver, reduce_rows
 
 EPS = np.finfo(float).eps
 
@@ -183,8 +184,76 @@ def _bad_systems():
 
 
 @pytest.mark.parametrize("name", list(_bad_systems()))
-def test_bad_shapes_raise(name):
+@pytest.mark.parametrize("solver", [KKTSolver, SchurKKTSolver])
+def test_bad_shapes_raise(name, solver):
     kkt = KKTSystem(*_bad_systems()[name])
     with pytest.raises(InvalidInputError) as info:
-        KKTSolver().solve(kkt)
+        solver().solve(kkt)
     assert isinstance(info.value, FlexarmError)
+
+
+# ------------------------------------------------------- the direct solve
+def _rounding(K, z, rhs) -> float:
+    """Rounding of a residual K z - rhs and of a dense solve, N = size of z (_check_kkt)."""
+    return z.size * 100 * EPS * (np.linalg.norm(K, 2) * np.linalg.norm(z) + np.linalg.norm(rhs))
+
+
+@pytest.mark.parametrize("n, m", [(6, 1), (12, 5), (20, 6), (30, 12)])
+def test_the_direct_solve_is_exact_to_rounding(n, m):
+    """SchurKKTSolver's residual is at rounding level (no solver tolerance) and its
+    solution within _check_kkt's bound of the dense LU solve."""
+    rng = np.random.default_rng(n * 10 + m)
+    kkt = KKTSystem(*_problem(rng, n, m))
+    sol = SchurKKTSolver().solve(kkt)
+    K, rhs = kkt.matrix(), kkt.rhs()
+    z = np.concatenate([sol.x, sol.multiplier])
+    assert np.linalg.norm(K @ z - rhs) <= _rounding(K, z, rhs)
+    _check_kkt(sol, kkt)
+    assert sol.iterations == 0 and sol.rank == m
+
+
+@pytest.mark.parametrize(
+    "case", ["zero rows", "dependent rows", "zero and dependent rows", "no rows", "rank 0"]
+)
+def test_the_direct_solve_reduces_the_rows_as_kktsolver(case):
+    """The same rank-revealing reduction (reduce_rows) as KKTSolver: rank, the rows kept,
+    the minimum-norm multiplier; the two solutions agree within KKTSolver's residual."""
+    rng = np.random.default_rng(21)
+    n = 12
+    H, g, A, b = _problem(rng, n, 6)
+    if "zero" in case:
+        A[[1, 4]], b[[1, 4]] = 0.0, 0.0
+    if "dependent" in case:
+        A[5], b[5] = 2.0 * A[0] - A[2], 2.0 * b[0] - b[2]
+    if case == "no rows":
+        A, b = A[:0], b[:0]
+    if case == "rank 0":
+        A, b = np.zeros_like(A), np.zeros_like(b)
+    kkt = KKTSystem(H, g, A, b)
+    direct, prox = SchurKKTSolver().solve(kkt), KKTSolver().solve(kkt)
+    red = reduce_rows(A, b, 1e-7)
+    assert direct.rank == prox.rank == red.rank
+    if red.rows is not None:
+        np.testing.assert_array_equal(direct.multiplier[~red.rows], 0.0)
+    # Both against the reduced, nonsingular system (the rows solved with).
+    reduced = KKTSystem(H, g, red.A, red.b)
+    K, rhs = reduced.matrix(), reduced.rhs()
+    ref = np.linalg.solve(K, rhs)
+    Kinv = np.linalg.norm(np.linalg.inv(K), 2)
+    for sol in (direct, prox):
+        y = sol.multiplier if red.basis is None else red.basis.T @ sol.multiplier
+        if red.rows is not None:
+            y = sol.multiplier[red.rows]
+        z = np.concatenate([sol.x, y])
+        bound = Kinv * (np.linalg.norm(K @ z - rhs) + _rounding(K, z, rhs))
+        assert np.max(np.abs(z - ref)) <= bound
+    assert direct.primal_residual <= _rounding(K, ref, rhs)
+    assert direct.inconsistency <= _rounding(K, ref, rhs)
+
+
+def test_the_direct_solve_refuses_an_indefinite_matrix():
+    rng = np.random.default_rng(5)
+    H, g, A, b = _problem(rng, 6, 2)
+    H[0, 0] = -1.0
+    with pytest.raises(SolverError, match="not positive definite"):
+        SchurKKTSolver().solve(KKTSystem(H, g, A, b))

@@ -1,0 +1,130 @@
+// The wrist-sensor solve of flexarm.dynamics.forward_dynamics (eqs. 20-22 and the
+// hand wrenches), the kinematics the controller reads, and the tree solve's checks.
+#include "step_impl.hpp"
+
+namespace flexarm_kernel {
+
+namespace {
+Matrix3 skew(const Vector3& x) {
+  Matrix3 S;
+  S << 0.0, -x(2), x(1), x(2), 0.0, -x(0), -x(1), x(0), 0.0;
+  return S;
+}
+}  // namespace
+
+Sensors StepKernel::sense(const Vector& tau) {
+  Sensors out;
+  sense_into(tau, out);
+  return out;
+}
+
+void StepKernel::sense_into(const Vector& tau, Sensors& out) {
+  Impl& s = *impl_;
+  if (tau.size() != s.n_theta) throw InputError("tau must have one entry per actuated joint");
+  // generalized_force (flexarm.dynamics): -nle, springs and damping, tau.
+  Vector f = -s.nonlinear();
+  Vector e;
+  s.deflection(e);
+  Vector ve(s.n_e);
+  for (long k = 0; k < s.n_e; ++k) ve(k) = s.v(s.cfg.e_idx_v[k]);
+  Vector spring = -(s.cfg.K_ee * e);
+  spring -= s.cfg.C_ee * ve;
+  for (long k = 0; k < s.n_e; ++k) f(s.cfg.e_idx_v[k]) += spring(k);
+  for (long k = 0; k < s.n_theta; ++k) f(s.cfg.theta_idx_v[k]) += tau(k);
+  if (s.cfg.joint_damping.size())  // JointDynamics.torque at the current velocity
+    for (long k = 0; k < s.n_theta; ++k) {
+      const int i = s.cfg.theta_idx_v[k];
+      const double vk = s.v(i);
+      f(i) += -s.cfg.joint_damping(k) * vk -
+              s.cfg.joint_friction(k) * std::tanh(vk / s.cfg.friction_band);
+    }
+  // A ddq = bias_2 - bias_1 (eq. 19)
+  std::array<Vector6, 2> bias;
+  s.bias_accelerations();
+  for (int i = 0; i < 2; ++i)
+    bias[i] = pinocchio::getFrameClassicalAcceleration(
+                  s.model, s.data, static_cast<pinocchio::FrameIndex>(s.cfg.object_frames[i]), LWA)
+                  .toVector();
+  const Vector6 rhs = bias[1] - bias[0];
+  Vector b(s.m);
+  s.constraint_rows(rhs, b);
+  const Vector g = -f;
+  KKTResult& sol = s.sensor_sol;
+  s.sensor_solver.solve(s.mass(), g, s.A, b, sol);
+  out.ddq = sol.x;
+  out.rank = sol.rank;
+  out.f_r.setZero();
+  for (long k = 0; k < s.m; ++k) out.f_r(s.cfg.constrained[k]) = sol.multiplier(k);
+  // hand_wrenches (flexarm.dynamics): half of the object's Newton-Euler wrench +- f_r.
+  const double m_half = 0.5 * s.cfg.object_mass;
+  const Matrix3 I_half = 0.5 * s.cfg.object_inertia;
+  const Vector3 g0 = s.model.gravity.linear();
+  for (int i = 0; i < 2; ++i) {
+    const double sign = i == 0 ? 1.0 : -1.0;
+    const Vector6 acc = s.J[i] * sol.x + bias[i];
+    const Vector6 twist = s.J[i] * s.v;
+    const Matrix3& R = s.oMb[i].rotation();
+    const Matrix3 Iw = R * I_half * R.transpose();
+    const Vector3 w = twist.tail<3>();
+    Vector6 fb;
+    fb.head<3>() = m_half * (acc.head<3>() - g0) + sign * out.f_r.head<3>();
+    fb.tail<3>() = Iw * acc.tail<3>() + skew(w) * (Iw * w) + sign * out.f_r.tail<3>();
+    out.f_b.row(i) = fb.transpose();
+    const Vector3 stick = -(R * s.cfg.grasp_translations[i]);
+    Vector6 fh = fb;
+    fh.tail<3>() += skew(stick) * fh.head<3>();
+    out.f_h.row(i) = fh.transpose();
+  }
+}
+
+Kinematics StepKernel::kinematics() const {
+  const Impl& s = *impl_;
+  Kinematics k;
+  k.J_object.resize(12, s.nv);
+  k.J_object.topRows<6>() = s.J[0];
+  k.J_object.bottomRows<6>() = s.J[1];
+  for (int i = 0; i < 2; ++i) {
+    k.rotation[i] = s.oMb[i].rotation();
+    k.translation[i] = s.oMb[i].translation();
+  }
+  return k;
+}
+
+const std::vector<int>& StepKernel::theta_indices() const { return impl_->cfg.theta_idx_v; }
+std::array<Vector3, 2> StepKernel::grasp_translations() const {
+  return impl_->cfg.grasp_translations;
+}
+
+Matrix StepKernel::mass_matrix() const { return impl_->mass(); }
+Vector StepKernel::nonlinear_effects() const { return impl_->nonlinear(); }
+
+void StepKernel::tree_factorize(const Vector& d) {
+  Impl& s = *impl_;
+  if (d.size() != s.nv || !d.allFinite()) throw InputError("d must be finite, one entry per v");
+  if (!s.tree_mode) s.tree = TreeFactor(s.model, s.H_extra);
+  s.tree.forward_pass(s.model, s.data, s.q, s.v);
+  s.pass_current = true;
+  s.tree.factorize(s.data, d);
+}
+
+Matrix StepKernel::tree_solve(const Matrix& R) {
+  if (R.rows() != impl_->nv) throw InputError("R must have nv rows");
+  Matrix X = R;
+  impl_->tree.solve_in_place(X);
+  return X;
+}
+
+void StepKernel::tree_kkt(const Vector& rhs, const Matrix& A, const Vector& b, Vector& x,
+                          Vector& mu, int& rank) {
+  Impl& s = *impl_;
+  if (rhs.size() != s.nv || A.cols() != s.nv || b.size() != A.rows())
+    throw InputError("rhs (nv,), A (m, nv) and b (m,) disagree in size");
+  KKTResult r;
+  SchurKKT kkt(s.cfg.rank_tol);
+  kkt.solve(s.tree, rhs, A, b, r);
+  x = r.x;
+  mu = r.multiplier;
+  rank = r.rank;
+}
+
+}  // namespace flexarm_kernel
