@@ -40,7 +40,7 @@ from .cooperative import CooperativeSystem
 from .dynamics import forward_dynamics
 from .exceptions import ConvergenceError, InvalidInputError, SolverError
 from .input_checks import as_finite_vector, check_positive
-from .kkt import KKTSolver, KKTSystem
+from .kkt import KKTSolver, KKTSystem, SchurKKTSolver
 from .state import SystemState
 
 __all__ = [
@@ -154,7 +154,13 @@ class SemiImplicitEuler:
         dt: Step [s].
         beta: Loop-closure gain [-], :math:`A v^+ = -\\beta c / \\Delta t`.
         damping: Include structural damping (implicit).
-        solver: KKT solver to reuse.
+        solver: ``None`` (default): the step's KKT system solved directly for the
+            velocity change :math:`\\Delta v = v^+ - v`
+            (:class:`~flexarm.kkt.SchurKKTSolver`: Cholesky of the step matrix,
+            Schur complement of the rows; the compiled kernel's default step,
+            ``step_solver="tree"``, solves the same system). A
+            :class:`~flexarm.kkt.KKTSolver`: the earlier step, :math:`v^+` from
+            ProxSuite's QP to its tolerance (the kernel's ``step_solver="proxsuite"``).
         implicit_springs: Treat the springs implicitly (adds :math:`\\Delta t^2 K`
             to the step matrix). ``None`` (default): only when the stiffest
             spring mode has :math:`\\omega_{max}\\Delta t > 1`. ``False`` with a
@@ -184,7 +190,10 @@ class SemiImplicitEuler:
         self._d_struct, self._H_extra = implicit_spring_terms(
             fm, system.nv, self.dt, damping, self.implicit_springs
         )
-        self.solver = solver or KKTSolver(residuals=False)
+        self.solver = SchurKKTSolver(residuals=False) if solver is None else solver
+        self._increment = solver is None
+        sel = system.constrained_idx
+        self._select = None if sel.size == 6 else sel
         self.last_impulse = np.zeros(system.n_constraints)
         self._diag = np.diag_indices(system.nv)
 
@@ -221,7 +230,7 @@ class SemiImplicitEuler:
                 f"{exc} {_drivers(state, tau, servo_gain, velocity_command)}"
             ) from exc
         dt = self.dt
-        v_next = sol.x
+        v_next = state.v + sol.x if self._increment else sol.x
         q_next = pin.integrate(state.model, state.q, v_next * dt)
         self.last_impulse = sol.multiplier
         state.update(q_next, v_next, check=False)
@@ -232,16 +241,45 @@ class SemiImplicitEuler:
     def step_system(self, state, tau, servo_gain, velocity_command) -> KKTSystem:
         """The KKT system of one step (build, then solve: :meth:`step` solves it).
 
+        With the direct solver (default) the unknowns are the velocity change
+        :math:`\\Delta v = v^+ - v` and the impulse,
+
         .. math::
 
-            \begin{bmatrix} M + \\Delta t D\\,[+\\Delta t^2 K] & A^T \\ A & 0 \\end{bmatrix}
-            \begin{bmatrix} v^+ \\ \\mu \\end{bmatrix} =
-            \begin{bmatrix} M v + \\Delta t f \\ -\beta c(q)/\\Delta t \\end{bmatrix}
+            \\begin{bmatrix} H & A^T \\\\ A & 0 \\end{bmatrix}
+            \\begin{bmatrix} \\Delta v \\\\ \\mu \\end{bmatrix} =
+            \\begin{bmatrix} \\Delta t f - (H - M) v \\\\ -\\beta c(q)/\\Delta t - A v
+            \\end{bmatrix}, \\qquad H = M + \\Delta t D\\,[+\\Delta t^2 K];
 
-        Inputs as :meth:`step` (not validated).
+        with a :class:`~flexarm.kkt.KKTSolver` they are :math:`v^+` and :math:`\\mu`, the
+        right-hand side :math:`[M v + \\Delta t f;\\; -\\beta c(q)/\\Delta t]` (the same
+        step). Inputs as :meth:`step` (not validated).
         """
-        fm = self.system.fmodel
         dt = self.dt
+        d, f = self._step_terms(state, tau, servo_gain, velocity_command)
+        H = state.M.copy()
+        dd = dt * d
+        H[self._diag] += dd
+        if self._H_extra is not None:
+            H += self._H_extra
+        if not self._increment:
+            con = grasp_constraint(state)
+            return KKTSystem(H, -(state.M @ state.v + dt * f), con.A, (-self.beta / dt) * con.error)
+        # The rows of grasp_constraint (eqs. 17-18) without its drift term.
+        A = state.J_object[0] - state.J_object[1]
+        c = state.closure_error()
+        if self._select is not None:
+            A, c = A[self._select], c[self._select]
+        v = state.v
+        g = dd * v - dt * f  # -(dt f - (H - M) v)
+        if self._H_extra is not None:
+            g += self._H_extra @ v
+        return KKTSystem(H, g, A, (-self.beta / dt) * c - A @ v)
+
+    def _step_terms(self, state, tau, servo_gain, velocity_command):
+        """The implicit diagonal ``d`` (servo, structural and joint damping, friction
+        slope) [N m s/rad, N s/m] and the generalised force ``f`` of a step [N m, N]."""
+        fm = self.system.fmodel
         th = fm.theta_idx_v
         d = self._d_struct.copy()
         f = -state.nle
@@ -258,12 +296,7 @@ class SemiImplicitEuler:
             lin = jd.linearization(v_th)
             d[th] += lin.slope
             f[th] += lin.torque + lin.slope * v_th
-        H = state.M.copy()
-        H[self._diag] += dt * d
-        if self._H_extra is not None:
-            H += self._H_extra
-        con = grasp_constraint(state)
-        return KKTSystem(H, -(state.M @ state.v + dt * f), con.A, (-self.beta / dt) * con.error)
+        return d, f
 
     def _check_step_inputs(self, state, tau, servo_gain, velocity_command):
         if not isinstance(state, SystemState) or state.system is not self.system:

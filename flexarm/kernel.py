@@ -44,7 +44,6 @@ Python, so both paths are reproducible run after run; they agree to rounding
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError, SolverError
@@ -60,11 +59,12 @@ from .kernel_path import (
     unsupported,
     use_kernel,
 )
-from .kernel_record import Period, SampleRecord, Sensors
+from .kernel_record import STEP_SOLVERS, Period, SampleRecord, Sensors, _kernel_args
 
 __all__ = [
     "AVAILABLE",
     "KERNEL_ENV",
+    "STEP_SOLVERS",
     "UNAVAILABLE_REASON",
     "KernelUnavailableError",
     "KernelUnavailableWarning",
@@ -75,13 +75,6 @@ __all__ = [
     "unsupported",
     "use_kernel",
 ]
-
-
-def _model_bytes(model: pin.Model) -> bytes:
-    """Pinocchio's binary serialization of ``model`` (what the kernel loads)."""
-    buf = pin.serialization.StreamBuffer()
-    model.saveToBinary(buf)
-    return buf.tobytes()
 
 
 class StepKernel:
@@ -100,9 +93,14 @@ class StepKernel:
         eps_abs: ProxSuite absolute tolerance (as :class:`~flexarm.kkt.KKTSolver`).
         rank_tol: Relative rank tolerance of the constraint rows.
         max_iter: ProxSuite iteration limit.
+        step_solver: ``"tree"`` (default): the step's KKT system solved directly, the
+            step matrix factorised on the kinematic tree (cost linear in ``nv``);
+            ``"proxsuite"``: the earlier step, the dense step matrix and ProxSuite's
+            QP to ``eps_abs`` (results differ by that tolerance, ``docs/kernel.md``).
 
     Raises:
-        KernelUnavailableError: the extension is not usable here.
+        KernelUnavailableError: the extension is not usable here (or the tree step
+            cannot take the system's couplings: couplings across branches).
         InvalidInputError: a non-positive ``dt`` and the like.
     """
 
@@ -116,6 +114,7 @@ class StepKernel:
         eps_abs: float = 1e-10,
         rank_tol: float = 1e-7,
         max_iter: int = 1000,
+        step_solver: str = "tree",
     ):
         if not AVAILABLE:
             raise KernelUnavailableError(
@@ -130,39 +129,31 @@ class StepKernel:
         self.dt = check_positive("dt", dt)
         self.beta = check_positive("beta", beta, allow_zero=True)
         implicit_springs = spring_treatment(system, self.dt, implicit_springs)[0]
+        if step_solver not in STEP_SOLVERS:
+            raise InvalidInputError("step_solver", step_solver, f"one of {STEP_SOLVERS}")
+        self.step_solver = step_solver
         fm = system.fmodel
-        ev = fm.e_idx_v
-        obj = system.object
         self._theta = fm.theta_idx_v
         self._n_theta = fm.n_theta
         self._sel = system.constrained_idx
         self._none = np.zeros(0)
-        jd = getattr(fm, "joint_dynamics", None)
-        self._k = _ext.StepKernel(
-            model=_model_bytes(system.model),
-            constrained=[int(i) for i in system.constrained_idx],
-            object_frames=[int(a.object_frame) for a in system.arms],
-            theta_idx_v=[int(i) for i in fm.theta_idx_v],
-            e_idx_v=[int(i) for i in ev],
-            e_idx_q=[int(i) for i in fm.e_idx_q],
-            K_ee=np.ascontiguousarray(fm.K[np.ix_(ev, ev)]),
-            C_ee=np.ascontiguousarray(fm.C[np.ix_(ev, ev)]),
-            e_rest=np.asarray(fm.e_rest, dtype=float),
-            dt=self.dt,
-            beta=self.beta,
-            damping=bool(damping),
-            implicit_springs=bool(implicit_springs),
-            eps_abs=check_positive("eps_abs", eps_abs),
-            rank_tol=check_positive("rank_tol", rank_tol),
-            max_iter=int(check_positive("max_iter", max_iter)),
-            object_mass=obj.mass,
-            object_inertia=obj.inertia,
-            grasp1=obj.grasp_placements[0].translation,
-            grasp2=obj.grasp_placements[1].translation,
-            joint_damping=self._none if jd is None else jd.damping,
-            joint_friction=self._none if jd is None else jd.friction,
-            friction_band=1e-3 if jd is None else jd.velocity_band,
+        args = _kernel_args(
+            system,
+            (self.dt, self.beta, bool(damping), bool(implicit_springs)),
+            (
+                check_positive("eps_abs", eps_abs),
+                check_positive("rank_tol", rank_tol),
+                int(check_positive("max_iter", max_iter)),
+            ),
+            step_solver,
         )
+        try:
+            self._k = _ext.StepKernel(**args)
+        except _ext.KernelInputError as exc:
+            raise KernelUnavailableError(
+                f"the compiled kernel cannot run this system: {exc} (step_solver='proxsuite' "
+                "or the Python path can)"
+            ) from None
         self.set_state(system.q0, np.zeros(system.nv))
 
     # ------------------------------------------------------------------ state

@@ -1,5 +1,8 @@
-"""What the compiled kernel returns: a period's outcome, the wrist sensors, a run's record.
+"""What crosses the compiled kernel's boundary: its configuration, and what it returns.
 
+In: the keyword arguments of ``flexarm._kernel.StepKernel`` built from a
+:class:`~flexarm.cooperative.CooperativeSystem` (the model as Pinocchio's binary
+serialization, index sets, springs, the object; :data:`STEP_SOLVERS`). Out:
 :class:`Period` (:meth:`flexarm.kernel.StepKernel.advance`), :class:`Sensors`
 (:meth:`~flexarm.kernel.StepKernel.sense`) and :class:`SampleRecord`, the record
 arrays of a run that :meth:`~flexarm.kernel.StepKernel.record` fills in place;
@@ -11,8 +14,62 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+import pinocchio as pin
 
-__all__ = ["Period", "SampleRecord", "Sensors"]
+__all__ = ["STEP_SOLVERS", "Period", "SampleRecord", "Sensors"]
+
+#: How :class:`StepKernel` solves the step's KKT system (``step_solver``).
+STEP_SOLVERS = ("tree", "proxsuite")
+
+
+def _model_bytes(model: pin.Model) -> bytes:
+    """Pinocchio's binary serialization of ``model`` (what the kernel loads)."""
+    buf = pin.serialization.StreamBuffer()
+    model.saveToBinary(buf)
+    return buf.tobytes()
+
+
+def _kernel_args(system, step: tuple, qp: tuple, step_solver: str) -> dict:
+    """The keyword arguments of ``flexarm._kernel.StepKernel`` for ``system``.
+
+    Args:
+        system: The cooperative system.
+        step: ``(dt, beta, damping, implicit_springs)``, checked.
+        qp: ``(eps_abs, rank_tol, max_iter)``, checked.
+        step_solver: One of :data:`STEP_SOLVERS`.
+    """
+    fm, obj = system.fmodel, system.object
+    ev = fm.e_idx_v
+    jd = getattr(fm, "joint_dynamics", None)
+    none = np.zeros(0)
+    dt, beta, damping, implicit_springs = step
+    eps_abs, rank_tol, max_iter = qp
+    return dict(
+        model=_model_bytes(system.model),
+        constrained=[int(i) for i in system.constrained_idx],
+        object_frames=[int(a.object_frame) for a in system.arms],
+        theta_idx_v=[int(i) for i in fm.theta_idx_v],
+        e_idx_v=[int(i) for i in ev],
+        e_idx_q=[int(i) for i in fm.e_idx_q],
+        K_ee=np.ascontiguousarray(fm.K[np.ix_(ev, ev)]),
+        C_ee=np.ascontiguousarray(fm.C[np.ix_(ev, ev)]),
+        e_rest=np.asarray(fm.e_rest, dtype=float),
+        dt=dt,
+        beta=beta,
+        damping=damping,
+        implicit_springs=implicit_springs,
+        eps_abs=eps_abs,
+        rank_tol=rank_tol,
+        max_iter=max_iter,
+        object_mass=obj.mass,
+        object_inertia=obj.inertia,
+        grasp1=obj.grasp_placements[0].translation,
+        grasp2=obj.grasp_placements[1].translation,
+        joint_damping=none if jd is None else jd.damping,
+        joint_friction=none if jd is None else jd.friction,
+        friction_band=1e-3 if jd is None else jd.velocity_band,
+        step_solver=step_solver,
+    )
 
 
 class Period(NamedTuple):

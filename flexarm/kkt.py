@@ -41,9 +41,19 @@ from .exceptions import InvalidInputError, SolverError
 
 _dsyevd = scipy.linalg.lapack.dsyevd
 _dpstrf = scipy.linalg.lapack.dpstrf
+_dposv = scipy.linalg.lapack.dposv
+_EMPTY = np.zeros(0)
+_EMPTY.flags.writeable = False
 _SOLVED = proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED
 
-__all__ = ["WHITEN_CONDITION", "KKTSolution", "KKTSolver", "KKTSystem"]
+__all__ = [
+    "WHITEN_CONDITION",
+    "KKTSolution",
+    "KKTSolver",
+    "KKTSystem",
+    "SchurKKTSolver",
+    "reduce_rows",
+]
 
 #: Condition number of ``H`` above which :class:`KKTSolver` whitens by default.
 WHITEN_CONDITION = 1e5
@@ -203,29 +213,8 @@ class KKTSolver:
         return KKTSolution(x, lam, red.rank, primal, dual, inconsistency, int(res.info.iter))
 
     def _reduce_rows(self, A: np.ndarray, b: np.ndarray) -> _ReducedRows:
-        """Rank-revealing reduction of the constraint rows (:class:`_ReducedRows`).
-
-        Drop (numerically) zero rows, check the rest with a pivoted Cholesky of
-        :math:`AA^T`, and only if that finds a dependency fall back to the
-        eigendecomposition of :math:`AA^T` (the rows on its range).
-        """
-        m = A.shape[0]
-        if not m:
-            return _ReducedRows(A, b, 0, None, None)
-        rn = np.einsum("ij,ij->i", A, A)
-        tol2 = self.rank_tol**2 * max(1.0, float(rn.max()))
-        nz = rn > tol2
-        rows, Ar, br = None, A, b
-        if not nz.all():
-            rows, Ar, br = nz, A[nz], b[nz]
-        r = Ar.shape[0]
-        if r > 1:
-            _, _, rank, _ = _dpstrf(Ar @ Ar.T, tol=tol2)
-            if rank < r:
-                s2, Uf, _ = _dsyevd(A @ A.T)
-                Ur = Uf[:, s2 > tol2]
-                return _ReducedRows(Ur.T @ A, Ur.T @ b, Ur.shape[1], None, Ur)
-        return _ReducedRows(Ar, br, r, rows, None)
+        """Rank-revealing reduction of the constraint rows (:func:`reduce_rows`)."""
+        return reduce_rows(A, b, self.rank_tol)
 
     @staticmethod
     def _check(H, g, A, b) -> None:
@@ -245,8 +234,96 @@ class KKTSolver:
             raise InvalidInputError("kkt", "non-finite entries", "finite H, g, A, b")
 
 
+def reduce_rows(A: np.ndarray, b: np.ndarray, rank_tol: float) -> _ReducedRows:
+    """Rank-revealing reduction of the constraint rows (:class:`_ReducedRows`).
+
+    Drop (numerically) zero rows (squared norm at most
+    ``rank_tol**2 * max(1, largest squared row norm)``), check the rest with a
+    pivoted Cholesky of :math:`AA^T` (LAPACK ``dpstrf``), and only if that finds a
+    dependency fall back to the eigendecomposition of :math:`AA^T` (``dsyevd``; the
+    rows on its range). :class:`KKTSolver` and :class:`SchurKKTSolver` share it, as
+    the kernel's ``RowReduction`` (``kernel/src/kkt.cpp``) does the same.
+    """
+    m = A.shape[0]
+    if not m:
+        return _ReducedRows(A, b, 0, None, None)
+    rn = np.einsum("ij,ij->i", A, A)
+    tol2 = rank_tol**2 * max(1.0, float(rn.max()))
+    nz = rn > tol2
+    rows, Ar, br = None, A, b
+    if not nz.all():
+        rows, Ar, br = nz, A[nz], b[nz]
+    r = Ar.shape[0]
+    if r > 1:
+        _, _, rank, _ = _dpstrf(Ar @ Ar.T, tol=tol2)
+        if rank < r:
+            s2, Uf, _ = _dsyevd(A @ A.T)
+            Ur = Uf[:, s2 > tol2]
+            return _ReducedRows(Ur.T @ A, Ur.T @ b, Ur.shape[1], None, Ur)
+    return _ReducedRows(Ar, br, r, rows, None)
+
+
+class SchurKKTSolver:
+    """Solves :class:`KKTSystem` directly: Cholesky of ``H``, Schur complement of the rows.
+
+    The rows are reduced as :class:`KKTSolver` reduces them (:func:`reduce_rows`);
+    then with the Cholesky factorisation of :math:`H`, :math:`x_0 = -H^{-1}g` and
+    :math:`Y = H^{-1}A_r^T` (one LAPACK ``dposv`` on ``1 + r`` columns), the
+    :math:`r \\times r` Schur complement :math:`S = A_r Y` (``dposv`` again) gives
+
+    .. math::
+
+        S\\,\\lambda_r = A_r x_0 - b_r, \\qquad x = x_0 - Y\\lambda_r,
+
+    and :math:`\\lambda` the minimum-norm multiplier of all rows. Exact to
+    rounding, no iterations and no tolerance: the Python twin of the compiled
+    step's solve (``kernel/src/schur.cpp``, which factorises ``H`` on the
+    kinematic tree instead). ``H`` must be positive definite.
+
+    Args:
+        rank_tol: As :class:`KKTSolver`.
+        residuals: Fill the residual fields of :class:`KKTSolution` (else NaN).
+    """
+
+    def __init__(self, rank_tol: float = 1e-7, residuals: bool = True):
+        self.rank_tol = float(rank_tol)
+        self.residuals = bool(residuals)
+
+    def solve(self, kkt: KKTSystem, check: bool = True) -> KKTSolution:
+        """Solve one KKT system (``iterations`` is 0).
+
+        Raises:
+            InvalidInputError: inconsistent shapes or non-finite entries (``check``).
+            SolverError: ``H`` or the Schur complement is not positive definite.
+        """
+        H, g, A, b = kkt
+        if check:
+            KKTSolver._check(H, g, A, b)
+        red = reduce_rows(A, b, self.rank_tol)
+        R = np.empty((H.shape[0], 1 + red.rank), order="F")
+        R[:, 0] = -g
+        R[:, 1:] = red.A.T
+        _, Y, info = _dposv(H, R, lower=False)
+        if info != 0:
+            raise SolverError("the step matrix H is not positive definite (Cholesky failed)")
+        x, y = Y[:, 0], _EMPTY
+        if red.rank:
+            Yc = Y[:, 1:]
+            _, y, info = _dposv(red.A @ Yc, red.A @ x - red.b, lower=False)
+            if info != 0:
+                raise SolverError("the constraint rows' Schur complement is not positive definite")
+            x = x - Yc @ y
+        lam = red.multiplier(y, A.shape[0])
+        if not self.residuals:
+            nan = float("nan")
+            return KKTSolution(x, lam, red.rank, nan, nan, nan, 0)
+        primal = float(np.max(np.abs(A @ x - b))) if A.shape[0] else 0.0
+        dual = float(np.max(np.abs(H @ x + g + A.T @ lam)))
+        return KKTSolution(x, lam, red.rank, primal, dual, red.inconsistency(b), 0)
+
+
 class _ReducedRows(NamedTuple):
-    """The constraint rows a KKT solve keeps (:meth:`KKTSolver._reduce_rows`).
+    """The constraint rows a KKT solve keeps (:func:`reduce_rows`).
 
     Attributes:
         A: The kept rows (or their combinations on the range of :math:`AA^T`).

@@ -20,7 +20,10 @@ from pybind11.setup_helpers import Pybind11Extension
 SOURCES = [
     "kernel/bindings.cpp",
     "kernel/src/step.cpp",
+    "kernel/src/sensors.cpp",
     "kernel/src/kkt.cpp",
+    "kernel/src/tree.cpp",
+    "kernel/src/schur.cpp",
     "kernel/src/control.cpp",
     "kernel/src/model_io.cpp",
 ]
