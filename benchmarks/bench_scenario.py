@@ -15,12 +15,20 @@ for the same number of steps:
 
 Prints both wall times (best of ``--repeat``), the scenario's real-time factor
 (simulated seconds per wall second, target >= 10) and the ratio
-scenario / bare loop (target <= 3). Run with ``python benchmarks/bench_scenario.py``.
+scenario / bare loop (target <= 3).
+
+**The law compiled** (issue 29 part 2): with each law (``paper``, ``integral``) the
+section-6 run on the kernel with the hybrid law compiled in it
+(:mod:`flexarm.control.scenario.compiled_law`, the default) and with the Python
+law (``FLEXARM_COMPILED_LAW=0``), interleaved in the same run: both real-time
+factors (target >= 150 with the compiled law), their ratio, and the load average
+at start and end. Run with ``python benchmarks/bench_scenario.py``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -28,6 +36,7 @@ import pinocchio as pin
 
 from flexarm.adam.system import adam_system
 from flexarm.control import Experiment, run_experiment
+from flexarm.kernel_law import LAW_ENV
 from flexarm.reference import FreeFlyerReference
 from flexarm.statics import closed_chain_equilibrium
 
@@ -59,10 +68,40 @@ def bare_loop(ref: FreeFlyerReference, q_arm, n_steps: int, dt: float) -> tuple[
     return wall, drift
 
 
+def law_paths(system, exp: Experiment, repeat: int) -> None:
+    """Section-6 real-time factor per law, compiled law vs Python law, interleaved."""
+    print(f"section 6 on the kernel, compiled law vs Python law (best of {repeat}):")
+    saved = os.environ.get(LAW_ENV)
+    try:
+        for law in ("paper", "integral"):
+            best = {}
+            for _ in range(repeat):
+                for name, value in (("compiled", "1"), ("python", "0")):
+                    os.environ[LAW_ENV] = value
+                    t0 = time.perf_counter()
+                    run_experiment(system, law, exp, kernel="compiled")
+                    wall = time.perf_counter() - t0
+                    best[name] = min(best.get(name, np.inf), wall)
+            rtf_c, rtf_p = exp.duration / best["compiled"], exp.duration / best["python"]
+            verdict = "ok" if rtf_c >= 150 else "MISSED"
+            print(
+                f"  {law:8s} compiled {best['compiled'] * 1e3:7.1f} ms ({rtf_c:6.1f}x real time, "
+                f"target >= 150: {verdict}), Python law {best['python'] * 1e3:7.1f} ms "
+                f"({rtf_p:6.1f}x): compiled / Python = {best['compiled'] / best['python']:.2f}"
+            )
+    finally:
+        if saved is None:
+            os.environ.pop(LAW_ENV, None)
+        else:
+            os.environ[LAW_ENV] = saved
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="repetitions (best is kept)")
+    parser.add_argument("--laws-only", action="store_true", help="only the compiled-law figures")
     args = parser.parse_args(argv)
+    load0 = os.getloadavg()
 
     system = adam_system()
     exp = Experiment()
@@ -71,6 +110,10 @@ def main(argv=None) -> int:
     q_arm = closed_chain_equilibrium(system).q
 
     run_experiment(system, "paper", Experiment(duration=0.15))  # warm-up (imports, caches)
+    law_paths(system, exp, max(1, args.repeat))
+    if args.laws_only:
+        print(f"  load average at start {load0[0]:.2f}, at end {os.getloadavg()[0]:.2f}")
+        return 0
     bare_loop(ref, q_arm, 100, exp.physics_step)
 
     t_scen, t_bare = [], []
@@ -99,6 +142,7 @@ def main(argv=None) -> int:
         f"  scenario / bare loop:      {ratio:6.2f}x "
         f"(target <= 3: {'ok' if ratio <= 3 else 'MISSED'})"
     )
+    print(f"  load average at start {load0[0]:.2f}, at end {os.getloadavg()[0]:.2f}")
     return 0
 
 

@@ -9,6 +9,7 @@
 #include <pinocchio/config.hpp>
 #include <proxsuite/config.hpp>
 
+#include "src/hybrid_law.hpp"
 #include "src/kernel.hpp"
 #include "src/kkt.hpp"
 
@@ -110,6 +111,56 @@ std::unique_ptr<SampleRecord> make_record(const StepKernel& k, py::array z, py::
   return rec;
 }
 
+
+std::unique_ptr<HybridLaw> make_law(const Vector& rate_gain, const Vector& force_gain,
+                                    const Vector& xi_gain, const Vector& integral_gain,
+                                    const Vector& servo_gain, bool integral, int rank,
+                                    double damping_sq, double singular_threshold,
+                                    std::uintptr_t gemm, std::uintptr_t gemv, bool ilp64) {
+  for (const Vector* x : {&rate_gain, &force_gain, &xi_gain, &integral_gain})
+    if (x->size() != 12) throw InputError("the hybrid law's gains must have 12 entries");
+  auto law = std::make_unique<HybridLaw>();
+  law->rate_gain = rate_gain;
+  law->force_gain = force_gain;
+  law->xi_gain = xi_gain;
+  law->integral_gain = integral_gain;
+  law->servo_gain = servo_gain;
+  law->integral = integral;
+  law->rank = rank;
+  law->damping_sq = damping_sq;
+  law->damped = damping_sq > 0.0;
+  law->singular_threshold = singular_threshold;
+  law->blas.gemm = gemm;
+  law->blas.gemv = gemv;
+  law->blas.ilp64 = ilp64;
+  return law;
+}
+
+// Samples begin .. end - 1 of the plain hybrid law's run (hybrid_law.hpp):
+// (command, xi, singular sample or -1).
+py::tuple run_law(StepKernel& k, const SampleRecord& rec, const HybridLaw& law, long begin,
+                  long end, int first_steps, int n_sub, py::array z_desired,
+                  const Vector& h_desired, py::array commands, const Vector& command,
+                  const Vector& xi) {
+  const py::ssize_t rows = rec.b.rows;
+  const py::ssize_t nt = static_cast<py::ssize_t>(k.theta_indices().size());
+  HybridRun run;
+  run.begin = begin;
+  run.end = end;
+  run.first_steps = first_steps;
+  run.n_sub = n_sub;
+  run.z_desired = checked(z_desired, "z_desired", {rows, 12});
+  run.commands = checked(commands, "commands", {rows, nt});
+  run.h_desired = h_desired;
+  run.command = command;
+  run.xi = xi;
+  {
+    py::gil_scoped_release release;
+    run_hybrid(k, law, rec.gain, rec.b, run);
+  }
+  return py::make_tuple(run.command, run.xi, run.singular);
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_kernel, m) {
@@ -137,6 +188,12 @@ PYBIND11_MODULE(_kernel, m) {
 
   py::class_<SampleRecord>(m, "SampleRecord",
                            "Record arrays of a run, bound by StepKernel.sample_record");
+
+  py::class_<HybridLaw>(m, "HybridLaw", "The symmetric hybrid law's constants (hybrid_law.hpp)")
+      .def(py::init(&make_law), py::arg("rate_gain"), py::arg("force_gain"), py::arg("xi_gain"),
+           py::arg("integral_gain"), py::arg("servo_gain"), py::arg("integral"), py::arg("rank"),
+           py::arg("damping_sq"), py::arg("singular_threshold"), py::arg("gemm"),
+           py::arg("gemv"), py::arg("ilp64"));
 
   py::class_<StepKernel>(m, "StepKernel")
       .def(py::init(&make_kernel), py::arg("model"), py::arg("constrained"),
@@ -199,6 +256,10 @@ PYBIND11_MODULE(_kernel, m) {
           py::arg("tau_advance"), py::arg("tau_ff"), py::arg("closure"),
           "n steps with command held (if n > 0), then sample k into the record; "
           "returns the period's largest closure error (or closure if n == 0)")
+      .def("run_hybrid", &run_law, py::arg("record"), py::arg("law"), py::arg("begin"),
+           py::arg("end"), py::arg("first_steps"), py::arg("n_sub"), py::arg("z_desired"),
+           py::arg("h_desired"), py::arg("commands"), py::arg("command"), py::arg("xi"),
+           "samples begin..end-1 with the compiled hybrid law: (command, xi, singular or -1)")
       .def(
           "sense",
           [](StepKernel& k, const Vector& tau) {

@@ -25,6 +25,7 @@ SOURCES = [
     "kernel/src/tree.cpp",
     "kernel/src/schur.cpp",
     "kernel/src/control.cpp",
+    "kernel/src/hybrid_law.cpp",
     "kernel/src/model_io.cpp",
 ]
 

@@ -184,6 +184,14 @@ class KernelPlant:
             pre,
         )
 
+    def recorded(self, k: int) -> PlantSample:
+        """Sample ``k`` as the record holds it, for a plain law (no state, sample torque, view)."""
+        rec = self.rec
+        meas = TaskMeasurement(rec.z[k], rec.h[k], rec.rotation_object_to_world[k])
+        return PlantSample(
+            meas, rec.task_jacobian, rec.q[k], rec.theta_dot[k], None, None, rec.svd, None
+        )
+
     def log(self, commands, torques, rest):
         rec = self.rec
         return SampleLog(

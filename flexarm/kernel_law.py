@@ -1,0 +1,233 @@
+"""The symmetric hybrid law compiled in the kernel: its constants, NumPy's BLAS, its run.
+
+:meth:`CompiledHybridLaw.run` runs control samples of the scenario's loop with the
+plain symmetric hybrid law (paper eqs. 27-29, ``law="paper"`` or ``"integral"``)
+inside :class:`~flexarm.kernel.StepKernel`, one C++ call for all of them: per
+sample the control period with the command held, the sample written into the
+record (:meth:`StepKernel.record`'s work), then the law,
+
+.. math::
+
+    \\dot\\theta_c = J_{D\\theta}^{+} S K_{zp} e_z
+    + \\Lambda^{-1} J_{D\\theta}^T (I - S)[K_{hp} e_h + K_i \\xi], \\qquad
+    \\xi \\leftarrow \\xi + T_s (I - S)(h_d - h).
+
+``flexarm.control`` decides when a run may take it (a law without terms on the
+kernel's rigid plant, :mod:`flexarm.control.scenario.compiled_law`); this module
+only knows arrays.
+
+**Bit for bit the Python law.** The C++ (``kernel/src/hybrid_law.cpp``) does each
+elementwise operation of ``SymmetricHybridController.update_measured`` in its
+order and hands each product NumPy hands to BLAS to the very routines NumPy's
+``matmul`` calls (``cblas_dgemm``/``cblas_dgemv`` of NumPy's own BLAS, by address,
+with the arguments NumPy passes for these layouts): BLAS kernels sum in their own
+order (FMA, blocking), which no hand-written loop reproduces. :func:`numpy_blas`
+finds those routines among the process's loaded libraries and checks them against
+NumPy on products of the law's shapes; without them (another BLAS, another
+platform) :func:`compiled_hybrid_law` returns ``None`` and the Python law runs.
+``FLEXARM_COMPILED_LAW=0`` (:data:`LAW_ENV`) turns the compiled law off.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import os
+from typing import NamedTuple
+
+import numpy as np
+
+from .exceptions import InvalidInputError, SolverError
+from .kernel_path import _ext
+
+__all__ = ["LAW_ENV", "CompiledHybridLaw", "NumpyBlas", "compiled_hybrid_law", "law_enabled"]
+
+#: Environment variable: ``0``, ``off``, ``false`` or ``python`` run the Python law.
+LAW_ENV = "FLEXARM_COMPILED_LAW"
+
+# The CBLAS symbols of NumPy's BLAS builds: (gemm, gemv, 64-bit integers).
+_SYMBOLS = (
+    ("scipy_cblas_dgemm64_", "scipy_cblas_dgemv64_", True),  # NumPy >= 2 wheels
+    ("cblas_dgemm64_", "cblas_dgemv64_", True),
+)
+
+
+class NumpyBlas(NamedTuple):
+    """NumPy's ``cblas_dgemm`` and ``cblas_dgemv`` by address.
+
+    Attributes:
+        gemm: Address of ``cblas_dgemm``.
+        gemv: Address of ``cblas_dgemv``.
+        ilp64: Whether its integers are 64-bit.
+        library: The shared library they are in.
+    """
+
+    gemm: int
+    gemv: int
+    ilp64: bool
+    library: str
+
+
+def law_enabled() -> bool:
+    """Whether :data:`LAW_ENV` allows the compiled law (default: yes)."""
+    return os.environ.get(LAW_ENV, "").strip().lower() not in ("0", "off", "false", "python")
+
+
+@functools.cache
+def numpy_blas(n_theta: int) -> NumpyBlas | None:
+    """NumPy's BLAS routines, checked bit for bit against NumPy on the law's shapes.
+
+    Args:
+        n_theta: Number of actuated joints (the law's products are ``(n_theta, 12)``).
+
+    Returns:
+        The routines, or ``None`` when none are found or they round otherwise than NumPy.
+    """
+    for library in _loaded_blas_libraries():
+        try:
+            lib = ctypes.CDLL(library)
+        except OSError:
+            continue
+        for gemm_name, gemv_name, ilp64 in _SYMBOLS:
+            gemm, gemv = getattr(lib, gemm_name, None), getattr(lib, gemv_name, None)
+            if gemm is None or gemv is None:
+                continue
+            blas = NumpyBlas(_address(gemm), _address(gemv), ilp64, library)
+            if _rounds_as_numpy(gemm, gemv, ilp64, n_theta):
+                return blas
+    return None
+
+
+def _loaded_blas_libraries() -> list[str]:
+    """Shared libraries of this process whose name says BLAS (Linux: ``/proc/self/maps``)."""
+    try:
+        with open("/proc/self/maps") as f:
+            paths = [line.split(maxsplit=5)[-1].strip() for line in f if "blas" in line.lower()]
+    except OSError:
+        return []
+    return list(dict.fromkeys(p for p in paths if p.startswith("/")))
+
+
+def _address(fn) -> int:
+    return int(ctypes.cast(fn, ctypes.c_void_p).value)
+
+
+def _rounds_as_numpy(gemm, gemv, ilp64: bool, n_theta: int) -> bool:
+    """Whether the routines, called as the kernel calls them, give NumPy's products bit for bit."""
+    i = ctypes.c_int64 if ilp64 else ctypes.c_int
+    dp, d = ctypes.POINTER(ctypes.c_double), ctypes.c_double
+    gemm.restype = gemv.restype = None
+    gemm.argtypes = [ctypes.c_int] * 3 + [i] * 3 + [d, dp, i, dp, i, d, dp, i]
+    gemv.argtypes = [ctypes.c_int] * 2 + [i] * 2 + [d, dp, i, dp, i, d, dp, i]
+
+    def ptr(a):
+        return a.ctypes.data_as(dp)
+
+    rng = np.random.default_rng(20260)
+    r = min(12, n_theta)
+    for m, k in ((3, 3), (n_theta, r)):  # the orientation error's and J^+'s products
+        for _ in range(8):
+            A, B = rng.standard_normal((m, k)), rng.standard_normal((k, 12 if m != 3 else 3))
+            C = np.zeros((m, B.shape[1]))
+            n = B.shape[1]
+            gemm(101, 111, 111, m, n, k, 1.0, ptr(A), k, ptr(B), n, 0.0, ptr(C), n)
+            if not np.array_equal(C, A @ B):
+                return False
+    for _ in range(8):  # J^+ @ rate and J.T @ force: A (12, n) column-major
+        A, x = np.asfortranarray(rng.standard_normal((12, n_theta))), rng.standard_normal(12)
+        y = np.zeros(n_theta)
+        gemv(102, 112, 12, n_theta, 1.0, ptr(A.T), 12, ptr(x), 1, 0.0, ptr(y), 1)
+        if not np.array_equal(y, A.T @ x):
+            return False
+    return True
+
+
+class CompiledHybridLaw:
+    """The plain symmetric hybrid law's constants in the kernel (module docstring).
+
+    Made by :func:`compiled_hybrid_law`; the arrays are the Python law's own.
+    """
+
+    def __init__(self, handle, n_theta: int):
+        self._handle = handle
+        self.n_theta = n_theta
+
+    def run(self, kernel, rec, samples, desired, command, xi, commands) -> tuple:
+        """Control samples ``samples = (begin, end, first_steps, n_sub)`` on ``kernel``.
+
+        Args:
+            kernel: The run's :class:`~flexarm.kernel.StepKernel`.
+            rec: Its :class:`~flexarm.kernel.SampleRecord` (row ``k``: sample ``k``).
+            samples: ``(begin, end, first_steps, n_sub)``: samples ``begin .. end - 1``,
+                ``first_steps`` physics steps before sample 0, ``n_sub`` before the others.
+            desired: ``(z_d, h_d)``: :math:`z_d` ``(rows, 12)`` C-ordered [m, rad] and
+                :math:`h_d` ``(12,)`` [N, N m].
+            command: The command held into sample ``begin`` ``(n_theta,)`` [rad/s].
+            xi: The integral state :math:`\\xi` ``(12,)`` [N s, N m s].
+            commands: ``(rows, n_theta)`` C-ordered, row ``k`` written [rad/s].
+
+        Returns:
+            ``(command, xi, singular)``: the last command, :math:`\\xi` after it, and the
+            sample whose :math:`J_{D\\theta}` was singular (its sample recorded, no command
+            computed; the run stops there) or ``-1``.
+
+        Raises:
+            SolverError: ProxSuite did not reach its tolerance.
+        """
+        begin, end, first_steps, n_sub = samples
+        z_d, h_d = desired
+        try:
+            return kernel._k.run_hybrid(
+                rec.handle,
+                self._handle,
+                begin,
+                end,
+                first_steps,
+                n_sub,
+                z_d,
+                h_d,
+                commands,
+                command,
+                xi,
+            )
+        except _ext.KernelSolverError as exc:
+            raise SolverError(str(exc)) from None
+        except (_ext.KernelInputError, TypeError) as exc:
+            raise InvalidInputError("run_hybrid", (begin, end), str(exc)) from None
+
+
+def compiled_hybrid_law(
+    gains, servo_gain, integral: bool, rank: int, damping_sq: float, singular_threshold: float
+) -> CompiledHybridLaw | None:
+    """The law in the kernel, or ``None`` (no kernel, :data:`LAW_ENV` off, no NumPy BLAS).
+
+    Args:
+        gains: ``(rate_gain, force_gain, xi_gain, integral_gain)``, each ``(12,)``:
+            :math:`S K_{zp}` [1/s], :math:`(I - S) K_{hp}` [-], :math:`T_s (I - S)` on the
+            controllable directions [s], :math:`(I - S) K_i` [1/s].
+        servo_gain: :math:`\\Lambda` ``(n_theta,)`` [N m s/rad].
+        integral: The ``"integral"`` law (else ``"paper"``).
+        rank: The rank of :math:`J_{D\\theta}` its pseudo-inverse keeps.
+        damping_sq: :math:`\\lambda^2` of the damped least-squares inverse, as the Python law
+            forms it (``damping**2``; 0: none) [-].
+        singular_threshold: Relative singular-value threshold.
+    """
+    servo_gain = np.asarray(servo_gain, dtype=float)
+    n_theta = servo_gain.size
+    if _ext is None or not law_enabled():
+        return None
+    blas = numpy_blas(n_theta)
+    if blas is None:
+        return None
+    handle = _ext.HybridLaw(
+        *(np.asarray(g, dtype=float) for g in gains),
+        servo_gain,
+        bool(integral),
+        int(rank),
+        float(damping_sq),
+        float(singular_threshold),
+        blas.gemm,
+        blas.gemv,
+        blas.ilp64,
+    )
+    return CompiledHybridLaw(handle, n_theta)
