@@ -102,13 +102,17 @@ def test_the_glue_reproduces_run_experiment_on_the_rigid_plant(adam):
 
 def test_compliant_fig8_adds_the_slip_row(coulomb_runs, figure_checks):
     fig = plot_fig8({"+20 %": coulomb_runs[1.2], "-20 %": coulomb_runs[0.8]})
-    assert len(fig.axes) == len(FIG8_PANELS) + len(SLIP_PANELS)
-    assert fig.axes[-2].get_ylabel() == SLIP_PANELS[0][1]
-    slip_line = fig.axes[-2].lines[0].get_ydata()
+    # The -20 % run loses the box: a last row (m) with its height, its right panel hidden.
+    assert len(fig.axes) == len(FIG8_PANELS) + len(SLIP_PANELS) + 2
+    assert fig.axes[-2].get_ylabel().startswith("(m) box height")
+    assert not fig.axes[-1].get_visible()
+    slip_axes = fig.axes[len(FIG8_PANELS) : len(FIG8_PANELS) + len(SLIP_PANELS)]
+    assert slip_axes[0].get_ylabel() == SLIP_PANELS[0][1]
+    slip_line = slip_axes[0].lines[0].get_ydata()
     np.testing.assert_array_equal(slip_line, 1e3 * coulomb_runs[1.2].column("slip_1"))  # mm
     # The slip row keeps each run's colour and style; hand 2 has markers; both hands of
     # both runs are drawn and named in the (one) legend, which covers no data.
-    for ax in fig.axes[-2:]:
+    for ax in slip_axes:
         runs = [ln for ln in ax.get_lines() if not ln.get_label().startswith("object lost")]
         assert len(runs) == 4
         styles = [(ln.get_color(), ln.get_linestyle(), ln.get_marker()) for ln in runs]
