@@ -48,7 +48,6 @@ import numpy as np
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError, SolverError
 from .input_checks import as_finite_vector, check_positive
-from .integrator import spring_treatment
 from .kernel_path import (
     AVAILABLE,
     KERNEL_ENV,
@@ -60,6 +59,7 @@ from .kernel_path import (
     use_kernel,
 )
 from .kernel_record import STEP_SOLVERS, Period, SampleRecord, Sensors, _kernel_args
+from .step_springs import spring_treatment
 
 __all__ = [
     "AVAILABLE",
@@ -89,7 +89,7 @@ class StepKernel:
             (default) follows the model as :class:`~flexarm.integrator.SemiImplicitEuler`
             does (implicit when :math:`\\omega_{max}\\Delta t > 1`); ``False`` with a
             step beyond the explicit limit is refused, naming it
-            (:func:`~flexarm.integrator.spring_treatment`).
+            (:func:`~flexarm.step_springs.spring_treatment`).
         eps_abs: ProxSuite absolute tolerance (as :class:`~flexarm.kkt.KKTSolver`).
         rank_tol: Relative rank tolerance of the constraint rows.
         max_iter: ProxSuite iteration limit.

@@ -349,11 +349,14 @@ def test_absurd_torque_solver_error_names_the_input(adam_pair):
 
     from flexarm.exceptions import SolverError
     from flexarm.integrator import SemiImplicitEuler
+    from flexarm.kkt import KKTSolver
     from flexarm.state import SystemState
 
+    # The default step solves its KKT system directly (no iterations that can fail);
+    # ProxSuite's iterative solve does not reach its tolerance at 1e12 N m.
     state = SystemState(adam_pair)
     with pytest.raises(SolverError) as err:
-        SemiImplicitEuler(adam_pair, 1e-3).step(state, tau=np.full(6, 1e12))
+        SemiImplicitEuler(adam_pair, 1e-3, solver=KKTSolver()).step(state, tau=np.full(6, 1e12))
     assert "|tau| = 1e+12" in str(err.value)
 
 

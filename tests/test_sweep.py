@@ -102,8 +102,10 @@ def test_two_worker_sweep_equals_serial_run_experiment(khp_sweep, pair):
         exp = dataclasses.replace(EXP, K_hp=dict(p.point.values)["K_hp"])
         system = pair
         if not p.metrics.stable:
-            with pytest.raises(SolverError):
+            # The failed run is diagnosed: the gain named with its stable range.
+            with pytest.raises(InvalidInputError) as err:
                 run_experiment(system, "paper", exp)
+            assert err.value.field == "K_hp" and isinstance(err.value.__cause__, SolverError)
             continue
         r = run_experiment(system, "paper", exp)
         m = p.metrics
@@ -161,7 +163,10 @@ def test_diverging_points_are_results_with_a_reason(khp_sweep):
     bad = [p for p in khp_sweep.points if not p.metrics.stable]
     assert {dict(p.point.values)["K_hp"] for p in bad} == {1.2}
     for p in bad:
-        assert p.metrics.reason.startswith("SolverError")
+        # The solver's failure, diagnosed: the gain outside the sampled loop's stable range.
+        assert p.metrics.reason.startswith("InvalidInputError: K_hp")
+        assert "stable range 0 <= K_hp < 1.000" in p.metrics.reason
+        assert "ProxSuite did not solve" in p.metrics.reason
         assert all(math.isnan(x) for x in p.metrics[:8])
 
 
@@ -173,8 +178,9 @@ def test_integral_law_with_too_high_K_i_is_unstable(two_workers, tmp_path):
     )
     assert list(s.column("stable")) == [True, False]
     assert s.points[1].metrics.reason
-    with pytest.raises(SolverError):
+    with pytest.raises(InvalidInputError) as err:
         run_experiment(build_system(ModelKey()), "integral", dataclasses.replace(exp, K_i=400.0))
+    assert err.value.field == "K_i" and isinstance(err.value.__cause__, SolverError)
 
 
 def test_a_point_past_its_wall_time_bound_is_stopped(pair, monkeypatch):

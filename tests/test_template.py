@@ -26,12 +26,23 @@ from flexarm.control.laws.limits import default_limits
 from flexarm.control.laws.posture import DEFAULT_POSTURE_GAIN
 from flexarm.control.laws.qp_law import QPHybridController
 from flexarm.control.scenario.experiment import Experiment
+from flexarm.joint_spec import FlexibleJointSpec
 
 ADAM_PAIR = Path(__file__).resolve().parents[1] / "examples" / "adam_pair.toml"
 #: ``# key = value  # comment`` or ``key = value  # comment`` (a value without " #").
 LINE = re.compile(r"^(?P<hash>#\s*)?(?P<key>[A-Za-z_]+)\s*=\s*(?P<value>.+?)(\s+#.*)?$")
 #: Commented lines that are examples of another way, not defaults (named in the template).
-EXAMPLES = {("arm.link", "link"), ("arm.link", "length"), ("arm.link", "EI"), ("object", "grasp")}
+EXAMPLES = {
+    ("arm.link", "link"),
+    ("arm.link", "length"),
+    ("arm.link", "EI"),
+    ("object", "grasp"),
+    # A flexible joint's table is an example: its joint and stiffness have no default, the
+    # rotor inertia's default is the servo's (no number to write).
+    ("arm.joint", "joint"),
+    ("arm.joint", "stiffness"),
+    ("arm.joint", "rotor_inertia"),
+}
 
 
 def _lines():
@@ -76,10 +87,14 @@ def code_defaults() -> dict:
         out[("qp", key)] = limits[key]
     for key in ("posture_weight", "internal_weight", "retime"):
         out[("qp", key)] = qp[key]
-    out[("arm", "velocity_scale")] = next(
-        f.default for f in dataclasses.fields(ArmConfig) if f.name == "velocity_scale"
-    )
+    for name in ("velocity_scale", "link_side_sensors"):
+        out[("arm", name)] = next(
+            f.default for f in dataclasses.fields(ArmConfig) if f.name == name
+        )
     out[("arm", "locked")] = {}
+    out[("arm.joint", "damping")] = next(
+        f.default for f in dataclasses.fields(FlexibleJointSpec) if f.name == "damping"
+    )
     out[("output", "layout")] = "generic"
     return out
 

@@ -29,8 +29,8 @@ import pinocchio as pin
 
 from ..exceptions import InvalidInputError, SolverError
 from ..input_checks import check_positive
-from ..integrator import implicit_spring_terms
 from ..state import SystemState
+from ..step_springs import implicit_spring_terms
 from .friction import slide_anchor
 from .system import CompliantState, CompliantSystem
 

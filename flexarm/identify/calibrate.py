@@ -169,6 +169,12 @@ def identify(
     s = specs[0]
     problem = build_problem(arm, measured, s.model, s.segments, s.twists, noise)
     solution = solve(problem, threshold)
+    return _identification(params, problem, solution, (specs, payload, joints), start)
+
+
+def _identification(params, problem, solution, nominal, start: float) -> Identification:
+    """The :class:`Identification` of a solved problem; ``nominal`` = (specs, payload, joints)."""
+    specs, payload, joints = nominal
     calibrated, cal_payload = apply_parameters(specs, payload, params, solution.values)
     cal_joints = apply_joint_parameters(joints, params, solution.values)
     return Identification(
