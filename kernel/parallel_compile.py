@@ -44,11 +44,14 @@ __all__ = [
 #: development machine (user time, so independent of its load): the order and
 #: the estimate; a unit not listed counts as their mean.
 UNIT_SECONDS = {
-    "kernel/src/step.cpp": 94.0,
-    "kernel/src/kkt.cpp": 62.0,
-    "kernel/src/model_io.cpp": 40.0,
-    "kernel/bindings.cpp": 18.0,
-    "kernel/src/control.cpp": 18.0,
+    "kernel/src/sensors.cpp": 79.4,
+    "kernel/src/step.cpp": 72.9,
+    "kernel/src/tree.cpp": 63.1,
+    "kernel/src/kkt.cpp": 62.9,
+    "kernel/src/model_io.cpp": 28.4,
+    "kernel/bindings.cpp": 20.5,
+    "kernel/src/control.cpp": 17.9,
+    "kernel/src/schur.cpp": 15.5,
 }
 #: Environment variables that set the number of parallel units (first found wins).
 JOBS_ENV = ("FLEXARM_BUILD_JOBS", "NPY_NUM_BUILD_JOBS")

@@ -72,7 +72,8 @@ def test_say_writes_the_log_line(pc, capsys):
 
 def test_the_announcement_says_units_cores_and_time(pc):
     text = pc.announcement(list(pc.UNIT_SECONDS), 2, load=0.0)
-    assert "5 units, 2 at a time" in text and f"on {pc.cores()} core(s)" in text
+    assert f"{len(pc.UNIT_SECONDS)} units, 2 at a time" in text
+    assert f"on {pc.cores()} core(s)" in text
     assert "reuses it" in text
 
 
@@ -116,7 +117,8 @@ def test_the_compile_function_starts_the_longest_and_runs_them_at_once(pc, monke
     fake = _Compiler(pc.UNIT_SECONDS)
     objects = compile_units(fake, sources)
     assert objects == [f"{s}.o" for s in sources]
-    assert fake.started[:2] == ["kernel/src/step.cpp", "kernel/src/kkt.cpp"]
+    longest = sorted(pc.UNIT_SECONDS, key=pc.UNIT_SECONDS.get, reverse=True)
+    assert fake.started[:2] == longest[:2]
     assert fake.most == 2
     out = capsys.readouterr().out
     assert out.count("flexarm: compiled ") == len(sources) and "compiling the C++ kernel" in out
