@@ -52,6 +52,7 @@ UNIT_SECONDS = {
     "kernel/bindings.cpp": 20.5,
     "kernel/src/control.cpp": 17.9,
     "kernel/src/schur.cpp": 15.5,
+    "kernel/src/hybrid_law.cpp": 4.7,
 }
 #: Environment variables that set the number of parallel units (first found wins).
 JOBS_ENV = ("FLEXARM_BUILD_JOBS", "NPY_NUM_BUILD_JOBS")
