@@ -105,7 +105,9 @@ def _loaded_blas_libraries() -> list[str]:
             paths = [line.split(maxsplit=5)[-1].strip() for line in f if "blas" in line.lower()]
     except OSError:
         return []
-    return list(dict.fromkeys(p for p in paths if p.startswith("/")))
+    found = dict.fromkeys(p for p in paths if p.startswith("/"))
+    here = os.path.dirname(os.path.dirname(np.__file__))  # NumPy's own (numpy.libs) first
+    return sorted(found, key=lambda p: not (p.startswith(here) and "numpy" in p))
 
 
 def _address(fn) -> int:

@@ -54,6 +54,8 @@ def compiled_law(ctx, plant) -> CompiledHybridLaw | None:
         return None
     if not ctx.trusted or ctx.needs_state or ctx.sample_torque is not None:
         return None
+    if law.rank < 1:  # J_Dtheta of rank 0 at construction: the Python law's own failure
+        return None
     damping_sq = law.damping**2 if law.damping > 0 else 0.0
     if law.damping > 0 and not damping_sq > 0:  # lambda^2 underflows: Python's branch differs
         return None
