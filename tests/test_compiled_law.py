@@ -141,3 +141,14 @@ def test_numpy_blas_matches_numpy(system, blas):
     C = np.zeros((5, 9))
     gemm(101, 111, 111, 5, 9, 4, 1.0, A.ctypes.data, 4, B.ctypes.data, 9, 0.0, C.ctypes.data, 9)
     np.testing.assert_array_equal(C, A @ B)
+
+
+def test_progress_chunks_bit_for_bit(monkeypatch, system, blas):
+    # with a progress bar the samples run in chunks of PROGRESS_CHUNK: the same run
+    exp = Experiment(duration=0.9)  # 61 samples: three chunks
+    monkeypatch.setenv(LAW_ENV, "1")
+    whole = run_experiment(system, "integral", exp, kernel="compiled")
+    chunked = run_experiment(system, "integral", exp, kernel="compiled", progress=True)
+    assert whole.t.size > 2 * compiled_module.PROGRESS_CHUNK
+    np.testing.assert_array_equal(whole.report, chunked.report)
+    np.testing.assert_array_equal(whole.command, chunked.command)
