@@ -59,11 +59,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
     add_model_options(p, "paper", arms=True)
     where = p.add_mutually_exclusive_group()
     where.add_argument(
-        "--workers", type=int, help="worker processes of a local cluster (default: CPU count)"
+        "--workers", type=int, help="worker processes on this machine (default: its cores)"
     )
     where.add_argument(
         "--scheduler",
-        help="address of a running Dask scheduler, tcp://host:port (default: a local cluster)",
+        help="address of a running Dask scheduler, tcp://host:port (default: this machine's cores)",
     )
     p.add_argument(
         "--time-limit",

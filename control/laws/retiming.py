@@ -47,6 +47,7 @@ import numpy as np
 import pinocchio as pin
 
 from flexarm.control.laws.interface import ControlSample
+from flexarm.control.laws.lookahead import LawInverse, PositionLookahead
 from flexarm.control.laws.task_kinematics import TaskKinematics
 from flexarm.exceptions import InvalidInputError, SingularityError
 from flexarm.input_checks import check_positive
@@ -93,6 +94,13 @@ class PlanRetimer:
         self.bandwidth = check_positive("retime_bandwidth", bandwidth)
         self._theta = system.fmodel.theta_idx_v
         self._kinematics = TaskKinematics(system)
+        self._lookahead = PositionLookahead(system, self.selection)
+        #: ``"gram"``: the look-ahead through :mod:`~flexarm.control.laws.lookahead` where the
+        #: law's inverse allows; ``"svd"``: the law's own ``pinv`` at every step (the reference).
+        self.lookahead = "gram"
+        #: Samples between two predictions of the path (the first node is every sample's own):
+        #: one look-ahead step of plan time, ``horizon / steps / control_period``; 1: every sample.
+        self.refresh = max(1, round(self.horizon / self.steps / self.control_period))
         self.trajectory = None
         self.reset()
 
@@ -105,35 +113,73 @@ class PlanRetimer:
         """:math:`\\tau = 0`, :math:`r = 1`, :math:`\\dot r = 0`."""
         self.tau, self.rate, self.rate_dot = 0.0, 1.0, 0.0
         self.last_target = 1.0
+        self._path, self._age = None, 0
 
     def rate_needed(self, q, velocity_bound, pinv) -> float:
         """:math:`r^*` from configuration ``q`` (module docstring) [-].
+
+        The first node is this sample's; the predicted nodes come from the path
+        predicted at most ``refresh - 1`` samples ago, those within the horizon
+        (:meth:`_predicted_path`).
 
         Args:
             q: The sampled configuration.
             velocity_bound: :math:`\\bar v` ``(n_theta,)`` [rad/s].
             pinv: ``pinv(J, svd)``, the law's inverse of :math:`J_{D\\theta}`.
         """
-        model, kin, th = self.system.model, self._kinematics, self._theta
-        h = self.horizon / self.steps
+        inverse = LawInverse.of(pinv, self._lookahead.size) if self.lookahead == "gram" else None
+        joint_rate = self._svd_rate(pinv) if inverse is None else self._gram_rate(inverse)
         cap = self.fraction * np.asarray(velocity_bound, dtype=float)
-        rate = 1.0
-        zero_v = np.zeros(model.nv)
-        for i in range(self.steps + 1):
-            rates = np.zeros(12)
-            rates[:3] = self.trajectory.velocity(self.tau + i * h)
-            try:
-                joint = pinv(kin.task_jacobian(q), None) @ (self.selection * rates)
-            except SingularityError:  # the plan runs into a singularity: look no further
-                break
-            need = np.abs(joint)
-            moving = need > 0
-            if moving.any():
-                rate = min(rate, float(np.min(cap[moving] / need[moving])))
-            v = zero_v.copy()
+        first = joint_rate(q, self.trajectory.velocity(self.tau))
+        if first is None:  # singular here: the law itself decides
+            return 1.0
+        if self._path is None or self._age >= self.refresh:
+            self._path, self._age = self._predicted_path(q, first, joint_rate), 0
+        self._age += 1
+        tau0, needs = self._path
+        h = self.horizon / self.steps
+        ahead = (self.tau - tau0) / h  # steps of plan time since the path's first node
+        # The nodes i with ahead < i <= steps + ahead: within the horizon, not yet passed.
+        window = needs[int(np.floor(ahead)) + 1 : int(np.floor(self.steps + ahead + 1e-9)) + 1]
+        return min(_rate(cap, np.abs(first)), _rate(cap, window), 1.0)
+
+    def _predicted_path(self, q, first, joint_rate) -> tuple:
+        """``(tau, needs)``: :math:`|J^{+}(q_i)S\\dot p(\\tau + ih)|` of the path from ``q`` [rad/s].
+
+        ``steps`` steps, and as many more as the plan can advance before the next
+        prediction (``refresh - 1`` samples at :math:`r \\le 1`); it stops before a
+        singular configuration.
+        """
+        model, th = self.system.model, self._theta
+        h = self.horizon / self.steps
+        extra = int(np.ceil((self.refresh - 1) * self.control_period / h - 1e-9))
+        needs, joint, v = [np.abs(first)], first, np.zeros(model.nv)
+        for i in range(1, self.steps + extra + 1):
             v[th] = joint
             q = pin.integrate(model, q, h * v)
-        return min(rate, 1.0)
+            joint = joint_rate(q, self.trajectory.velocity(self.tau + i * h))
+            if joint is None:  # the plan runs into a singularity: look no further
+                break
+            needs.append(np.abs(joint))
+        return self.tau, np.array(needs)
+
+    def _gram_rate(self, inverse: LawInverse):
+        """``joint_rate(q, p_dot)`` through the Gram matrix (:mod:`~flexarm.control.laws.lookahead`)."""
+        lookahead = self._lookahead
+        return lambda q, p_dot: lookahead.joint_rate(q, p_dot, inverse)
+
+    def _svd_rate(self, pinv):
+        """``joint_rate(q, p_dot)`` through the law's ``pinv`` of the full task Jacobian."""
+        kin, rates = self._kinematics, np.zeros(12)
+
+        def joint_rate(q, p_dot):
+            rates[:3] = p_dot
+            try:
+                return pinv(kin.task_jacobian(q), None) @ (self.selection * rates)
+            except SingularityError:
+                return None
+
+        return joint_rate
 
     def retimed(self, sample: ControlSample, velocity_bound, pinv) -> ControlSample:
         """The sample with the re-timed plan (and the plan advanced by one period).
@@ -161,3 +207,14 @@ class PlanRetimer:
         return dataclasses.replace(
             sample, z_desired=z, z_desired_velocity=z_dot, z_desired_velocity_next=z_dot_next
         )
+
+
+def _rate(cap: np.ndarray, need: np.ndarray) -> float:
+    """:math:`\\min f\\bar v_j / |\\dot\\theta_j|` over the moving joints of ``need`` (1 if none) [-].
+
+    Args:
+        cap: :math:`f\\bar v` ``(n_theta,)`` [rad/s].
+        need: :math:`|\\dot\\theta|` ``(n_theta,)`` or one row per node [rad/s].
+    """
+    ratio = np.divide(cap, need, out=np.full(need.shape, np.inf), where=need > 0)
+    return min(float(ratio.min(initial=np.inf)), 1.0)

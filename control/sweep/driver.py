@@ -1,23 +1,22 @@
-"""``flexarm sweep``: run a grid of experiments on Dask distributed, resumably.
+"""``flexarm sweep``: run a grid of experiments on this machine's cores or Dask, resumably.
 
 :func:`run_sweep` validates every point first, reuses the points already in
-the output folder's journal (:mod:`~flexarm.control.sweep.store`), sends the
-others to a Dask cluster and records each one as it finishes, then writes
+the output folder's journal (:mod:`~flexarm.control.sweep.store`), runs the
+others and records each one as it finishes, then writes
 ``sweep.csv`` and ``sweep.png``.
 
-The cluster is, in this order of precedence: a ``client`` the caller passes;
-the scheduler at ``scheduler`` (e.g. ``tcp://10.0.0.5:8786``, started with
-``dask scheduler`` and ``dask worker`` on any machines that have flexarm
-installed); or a :class:`distributed.LocalCluster` of ``workers``
-single-threaded worker processes, started and shut down by the sweep. Each
-worker keeps one system per distinct model
+The points run, in this order of precedence: on a Dask ``client`` the caller
+passes; on the scheduler at ``scheduler`` (e.g. ``tcp://10.0.0.5:8786``, started
+with ``dask scheduler`` and ``dask worker`` on any machines that have flexarm
+installed); or on ``workers`` single-threaded processes of this machine
+(:func:`~flexarm.control.sweep.batch.run_batch`; default: the cores this process
+may use), started and stopped by the sweep, with the same results. Each worker
+keeps one system per distinct model
 (:func:`~flexarm.control.sweep.systems.cached_system`).
 """
 
 from __future__ import annotations
 
-import logging
-import os
 import re
 import socket
 from collections.abc import Mapping, Sequence
@@ -28,6 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from flexarm.control.scenario.run import Experiment
+from flexarm.control.sweep.batch import check_workers, run_batch
 from flexarm.control.sweep.grid import GRID_NAMES, SweepGrid
 from flexarm.control.sweep.metrics import METRIC_NAMES, StabilityBounds
 from flexarm.control.sweep.runner import PointResult, execute_point, make_point
@@ -87,14 +87,6 @@ def _as_grid(grid) -> SweepGrid:
     raise InvalidInputError(
         "grid", grid, "a SweepGrid, a mapping {name: values} or a list of 'NAME=v1,v2,...'"
     )
-
-
-def _check_workers(workers) -> int:
-    if isinstance(workers, bool) or not isinstance(workers, int | np.integer):
-        raise InvalidInputError("workers", workers, "an integer >= 1")
-    if workers < 1:
-        raise InvalidInputError("workers", workers, "an integer >= 1")
-    return int(workers)
 
 
 def connect(scheduler: str, timeout: float = 5.0):
@@ -197,21 +189,6 @@ def _greeting(sock, scheduler: str, timeout: float) -> None:
     )
 
 
-def _local_client(stack: ExitStack, workers: int):
-    from distributed import Client, LocalCluster
-
-    cluster = stack.enter_context(
-        LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",
-            silence_logs=logging.CRITICAL,  # a point's failure is its row, not a log line
-        )
-    )
-    return stack.enter_context(Client(cluster, set_as_default=False))
-
-
 def run_sweep(
     grid,
     out_dir: str | Path,
@@ -242,7 +219,7 @@ def run_sweep(
         experiment: Values of the parameters the grid does not vary (default
             :class:`Experiment`, the paper's section 6; not with ``config``).
         bounds: Stability and wall-time bounds.
-        workers: Worker processes of the local cluster (default: the CPU count).
+        workers: Worker processes on this machine (default: the cores this process may use).
         scheduler: Address of a running Dask scheduler instead of a local cluster.
         client: A :class:`distributed.Client` to use (the caller keeps ownership).
         connect_timeout: How long to wait for ``scheduler`` [s].
@@ -316,7 +293,7 @@ def _check_cluster(workers, scheduler, client) -> int | None:
         raise InvalidInputError(
             "workers", (workers, scheduler), "at most one of workers, scheduler and client"
         )
-    return None if workers is None else _check_workers(workers)
+    return None if workers is None else check_workers(workers)
 
 
 def _check_plot_metric(metric: str) -> None:
@@ -364,19 +341,15 @@ def _plotted(sweep: SweepResult, out: Path, metric: str) -> SweepResult:
 
 
 def _compute(points, pending, results, journal, cluster, progress, desc) -> None:
-    """Run ``points[pending]`` on the cluster, recording each result as it arrives."""
-    from distributed import as_completed
+    """Run ``points[pending]``, recording each result as it arrives.
+
+    On this machine's cores (:func:`~flexarm.control.sweep.batch.run_batch`) unless a
+    ``scheduler`` or ``client`` names a Dask cluster.
+    """
     from tqdm import tqdm
 
     workers, scheduler, client, timeout = cluster
-
     with ExitStack() as stack:
-        if client is None:
-            if scheduler is not None:
-                client = stack.enter_context(connect(scheduler, timeout))
-            else:
-                n = workers if workers is not None else (os.cpu_count() or 1)
-                client = _local_client(stack, min(n, len(pending)))
         bar = stack.enter_context(
             tqdm(
                 total=len(points),
@@ -386,14 +359,30 @@ def _compute(points, pending, results, journal, cluster, progress, desc) -> None
                 disable=not progress,
             )
         )
-        futures = client.map(execute_point, [points[i] for i in pending], pure=False)
-        index = {f.key: i for f, i in zip(futures, pending, strict=True)}
-        try:
-            for future in as_completed(futures, loop=client.loop):
-                result = future.result()
-                results[index[future.key]] = result
-                journal.append(result)
-                bar.update(1)
-        finally:
-            for f in futures:
-                f.cancel()
+
+        def record(i: int, result: PointResult) -> None:
+            results[i] = result
+            journal.append(result)
+            bar.update(1)
+
+        todo = [points[i] for i in pending]
+        if client is None and scheduler is None:
+            run_batch(todo, workers, lambda j, result: record(pending[j], result))
+            return
+        if client is None:
+            client = stack.enter_context(connect(scheduler, timeout))
+        _compute_on_dask(client, todo, pending, record)
+
+
+def _compute_on_dask(client, todo: list, pending: list, record) -> None:
+    """``todo`` (the points ``pending``) on a Dask ``client``, ``record(i, result)`` as each finishes."""
+    from distributed import as_completed
+
+    futures = client.map(execute_point, todo, pure=False)
+    index = {f.key: i for f, i in zip(futures, pending, strict=True)}
+    try:
+        for future in as_completed(futures, loop=client.loop):
+            record(index[future.key], future.result())
+    finally:
+        for f in futures:
+            f.cancel()
