@@ -14,13 +14,24 @@ Measured on the same machine, in the same process, on the same recorded inputs:
   its real-time factor (simulated seconds per wall second; target for the QP
   law: at least 50) and the ratio QP / pseudo-inverse.
 
-Prints the best of ``--repeat`` for each. Run with ``python benchmarks/bench_controller.py``.
+* **every shipped example** (``examples/*.toml`` and the ADAM default): the law of its
+  configuration alone per sample, as a fraction of its control period (target: at most
+  10 %); the limit scenario's also with the re-timing's reference look-ahead (the law's SVD
+  at every step of every sample, :attr:`~flexarm.control.laws.retiming.PlanRetimer.lookahead`
+  ``"svd"``, ``refresh`` 1), the baseline of the same run;
+* **the limit scenario's whole run**: ``run_experiment`` of ``examples/panda_limits.toml``
+  once the pair is built, QP law and re-timing, its real-time factor with the look-ahead
+  as shipped and with the reference look-ahead (target: at least 10x).
+
+Prints the best of ``--repeat`` for each, and the load average at start and end. Run with
+``python benchmarks/bench_controller.py``.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import time
 from pathlib import Path
 
@@ -28,7 +39,7 @@ import numpy as np
 
 from flexarm.adam.system import adam_system
 from flexarm.control import Experiment, run_experiment
-from flexarm.control.config.pair import build_pair
+from flexarm.control.config.pair import build_pair, config_controller
 from flexarm.control.config.qp_table import qp_factory
 from flexarm.control.laws.interface import ControlLaw
 from flexarm.control.scenario.servo import VelocityServo
@@ -71,10 +82,78 @@ def replay(law, samples, repeat: int, trajectory=None) -> float:
     return best
 
 
+def _reference(factory):
+    """``factory``'s law with the re-timing's reference look-ahead (SVD, every step, every sample)."""
+
+    def make(*args):
+        law = factory(*args)
+        if getattr(law, "retimer", None) is not None:
+            law.retimer.lookahead, law.retimer.refresh = "svd", 1
+        return law
+
+    return make
+
+
+def _config_law(pair):
+    """The law of a configuration's run (its ``[task] controller`` and ``[qp]`` options)."""
+    cfg = pair.config
+    if cfg.qp_options or cfg.controller == "qp":
+        return qp_factory(dict(cfg.qp_options or {}))
+    return lambda system, gain, exp, law: exp.controller(system, gain, law)
+
+
+def example_fractions(repeat: int) -> None:
+    """Each shipped example's law per sample, as a fraction of its control period."""
+    print(f"{'example':26s} {'law [us/sample]':>16s} {'of the period':>14s}")
+    adam = (adam_system(), VelocityServo.adam(), Experiment(), "integral")
+    cases = [("adam default (section 6)", *adam, lambda s, g, e, law: e.controller(s, g, law))]
+    for path in sorted((REPO / "examples").glob("*.toml")):
+        pair = build_pair(path)
+        cfg, factory = pair.config, _config_law(pair)
+        cases.append((path.stem, pair.system, pair.servo, cfg.experiment, cfg.law, factory))
+        if cfg.qp_options and cfg.qp_options.get("retime"):
+            ref = ("  reference look-ahead", pair.system, pair.servo, cfg.experiment, cfg.law)
+            cases.append((*ref, _reference(factory)))
+    for name, system, servo, exp, law, factory in cases:
+        rec = Recorder(exp.controller(system, servo.gain, law))
+        run_experiment(system, law, exp, servo=servo, controller=rec)
+        traj = getattr(rec, "trajectory", None)
+        t = replay(factory(system, servo.gain, exp, law), rec.samples, repeat, traj)
+        period = exp.control_period
+        print(f"{name:26s} {1e6 * t:16.1f} {100 * t / period:13.1f}%")
+
+
+def limits_real_time(repeat: int) -> None:
+    """``examples/panda_limits.toml``'s run: real-time factor, shipped and reference look-ahead."""
+    pair = build_pair(REPO / "examples" / "panda_limits.toml")
+    cfg, factory = pair.config, config_controller(pair.config)
+    walls = {"shipped": np.inf, "reference": np.inf}
+    for _ in range(repeat):
+        for name, ctl in (("shipped", factory), ("reference", _reference(factory))):
+            start = time.perf_counter()
+            run_experiment(pair.system, cfg.law, cfg.experiment, servo=pair.servo, controller=ctl)
+            walls[name] = min(walls[name], time.perf_counter() - start)
+    for name, wall in walls.items():
+        rt = cfg.experiment.duration / wall
+        print(f"panda_limits run, {name:9s} look-ahead: {wall:.3f} s wall, {rt:.1f}x real time")
+    print(f"reference / shipped: {walls['reference'] / walls['shipped']:.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--examples-only", action="store_true", help="only the last two parts")
     args = ap.parse_args()
+    print("load average at start: " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
+    if not args.examples_only:
+        law_costs(args.repeat)
+    example_fractions(args.repeat)
+    limits_real_time(args.repeat)
+    print("load average at end: " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
+
+
+def law_costs(repeat: int) -> None:
+    """The QP law against the pseudo-inverse law, per sample and over the ADAM run."""
     cases = []
     pair = build_pair(REPO / "examples" / "panda_limits.toml")
     exp = pair.config.experiment  # ships with inertia_feedforward = true and [qp] options
@@ -93,14 +172,14 @@ def main() -> None:
         traj = getattr(rec, "trajectory", None)
         pinv = exp.controller(system, servo.gain, law)
         qp = qp_factory(opts)(system, servo.gain, exp, law)  # the [qp] table's law
-        t_pinv = replay(pinv, rec.samples, args.repeat, traj)
-        t_qp = replay(qp, rec.samples, args.repeat, traj)
+        t_pinv = replay(pinv, rec.samples, repeat, traj)
+        t_qp = replay(qp, rec.samples, repeat, traj)
         print(f"{name:16s} {1e6 * t_pinv:17.1f} {1e6 * t_qp:15.1f} {t_qp / t_pinv:10.2f}")
     system, exp = adam_system(), Experiment()
     walls = {}
     for controller in (None, "qp"):
         best = np.inf
-        for _ in range(args.repeat):
+        for _ in range(repeat):
             start = time.perf_counter()
             run_experiment(system, "integral", exp, controller=controller)
             best = min(best, time.perf_counter() - start)
