@@ -10,7 +10,8 @@ experiment (6 s simulated each). Measured in the same run, alternating ``--repea
   worker per core, started and warmed up before (each worker has built its system: the
   state of a pool after its first batch), as ``bench_sweep.py`` leaves cluster start-up out;
 * **batch, cold**: :func:`~flexarm.control.sweep.batch.run_batch` as ``flexarm sweep``
-  calls it, the fork server's start (importing flexarm) and each worker's build included.
+  calls it, in a new Python process (flexarm imported there): the fork server's start
+  (importing flexarm) and each worker's build included.
 
 Prints the wall times (best of ``--repeat``), the ratios one by one / batch (target >= 1.7
 on 2 cores for the warm batch), whether every row is bit-identical to the one-by-one row,
@@ -27,12 +28,17 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_name] = "1"
 
 import argparse  # noqa: E402
+import pickle  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from flexarm.control.sweep import make_point, run_point  # noqa: E402
-from flexarm.control.sweep.batch import BatchPool, default_workers, run_batch  # noqa: E402
+from flexarm.control.sweep.batch import BatchPool, default_workers  # noqa: E402
 
 K_HP = (0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 
@@ -51,6 +57,29 @@ def _same(rows, reference) -> bool:
             elif x != y:
                 return False
     return True
+
+
+_COLD = """
+import os, pickle, sys, time
+from flexarm.control.sweep.batch import run_batch
+if __name__ == "__main__":
+    points = pickle.loads(open(sys.argv[1], "rb").read())
+    start = time.perf_counter()
+    rows = run_batch(points, int(sys.argv[3]))
+    wall = time.perf_counter() - start
+    open(sys.argv[2], "wb").write(pickle.dumps((wall, rows)))
+"""
+
+
+def _cold(points, workers: int) -> tuple[float, list]:
+    """:func:`run_batch` timed in a new process (its fork server started by that call)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        src, out, script = (Path(tmp) / n for n in ("points.pkl", "rows.pkl", "cold.py"))
+        src.write_bytes(pickle.dumps(points))
+        script.write_text(_COLD)
+        cmd = [sys.executable, str(script), str(src), str(out), str(workers)]
+        subprocess.run(cmd, check=True)
+        return pickle.loads(out.read_bytes())
 
 
 def _timed(run) -> tuple[float, list]:
@@ -81,7 +110,7 @@ def main(argv=None) -> int:
             t, rows = _timed(lambda: pool.run(points))
             times["batch, warm"].append(t)
             same.append(_same(rows, serial))
-            t, rows = _timed(lambda: run_batch(points, workers))
+            t, rows = _cold(points, workers)
             times["batch, cold"].append(t)
             same.append(_same(rows, serial))
     one = min(times["one by one"])

@@ -141,7 +141,8 @@ def _singular(G: np.ndarray, L: np.ndarray, threshold: float) -> bool:
     L_inv, info = lapack.dtrtri(L, lower=1)
     if info != 0:
         return True
-    bound = 1.0 / (float(np.einsum("ij,ij->", L_inv, L_inv)) * float(np.trace(G)))
+    flat = L_inv.ravel()
+    bound = 1.0 / (float(flat @ flat) * float(G.trace()))
     t2, n = threshold * threshold, G.shape[0]
     if bound >= t2:
         return False
