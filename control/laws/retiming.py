@@ -37,6 +37,17 @@ kinematic (the current Jacobian at each
 predicted configuration): predicting from the current Jacobian alone
 underestimated the coming joint rates near the limit scenario's elbows and
 re-timed too late (an internal-force swing of 0.24 N instead of 0.07 N).
+
+*Cost.* The nodes' rates come from the Gram matrix of :math:`J` where the law's
+inverse allows (:mod:`flexarm.control.laws.lookahead`: no SVD, the same rates to
+rounding), and the predicted path is re-used: it is computed once every
+``refresh`` samples (one look-ahead step of plan time, :math:`h / T_s`), one node
+longer than the horizon, and each sample adds its own first node at the sampled
+configuration; :math:`r^*` is the minimum over that node and the path's nodes
+still ahead within the horizon. About 3.6 nodes per sample instead of 13
+(``docs/controllers.md``: the cost and the swing, against the reference,
+``lookahead = "svd"`` and ``refresh = 1``, the look-ahead of every node at every
+sample through the law's ``pinv``).
 """
 
 from __future__ import annotations

@@ -350,6 +350,8 @@ def _compute(points, pending, results, journal, cluster, progress, desc) -> None
 
     workers, scheduler, client, timeout = cluster
     with ExitStack() as stack:
+        if client is None and scheduler is not None:  # refused before the progress bar shows
+            client = stack.enter_context(connect(scheduler, timeout))
         bar = stack.enter_context(
             tqdm(
                 total=len(points),
@@ -366,12 +368,10 @@ def _compute(points, pending, results, journal, cluster, progress, desc) -> None
             bar.update(1)
 
         todo = [points[i] for i in pending]
-        if client is None and scheduler is None:
-            run_batch(todo, workers, lambda j, result: record(pending[j], result))
-            return
         if client is None:
-            client = stack.enter_context(connect(scheduler, timeout))
-        _compute_on_dask(client, todo, pending, record)
+            run_batch(todo, workers, lambda j, result: record(pending[j], result))
+        else:
+            _compute_on_dask(client, todo, pending, record)
 
 
 def _compute_on_dask(client, todo: list, pending: list, record) -> None:
