@@ -101,7 +101,7 @@ def main(argv=None) -> int:
     )
     run_point(points[0])  # this process's system built, as a worker's
     times = {"one by one": [], "batch, warm": [], "batch, cold": []}
-    same = []
+    same, busy = [], []
     with BatchPool(workers) as pool:
         pool.run(points[:workers])  # every worker has built its system
         for _ in range(max(1, args.repeat)):
@@ -109,6 +109,8 @@ def main(argv=None) -> int:
             times["one by one"].append(t)
             t, rows = _timed(lambda: pool.run(points))
             times["batch, warm"].append(t)
+            busy.append(sum(r.wall_time for r in rows) / (workers * t))
+            slow = sum(r.wall_time for r in rows) / sum(r.wall_time for r in serial)
             same.append(_same(rows, serial))
             t, rows = _cold(points, workers)
             times["batch, cold"].append(t)
@@ -120,6 +122,10 @@ def main(argv=None) -> int:
         print(f"  {name:12s}: {best:6.2f} s  (runs: {runs})  one by one / this: {one / best:4.2f}x")
     warm = one / min(times["batch, warm"])
     print(f"  target >= 1.7x for the warm batch: {'ok' if warm >= 1.7 else 'MISSED'}")
+    print(
+        f"  warm batch: workers busy {np.median(busy):.2f} of workers x wall; a point runs "
+        f"{slow:.2f}x as long on a worker as one by one (the machine's other load)"
+    )
     print(f"  rows bit-identical to one by one: {'yes' if all(same) else 'NO'}")
     print(f"  load average at end: {_load()}")
     return 0

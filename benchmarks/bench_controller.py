@@ -15,8 +15,8 @@ Measured on the same machine, in the same process, on the same recorded inputs:
   law: at least 50) and the ratio QP / pseudo-inverse.
 
 * **every shipped example** (``examples/*.toml`` and the ADAM default): the law of its
-  configuration alone per sample, as a fraction of its control period (target: at most
-  10 %); the limit scenario's also with the re-timing's reference look-ahead (the law's SVD
+  configuration per sample, timed in its own closed-loop run, as a fraction of its control
+  period (mean and 99th percentile; target: at most 10 %); the limit scenario's also with the re-timing's reference look-ahead (the law's SVD
   at every step of every sample, :attr:`~flexarm.control.laws.retiming.PlanRetimer.lookahead`
   ``"svd"``, ``refresh`` 1), the baseline of the same run;
 * **the limit scenario's whole run**: ``run_experiment`` of ``examples/panda_limits.toml``
@@ -102,9 +102,34 @@ def _config_law(pair):
     return lambda system, gain, exp, law: exp.controller(system, gain, law)
 
 
+def _timed(factory, times: list):
+    """``factory``'s law with each call of its ``command`` timed into ``times`` [s]."""
+
+    def make(*args):
+        law = factory(*args)
+        command = law.command
+
+        def timed(sample):
+            start = time.perf_counter()
+            out = command(sample)
+            if sample.k >= 0:  # not the settling before t = 0
+                times.append(time.perf_counter() - start)
+            return out
+
+        law.command = timed
+        return law
+
+    return make
+
+
 def example_fractions(repeat: int) -> None:
-    """Each shipped example's law per sample, as a fraction of its control period."""
-    print(f"{'example':26s} {'law [us/sample]':>16s} {'of the period':>14s}")
+    """Each shipped example's law per sample in its own run, as a fraction of its control period.
+
+    The law of the configuration, in the closed loop it runs in (``run_experiment`` of the
+    file's task, servo and law), its ``command`` timed at every sample: the mean and the
+    99th percentile over the run (best of ``repeat`` runs).
+    """
+    print(f"{'example':26s} {'law [us/sample]':>16s} {'of the period':>14s} {'p99':>7s}")
     adam = (adam_system(), VelocityServo.adam(), Experiment(), "integral")
     cases = [("adam default (section 6)", *adam, lambda s, g, e, law: e.controller(s, g, law))]
     for path in sorted((REPO / "examples").glob("*.toml")):
@@ -115,12 +140,16 @@ def example_fractions(repeat: int) -> None:
             ref = ("  reference look-ahead", pair.system, pair.servo, cfg.experiment, cfg.law)
             cases.append((*ref, _reference(factory)))
     for name, system, servo, exp, law, factory in cases:
-        rec = Recorder(exp.controller(system, servo.gain, law))
-        run_experiment(system, law, exp, servo=servo, controller=rec)
-        traj = getattr(rec, "trajectory", None)
-        t = replay(factory(system, servo.gain, exp, law), rec.samples, repeat, traj)
-        period = exp.control_period
-        print(f"{name:26s} {1e6 * t:16.1f} {100 * t / period:13.1f}%")
+        best = None
+        for _ in range(max(1, repeat)):
+            times = []
+            run_experiment(system, law, exp, servo=servo, controller=_timed(factory, times))
+            if best is None or np.mean(times) < np.mean(best):
+                best = times
+        mean, p99, period = np.mean(best), np.percentile(best, 99), exp.control_period
+        print(
+            f"{name:26s} {1e6 * mean:16.1f} {100 * mean / period:13.1f}% {100 * p99 / period:6.1f}%"
+        )
 
 
 def limits_real_time(repeat: int) -> None:
