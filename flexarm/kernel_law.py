@@ -127,11 +127,10 @@ def _rounds_as_numpy(gemm, gemv, ilp64: bool, n_theta: int) -> bool:
 
     rng = np.random.default_rng(20260)
     r = min(12, n_theta)
-    for m, k in ((3, 3), (n_theta, r)):  # the orientation error's and J^+'s products
+    for m, k, n in ((3, 3, 3), (n_theta, r, 12)):  # the orientation error's and J^+'s products
         for _ in range(8):
-            A, B = rng.standard_normal((m, k)), rng.standard_normal((k, 12 if m != 3 else 3))
-            C = np.zeros((m, B.shape[1]))
-            n = B.shape[1]
+            A, B = rng.standard_normal((m, k)), rng.standard_normal((k, n))
+            C = np.zeros((m, n))
             gemm(101, 111, 111, m, n, k, 1.0, ptr(A), k, ptr(B), n, 0.0, ptr(C), n)
             if not np.array_equal(C, A @ B):
                 return False
