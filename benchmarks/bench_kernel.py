@@ -20,11 +20,11 @@ On the ADAM pair, rounds interleaved so that load changes hit every figure alike
   ``step_solver="proxsuite"`` (dense M, ProxSuite's QP), same state and inputs.
 * **scenario real-time factor**: the 6 s section-6 experiment
   (:func:`flexarm.control.run_experiment`, paper law, kernel) in simulated
-  seconds per wall second. Target >= 50.
+  seconds per wall second. Target >= 150 (issue 29; an earlier issue's was 50).
 * **scenario vs bare kernel loop**: the same scenario against the kernel alone
   advancing the same periods with the scenario's own servo commands (replayed,
   so that both do the same physics work). Target <= 1.3x (the controller no
-  longer dominates).
+  longer dominates; with the law compiled in the kernel, issue 29 part 2).
 
 Run: ``python benchmarks/bench_kernel.py [--rounds R]``.
 """
@@ -224,7 +224,7 @@ def main(argv=None) -> int:
         f"  {f'scenario, {exp.duration:g} s (run_experiment, paper law, kernel)':62s} {t_s:8.3f} s"
     )
     print(f"  {f'bare kernel loop, {n_periods} periods of {n_sub} steps':62s} {t_b:8.3f} s")
-    print(f"  {'scenario real-time factor':62s} {rtf:8.1f} x (>= 50: {verdict(rtf >= 50)})")
+    print(f"  {'scenario real-time factor':62s} {rtf:8.1f} x (>= 150: {verdict(rtf >= 150)})")
     print(f"  {'scenario / bare kernel loop':62s} {r_s:8.2f} x (<= 1.3: {verdict(r_s <= 1.3)})")
     return 0
 
