@@ -187,16 +187,27 @@ def make_flexible(
     return out
 
 
+def _listed(items, kind: type, field: str, item_field: str) -> list:
+    """``items`` (one ``kind`` or an iterable of them) as a list, each checked.
+
+    Raises:
+        InvalidSpecError: not an iterable (field ``field``), or an element that is no
+            ``kind`` (field ``<item_field>[i]``).
+    """
+    if isinstance(items, kind):
+        return [items]
+    if isinstance(items, str | bytes) or not isinstance(items, Iterable):
+        raise InvalidSpecError(field, items, f"a list of {kind.__name__}")
+    items = list(items)
+    for i, s in enumerate(items):
+        if not isinstance(s, kind):
+            raise InvalidSpecError(f"{item_field}[{i}]", s, f"a {kind.__name__}")
+    return items
+
+
 def _checked_joints(joints) -> list[FlexibleJointSpec]:
     """The flexible-joint specs as a list (each a :class:`FlexibleJointSpec`, each joint once)."""
-    if isinstance(joints, FlexibleJointSpec):
-        joints = [joints]
-    if isinstance(joints, str | bytes) or not isinstance(joints, Iterable):
-        raise InvalidSpecError("joints", joints, "a list of FlexibleJointSpec")
-    joints = list(joints)
-    for i, s in enumerate(joints):
-        if not isinstance(s, FlexibleJointSpec):
-            raise InvalidSpecError(f"joint[{i}]", s, "a FlexibleJointSpec")
+    joints = _listed(joints, FlexibleJointSpec, "joints", "joint")
     names = [s.joint for s in joints]
     for i, name in enumerate(names):
         if names.index(name) != i:
@@ -211,14 +222,7 @@ def _checked_specs(
 
     ``allow_none``: no link is fine (the arm has flexible joints).
     """
-    if isinstance(specs, FlexibleLinkSpec):
-        specs = [specs]
-    if isinstance(specs, str | bytes) or not isinstance(specs, Iterable):
-        raise InvalidSpecError("specs", specs, "a list of FlexibleLinkSpec")
-    specs = list(specs)
-    for i, s in enumerate(specs):
-        if not isinstance(s, FlexibleLinkSpec):
-            raise InvalidSpecError(f"specs[{i}]", s, "a FlexibleLinkSpec")
+    specs = _listed(specs, FlexibleLinkSpec, "specs", "specs")
     if model is not None and model not in LINK_MODELS:
         raise InvalidSpecError("model", model, f"one of {', '.join(LINK_MODELS)}")
     given = (("model", model), ("segments", segments), ("torsion", torsion))

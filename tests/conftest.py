@@ -15,11 +15,24 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import HealthCheck, settings
 
 from flexarm import FlexibleLinkSpec, make_flexible
 from flexarm.adam.system import adam_system
 from flexarm.cooperative import CooperativeSystem, box_between_hands, combine_urdfs
 from flexarm.model import FlexibleModel
+
+# Property-based tests (hypothesis) run the same examples on every machine and keep no
+# database; function-scoped fixtures (tmp_path) are reused across examples on purpose.
+# Each test file sets only its own number of examples.
+settings.register_profile(
+    "flexarm",
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+settings.load_profile("flexarm")
 
 #: The six actuated joints of the UR5, in chain order.
 UR5_JOINTS = (

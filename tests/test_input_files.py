@@ -16,7 +16,7 @@ import threading
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flexarm.cli import main
@@ -167,13 +167,7 @@ def test_make_flexible_never_overwrites_its_input(tmp_path, capsys):
 KINDS = st.sampled_from(["regular", "fifo", "folder", "missing", "symlink", "large", "bom"])
 
 
-@settings(
-    max_examples=30,
-    deadline=None,
-    derandomize=True,
-    database=None,
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@settings(max_examples=30)  # the rest: conftest's profile
 @given(kind=KINDS, payload=st.binary(max_size=64))
 def test_any_path_is_read_or_refused_at_once(tmp_path_factory, kind, payload):
     """Whatever the path is, the opener returns its bytes or raises a FlexarmError, promptly."""

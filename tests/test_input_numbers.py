@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomllib
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flexarm.cli import main
@@ -26,13 +26,7 @@ from flexarm.input_numbers import MAX_DEPTH, MAX_MAGNITUDE, check_tree, checked_
 REPO = Path(__file__).resolve().parents[1]
 ADAM_PAIR = REPO / "examples" / "adam_pair.toml"
 SPEC = REPO / "urdf" / "adam_arm_spec.toml"
-SETTINGS = settings(
-    max_examples=40,
-    deadline=None,
-    derandomize=True,
-    database=None,
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+SETTINGS = settings(max_examples=40)  # the rest: conftest's profile
 
 
 def _config(tmp_path, old: str, new: str) -> Path:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flexarm.cli import main
@@ -29,13 +29,7 @@ from flexarm.spec import MAX_DAMPING_RATIO, FlexibleLinkSpec
 
 REPO = Path(__file__).resolve().parents[1]
 ADAM_PAIR = REPO / "examples" / "adam_pair.toml"
-SETTINGS = settings(
-    max_examples=40,
-    deadline=None,
-    derandomize=True,
-    database=None,
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+SETTINGS = settings(max_examples=40)  # the rest: conftest's profile
 
 
 def _run_config(tmp_path, capsys, old: str, new: str) -> str:

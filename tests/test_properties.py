@@ -24,11 +24,8 @@ from flexarm.exceptions import FlexarmError, FlexarmWarning
 
 #: ``FLEXARM_HYPOTHESIS_SCALE=10`` draws ten times the examples (a deeper search by hand).
 SCALE = float(os.environ.get("FLEXARM_HYPOTHESIS_SCALE", "1"))
-SETTINGS = settings(
+SETTINGS = settings(  # the rest: conftest's profile
     max_examples=int(60 * SCALE),
-    deadline=None,
-    derandomize=True,
-    database=None,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 

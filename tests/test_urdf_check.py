@@ -12,7 +12,7 @@ urdfdom's own (captured at the file-descriptor level, where C++ writes).
 from __future__ import annotations
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flexarm.exceptions import URDFError
@@ -161,13 +161,7 @@ def test_a_kinematic_loop_in_a_pair_configuration_names_the_urdf(tmp_path):
     assert "kinematic loop" in str(err.value)
 
 
-@settings(
-    max_examples=40,
-    deadline=None,
-    derandomize=True,
-    database=None,
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@settings(max_examples=40)  # the rest: conftest's profile
 @given(
     mass=st.floats(min_value=0.0, max_value=1e31, allow_nan=False),
     inertia=st.floats(min_value=0.0, max_value=1e10, allow_nan=False),

@@ -12,14 +12,6 @@
 
 namespace flexarm_kernel {
 
-namespace {
-Matrix3 skew(const Vector3& x) {
-  Matrix3 S;
-  S << 0.0, -x(2), x(1), x(2), 0.0, -x(0), -x(1), x(0), 0.0;
-  return S;
-}
-}  // namespace
-
 TaskSample StepKernel::task_sample(const Vector& tau) {
   TaskSample out;
   task_sample_into(tau, out);
@@ -37,7 +29,7 @@ void StepKernel::task_sample_into(const Vector& tau, TaskSample& out) {
   for (int i = 0; i < 2; ++i) {
     const Vector3 stick = -(kin.rotation[i] * grasp[i]);
     Vector6 f = sens.f_h.row(i).transpose();
-    f.tail<3>() -= skew(stick) * f.head<3>();
+    f.tail<3>() -= pinocchio::skew(stick) * f.head<3>();
     f_b[i] = f;
   }
   Vector h(12);

@@ -4,14 +4,6 @@
 
 namespace flexarm_kernel {
 
-namespace {
-Matrix3 skew(const Vector3& x) {
-  Matrix3 S;
-  S << 0.0, -x(2), x(1), x(2), 0.0, -x(0), -x(1), x(0), 0.0;
-  return S;
-}
-}  // namespace
-
 Sensors StepKernel::sense(const Vector& tau) {
   Sensors out;
   sense_into(tau, out);
@@ -68,11 +60,11 @@ void StepKernel::sense_into(const Vector& tau, Sensors& out) {
     const Vector3 w = twist.tail<3>();
     Vector6 fb;
     fb.head<3>() = m_half * (acc.head<3>() - g0) + sign * out.f_r.head<3>();
-    fb.tail<3>() = Iw * acc.tail<3>() + skew(w) * (Iw * w) + sign * out.f_r.tail<3>();
+    fb.tail<3>() = Iw * acc.tail<3>() + pinocchio::skew(w) * (Iw * w) + sign * out.f_r.tail<3>();
     out.f_b.row(i) = fb.transpose();
     const Vector3 stick = -(R * s.cfg.grasp_translations[i]);
     Vector6 fh = fb;
-    fh.tail<3>() += skew(stick) * fh.head<3>();
+    fh.tail<3>() += pinocchio::skew(stick) * fh.head<3>();
     out.f_h.row(i) = fh.transpose();
   }
 }
