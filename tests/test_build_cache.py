@@ -134,9 +134,12 @@ def test_missing_compiler_is_an_input_not_a_crash(tree, monkeypatch):
     assert _key(tree) != before
 
 
-def test_the_backend_looks_up_what_setup_stores(tree):
+def test_the_backend_looks_up_what_setup_stores(tree, monkeypatch):
     """The key the backend computes before any build requirement is setup.py's key."""
     import sys
+
+    # The tree's own cache (build/kernel-cache), not one the user's environment names.
+    monkeypatch.delenv(bc.CACHE_ENV, raising=False)
 
     sys.path.insert(0, str(REPO / "kernel"))
     try:
