@@ -40,7 +40,9 @@ from .cooperative import CooperativeSystem
 from .dynamics import forward_dynamics
 from .exceptions import ConvergenceError, InvalidInputError, SolverError
 from .input_checks import as_finite_vector, check_positive
+from .input_numbers import MAX_MAGNITUDE
 from .kkt import KKTSolver, KKTSystem, SchurKKTSolver
+from .python_step import DirectStep
 from .state import SystemState
 from .step_springs import (
     check_step,
@@ -48,6 +50,10 @@ from .step_springs import (
     implicit_spring_terms,
     spring_treatment,
 )
+
+#: :data:`~flexarm.input_numbers.MAX_MAGNITUDE` squared, for :func:`_plain`.
+_MAX_SQUARED = MAX_MAGNITUDE**2
+_F64 = np.dtype(np.float64)
 
 __all__ = [
     "RK4",
@@ -107,7 +113,13 @@ class SemiImplicitEuler:
         sel = system.constrained_idx
         self._select = None if sel.size == 6 else sel
         self.last_impulse = np.zeros(system.n_constraints)
+        self._n_theta = system.fmodel.n_theta
         self._diag = np.diag_indices(system.nv)
+        self._direct = (
+            DirectStep(system, self.dt, self.beta, self._d_struct, self._H_extra)
+            if solver is None
+            else None
+        )
 
     def step(
         self, state: SystemState, tau=None, servo_gain=None, velocity_command=None, check=True
@@ -134,6 +146,20 @@ class SemiImplicitEuler:
             tau, servo_gain, velocity_command = self._check_step_inputs(
                 state, tau, servo_gain, velocity_command
             )
+        fast = None if self._direct is None else self._direct.solve(state, tau, servo_gain, velocity_command)
+        if fast is None:
+            v_next, impulse = self._reference_solve(state, tau, servo_gain, velocity_command)
+            f_r = np.zeros(6)
+            f_r[self.system.constrained_idx] = impulse / self.dt
+        else:
+            v_next, impulse, f_r = fast
+        q_next = pin.integrate(state.model, state.q, v_next * self.dt)
+        self.last_impulse = impulse
+        state.update(q_next, v_next, check=False)
+        return f_r
+
+    def _reference_solve(self, state, tau, servo_gain, velocity_command):
+        """:math:`v^+` and :math:`\\mu` from :meth:`step_system` and the solver."""
         kkt = self.step_system(state, tau, servo_gain, velocity_command)
         try:
             sol = self.solver.solve(kkt, check=False)
@@ -141,14 +167,7 @@ class SemiImplicitEuler:
             raise SolverError(
                 f"{exc} {_drivers(state, tau, servo_gain, velocity_command)}"
             ) from exc
-        dt = self.dt
-        v_next = state.v + sol.x if self._increment else sol.x
-        q_next = pin.integrate(state.model, state.q, v_next * dt)
-        self.last_impulse = sol.multiplier
-        state.update(q_next, v_next, check=False)
-        f_r = np.zeros(6)
-        f_r[self.system.constrained_idx] = sol.multiplier / dt
-        return f_r
+        return (state.v + sol.x if self._increment else sol.x), sol.multiplier
 
     def step_system(self, state, tau, servo_gain, velocity_command) -> KKTSystem:
         """The KKT system of one step (build, then solve: :meth:`step` solves it).
@@ -213,7 +232,13 @@ class SemiImplicitEuler:
     def _check_step_inputs(self, state, tau, servo_gain, velocity_command):
         if not isinstance(state, SystemState) or state.system is not self.system:
             raise InvalidInputError("state", type(state).__name__, "a SystemState of this system")
-        n = self.system.fmodel.n_theta
+        n = self._n_theta
+        if _plain(tau, n) and _plain(servo_gain, n) and _plain(velocity_command, n):
+            if servo_gain is None:
+                if velocity_command is None:
+                    return tau, servo_gain, velocity_command
+            elif min(servo_gain.tolist()) >= 0.0:
+                return tau, servo_gain, velocity_command
         if tau is not None:
             tau = as_finite_vector("tau", tau, n)
         if servo_gain is not None:
@@ -227,6 +252,20 @@ class SemiImplicitEuler:
                 )
             velocity_command = as_finite_vector("velocity_command", velocity_command, n)
         return tau, servo_gain, velocity_command
+
+
+def _plain(x, n: int) -> bool:
+    """``x`` is ``None`` or a float vector ``(n,)`` that :func:`as_finite_vector` accepts as it is.
+
+    Its sum of squares bounds every entry (NaN and inf fail it); anything else
+    goes through the full check and its error.
+    """
+    return x is None or (
+        type(x) is np.ndarray
+        and x.dtype is _F64
+        and x.shape == (n,)
+        and x.dot(x) <= _MAX_SQUARED
+    )
 
 
 def _drivers(state, tau, servo_gain, velocity_command) -> str:

@@ -23,12 +23,11 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 @functools.lru_cache(maxsize=8)
-def _strict_lower(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """``np.tril_indices(n, -1)``, made once per size (read-only)."""
-    rows, cols = np.tril_indices(n, -1)
-    rows.flags.writeable = False
-    cols.flags.writeable = False
-    return rows, cols
+def _strict_lower(n: int) -> np.ndarray:
+    """The strictly lower triangle of an ``(n, n)`` matrix as a mask, made once per size."""
+    mask = np.tri(n, n, -1, dtype=bool)
+    mask.flags.writeable = False
+    return mask
 
 
 class SystemState:
@@ -60,10 +59,16 @@ class SystemState:
         self._lower = _strict_lower(system.nv)
         self._e_idx_q = system.fmodel.e_idx_q
         self.J_object = np.zeros((2, 6, system.nv))
-        self.bias_object = np.zeros((2, 6))
+        n = system.nv
+        self._tree_M = self.data.M  # Pinocchio's M (upper triangle), a view
+        self._tree_M_diag = self._tree_M.T.reshape(-1)[:: n + 1]
+        self._M = self._nle = None
+        self._overwritten = False
+        self._bias = np.zeros((2, 6))
         self.transform_object_to_world = [pin.SE3.Identity(), pin.SE3.Identity()]
         self._hand = None
         self._closure = None
+        self._bias_valid = False
         self.update(system.q0 if q is None else q, np.zeros(system.nv) if v is None else v)
 
     def update(self, q, v, check: bool = True) -> None:
@@ -83,20 +88,70 @@ class SystemState:
         self.v = v
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)
-        # computeAllTerms fills the upper triangle of M only.
-        M = data.M.copy()
-        M[self._lower] = M.T[self._lower]
-        self.M = M
-        self.nle = data.nle.copy()
-        for i, of in enumerate(self._object_frames):
-            self.J_object[i] = pin.getFrameJacobian(model, data, of, _LWA)
-            self.bias_object[i] = pin.getFrameClassicalAcceleration(model, data, of, _LWA).vector
-            self.transform_object_to_world[i] = pin.updateFramePlacement(model, data, of).copy()
+        self._M = self._nle = None  # read from the pass on first use
+        self._overwritten = False
+        J, T = self.J_object, self.transform_object_to_world
+        of1, of2 = self._object_frames
+        J[0] = pin.getFrameJacobian(model, data, of1, _LWA)
+        J[1] = pin.getFrameJacobian(model, data, of2, _LWA)
+        T[0] = pin.updateFramePlacement(model, data, of1).copy()
+        T[1] = pin.updateFramePlacement(model, data, of2).copy()
         self._hand = None
         self._closure = None
+        self._bias_valid = False
+
+    @property
+    def M(self) -> np.ndarray:
+        """Joint-space mass matrix at ``q`` (symmetric) [kg, kg m^2]."""
+        if self._M is None:
+            self._restore()
+            M = self._tree_M.copy()  # computeAllTerms fills the upper triangle only
+            np.copyto(M, M.T, where=self._lower)
+            self._M = M
+        return self._M
+
+    @property
+    def nle(self) -> np.ndarray:
+        """Coriolis, centrifugal and gravity terms :math:`h + g` at ``(q, v)`` [N, N m]."""
+        if self._nle is None:
+            self._restore()
+            self._nle = self.data.nle.copy()
+        return self._nle
+
+    def tree_matrix(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio's mass matrix of the last pass (upper triangle) and its diagonal, as views.
+
+        For the physics step (:class:`flexarm.python_step.DirectStep`), which
+        overwrites it with its step matrix for Pinocchio's tree factorisation:
+        the state is updated next; read before that, its terms come from the
+        pass run again.
+        """
+        self._overwritten = True
+        return self._tree_M, self._tree_M_diag
+
+    def _restore(self) -> None:
+        """Run the pass again if the step overwrote its mass matrix (a step that failed)."""
+        if self._overwritten:
+            pin.computeAllTerms(self.model, self.data, self.q, self.v)
+            self._overwritten = False
+
+    @property
+    def bias_object(self) -> np.ndarray:
+        """:math:`\\dot J_{bi}\\dot q` of the two object frames, ``(2, 6)`` [m/s^2, rad/s^2].
+
+        Read from the pass of :meth:`update` on first use (the physics step does not need it).
+        """
+        if not self._bias_valid:
+            self._restore()
+            model, data, b = self.model, self.data, self._bias
+            for i, of in enumerate(self._object_frames):
+                b[i] = pin.getFrameClassicalAcceleration(model, data, of, _LWA).vector
+            self._bias_valid = True
+        return self._bias
 
     def _hand_terms(self):
         if self._hand is None:
+            self._restore()
             model, data = self.model, self.data
             J = np.array([pin.getFrameJacobian(model, data, f, _LWA) for f in self._hand_frames])
             T = [pin.updateFramePlacement(model, data, f).copy() for f in self._hand_frames]
