@@ -146,7 +146,11 @@ class SemiImplicitEuler:
             tau, servo_gain, velocity_command = self._check_step_inputs(
                 state, tau, servo_gain, velocity_command
             )
-        fast = None if self._direct is None else self._direct.solve(state, tau, servo_gain, velocity_command)
+        fast = (
+            None
+            if self._direct is None
+            else self._direct.solve(state, tau, servo_gain, velocity_command)
+        )
         if fast is None:
             v_next, impulse = self._reference_solve(state, tau, servo_gain, velocity_command)
             f_r = np.zeros(6)
@@ -261,10 +265,7 @@ def _plain(x, n: int) -> bool:
     goes through the full check and its error.
     """
     return x is None or (
-        type(x) is np.ndarray
-        and x.dtype is _F64
-        and x.shape == (n,)
-        and x.dot(x) <= _MAX_SQUARED
+        type(x) is np.ndarray and x.dtype is _F64 and x.shape == (n,) and x.dot(x) <= _MAX_SQUARED
     )
 
 

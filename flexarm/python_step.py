@@ -81,7 +81,7 @@ class DirectStep:
         kept = self.kept_rows(state) if self.on_tree else None
         if kept is None:
             return None
-        rows, f_rows, A = kept
+        _, f_rows, A = kept
         v = state.v
         tau_tree, d = self._generalized_force(state, tau, servo_gain, velocity_command)
         c = state.closure_error()

@@ -1,0 +1,145 @@
+"""The Python path's direct step (flexarm.python_step) against the reference system.
+
+:class:`DirectStep` solves the step's KKT system on Pinocchio's tree; the reference
+is :meth:`SemiImplicitEuler.step_system` solved by :class:`SchurKKTSolver` (dense
+Cholesky, LAPACK). Both are exact to rounding, so they agree within the KKT
+matrix's condition number times its size times the machine epsilon, of the
+solution's scale. The rows' tests are checked against :func:`reduce_rows`.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from flexarm.adam.system import adam_system
+from flexarm.integrator import SemiImplicitEuler, project_to_constraint
+from flexarm.kkt import SchurKKTSolver, reduce_rows
+from flexarm.python_step import DirectStep, _on_branches
+from flexarm.state import SystemState
+
+EPS = np.finfo(float).eps
+
+
+@pytest.fixture(scope="module")
+def planar_grasp():
+    """ADAM with the planar grasp (x, y, rz): constrained directions without zero rows."""
+    return adam_system(constrained=("x", "y", "rz"))
+
+
+@pytest.fixture(scope="module")
+def torsion():
+    """``beam2`` links with torsion: stiff enough at 1 ms for implicit springs (dt^2 K)."""
+    return adam_system(model="beam2", torsion=True)
+
+
+@pytest.fixture(scope="module")
+def friction_pair(pendulum_pair):
+    """Two pendulums with URDF damping and Coulomb friction, welded about their axis only
+    (their full weld's rows are dependent: rank 1)."""
+    system = pendulum_pair(damping=0.3, friction=0.5, angle=0.4, constrained=("rx",))
+    assert system.fmodel.joint_dynamics is not None
+    return system
+
+
+SYSTEMS = ["adam", "planar_grasp", "ur5_pair", "joint_pair", "torsion", "friction_pair"]
+
+
+def moving_state(system, seed):
+    """A state on the constraint with every coordinate moving (0.2 rad/s or m/s)."""
+    rng = np.random.default_rng(seed)
+    fm = system.fmodel
+    q = system.q0.copy()
+    q[fm.theta_idx_v] += 0.03 * rng.standard_normal(fm.n_theta)
+    state = SystemState(system, q, 0.2 * rng.standard_normal(system.nv))
+    project_to_constraint(state)
+    return state, rng
+
+
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_a_step_solves_the_reference_system(request, name):
+    """Velocity change and impulse of the direct step = the reference KKT solve."""
+    system = request.getfixturevalue(name)
+    state, rng = moving_state(system, 1)
+    n_th = system.fmodel.n_theta
+    tau, gain = rng.standard_normal(n_th), rng.uniform(0.5, 2.0, n_th)
+    command = 0.1 * rng.standard_normal(n_th)
+    integ = SemiImplicitEuler(system, 1e-3)
+    kkt = integ.step_system(state, tau, gain, command)
+    ref = SchurKKTSolver().solve(kkt)
+    v = state.v.copy()
+    out = integ._direct.solve(state, tau, gain, command)
+    assert out is not None, "the direct step fell back to the reference system"
+    v_next, impulse, f_r = out
+    red = reduce_rows(kkt.A, kkt.b, 1e-7)
+    K = np.block([[kkt.H, red.A.T], [red.A, np.zeros((red.rank, red.rank))]])
+    scale = max(np.max(np.abs(ref.x)), np.max(np.abs(ref.multiplier)))
+    tol = K.shape[0] * EPS * np.linalg.cond(K) * scale
+    np.testing.assert_allclose(v_next - v, ref.x, rtol=0, atol=tol)
+    np.testing.assert_allclose(impulse, ref.multiplier, rtol=0, atol=tol)
+    expected_f_r = np.zeros(6)
+    expected_f_r[system.constrained_idx] = ref.multiplier / 1e-3
+    np.testing.assert_allclose(f_r, expected_f_r, rtol=0, atol=tol / 1e-3)
+
+
+def test_the_implicit_springs_take_the_direct_step(torsion):
+    """The stiff model's step matrix holds dt^2 K, and the step still runs on the tree."""
+    integ = SemiImplicitEuler(torsion, 1e-3)
+    assert integ.implicit_springs
+    assert integ._direct.on_tree
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_kept_rows_are_those_of_reduce_rows(adam, seed):
+    """Zero, tiny, dependent and independent rows: the same decision as reduce_rows."""
+    rng = np.random.default_rng(seed)
+    step = DirectStep(adam, 1e-3, 0.2, np.zeros(adam.nv), None)
+    n = adam.nv
+    cases = {
+        "independent": rng.standard_normal((6, n)),
+        "zero rows": rng.standard_normal((6, n)) * np.array([1, 1, 0, 1, 0, 1])[:, None],
+        "tiny row": rng.standard_normal((6, n)) * np.array([1, 1, 1e-9, 1, 1, 1])[:, None],
+        "dependent": np.vstack([rng.standard_normal((5, n)), np.zeros((1, n))]),
+    }
+    cases["dependent"][5] = cases["dependent"][0] - 2.0 * cases["dependent"][3]
+    for label, A in cases.items():
+        state = SimpleNamespace(J_object=np.stack([A, np.zeros_like(A)]))
+        kept = step.kept_rows(state)
+        red = reduce_rows(A, np.zeros(6), 1e-7)
+        if red.basis is not None:
+            assert kept is None, label
+            continue
+        rows, f_rows, A_r = kept
+        expected = np.arange(6) if red.rows is None else np.flatnonzero(red.rows)
+        np.testing.assert_array_equal(np.arange(6)[rows], expected, err_msg=label)
+        np.testing.assert_array_equal(np.arange(6)[f_rows], expected, err_msg=label)
+        np.testing.assert_array_equal(A_r, red.A, err_msg=label)
+
+
+def test_dependent_rows_step_on_the_reference_system(adam, monkeypatch):
+    """Where the rows are dependent the step is the reference solve, bit for bit."""
+    state, rng = moving_state(adam, 2)
+    gain = rng.uniform(0.5, 2.0, adam.fmodel.n_theta)
+    integ = SemiImplicitEuler(adam, 1e-3)
+    kkt = integ.step_system(state, None, gain, None)
+    ref = SchurKKTSolver(residuals=False).solve(kkt)
+    v = state.v.copy()
+    monkeypatch.setattr(DirectStep, "kept_rows", lambda self, state: None)
+    integ.step(state, servo_gain=gain)
+    np.testing.assert_array_equal(state.v, v + ref.x)
+    np.testing.assert_array_equal(integ.last_impulse, ref.multiplier)
+
+
+def test_a_coupling_across_the_arms_is_off_the_tree(adam):
+    """Pinocchio's tree factorisation keeps couplings to ancestors only (ADAM: 0-6, 7-13)."""
+    E = np.zeros((adam.nv, adam.nv))
+    E[1, 2] = E[2, 1] = 1.0  # one arm, child and parent
+    E[3, 3] = 2.0
+    assert _on_branches(adam.model, E)
+    E[1, 8] = E[8, 1] = 1.0  # across the two arms
+    assert not _on_branches(adam.model, E)
+    step = DirectStep(adam, 1e-3, 0.2, np.zeros(adam.nv), E)
+    state, _ = moving_state(adam, 3)
+    assert step.solve(state, None, None, None) is None
