@@ -15,7 +15,10 @@ On the ADAM pair, rounds interleaved so that load changes hit every figure alike
   on every coordinate), where the warm-started ProxSuite needs 2-3 iterations
   per step instead of about 1.
 * **Python path vs kernel**: :meth:`SemiImplicitEuler.step` against the kernel's step.
-  Target <= 10x (issue 29).
+  Target <= 10x (issue 29). Also printed: the Python reference step, the same step
+  built by :meth:`SemiImplicitEuler.step_system` and solved by
+  :class:`~flexarm.kkt.SchurKKTSolver` (how the Python path stepped before
+  :mod:`flexarm.python_step`).
 * **tree step vs the earlier step**: the default ``step_solver="tree"`` against
   ``step_solver="proxsuite"`` (dense M, ProxSuite's QP), same state and inputs.
 * **scenario real-time factor**: the 6 s section-6 experiment
@@ -45,6 +48,7 @@ from flexarm.adam.system import adam_system
 from flexarm.control import Experiment, run_experiment
 from flexarm.control.scenario.servo import VelocityServo
 from flexarm.integrator import SemiImplicitEuler, project_to_constraint
+from flexarm.kkt import SchurKKTSolver
 from flexarm.reference import FreeFlyerReference
 from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
@@ -133,6 +137,20 @@ def main(argv=None) -> int:
             integ.step(py_state, servo_gain=gain, velocity_command=command)
         return (time.perf_counter() - t0) / m
 
+    schur = SchurKKTSolver(residuals=False)
+
+    def reference_step():
+        """The readable build-then-solve step: step_system, SchurKKTSolver, integrate."""
+        py_state.update(q, v)
+        m = max(n // 10, 50)
+        t0 = time.perf_counter()
+        for _ in range(m):
+            t, g, c = integ._check_step_inputs(py_state, None, gain, command)
+            dv = schur.solve(integ.step_system(py_state, t, g, c), check=False).x
+            v_next = py_state.v + dv
+            py_state.update(pin.integrate(system.model, py_state.q, v_next * dt), v_next, False)
+        return (time.perf_counter() - t0) / m
+
     n_periods = round(exp.duration / exp.control_period)
     n_sub = exp.steps_per_sample()
     q0 = closed_chain_equilibrium(system).q
@@ -175,6 +193,7 @@ def main(argv=None) -> int:
             "kernel": kernel_step,
             "earlier": earlier_step,
             "python": python_step,
+            "reference": reference_step,
         },
         args.rounds,
     )
@@ -183,14 +202,17 @@ def main(argv=None) -> int:
     )
     scen["kernel_along"] = [t / n_total for t in scen["bare"]]
 
-    t_pin, t_k, t_e, t_py = (
-        statistics.median(steps[k]) * 1e6 for k in ("pin", "kernel", "earlier", "python")
+    t_pin, t_k, t_e, t_py, t_ref = (
+        statistics.median(steps[k]) * 1e6
+        for k in ("pin", "kernel", "earlier", "python", "reference")
     )
     r_e = ratio(steps, "kernel", "earlier")
     t_pin_a, t_k_a = (statistics.median(scen[k]) * 1e6 for k in ("pin_along", "kernel_along"))
     r_pin = ratio(scen, "kernel_along", "pin_along")
     r_pin_random = ratio(steps, "kernel", "pin")
     r_py = ratio(steps, "python", "kernel")
+    r_ref = ratio(steps, "reference", "kernel")
+    r_py_ref = ratio(steps, "python", "reference")
     t_s, t_b = (statistics.median(scen[k]) for k in ("scenario", "bare"))
     rtf = exp.duration / t_s
     r_s = ratio(scen, "scenario", "bare")
@@ -219,7 +241,10 @@ def main(argv=None) -> int:
     print(f"  {'Python path step (SemiImplicitEuler.step)':62s} {t_py:8.1f} us")
     print(f"  {'kernel step / constraintDynamics':62s} {r_pin_random:8.2f} x")
     print(f"  {'kernel step / the earlier kernel step':62s} {r_e:8.2f} x")
+    print(f"  {'Python reference step (step_system + SchurKKTSolver)':62s} {t_ref:8.1f} us")
     print(f"  {'Python path / kernel':62s} {r_py:8.1f} x (<= 10: {verdict(r_py <= 10)})")
+    print(f"  {'Python reference step / kernel':62s} {r_ref:8.1f} x")
+    print(f"  {'Python path / Python reference step':62s} {r_py_ref:8.2f} x")
     print(
         f"  {f'scenario, {exp.duration:g} s (run_experiment, paper law, kernel)':62s} {t_s:8.3f} s"
     )
