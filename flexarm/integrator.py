@@ -54,6 +54,11 @@ from .step_springs import (
 #: :data:`~flexarm.input_numbers.MAX_MAGNITUDE` squared, for :func:`_plain`.
 _MAX_SQUARED = MAX_MAGNITUDE**2
 _F64 = np.dtype(np.float64)
+#: Pinocchio joints whose configuration is their coordinate (``integrate`` adds).
+_VECTOR_JOINTS = frozenset(f"JointModel{a}{x}" for a in "RP" for x in "XYZ") | {
+    "JointModelRevoluteUnaligned",
+    "JointModelPrismaticUnaligned",
+}
 
 __all__ = [
     "RK4",
@@ -114,6 +119,8 @@ class SemiImplicitEuler:
         self._select = None if sel.size == 6 else sel
         self.last_impulse = np.zeros(system.n_constraints)
         self._n_theta = system.fmodel.n_theta
+        # Revolute and prismatic joints only: pin.integrate is q + dq, the same sums.
+        self._vector_space = all(j.shortname() in _VECTOR_JOINTS for j in system.model.joints[1:])
         self._diag = np.diag_indices(system.nv)
         self._direct = (
             DirectStep(system, self.dt, self.beta, self._d_struct, self._H_extra)
@@ -157,7 +164,8 @@ class SemiImplicitEuler:
             f_r[self.system.constrained_idx] = impulse / self.dt
         else:
             v_next, impulse, f_r = fast
-        q_next = pin.integrate(state.model, state.q, v_next * self.dt)
+        dq = v_next * self.dt
+        q_next = state.q + dq if self._vector_space else pin.integrate(state.model, state.q, dq)
         self.last_impulse = impulse
         state.update(q_next, v_next, check=False)
         return f_r

@@ -213,3 +213,16 @@ def test_step_refuses_a_state_of_another_system(adam, ur5_pair):
         with pytest.raises(InvalidInputError) as info:
             integ.step(SystemState(ur5_pair))
         assert info.value.field == "state"
+
+
+def test_revolute_and_prismatic_joints_integrate_by_adding(adam, ur5_pair):
+    """Where every joint is revolute or prismatic the step adds ``dq`` itself: pin.integrate's
+    sums, bit for bit (checked over random configurations and step sizes)."""
+    rng = np.random.default_rng(11)
+    for system in (adam, ur5_pair):
+        assert SemiImplicitEuler(system, 1e-3)._vector_space
+        model = system.model
+        for _ in range(200):
+            q = pin.randomConfiguration(model)
+            dq = rng.standard_normal(model.nv) * 10.0 ** rng.integers(-8, 1)
+            np.testing.assert_array_equal(q + dq, pin.integrate(model, q, dq))
