@@ -137,6 +137,15 @@ def main(argv=None) -> int:
             integ.step(py_state, servo_gain=gain, velocity_command=command)
         return (time.perf_counter() - t0) / m
 
+    def python_step_unchecked():
+        """As the Python plant steps: inputs validated once per sample, not per step."""
+        py_state.update(q, v)
+        m = max(n // 10, 50)
+        t0 = time.perf_counter()
+        for _ in range(m):
+            integ.step(py_state, servo_gain=gain, velocity_command=command, check=False)
+        return (time.perf_counter() - t0) / m
+
     schur = SchurKKTSolver(residuals=False)
 
     def reference_step():
@@ -193,6 +202,7 @@ def main(argv=None) -> int:
             "kernel": kernel_step,
             "earlier": earlier_step,
             "python": python_step,
+            "python_unchecked": python_step_unchecked,
             "reference": reference_step,
         },
         args.rounds,
@@ -202,9 +212,9 @@ def main(argv=None) -> int:
     )
     scen["kernel_along"] = [t / n_total for t in scen["bare"]]
 
-    t_pin, t_k, t_e, t_py, t_ref = (
+    t_pin, t_k, t_e, t_py, t_pyu, t_ref = (
         statistics.median(steps[k]) * 1e6
-        for k in ("pin", "kernel", "earlier", "python", "reference")
+        for k in ("pin", "kernel", "earlier", "python", "python_unchecked", "reference")
     )
     r_e = ratio(steps, "kernel", "earlier")
     t_pin_a, t_k_a = (statistics.median(scen[k]) * 1e6 for k in ("pin_along", "kernel_along"))
@@ -212,6 +222,7 @@ def main(argv=None) -> int:
     r_pin_random = ratio(steps, "kernel", "pin")
     r_py = ratio(steps, "python", "kernel")
     r_ref = ratio(steps, "reference", "kernel")
+    r_pyu = ratio(steps, "python_unchecked", "kernel")
     r_py_ref = ratio(steps, "python", "reference")
     t_s, t_b = (statistics.median(scen[k]) for k in ("scenario", "bare"))
     rtf = exp.duration / t_s
@@ -241,8 +252,10 @@ def main(argv=None) -> int:
     print(f"  {'Python path step (SemiImplicitEuler.step)':62s} {t_py:8.1f} us")
     print(f"  {'kernel step / constraintDynamics':62s} {r_pin_random:8.2f} x")
     print(f"  {'kernel step / the earlier kernel step':62s} {r_e:8.2f} x")
+    print(f"  {'Python path step, inputs checked once (check=False)':62s} {t_pyu:8.1f} us")
     print(f"  {'Python reference step (step_system + SchurKKTSolver)':62s} {t_ref:8.1f} us")
     print(f"  {'Python path / kernel':62s} {r_py:8.1f} x (<= 10: {verdict(r_py <= 10)})")
+    print(f"  {'Python path, check=False / kernel':62s} {r_pyu:8.1f} x")
     print(f"  {'Python reference step / kernel':62s} {r_ref:8.1f} x")
     print(f"  {'Python path / Python reference step':62s} {r_py_ref:8.2f} x")
     print(
