@@ -144,8 +144,8 @@ class DirectStep:
         J = state.J_object
         A = J[0] - J[1]
         if self._rows.size != 6:
-            A = A[self._rows]
-        G = A @ A.T
+            A = A.take(self._rows, axis=0)
+        G = np.dot(A, A.T)
         rn = G.diagonal().tolist()
         tol2 = self._rank_tol2 * max(1.0, max(rn))
         pattern = tuple([x > tol2 for x in rn])
@@ -154,10 +154,10 @@ class DirectStep:
             kept = self._kept[pattern] = _kept_rows(pattern, self._rows)
         rows, f_rows, r = kept
         if r > 1:
-            _, _, rank, _ = _dpstrf(G, tol=tol2)
+            _, _, rank, _ = _dpstrf(G.T, tol=tol2, overwrite_a=True)  # G.T: G, in Fortran order
             if rank < r:
                 return None
-        return rows, f_rows, (A if rows is _ALL else A[rows])
+        return rows, f_rows, (A if rows is _ALL else A.take(rows, axis=0))
 
 
 class _LinearForce:
