@@ -78,10 +78,11 @@ class SemiImplicitEuler:
         beta: Loop-closure gain [-], :math:`A v^+ = -\\beta c / \\Delta t`.
         damping: Include structural damping (implicit).
         solver: ``None`` (default): the step's KKT system solved directly for the
-            velocity change :math:`\\Delta v = v^+ - v`
-            (:class:`~flexarm.kkt.SchurKKTSolver`: Cholesky of the step matrix,
-            Schur complement of the rows; the compiled kernel's default step,
-            ``step_solver="tree"``, solves the same system). A
+            velocity change :math:`\\Delta v = v^+ - v`, on Pinocchio's kinematic tree
+            (:class:`~flexarm.python_step.DirectStep`; :meth:`step_system` built and
+            solved by :class:`~flexarm.kkt.SchurKKTSolver`, Cholesky of the step matrix and
+            Schur complement of the rows, is its reference and its fallback; the
+            compiled kernel's default step, ``step_solver="tree"``, solves the same system). A
             :class:`~flexarm.kkt.KKTSolver`: the earlier step, :math:`v^+` from
             ProxSuite's QP to its tolerance (the kernel's ``step_solver="proxsuite"``).
         implicit_springs: Treat the springs implicitly (adds :math:`\\Delta t^2 K`

@@ -71,7 +71,8 @@ class DirectStep:
         self._gain_key = self._linear_map = None
 
     def solve(self, state, tau, servo_gain, velocity_command):
-        """:math:`(v^+, \\mu, f_r)` of one step from ``state`` (inputs unchecked).
+        """:math:`v^+` [rad/s, m/s], the impulse :math:`\\mu` of the constrained rows
+        [N s, N m s] and :math:`f_r` (6,) [N, N m] of one step from ``state`` (inputs unchecked).
 
         ``None`` when the reference system must be solved instead (module
         docstring); then ``state`` is untouched. Otherwise the state's Pinocchio

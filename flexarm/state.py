@@ -4,7 +4,10 @@
 (``computeAllTerms``: mass matrix, nonlinear effects, joint Jacobians, placements
 and the zero-acceleration bias) and caches what the rest of flexarm reads: the
 mass matrix, the frame Jacobians of both hands and both object frames, their
-bias accelerations and the closure error of the grasp.
+bias accelerations and the closure error of the grasp. The object frames'
+Jacobians and placements are read at each update; the mass matrix, the
+nonlinear terms, the bias accelerations and the hands' terms on first use (the
+physics step, :mod:`flexarm.python_step`, needs none of them as arrays).
 """
 
 from __future__ import annotations
