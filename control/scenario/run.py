@@ -141,7 +141,9 @@ def _checked_inputs(plant, contact, system, law, experiment, servo, controller, 
     system = _adam() if system is None else system
     exp = Experiment() if experiment is None else experiment
     check_run_inputs(system, law, exp, servo, controller)
+    # the cost before the memory: the estimate names the run's length whatever memory is free
     check_run_cost(exp, max_steps, choice.pre_roll if isinstance(choice, CompliantGrasp) else 0)
+    check_run_memory(system, exp)
     if choice == "linear":
         check_linear_plant(system)
     return choice, system, exp
@@ -250,19 +252,17 @@ def _checked(system: CooperativeSystem, result: ExperimentResult) -> ExperimentR
 
 
 def check_run_inputs(system, law, experiment, servo, controller=None) -> None:
-    """Types of :func:`~flexarm.control.run_experiment`'s arguments and the run's memory.
+    """Types of :func:`~flexarm.control.run_experiment`'s arguments.
 
     With a ``controller``, ``law`` is only the run's name.
 
     Raises:
         InvalidInputError: a ``system`` that is no
             :class:`~flexarm.cooperative.CooperativeSystem`, an ``experiment``
-            that is no ``Experiment``, an unknown ``law``, a ``servo`` that is no
-            :class:`~flexarm.control.scenario.servo.VelocityServo`, or a run whose record
-            (``duration / control_period`` samples) would not fit in memory.
+            that is no ``Experiment``, an unknown ``law``, or a ``servo`` that is no
+            :class:`~flexarm.control.scenario.servo.VelocityServo`.
     """
     from flexarm.cooperative import CooperativeSystem
-    from flexarm.sizes import check_fits, run_bytes
 
     if not isinstance(system, CooperativeSystem):
         raise InvalidInputError("system", system, "a CooperativeSystem (or None: ADAM)")
@@ -272,6 +272,15 @@ def check_run_inputs(system, law, experiment, servo, controller=None) -> None:
         raise InvalidInputError("law", law, f"one of {LAWS}" if controller is None else "a name")
     if servo is not None and not isinstance(servo, VelocityServo):
         raise InvalidInputError("servo", servo, "a VelocityServo (or None: ADAM's)")
+
+
+def check_run_memory(system, experiment) -> None:
+    """Raise :class:`InvalidInputError` (field ``duration``) if the run's record would not fit in memory.
+
+    The record holds ``duration / control_period`` samples of the system's state.
+    """
+    from flexarm.sizes import check_fits, run_bytes
+
     n_samples = round(experiment.duration / experiment.control_period) + 1
     check_fits(
         "duration",
