@@ -191,8 +191,12 @@ def test_tiny_steps_refused():
 def test_long_run_refused_with_estimate(memory_8gib, adam_pair):
     from flexarm.control import Experiment, run_experiment
 
-    with pytest.raises(InvalidInputError) as err:
-        run_experiment(adam_pair, "paper", Experiment(duration=1e9))
+    exp = Experiment(duration=1e8)  # 1e11 steps: within max_steps=1e12, beyond any memory
+    with pytest.raises(InvalidInputError) as err:  # the cost first: its estimate
+        run_experiment(adam_pair, "paper", exp)
+    assert err.value.field == "duration" and "--max-steps" in str(err.value)
+    with pytest.raises(InvalidInputError) as err:  # allowed that long: the record's memory
+        run_experiment(adam_pair, "paper", exp, max_steps=1e12)
     assert err.value.field == "duration" and "GiB available" in str(err.value)
 
 
