@@ -23,15 +23,39 @@ section-6 run on the kernel with the hybrid law compiled in it
 law (``FLEXARM_COMPILED_LAW=0``), interleaved in the same run: both real-time
 factors (target >= 150 with the compiled law), their ratio, and the load average
 at start and end. Run with ``python benchmarks/bench_scenario.py``.
+
+**Against another checkout** (``--baseline DIR``, e.g. a ``git worktree`` of the
+commit before a change, its kernel compiled in place): the compiled-law run of this
+checkout and of ``DIR``, each in a worker process of its own (the same interpreter,
+``flexarm`` imported from its checkout), timed in alternating rounds: both real-time
+factors per law and their ratio, with the load.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+if __name__ == "__main__" and "--worker" in sys.argv:  # import flexarm from the given checkout
+    _root = Path(sys.argv[sys.argv.index("--worker") + 1]).resolve()
+    sys.path.insert(0, str(_root))
+    import flexarm  # noqa: F401  (the checkout's, before its control package is mapped)
+
+    _spec = importlib.util.spec_from_file_location(
+        "flexarm.control", _root / "control" / "__init__.py",
+        submodule_search_locations=[str(_root / "control")],
+    )  # fmt: skip
+    _control = importlib.util.module_from_spec(_spec)
+    sys.modules["flexarm.control"] = _control
+    _spec.loader.exec_module(_control)
+
 import pinocchio as pin
 
 from flexarm.adam.system import adam_system
@@ -96,11 +120,74 @@ def law_paths(system, exp: Experiment, repeat: int) -> None:
             os.environ[LAW_ENV] = saved
 
 
+def worker() -> int:
+    """Serve timings: each line of stdin names a law; answers the wall time [s] of its run."""
+    system, exp = adam_system(), Experiment()
+    run_experiment(system, "paper", Experiment(duration=0.15))  # warm-up (imports, caches)
+    print(f"ready {Path(sys.modules['flexarm'].__file__).parent.parent}", flush=True)
+    for line in sys.stdin:
+        t0 = time.perf_counter()
+        run_experiment(system, line.strip(), exp, kernel="compiled")
+        print(f"{time.perf_counter() - t0!r}", flush=True)
+    return 0
+
+
+def _start_worker(root: Path) -> subprocess.Popen:
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(root)]
+    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    ready = proc.stdout.readline().split()
+    if ready[:1] != ["ready"] or Path(ready[1]) != root:
+        proc.kill()
+        raise SystemExit(f"the worker for {root} imported flexarm from {ready[1:]}")
+    return proc
+
+
+def _time(proc: subprocess.Popen, law: str) -> float:
+    proc.stdin.write(law + "\n")
+    proc.stdin.flush()
+    return float(proc.stdout.readline())
+
+
+def against_baseline(baseline: Path, repeat: int, duration: float) -> None:
+    """The compiled-law run of this checkout against ``baseline``'s, alternating rounds."""
+    here = Path(__file__).resolve().parent.parent
+    load0 = os.getloadavg()[0]
+    procs = {"this": _start_worker(here), "baseline": _start_worker(baseline.resolve())}
+    print(f"section 6, compiled law, this checkout against {baseline} (best of {repeat}):")
+    try:
+        for law in ("paper", "integral"):
+            best = {name: np.inf for name in procs}
+            for _ in range(repeat):
+                for name, proc in procs.items():
+                    best[name] = min(best[name], _time(proc, law))
+            rtf = {name: duration / t for name, t in best.items()}
+            print(
+                f"  {law:8s} this {best['this'] * 1e3:6.1f} ms ({rtf['this']:6.1f}x real time, "
+                f"target >= 150: {'ok' if rtf['this'] >= 150 else 'MISSED'}), baseline "
+                f"{best['baseline'] * 1e3:6.1f} ms ({rtf['baseline']:6.1f}x): "
+                f"this / baseline = {best['this'] / best['baseline']:.2f}"
+            )
+    finally:
+        for proc in procs.values():
+            proc.stdin.close()
+            proc.wait()
+    print(f"  load average at start {load0:.2f}, at end {os.getloadavg()[0]:.2f}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3, help="repetitions (best is kept)")
     parser.add_argument("--laws-only", action="store_true", help="only the compiled-law figures")
+    parser.add_argument(
+        "--baseline", type=Path, help="a flexarm checkout (kernel built in place) to time against"
+    )
+    parser.add_argument("--worker", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.worker is not None:
+        return worker()
+    if args.baseline is not None:
+        against_baseline(args.baseline, max(1, args.repeat), Experiment().duration)
+        return 0
     load0 = os.getloadavg()
 
     system = adam_system()

@@ -13,36 +13,9 @@ Sensors StepKernel::sense(const Vector& tau) {
 void StepKernel::sense_into(const Vector& tau, Sensors& out) {
   Impl& s = *impl_;
   if (tau.size() != s.n_theta) throw InputError("tau must have one entry per actuated joint");
-  // generalized_force (flexarm.dynamics): -nle, springs and damping, tau.
-  Vector f = -s.nonlinear();
-  Vector e;
-  s.deflection(e);
-  Vector ve(s.n_e);
-  for (long k = 0; k < s.n_e; ++k) ve(k) = s.v(s.cfg.e_idx_v[k]);
-  Vector spring = -(s.cfg.K_ee * e);
-  spring -= s.cfg.C_ee * ve;
-  for (long k = 0; k < s.n_e; ++k) f(s.cfg.e_idx_v[k]) += spring(k);
-  for (long k = 0; k < s.n_theta; ++k) f(s.cfg.theta_idx_v[k]) += tau(k);
-  if (s.cfg.joint_damping.size())  // JointDynamics.torque at the current velocity
-    for (long k = 0; k < s.n_theta; ++k) {
-      const int i = s.cfg.theta_idx_v[k];
-      const double vk = s.v(i);
-      f(i) += -s.cfg.joint_damping(k) * vk -
-              s.cfg.joint_friction(k) * std::tanh(vk / s.cfg.friction_band);
-    }
-  // A ddq = bias_2 - bias_1 (eq. 19)
   std::array<Vector6, 2> bias;
-  s.bias_accelerations();
-  for (int i = 0; i < 2; ++i)
-    bias[i] = pinocchio::getFrameClassicalAcceleration(
-                  s.model, s.data, static_cast<pinocchio::FrameIndex>(s.cfg.object_frames[i]), LWA)
-                  .toVector();
-  const Vector6 rhs = bias[1] - bias[0];
-  Vector b(s.m);
-  s.constraint_rows(rhs, b);
-  const Vector g = -f;
   KKTResult& sol = s.sensor_sol;
-  s.sensor_solver.solve(s.mass(), g, s.A, b, sol);
+  if (!(s.tree_mode && s.sense_tree(tau, bias))) s.sense_dense(tau, bias);
   out.ddq = sol.x;
   out.rank = sol.rank;
   out.f_r.setZero();

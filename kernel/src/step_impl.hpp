@@ -31,6 +31,11 @@ struct StepKernel::Impl {
   bool tree_mode = true;  // StepSolver::Tree
   TreeFactor tree;
   SchurKKT schur;
+  // The wrist-sensor solve on the tree (tree step): M factorised on the step's own
+  // forward pass (no crba, nonLinearEffects, forwardKinematics or ProxSuite).
+  TreeFactor mass_tree;
+  SchurKKT sensor_schur;
+  Vector zero_d;  // M's "extra" diagonal: none (the armature is the tree's own)
   bool m_current = false;     // M holds the mass matrix of the current state
   bool nle_current = false;   // nle holds the nonlinear effects of the current state
   bool pass_current = false;  // data holds forward_pass() of the current state
@@ -49,6 +54,7 @@ struct StepKernel::Impl {
   // scratch
   Matrix H, A;
   Vector f, g, bvec, e, dq, Ke, dvec, q_next, zero_a;
+  Vector sf, sve, sspring, sb, sg;  // the wrist-sensor solve's scratch
   Vector6 closure_now = Vector6::Zero();  // c(q) of the current state
   bool a_current = false;
   KKTResult sol, sensor_sol;  // the step's and the wrist sensors' solutions (reused)
@@ -58,7 +64,8 @@ struct StepKernel::Impl {
         step_solver(c.eps_abs, c.rank_tol, c.max_iter),
         sensor_solver(c.eps_abs, c.rank_tol, c.max_iter),
         tree_mode(c.step_solver == StepSolver::Tree),
-        schur(c.rank_tol) {
+        schur(c.rank_tol),
+        sensor_schur(c.rank_tol) {
     load_model(cfg.model, model);
     data = pinocchio::Data(model);
     nv = model.nv;
@@ -98,7 +105,11 @@ struct StepKernel::Impl {
           extra_at.push_back({i, j});
           extra_value.push_back(H_extra(i, j));
         }
-    if (tree_mode) tree = TreeFactor(model, H_extra);
+    if (tree_mode) {
+      tree = TreeFactor(model, H_extra);
+      mass_tree = TreeFactor(model, Matrix::Zero(nv, nv));
+      zero_d.setZero(nv);
+    }
     q = pinocchio::neutral(model);
     v.setZero(nv);
     update();
@@ -193,6 +204,87 @@ struct StepKernel::Impl {
     pinocchio::forwardKinematics(model, data, q, v, zero_a);
     a_current = true;
     pass_current = false;
+  }
+
+  // The classical acceleration of object frame i at zero ddq (world-aligned, at the
+  // frame), from the tree step's forward pass: what bias_accelerations() and
+  // getFrameClassicalAcceleration(LWA) give, to rounding. With v, a = oa_gf + g the
+  // parent joint's world spatial velocity and acceleration (at the world origin):
+  // a_lin(p) = a_lin + alpha x p, v_lin(p) = v_lin + omega x p, a_classical = a_lin(p)
+  // + omega x v_lin(p).
+  Vector6 frame_bias(int i) const {
+    const auto fid = static_cast<pinocchio::FrameIndex>(cfg.object_frames[i]);
+    const auto j = model.frames[fid].parentJoint;
+    const pinocchio::Motion& vj = data.ov[j];
+    const pinocchio::Motion aj = data.oa_gf[j] + model.gravity;
+    const Vector3& p = oMb[i].translation();
+    const Vector3 v_p = vj.linear() + vj.angular().cross(p);
+    Vector6 out;
+    out.head<3>() = aj.linear() + aj.angular().cross(p) + vj.angular().cross(v_p);
+    out.tail<3>() = aj.angular();
+    return out;
+  }
+
+  // generalized_force (flexarm.dynamics) into sf: springs and damping, tau, joint
+  // friction at the current velocity, and -nle unless the tree solve takes it as
+  // the bodies' bias forces (with_nle false).
+  void sensor_force(const Vector& tau, bool with_nle) {
+    if (with_nle)
+      sf = -nonlinear();
+    else
+      sf.setZero(nv);
+    deflection(e);
+    sve.resize(n_e);
+    for (long k = 0; k < n_e; ++k) sve(k) = v(cfg.e_idx_v[k]);
+    sspring.noalias() = -(cfg.K_ee * e);
+    sspring.noalias() -= cfg.C_ee * sve;
+    for (long k = 0; k < n_e; ++k) sf(cfg.e_idx_v[k]) += sspring(k);
+    for (long k = 0; k < n_theta; ++k) sf(cfg.theta_idx_v[k]) += tau(k);
+    if (cfg.joint_damping.size())  // JointDynamics.torque at the current velocity
+      for (long k = 0; k < n_theta; ++k) {
+        const int i = cfg.theta_idx_v[k];
+        const double vk = v(i);
+        sf(i) += -cfg.joint_damping(k) * vk - cfg.joint_friction(k) * std::tanh(vk / cfg.friction_band);
+      }
+  }
+
+  // The wrist-sensor KKT (eqs. 20-22) as flexarm.dynamics.forward_dynamics: dense M
+  // (crba), nle, forwardKinematics' bias and ProxSuite, into sensor_sol.
+  void sense_dense(const Vector& tau, std::array<Vector6, 2>& bias) {
+    sensor_force(tau, true);
+    bias_accelerations();  // A ddq = bias_2 - bias_1 (eq. 19)
+    for (int i = 0; i < 2; ++i)
+      bias[i] = pinocchio::getFrameClassicalAcceleration(
+                    model, data, static_cast<pinocchio::FrameIndex>(cfg.object_frames[i]), LWA)
+                    .toVector();
+    sb.resize(m);
+    constraint_rows(bias[1] - bias[0], sb);
+    sg = -sf;
+    sensor_solver.solve(mass(), sg, A, sb, sensor_sol);
+  }
+
+  // The same KKT solved directly on the tree (tree step): the step's forward pass
+  // gives the bias (frame_bias) and nle (body forces), M is factorised on the tree
+  // and the rows by their Schur complement, exact to rounding. False (nothing
+  // solved) if M is not numerically positive definite there: sense_dense() then.
+  bool sense_tree(const Vector& tau, std::array<Vector6, 2>& bias) {
+    if (!pass_current) {
+      tree.forward_pass(model, data, q, v);
+      pass_current = true;
+    }
+    try {
+      mass_tree.factorize(data, zero_d);
+    } catch (const SolverError&) {
+      return false;
+    }
+    sensor_force(tau, false);
+    for (int i = 0; i < 2; ++i) bias[i] = frame_bias(i);
+    sb.resize(m);
+    constraint_rows(bias[1] - bias[0], sb);
+    auto& w = mass_tree.body_forces();
+    for (size_t i = 1; i < w.size(); ++i) w[i] = -data.of[i].toVector();
+    sensor_schur.solve(mass_tree, sf, A, sb, sensor_sol, true);
+    return true;
   }
 
   Vector6 closure() const {
