@@ -26,9 +26,10 @@ at start and end. Run with ``python benchmarks/bench_scenario.py``.
 
 **Against another checkout** (``--baseline DIR``, e.g. a ``git worktree`` of the
 commit before a change, its kernel compiled in place): the compiled-law run of this
-checkout and of ``DIR``, each in a worker process of its own (the same interpreter,
-``flexarm`` imported from its checkout), timed in alternating rounds: both real-time
-factors per law and their ratio, with the load.
+checkout (with the default wrist-sensor solve and with ``FLEXARM_SENSOR_SOLVER=tree``)
+and of ``DIR``, each in a worker process of its own (the same interpreter, ``flexarm``
+imported from its checkout), timed in alternating rounds: the real-time factors per
+law and their ratios to the baseline, with the load.
 """
 
 from __future__ import annotations
@@ -132,9 +133,10 @@ def worker() -> int:
     return 0
 
 
-def _start_worker(root: Path) -> subprocess.Popen:
+def _start_worker(root: Path, env: dict | None = None) -> subprocess.Popen:
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(root)]
-    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    env = {**os.environ, **(env or {})}
+    proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
     ready = proc.stdout.readline().split()
     if ready[:1] != ["ready"] or Path(ready[1]) != root:
         proc.kill()
@@ -150,9 +152,15 @@ def _time(proc: subprocess.Popen, law: str) -> float:
 
 def against_baseline(baseline: Path, repeat: int, duration: float) -> None:
     """The compiled-law run of this checkout against ``baseline``'s, alternating rounds."""
+    from flexarm.kernel import SENSOR_ENV  # this checkout's (the baseline may not have it)
+
     here = Path(__file__).resolve().parent.parent
     load0 = os.getloadavg()[0]
-    procs = {"this": _start_worker(here), "baseline": _start_worker(baseline.resolve())}
+    procs = {
+        "this": _start_worker(here, {SENSOR_ENV: "proxsuite"}),
+        "this, tree sensors": _start_worker(here, {SENSOR_ENV: "tree"}),
+        "baseline": _start_worker(baseline.resolve()),
+    }
     print(f"section 6, compiled law, this checkout against {baseline} (best of {repeat}):")
     try:
         for law in ("paper", "integral"):
@@ -160,13 +168,13 @@ def against_baseline(baseline: Path, repeat: int, duration: float) -> None:
             for _ in range(repeat):
                 for name, proc in procs.items():
                     best[name] = min(best[name], _time(proc, law))
-            rtf = {name: duration / t for name, t in best.items()}
-            print(
-                f"  {law:8s} this {best['this'] * 1e3:6.1f} ms ({rtf['this']:6.1f}x real time, "
-                f"target >= 150: {'ok' if rtf['this'] >= 150 else 'MISSED'}), baseline "
-                f"{best['baseline'] * 1e3:6.1f} ms ({rtf['baseline']:6.1f}x): "
-                f"this / baseline = {best['this'] / best['baseline']:.2f}"
-            )
+            for name, t in best.items():
+                rtf = duration / t
+                verdict = "ok" if rtf >= 150 else "MISSED"
+                print(
+                    f"  {law:8s} {name:18s} {t * 1e3:6.1f} ms ({rtf:6.1f}x real time, target "
+                    f">= 150: {verdict}): / baseline = {t / best['baseline']:.2f}"
+                )
     finally:
         for proc in procs.values():
             proc.stdin.close()

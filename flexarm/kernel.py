@@ -43,6 +43,8 @@ Python, so both paths are reproducible run after run; they agree to rounding
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from .cooperative import CooperativeSystem
@@ -61,9 +63,15 @@ from .kernel_path import (
 from .kernel_record import STEP_SOLVERS, Period, SampleRecord, Sensors, _kernel_args
 from .step_springs import spring_treatment
 
+#: The tree step's wrist-sensor solves, and the variable that picks one (default proxsuite).
+SENSOR_SOLVERS = ("proxsuite", "tree")
+SENSOR_ENV = "FLEXARM_SENSOR_SOLVER"
+
 __all__ = [
     "AVAILABLE",
     "KERNEL_ENV",
+    "SENSOR_ENV",
+    "SENSOR_SOLVERS",
     "STEP_SOLVERS",
     "UNAVAILABLE_REASON",
     "KernelUnavailableError",
@@ -97,6 +105,12 @@ class StepKernel:
             step matrix factorised on the kinematic tree (cost linear in ``nv``);
             ``"proxsuite"``: the earlier step, the dense step matrix and ProxSuite's
             QP to ``eps_abs`` (results differ by that tolerance, ``docs/kernel.md``).
+        sensor_solver: The tree step's wrist-sensor solve: ``"proxsuite"`` as
+            :func:`flexarm.dynamics.forward_dynamics` (dense M, ProxSuite); ``"tree"`` on
+            the step's forward pass (M factorised on the tree, exact to rounding: differs
+            by ProxSuite's tolerance, ``docs/kernel.md``); ``None``: :data:`SENSOR_ENV`.
+        spring_frequency: :func:`~flexarm.step_springs.highest_spring_frequency` if
+            known (an integrator's ``omega_max``), not computed again [rad/s].
 
     Raises:
         KernelUnavailableError: the extension is not usable here (or the tree step
@@ -115,6 +129,8 @@ class StepKernel:
         rank_tol: float = 1e-7,
         max_iter: int = 1000,
         step_solver: str = "tree",
+        sensor_solver: str | None = None,
+        spring_frequency: float | None = None,
     ):
         if not AVAILABLE:
             raise KernelUnavailableError(
@@ -128,10 +144,13 @@ class StepKernel:
         self.system = system
         self.dt = check_positive("dt", dt)
         self.beta = check_positive("beta", beta, allow_zero=True)
-        implicit_springs = spring_treatment(system, self.dt, implicit_springs)[0]
+        if spring_frequency is not None:
+            spring_frequency = check_positive("spring_frequency", spring_frequency, True)
+        implicit_springs = spring_treatment(system, self.dt, implicit_springs, spring_frequency)[0]
         if step_solver not in STEP_SOLVERS:
             raise InvalidInputError("step_solver", step_solver, f"one of {STEP_SOLVERS}")
         self.step_solver = step_solver
+        self.sensor_solver = _sensor_solver(sensor_solver)
         fm = system.fmodel
         self._theta = fm.theta_idx_v
         self._n_theta = fm.n_theta
@@ -154,6 +173,7 @@ class StepKernel:
                 f"the compiled kernel cannot run this system: {exc} (step_solver='proxsuite' "
                 "or the Python path can)"
             ) from None
+        self._k.set_tree_sensors(self.sensor_solver == "tree")
         self.set_state(system.q0, np.zeros(system.nv))
 
     # ------------------------------------------------------------------ state
@@ -359,6 +379,15 @@ class StepKernel:
             return self._k.task_sample(tau)
         except _ext.KernelSolverError as exc:
             raise SolverError(str(exc)) from None
+
+
+def _sensor_solver(name: str | None) -> str:
+    """``sensor_solver`` checked; ``None``: :data:`SENSOR_ENV`'s value, else ``"proxsuite"``."""
+    field = "sensor_solver" if name is not None else SENSOR_ENV
+    name = name if name is not None else os.environ.get(SENSOR_ENV) or "proxsuite"
+    if name not in SENSOR_SOLVERS:
+        raise InvalidInputError(field, name, f"one of {SENSOR_SOLVERS}")
+    return name
 
 
 def _period_inputs(tau, gain, cmd) -> str:

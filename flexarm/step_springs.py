@@ -74,19 +74,24 @@ def check_step(system, dt: float, method: str, omega_max: float) -> None:
         )
 
 
-def spring_treatment(system, dt: float, implicit_springs: bool | None) -> tuple[bool, float]:
+def spring_treatment(
+    system, dt: float, implicit_springs: bool | None, omega_max: float | None = None
+) -> tuple[bool, float]:
     """Whether a semi-implicit step of ``dt`` [s] treats the springs implicitly, and ``omega_max``.
 
     ``None`` follows the model: implicit when :math:`\\omega_{max}\\Delta t > 1`
     (half the explicit limit; the paper model's steps stay explicit, a
     ``beam2`` link with torsion at 1 ms does not). ``False`` with a step
     beyond the explicit limit :math:`2/\\omega_{max}` is refused, naming it.
-    Shared by :class:`SemiImplicitEuler` and :class:`flexarm.kernel.StepKernel`.
+    Shared by :class:`SemiImplicitEuler` and :class:`flexarm.kernel.StepKernel`;
+    ``omega_max`` [rad/s], when given, is :func:`highest_spring_frequency` already
+    computed (the kernel of a run takes its integrator's).
 
     Raises:
         InvalidInputError: ``implicit_springs=False`` and ``dt`` above the limit (field ``dt``).
     """
-    omega_max = highest_spring_frequency(system)
+    if omega_max is None:
+        omega_max = highest_spring_frequency(system)
     if implicit_springs is None:
         return omega_max * dt > 1.0, omega_max
     if not implicit_springs:

@@ -212,6 +212,7 @@ PYBIND11_MODULE(_kernel, m) {
       .def_property_readonly("q", [](const StepKernel& k) { return Vector(k.q()); })
       .def_property_readonly("v", [](const StepKernel& k) { return Vector(k.v()); })
       .def("closure_error", &StepKernel::closure_error)
+      .def("set_tree_sensors", &StepKernel::set_tree_sensors, py::arg("on"))
       .def("mass_matrix", &StepKernel::mass_matrix)
       .def("nonlinear_effects", &StepKernel::nonlinear_effects)
       .def("tree_factorize", &StepKernel::tree_factorize, py::arg("d"),

@@ -20,7 +20,7 @@ from flexarm.control.scenario.experiment import Experiment
 from flexarm.control.scenario.run import run_experiment
 from flexarm.control.scenario.run_setup import prepare_run
 from flexarm.exceptions import SingularityError
-from flexarm.kernel import AVAILABLE
+from flexarm.kernel import AVAILABLE, SENSOR_ENV, SENSOR_SOLVERS
 from flexarm.kernel_law import LAW_ENV, numpy_blas
 
 pytestmark = pytest.mark.skipif(not AVAILABLE, reason="the compiled kernel is not built")
@@ -68,8 +68,10 @@ def _run(monkeypatch, system, name, exp, compiled: bool, law=None):
     return result, len(calls)
 
 
+@pytest.mark.parametrize("sensors", SENSOR_SOLVERS)
 @pytest.mark.parametrize("name", ["paper", "integral"])
-def test_section6_bit_for_bit(monkeypatch, system, blas, name):
+def test_section6_bit_for_bit(monkeypatch, system, blas, name, sensors):
+    monkeypatch.setenv(SENSOR_ENV, sensors)  # the same sensor solve on both paths
     exp = Experiment()
     law_c, law_p = _law(system, name, exp), _law(system, name, exp)
     compiled, n_compiled = _run(monkeypatch, system, name, exp, True, law_c)

@@ -27,7 +27,7 @@ from flexarm.adam.system import adam_system
 from flexarm.control import CSV_COLUMNS, Experiment, run_experiment, write_csv
 from flexarm.control.laws.hybrid import SymmetricHybridController
 from flexarm.control.scenario.servo import VelocityServo
-from flexarm.dynamics import forward_dynamics
+from flexarm.dynamics import build_forward_dynamics_kkt, forward_dynamics
 from flexarm.integrator import SemiImplicitEuler
 from flexarm.kkt import KKTSolver, KKTSystem
 from flexarm.simulation import simulate
@@ -152,10 +152,12 @@ def test_the_implicit_springs_change_the_step_as_dt2_K(adam):
 
 # ---------------------------------------------------------- the sensors
 @needs_kernel
-def test_wrist_sensors_are_forward_dynamics(system):
+@pytest.mark.parametrize("sensor_solver", fk.SENSOR_SOLVERS)
+def test_wrist_sensors_are_forward_dynamics(system, sensor_solver):
+    """Both sensor solves against the Python path's (ProxSuite to eps_abs = 1e-10)."""
     q, v, rng = drifted_state(system, 4)
     tau = rng.standard_normal(system.fmodel.n_theta)
-    kern = fk.StepKernel(system, 1e-3)
+    kern = fk.StepKernel(system, 1e-3, sensor_solver=sensor_solver)
     kern.set_state(q, v)
     sens = kern.sense(tau)
     fd = forward_dynamics(SystemState(system, q, v), tau)
@@ -165,6 +167,40 @@ def test_wrist_sensors_are_forward_dynamics(system):
     np.testing.assert_allclose(sens.f_b, fd.f_b, rtol=0, atol=1e-9 * scale)
     np.testing.assert_allclose(sens.f_h, fd.f_h, rtol=0, atol=1e-9 * scale)
     assert sens.rank == fd.rank
+
+
+@needs_kernel
+def test_tree_wrist_sensors_solve_their_kkt_system_to_rounding(system):
+    """sensor_solver="tree" is a direct solve: the KKT conditions of eqs. (19)-(22),
+    H x + g + A^T lambda = 0 and A x = b, built in Python (crba, rnea: independent of the
+    tree), hold to ~100 ulp of the terms' sizes, where ProxSuite stops at eps_abs."""
+    q, v, rng = drifted_state(system, 6)
+    tau = rng.standard_normal(system.fmodel.n_theta)
+    kern = fk.StepKernel(system, 1e-3, sensor_solver="tree")
+    kern.set_state(q, v)
+    kern.advance(3)  # the sensors then reuse the step's own forward pass
+    sens = kern.sense(tau)
+    state = SystemState(system, kern.q, kern.v)
+    kkt = build_forward_dynamics_kkt(state, tau)
+    lam = sens.f_r[system.constrained_idx]
+    x = sens.ddq
+    inf = lambda a: np.max(np.abs(a))  # noqa: E731
+    size = inf(kkt.H) * inf(x) * system.nv + inf(kkt.A) * inf(lam) * lam.size + inf(kkt.g)
+    assert inf(kkt.H @ x + kkt.g + kkt.A.T @ lam) <= ROUND * size
+    assert inf(kkt.A @ x - kkt.b) <= ROUND * (inf(kkt.A) * inf(x) * system.nv + inf(kkt.b))
+
+
+@needs_kernel
+def test_the_sensor_solver_is_checked_and_read_from_the_environment(adam, monkeypatch):
+    with pytest.raises(InvalidInputError, match="sensor_solver"):
+        fk.StepKernel(adam, 1e-3, sensor_solver="dense")
+    monkeypatch.setenv(fk.SENSOR_ENV, "tree")
+    assert fk.StepKernel(adam, 1e-3).sensor_solver == "tree"
+    monkeypatch.setenv(fk.SENSOR_ENV, "exact")
+    with pytest.raises(InvalidInputError, match=fk.SENSOR_ENV):
+        fk.StepKernel(adam, 1e-3)
+    monkeypatch.delenv(fk.SENSOR_ENV)
+    assert fk.StepKernel(adam, 1e-3).sensor_solver == "proxsuite"
 
 
 @needs_kernel

@@ -135,7 +135,13 @@ class KernelPlant:
     def __init__(self, ctx, q0, integ, n_sub, n_rows):
         system = ctx.system
         self.ctx, self.gain = ctx, ctx.gain
-        kern = StepKernel(system, integ.dt, integ.beta, implicit_springs=integ.implicit_springs)
+        kern = StepKernel(
+            system,
+            integ.dt,
+            integ.beta,
+            implicit_springs=integ.implicit_springs,
+            spring_frequency=integ.omega_max,
+        )
         kern.set_state(q0, np.zeros(system.nv))
         self.kern = kern
         self.rec = kern.sample_record(n_rows, ctx.gain)

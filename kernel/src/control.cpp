@@ -21,7 +21,8 @@ TaskSample StepKernel::task_sample(const Vector& tau) {
 void StepKernel::task_sample_into(const Vector& tau, TaskSample& out) {
   Sensors& sens = sensors_;
   sense_into(tau, sens);
-  const Kinematics kin = kinematics();
+  Kinematics& kin = kin_;  // scratch (no allocations per sample)
+  kinematics_into(kin);
   const std::array<Vector3, 2> grasp = grasp_translations();
   out.f_r = sens.f_r;
   // measure(): wrist wrenches to the stick tips (eq. 1), task forces (eq. 5).
@@ -32,7 +33,8 @@ void StepKernel::task_sample_into(const Vector& tau, TaskSample& out) {
     f.tail<3>() -= pinocchio::skew(stick) * f.head<3>();
     f_b[i] = f;
   }
-  Vector h(12);
+  Vector& h = out.h;
+  h.resize(12);
   h.head<6>() = f_b[0] + f_b[1];
   h.tail<6>() = 0.5 * (f_b[0] - f_b[1]);
   // workspace_position(): z = [p_a; log R_a; p_r; log(R1 R2^T)].
@@ -41,7 +43,8 @@ void StepKernel::task_sample_into(const Vector& tau, TaskSample& out) {
   const Matrix3 R12 = R1.transpose() * R2;
   const Vector3 half = 0.5 * pinocchio::log3(R12);
   const Matrix3 R_a = R1 * pinocchio::exp3(half);
-  Vector z(12);
+  Vector& z = out.z;
+  z.resize(12);
   z.segment<3>(0) = 0.5 * (kin.translation[0] + kin.translation[1]);
   z.segment<3>(3) = pinocchio::log3(R_a);
   z.segment<3>(6) = kin.translation[0] - kin.translation[1];
@@ -54,7 +57,8 @@ void StepKernel::task_sample_into(const Vector& tau, TaskSample& out) {
   // task_jacobian(): J = U^T diag(J_b1theta, J_b2theta), internal rows in Sigma_a (eq. 30).
   const auto& th = theta_indices();
   const long nt = static_cast<long>(th.size());
-  Matrix J(12, nt);
+  Matrix& J = out.task_jacobian;
+  J.resize(12, nt);
   for (long k = 0; k < nt; ++k) {
     const auto c1 = kin.J_object.col(th[k]).head<6>();
     const auto c2 = kin.J_object.col(th[k]).tail<6>();
@@ -63,10 +67,7 @@ void StepKernel::task_sample_into(const Vector& tau, TaskSample& out) {
   }
   J.middleRows<3>(6) = (R_a.transpose() * J.middleRows<3>(6)).eval();
   J.middleRows<3>(9) = (R_a.transpose() * J.middleRows<3>(9)).eval();
-  out.z = z;
-  out.h = h;
   out.rotation_object_to_world = R_a;
-  out.task_jacobian = J;
   // Its SVD, for the law's pseudo-inverse (SymmetricHybridController._pinv).
   Eigen::JacobiSVD<Matrix>& svd = svd_;
   svd.compute(J, Eigen::ComputeThinU | Eigen::ComputeThinV);
@@ -85,7 +86,8 @@ void StepKernel::record_sample(long k, double closure, const Vector& gain, const
     throw InputError("gain, command and tau_ff must have one entry per actuated joint");
   // The scenario's servo torque: gain * (command - v[theta]) (+ tau_ff), elementwise.
   const Vector& vel = v();
-  Vector tau(nt);
+  Vector& tau = tau_;
+  tau.resize(nt);
   for (long i = 0; i < nt; ++i) tau(i) = gain(i) * (command(i) - vel(th[i]));
   if (tau_ff.size()) tau += tau_ff;
   TaskSample& ts = sample_;

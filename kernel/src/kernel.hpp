@@ -156,6 +156,13 @@ class StepKernel {
   void sense_into(const Vector& tau, Sensors& out);
 
   Kinematics kinematics() const;
+  void kinematics_into(Kinematics& k) const;
+
+  /// The wrist-sensor solve of sense(), task_sample() and record_sample() with the
+  /// tree step: false (default) as flexarm.dynamics.forward_dynamics (dense M, ProxSuite
+  /// to eps_abs); true directly on the step's forward pass (M factorised on the tree,
+  /// the rows by their Schur complement), exact to rounding (docs/kernel.md).
+  void set_tree_sensors(bool on);
 
   /// Wrist sensors with joint torques tau, then the task vectors z, h, R_a and
   /// J_Dtheta (as SymmetricHybridController.measure and task_jacobian).
@@ -191,6 +198,8 @@ class StepKernel {
   Sensors sensors_;
   TaskSample sample_;
   Eigen::JacobiSVD<Matrix> svd_;
+  Vector tau_;
+  Kinematics kin_;
 
 };
 

@@ -15,7 +15,7 @@ void StepKernel::sense_into(const Vector& tau, Sensors& out) {
   if (tau.size() != s.n_theta) throw InputError("tau must have one entry per actuated joint");
   std::array<Vector6, 2> bias;
   KKTResult& sol = s.sensor_sol;
-  if (!(s.tree_mode && s.sense_tree(tau, bias))) s.sense_dense(tau, bias);
+  if (!(s.tree_mode && s.tree_sensors && s.sense_tree(tau, bias))) s.sense_dense(tau, bias);
   out.ddq = sol.x;
   out.rank = sol.rank;
   out.f_r.setZero();
@@ -42,9 +42,16 @@ void StepKernel::sense_into(const Vector& tau, Sensors& out) {
   }
 }
 
+void StepKernel::set_tree_sensors(bool on) { impl_->tree_sensors = on; }
+
 Kinematics StepKernel::kinematics() const {
-  const Impl& s = *impl_;
   Kinematics k;
+  kinematics_into(k);
+  return k;
+}
+
+void StepKernel::kinematics_into(Kinematics& k) const {
+  const Impl& s = *impl_;
   k.J_object.resize(12, s.nv);
   k.J_object.topRows<6>() = s.J[0];
   k.J_object.bottomRows<6>() = s.J[1];
@@ -52,7 +59,6 @@ Kinematics StepKernel::kinematics() const {
     k.rotation[i] = s.oMb[i].rotation();
     k.translation[i] = s.oMb[i].translation();
   }
-  return k;
 }
 
 const std::vector<int>& StepKernel::theta_indices() const { return impl_->cfg.theta_idx_v; }

@@ -36,6 +36,7 @@ struct StepKernel::Impl {
   TreeFactor mass_tree;
   SchurKKT sensor_schur;
   Vector zero_d;  // M's "extra" diagonal: none (the armature is the tree's own)
+  bool tree_sensors = false;  // StepKernel::set_tree_sensors
   bool m_current = false;     // M holds the mass matrix of the current state
   bool nle_current = false;   // nle holds the nonlinear effects of the current state
   bool pass_current = false;  // data holds forward_pass() of the current state
@@ -250,7 +251,11 @@ struct StepKernel::Impl {
 
   // The wrist-sensor KKT (eqs. 20-22) as flexarm.dynamics.forward_dynamics: dense M
   // (crba), nle, forwardKinematics' bias and ProxSuite, into sensor_sol.
+  // The tree step's forward pass stays valid: nonLinearEffects, forwardKinematics and
+  // crba rewrite data.liMi, oMi and J with its own formulas, bit for bit, and leave
+  // data.ov, oa_gf, oinertias and of alone (the next step skips a pass per sample).
   void sense_dense(const Vector& tau, std::array<Vector6, 2>& bias) {
+    const bool pass = pass_current;
     sensor_force(tau, true);
     bias_accelerations();  // A ddq = bias_2 - bias_1 (eq. 19)
     for (int i = 0; i < 2; ++i)
@@ -261,6 +266,7 @@ struct StepKernel::Impl {
     constraint_rows(bias[1] - bias[0], sb);
     sg = -sf;
     sensor_solver.solve(mass(), sg, A, sb, sensor_sol);
+    pass_current = pass;
   }
 
   // The same KKT solved directly on the tree (tree step): the step's forward pass
