@@ -40,7 +40,16 @@ import numpy as np
 from .exceptions import InvalidInputError, SolverError
 from .kernel_path import _ext
 
-__all__ = ["LAW_ENV", "CompiledHybridLaw", "NumpyBlas", "compiled_hybrid_law", "law_enabled"]
+__all__ = [
+    "LAW_ENV",
+    "CompiledHybridLaw",
+    "HeldState",
+    "NumpyBlas",
+    "TermConstants",
+    "compiled_hybrid_law",
+    "law_enabled",
+    "no_terms",
+]
 
 #: Environment variable: ``0``, ``off``, ``false`` or ``python`` run the Python law.
 LAW_ENV = "FLEXARM_COMPILED_LAW"
@@ -143,17 +152,67 @@ def _rounds_as_numpy(gemm, gemv, ilp64: bool, n_theta: int) -> bool:
     return True
 
 
+class TermConstants(NamedTuple):
+    """The built-in terms of a compiled hybrid law, as arrays (``flexarm.control`` forms them).
+
+    Attributes:
+        gravity_model: The kernel's model bytes for the gravity compensation
+            :math:`g_\\theta(q)` (``None``: no such term).
+        theta_idx_v: The actuated joints' indices in :math:`v`.
+        task_rates: The task-rate terms in the law's list order, each ``"velocity"``
+            (:math:`S\\dot z_d`) or ``"integral"`` (:math:`K_{zi}\\zeta`).
+        selection: :math:`S` ``(12,)`` [-] (velocity feed-forward).
+        integral: ``(gain, step, max)``: :math:`S K_{zi}` [1/s], :math:`T_s S` [s] and the
+            anti-windup bound [m s, rad s], each ``(12,)`` (zeros without the integral).
+        friction: ``(c, F_c, v_b)`` of the friction feed-forward, each ``(n_theta,)``
+            [N m s/rad, N m, rad/s], or ``None``.
+    """
+
+    gravity_model: bytes | None
+    theta_idx_v: tuple
+    task_rates: tuple
+    selection: np.ndarray
+    integral: tuple
+    friction: tuple | None
+
+
+def no_terms() -> TermConstants:
+    """The constants of a law without terms."""
+    z = np.zeros(12)
+    return TermConstants(None, (), (), z, (z, z, z), None)
+
+
+class HeldState(NamedTuple):
+    """What a compiled run carries from sample to sample, in and out of :meth:`CompiledHybridLaw.run`.
+
+    Attributes:
+        command: The command held into the next sample ``(n_theta,)`` [rad/s].
+        xi: The force integral :math:`\\xi` ``(12,)`` [N s, N m s].
+        zeta: The position integral :math:`\\zeta` ``(12,)`` [m s, rad s].
+        feedforward: The feed-forward torque held into the next sample [N m] or ``None``.
+        period_torque: The torque held over the next period [N m] or ``None``.
+    """
+
+    command: np.ndarray
+    xi: np.ndarray
+    zeta: np.ndarray
+    feedforward: np.ndarray | None
+    period_torque: np.ndarray | None
+
+
 class CompiledHybridLaw:
-    """The plain symmetric hybrid law's constants in the kernel (module docstring).
+    """The symmetric hybrid law's constants and its built-in terms in the kernel (module docstring).
 
     Made by :func:`compiled_hybrid_law`; the arrays are the Python law's own.
     """
 
-    def __init__(self, handle, n_theta: int):
+    def __init__(self, handle, terms, n_theta: int):
         self._handle = handle
+        self._terms = terms
         self.n_theta = n_theta
+        self._none = np.zeros(0)
 
-    def run(self, kernel, rec, samples, desired, command, xi, commands) -> tuple:
+    def run(self, kernel, rec, samples, desired, held: HeldState, records) -> tuple:
         """Control samples ``samples = (begin, end, first_steps, n_sub)`` on ``kernel``.
 
         Args:
@@ -161,44 +220,47 @@ class CompiledHybridLaw:
             rec: Its :class:`~flexarm.kernel.SampleRecord` (row ``k``: sample ``k``).
             samples: ``(begin, end, first_steps, n_sub)``: samples ``begin .. end - 1``,
                 ``first_steps`` physics steps before sample 0, ``n_sub`` before the others.
-            desired: ``(z_d, h_d)``: :math:`z_d` ``(rows, 12)`` C-ordered [m, rad] and
-                :math:`h_d` ``(12,)`` [N, N m].
-            command: The command held into sample ``begin`` ``(n_theta,)`` [rad/s].
-            xi: The integral state :math:`\\xi` ``(12,)`` [N s, N m s].
-            commands: ``(rows, n_theta)`` C-ordered, row ``k`` written [rad/s].
+            desired: ``(z_d, z_dot_d, h_d)``: :math:`z_d` and :math:`\\dot z_d` ``(rows, 12)``
+                C-ordered [m, rad; m/s, rad/s] and :math:`h_d` ``(12,)`` [N, N m].
+            held: The state held into sample ``begin``.
+            records: ``(commands, torques)``, each ``(rows, n_theta)`` C-ordered: row ``k``
+                written with sample ``k``'s command [rad/s] and feed-forward torque [N m].
 
         Returns:
-            ``(command, xi, singular)``: the last command, :math:`\\xi` after it, and the
-            sample whose :math:`J_{D\\theta}` was singular (its sample recorded, no command
-            computed; the run stops there) or ``-1``.
+            ``(held, singular)``: the state after the last sample run, and the sample whose
+            :math:`J_{D\\theta}` was singular (its sample recorded, no command computed; the
+            run stops there) or ``-1``.
 
         Raises:
             SolverError: ProxSuite did not reach its tolerance.
         """
-        begin, end, first_steps, n_sub = samples
-        z_d, h_d = desired
+        z_d, z_dot, h_d = desired
+        commands, torques = records
+        none = self._none
+        ff = none if held.feedforward is None else held.feedforward
+        tau = none if held.period_torque is None else held.period_torque
         try:
-            return kernel._k.run_hybrid(
-                rec.handle,
-                self._handle,
-                begin,
-                end,
-                first_steps,
-                n_sub,
-                z_d,
-                h_d,
-                commands,
-                command,
-                xi,
-            )
+            out = kernel._k.run_hybrid(
+                rec.handle, self._handle, self._terms, tuple(samples), z_d, z_dot, h_d,
+                commands, torques, held.command, held.xi, held.zeta, ff, tau,
+            )  # fmt: skip
         except _ext.KernelSolverError as exc:
             raise SolverError(str(exc)) from None
         except (_ext.KernelInputError, TypeError) as exc:
-            raise InvalidInputError("run_hybrid", (begin, end), str(exc)) from None
+            raise InvalidInputError("run_hybrid", tuple(samples), str(exc)) from None
+        command, xi, zeta, ff, tau, singular = out
+        after = HeldState(command, xi, zeta, ff if ff.size else None, tau if tau.size else None)
+        return after, singular
 
 
 def compiled_hybrid_law(
-    gains, servo_gain, integral: bool, rank: int, damping_sq: float, singular_threshold: float
+    gains,
+    servo_gain,
+    integral: bool,
+    rank: int,
+    damping_sq: float,
+    singular_threshold: float,
+    terms: TermConstants | None = None,
 ) -> CompiledHybridLaw | None:
     """The law in the kernel, or ``None`` (no kernel, :data:`LAW_ENV` off, no NumPy BLAS).
 
@@ -212,6 +274,7 @@ def compiled_hybrid_law(
         damping_sq: :math:`\\lambda^2` of the damped least-squares inverse, as the Python law
             forms it (``damping**2``; 0: none) [-].
         singular_threshold: Relative singular-value threshold.
+        terms: The law's built-in terms (``None``: none).
     """
     servo_gain = np.asarray(servo_gain, dtype=float)
     n_theta = servo_gain.size
@@ -231,4 +294,18 @@ def compiled_hybrid_law(
         blas.gemv,
         blas.ilp64,
     )
-    return CompiledHybridLaw(handle, n_theta)
+    return CompiledHybridLaw(handle, _terms_handle(terms or no_terms(), n_theta), n_theta)
+
+
+def _terms_handle(terms: TermConstants, n_theta: int):
+    """The kernel's ``HybridTerms`` of ``terms``."""
+    friction = terms.friction
+    c, f, band = (
+        (np.zeros(0),) * 3 if friction is None else (np.asarray(x, float) for x in friction)
+    )
+    gain, step, bound = (np.asarray(x, dtype=float) for x in terms.integral)
+    return _ext.HybridTerms(
+        terms.gravity_model, list(terms.theta_idx_v), list(terms.task_rates),
+        np.asarray(terms.selection, dtype=float), gain, step, bound,
+        friction is not None, c, f, band,
+    )  # fmt: skip

@@ -136,29 +136,71 @@ std::unique_ptr<HybridLaw> make_law(const Vector& rate_gain, const Vector& force
   return law;
 }
 
-// Samples begin .. end - 1 of the plain hybrid law's run (hybrid_law.hpp):
-// (command, xi, singular sample or -1).
-py::tuple run_law(StepKernel& k, const SampleRecord& rec, const HybridLaw& law, long begin,
-                  long end, int first_steps, int n_sub, py::array z_desired,
-                  const Vector& h_desired, py::array commands, const Vector& command,
-                  const Vector& xi) {
+// The hybrid law's built-in terms (hybrid_terms.hpp); model: the kernel's model bytes, or
+// None without gravity compensation; task_rates: "velocity" or "integral", in list order.
+std::unique_ptr<HybridTerms> make_terms(const py::object& model, std::vector<int> theta_idx_v,
+                                        const std::vector<std::string>& task_rates,
+                                        const Vector& selection, const Vector& zi_gain,
+                                        const Vector& zi_step, const Vector& zi_max,
+                                        bool friction, const Vector& fr_damping,
+                                        const Vector& fr_friction, const Vector& fr_band) {
+  auto terms = std::make_unique<HybridTerms>();
+  if (!model.is_none())
+    terms->gravity = std::make_unique<GravityTorque>(std::string(py::bytes(model)),
+                                                     std::move(theta_idx_v));
+  for (const std::string& kind : task_rates) {
+    if (kind == "velocity")
+      terms->task_rates.push_back(TaskRateKind::VelocityFeedforward);
+    else if (kind == "integral")
+      terms->task_rates.push_back(TaskRateKind::PositionIntegral);
+    else
+      throw InputError("a task-rate term is \"velocity\" or \"integral\", not " + kind);
+  }
+  for (const Vector* x : {&selection, &zi_gain, &zi_step, &zi_max})
+    if (x->size() != 12) throw InputError("the terms' task constants must have 12 entries");
+  if (fr_damping.size() != fr_friction.size() || fr_damping.size() != fr_band.size())
+    throw InputError("the friction constants must have one entry per joint");
+  terms->selection = selection;
+  terms->zi_gain = zi_gain;
+  terms->zi_step = zi_step;
+  terms->zi_max = zi_max;
+  terms->friction = friction;
+  terms->fr_damping = fr_damping;
+  terms->fr_friction = fr_friction;
+  terms->fr_band = fr_band;
+  return terms;
+}
+
+// Samples begin .. end - 1 of the hybrid law's run (hybrid_law.hpp): (command, xi, zeta,
+// feed-forward, period torque, singular sample or -1); held torques: empty arrays for none.
+py::tuple run_law(StepKernel& k, const SampleRecord& rec, const HybridLaw& law,
+                  const HybridTerms& terms, std::array<long, 4> samples, py::array z_desired,
+                  py::array z_dot, const Vector& h_desired, py::array commands,
+                  py::array torques, const Vector& command, const Vector& xi,
+                  const Vector& zeta, const Vector& feedforward, const Vector& period_torque) {
   const py::ssize_t rows = rec.b.rows;
   const py::ssize_t nt = static_cast<py::ssize_t>(k.theta_indices().size());
   HybridRun run;
-  run.begin = begin;
-  run.end = end;
-  run.first_steps = first_steps;
-  run.n_sub = n_sub;
+  run.begin = samples[0];
+  run.end = samples[1];
+  run.first_steps = static_cast<int>(samples[2]);
+  run.n_sub = static_cast<int>(samples[3]);
   run.z_desired = checked(z_desired, "z_desired", {rows, 12});
+  run.z_dot = checked(z_dot, "z_dot", {rows, 12});
   run.commands = checked(commands, "commands", {rows, nt});
+  run.torques = checked(torques, "torques", {rows, nt});
   run.h_desired = h_desired;
   run.command = command;
   run.xi = xi;
+  run.zeta = zeta;
+  run.feedforward = feedforward;
+  run.period_torque = period_torque;
   {
     py::gil_scoped_release release;
-    run_hybrid(k, law, rec.gain, rec.b, run);
+    run_hybrid(k, law, terms, rec.gain, rec.b, run);
   }
-  return py::make_tuple(run.command, run.xi, run.singular);
+  return py::make_tuple(run.command, run.xi, run.zeta, run.feedforward, run.period_torque,
+                        run.singular);
 }
 
 }  // namespace
@@ -194,6 +236,12 @@ PYBIND11_MODULE(_kernel, m) {
            py::arg("integral_gain"), py::arg("servo_gain"), py::arg("integral"), py::arg("rank"),
            py::arg("damping_sq"), py::arg("singular_threshold"), py::arg("gemm"),
            py::arg("gemv"), py::arg("ilp64"));
+
+  py::class_<HybridTerms>(m, "HybridTerms", "The hybrid law's built-in terms (hybrid_terms.hpp)")
+      .def(py::init(&make_terms), py::arg("model"), py::arg("theta_idx_v"),
+           py::arg("task_rates"), py::arg("selection"), py::arg("zi_gain"), py::arg("zi_step"),
+           py::arg("zi_max"), py::arg("friction"), py::arg("fr_damping"),
+           py::arg("fr_friction"), py::arg("fr_band"));
 
   py::class_<StepKernel>(m, "StepKernel")
       .def(py::init(&make_kernel), py::arg("model"), py::arg("constrained"),
@@ -256,10 +304,12 @@ PYBIND11_MODULE(_kernel, m) {
           py::arg("tau_advance"), py::arg("tau_ff"), py::arg("closure"),
           "n steps with command held (if n > 0), then sample k into the record; "
           "returns the period's largest closure error (or closure if n == 0)")
-      .def("run_hybrid", &run_law, py::arg("record"), py::arg("law"), py::arg("begin"),
-           py::arg("end"), py::arg("first_steps"), py::arg("n_sub"), py::arg("z_desired"),
-           py::arg("h_desired"), py::arg("commands"), py::arg("command"), py::arg("xi"),
-           "samples begin..end-1 with the compiled hybrid law: (command, xi, singular or -1)")
+      .def("run_hybrid", &run_law, py::arg("record"), py::arg("law"), py::arg("terms"),
+           py::arg("samples"), py::arg("z_desired"), py::arg("z_dot"), py::arg("h_desired"),
+           py::arg("commands"), py::arg("torques"), py::arg("command"), py::arg("xi"),
+           py::arg("zeta"), py::arg("feedforward"), py::arg("period_torque"),
+           "samples (begin, end, first_steps, n_sub) with the compiled hybrid law and its "
+           "terms: (command, xi, zeta, feedforward, period_torque, singular or -1)")
       .def(
           "sense",
           [](StepKernel& k, const Vector& tau) {

@@ -26,6 +26,7 @@ SOURCES = [
     "kernel/src/schur.cpp",
     "kernel/src/control.cpp",
     "kernel/src/hybrid_law.cpp",
+    "kernel/src/hybrid_terms.cpp",
     "kernel/src/model_io.cpp",
 ]
 

@@ -53,6 +53,7 @@ UNIT_SECONDS = {
     "kernel/src/control.cpp": 17.9,
     "kernel/src/schur.cpp": 15.5,
     "kernel/src/hybrid_law.cpp": 4.7,
+    "kernel/src/hybrid_terms.cpp": 30.0,
 }
 #: Environment variables that set the number of parallel units (first found wins).
 JOBS_ENV = ("FLEXARM_BUILD_JOBS", "NPY_NUM_BUILD_JOBS")

@@ -111,9 +111,9 @@ def test_singular_raises_as_python(monkeypatch, system, blas):
 
 
 def test_terms_and_switch_keep_python(monkeypatch, system, blas):
-    exp = Experiment(duration=0.3, gravity_compensation=True)
+    exp = Experiment(duration=0.3, inertia_feedforward=True)
     _, n = _run(monkeypatch, system, "paper", exp, True, _law(system, "paper", exp))
-    assert n == 0  # a term (gravity compensation): the Python law
+    assert n == 0  # a term the kernel does not run (inertia feed-forward): the Python law
 
     class Custom(SymmetricHybridController):
         pass

@@ -120,6 +120,16 @@ class PositionIntegral(Term):
         with np.errstate(divide="ignore"):
             self._max = np.where(self.gain > 0, self.limit / self.gain, 0.0)
 
+    @property
+    def step(self) -> np.ndarray:
+        """:math:`T_s S` ``(12,)`` [s] (after setup)."""
+        return self._step
+
+    @property
+    def bound(self) -> np.ndarray:
+        """The anti-windup bound :math:`\\zeta_{max}` ``(12,)``, 0 where :math:`K_{zi} = 0` [m s, rad s]."""
+        return self._max
+
     def reset(self) -> None:
         """:math:`\\zeta = 0`, not held."""
         self.state[:] = 0.0

@@ -1,33 +1,38 @@
 """The sample loop with the hybrid law compiled: a run that never returns to Python.
 
-When a run's law is the plain symmetric hybrid law (:class:`SymmetricHybridController`
-itself, ``law="paper"`` or ``"integral"``, no active term: no posture task, gravity
-compensation, friction or inertia feed-forward, velocity feed-forward or position
-integral) on the kernel's rigid plant (:class:`~flexarm.control.scenario.plants.KernelPlant`
-without a measured-state view), :func:`run_compiled` runs the samples of
+When a run's law is the symmetric hybrid law (:class:`SymmetricHybridController`
+itself, ``law="paper"`` or ``"integral"``) whose active terms are all built-in ones
+the kernel knows (gravity compensation, velocity and friction feed-forward, the
+position integral: :mod:`flexarm.control.scenario.compiled_terms`) on the kernel's
+rigid plant (:class:`~flexarm.control.scenario.plants.KernelPlant` without a
+measured-state view), :func:`run_compiled` runs the samples of
 :func:`~flexarm.control.scenario.sample_loop.run_samples` in one C++ call
-(:class:`flexarm.kernel_law.CompiledHybridLaw`): per sample the control period, the
-sample into the record and eqs. (27)-(29), as the Python loop does, bit for bit
-(:mod:`flexarm.kernel_law` says how). Every other law, plant or setting keeps the
-Python loop unchanged; so does ``FLEXARM_COMPILED_LAW=0``.
+(:class:`flexarm.kernel_law.CompiledHybridLaw`): per sample the control period with
+the command and its torque held, the sample torque, the sample into the record,
+eqs. (27)-(29) and the terms, as the Python loop does, bit for bit
+(:mod:`flexarm.kernel_law` says how; the friction feed-forward to rounding,
+:mod:`~flexarm.control.scenario.compiled_terms` says why). Every other law, term,
+plant or setting keeps the Python loop unchanged; so does ``FLEXARM_COMPILED_LAW=0``.
 
 *Decisions.* The rest start before ``t = 0`` stays in Python (the Python law, the
-same kernel): it is usually empty (the start is at rest) and then costs nothing.
-With a progress bar the samples run in chunks of :data:`PROGRESS_CHUNK`. A singular
-:math:`J_{D\\theta}` stops the compiled run at its sample, which the Python law is
-then given (it raises :class:`~flexarm.exceptions.SingularityError`, as without
-the compiled law). The law's :attr:`last_output` is not set by the compiled run;
-its :math:`\\xi` (``integral_state``) is.
+same kernel); the compiled run takes over what it holds (command, feed-forward,
+torque, the integrals). With a progress bar the samples run in chunks of
+:data:`PROGRESS_CHUNK`. A singular :math:`J_{D\\theta}` stops the compiled run at
+its sample, which the Python law is then given (it raises
+:class:`~flexarm.exceptions.SingularityError`, as without the compiled law). The
+law's :attr:`last_output` is not set by the compiled run; its :math:`\\xi`
+(``integral_state``) and the position integral's :math:`\\zeta` are.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from flexarm.control.laws.gains import LAWS
+from flexarm.control.laws.gains import LAWS, PositionIntegral
 from flexarm.control.laws.hybrid import SymmetricHybridController
+from flexarm.control.scenario.compiled_terms import term_constants
 from flexarm.control.scenario.plants import KernelPlant
-from flexarm.kernel_law import CompiledHybridLaw, compiled_hybrid_law
+from flexarm.kernel_law import CompiledHybridLaw, HeldState, compiled_hybrid_law
 
 __all__ = ["PROGRESS_CHUNK", "compiled_law", "run_compiled"]
 
@@ -46,13 +51,14 @@ def compiled_law(ctx, plant) -> CompiledHybridLaw | None:
         plant: The run's plant.
     """
     law = ctx.law
-    if type(plant) is not KernelPlant or plant.split or plant.view is not None:
+    if type(plant) is not KernelPlant or plant.view is not None:
         return None
     if type(law) is not SymmetricHybridController or law.law not in LAWS:
         return None
-    if any(t.active for t in law.terms.terms) or any(m in vars(law) for m in _LAW_METHODS):
+    if any(m in vars(law) for m in _LAW_METHODS) or not ctx.trusted:
         return None
-    if not ctx.trusted or ctx.needs_state or ctx.sample_torque is not None:
+    terms = term_constants(law)
+    if terms is None:
         return None
     if law.rank < 1:  # J_Dtheta of rank 0 at construction: the Python law's own failure
         return None
@@ -61,50 +67,66 @@ def compiled_law(ctx, plant) -> CompiledHybridLaw | None:
         return None
     gains = (law._rate_gain, law._force_gain, law._xi_gain, law._integral_gain)
     return compiled_hybrid_law(
-        gains, law.servo_gain, law.law == "integral", law.rank, damping_sq, law.singular_threshold
+        gains,
+        law.servo_gain,
+        law.law == "integral",
+        law.rank,
+        damping_sq,
+        law.singular_threshold,
+        terms,
     )
 
 
-def run_compiled(plant: KernelPlant, ctx, law: CompiledHybridLaw, command, schedule, commands):
+def run_compiled(plant: KernelPlant, ctx, law: CompiledHybridLaw, held, schedule, commands):
     """Samples ``0 ..`` of the run with the compiled law, until the end or a singular sample.
 
     Args:
         plant: The kernel plant.
         ctx: The loop's context.
         law: From :func:`compiled_law`.
-        command: The command held into sample 0 ``(n_theta,)`` [rad/s].
+        held: ``(command, feedforward, period_torque)`` held into sample 0: the command
+            ``(n_theta,)`` [rad/s], the feed-forward torque and the torque over the first
+            period [N m] (``None``: none).
         schedule: ``(first, n_sub, progress_label)``: physics steps before sample 0 and
             before each other; a tqdm label (``None``: no bar).
         commands: ``(n, n_theta)``, row ``k`` written with sample ``k``'s command [rad/s].
 
     Returns:
-        ``(next_sample, command)``: the first sample not run (``n`` at the end) and
-        the command held into it; a singular sample has been recorded and is given
-        to the Python law (which raises) before this returns.
+        ``(next_sample, held)``: the first sample not run (``n`` at the end) and what is
+        held into it (as ``held``); a singular sample has been recorded and is given to
+        the Python law (which raises) before this returns.
     """
     first, n_sub, progress_label = schedule
     d, hybrid = ctx.desired, ctx.law
     n = d.t.size
-    desired = (np.ascontiguousarray(d.z, dtype=float), np.asarray(d.h, dtype=float))
-    xi = hybrid._xi.copy()
+    desired = (
+        np.ascontiguousarray(d.z, dtype=float),
+        np.ascontiguousarray(d.z_dot, dtype=float),
+        np.asarray(d.h, dtype=float),
+    )
+    integral = hybrid.terms.find(PositionIntegral)
+    zeta = np.zeros(12) if integral is None else integral.state.copy()
+    command, ff, tau = held
+    state = HeldState(np.asarray(command, dtype=float), hybrid._xi.copy(), zeta, ff, tau)
     step = PROGRESS_CHUNK if progress_label is not None else n
     bar = _progress(progress_label, n)
-    command = np.asarray(command, dtype=float)
     for begin in range(0, n, step):
         end = min(n, begin + step)
         samples = (begin, end, first, n_sub)
-        command, xi, singular = law.run(plant.kern, plant.rec, samples, desired, command, xi,
-                                        commands)  # fmt: skip
-        hybrid._xi[:] = xi
+        state, singular = law.run(plant.kern, plant.rec, samples, desired, state,
+                                  (commands, ctx.torques))  # fmt: skip
+        hybrid._xi[:] = state.xi
+        if integral is not None:
+            integral.state[:] = state.zeta
         if singular >= 0:  # the Python law's error, at the recorded sample
             out = ctx.command(singular, plant.recorded(singular))
             commands[singular] = out.velocity_command
-            return singular + 1, out.velocity_command
+            return singular + 1, (out.velocity_command, out.feedforward_torque, None)
         if bar is not None:
             bar.update(end - begin)
     if bar is not None:
         bar.close()
-    return n, command
+    return n, (state.command, state.feedforward, state.period_torque)
 
 
 def _progress(label, n):

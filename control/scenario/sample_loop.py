@@ -167,7 +167,7 @@ def _prepare_law(ctrl, desired: DesiredTask) -> None:
 def _sample_run(plant, ctx, held, n_sub: int, first: int, progress_label):
     """Samples ``k = 0, 1, ...`` until the end or the plant's ``ended``: ``(commands, taken)``.
 
-    The plain hybrid law on the kernel's plant runs compiled
+    The hybrid law with built-in terms on the kernel's plant runs compiled
     (:mod:`flexarm.control.scenario.compiled_law`), the same samples bit for bit.
     """
     from flexarm.control.scenario.compiled_law import compiled_law, run_compiled
@@ -176,10 +176,11 @@ def _sample_run(plant, ctx, held, n_sub: int, first: int, progress_label):
     n = ctx.desired.t.size
     commands = np.zeros((n, ctx.n_theta))
     start = 0
-    law = compiled_law(ctx, plant) if ff is None and tau_period is None else None
-    if law is not None:  # the plain hybrid law in the kernel: one call for the samples
+    law = compiled_law(ctx, plant)
+    if law is not None:  # the hybrid law in the kernel: one call for the samples
         schedule = (first, n_sub, progress_label)
-        start, command = run_compiled(plant, ctx, law, command, schedule, commands)
+        start, held = run_compiled(plant, ctx, law, held, schedule, commands)
+        command, ff, tau_period = held
     iterator = range(start, n)
     if progress_label is not None and law is None:
         from tqdm import tqdm

@@ -41,7 +41,7 @@ namespace {
 /// Scratch of the law, sized once per run.
 struct LawScratch {
   Vector ez, eh, task_rate, force, w;
-  Vector theta_z, theta_h;
+  Vector theta_z, theta_h, pre, sample_torque;
   std::vector<double> A, P;  // (Vt^T / s) row-major (nt, r); J^+ row-major (nt, 12)
   LawScratch(long nt, long r)
       : ez(12), eh(12), task_rate(12), force(12), w(r), theta_z(nt), theta_h(nt),
@@ -82,14 +82,17 @@ bool pseudo_inverse(const HybridLaw& law, const SampleBuffers& b, long nt, long 
 }
 
 /// The law at sample k of the record: the command (eqs. 27-29), xi advanced.
-bool law_command(const HybridLaw& law, const SampleBuffers& b, long k, long nt,
-                 const double* z_d, const Vector& h_d, Vector& xi, LawScratch& w,
-                 double* command) {
-  position_error(law, z_d, b.z + 12 * k, b.rotation + 9 * k, w.ez);
+bool law_command(const HybridLaw& law, const HybridTerms& terms, const SampleBuffers& b,
+                 long k, long nt, HybridRun& run, LawScratch& w, double* command) {
+  position_error(law, run.z_desired + 12 * k, b.z + 12 * k, b.rotation + 9 * k, w.ez);
   const double* h = b.h + 12 * k;
+  const Vector& h_d = run.h_desired;
+  Vector& xi = run.xi;
   for (int i = 0; i < 12; ++i) w.eh(i) = h_d(i) - h[i];
   if (!pseudo_inverse(law, b, nt, std::min<long>(12, nt), w)) return false;
   for (int i = 0; i < 12; ++i) w.task_rate(i) = law.rate_gain(i) * w.ez(i);
+  if (!terms.task_rates.empty())
+    add_task_rates(terms, w.ez, run.z_dot + 12 * k, run.zeta, w.task_rate);
   law.blas.matvec_t(12, nt, w.P.data(), 12, w.task_rate.data(), w.theta_z.data());
   for (int i = 0; i < 12; ++i) w.force(i) = law.force_gain(i) * w.eh(i);
   if (law.integral) {
@@ -102,33 +105,63 @@ bool law_command(const HybridLaw& law, const SampleBuffers& b, long k, long nt,
   return true;
 }
 
-}  // namespace
+/// The torque held at the sample (the sample torque plus the held feed-forward) and over
+/// the next period (the sample torque plus the new feed-forward): sample_loop's add_torques.
+void add_torques(const Vector& a, const Vector& b, Vector& out) {
+  if (b.size() == 0)
+    out = a;
+  else if (a.size() == 0)
+    out = b;
+  else
+    out = a + b;
+}
 
-void run_hybrid(StepKernel& kernel, const HybridLaw& law, const Vector& gain,
-                const SampleBuffers& b, HybridRun& run) {
-  const long nt = static_cast<long>(kernel.theta_indices().size());
+void check_run(const StepKernel& kernel, const HybridLaw& law, const HybridTerms& terms,
+               const Vector& gain, const SampleBuffers& b, const HybridRun& run, long nt) {
   if (run.begin < 0 || run.end > b.rows || run.begin > run.end)
     throw InputError("the samples to run are outside the record arrays");
   if (run.command.size() != nt || run.xi.size() != 12 || run.h_desired.size() != 12 ||
       gain.size() != nt || law.servo_gain.size() != nt || law.rank < 1 ||
       law.rank > std::min<long>(12, nt))
     throw InputError("the hybrid law's or the run's inputs have the wrong size");
+  for (const Vector* t : {&run.feedforward, &run.period_torque})
+    if (t->size() != 0 && t->size() != nt) throw InputError("a held torque has the wrong size");
+  if (!terms.task_rates.empty() && (run.zeta.size() != 12 || !run.z_dot))
+    throw InputError("the terms' task rates need zeta (12) and the planned velocities");
+  if (terms.friction && (!run.torques || terms.fr_damping.size() != nt))
+    throw InputError("the friction feed-forward needs its record and n_theta constants");
+  if (terms.gravity && terms.gravity->nq() != kernel.nq())
+    throw InputError("the gravity term's model is not the kernel's");
   if (!law.blas.gemm || !law.blas.gemv) throw InputError("the BLAS routines are not given");
+}
+
+}  // namespace
+
+void run_hybrid(StepKernel& kernel, const HybridLaw& law, const HybridTerms& terms,
+                const Vector& gain, const SampleBuffers& b, HybridRun& run) {
+  const long nt = static_cast<long>(kernel.theta_indices().size());
+  check_run(kernel, law, terms, gain, b, run, nt);
   LawScratch w(nt, std::min<long>(12, nt));
-  const Vector none;
   Vector next(nt);
   run.singular = -1;
   for (long k = run.begin; k < run.end; ++k) {
     const int n = k ? run.n_sub : run.first_steps;
-    const double closure = n > 0 ? kernel.advance(n, none, gain, run.command).closure_max : 0.0;
-    kernel.record_sample(k, closure, gain, run.command, none, b);
-    if (!law_command(law, b, k, nt, run.z_desired + 12 * k, run.h_desired, run.xi, w,
-                     next.data())) {
+    const double closure =
+        n > 0 ? kernel.advance(n, run.period_torque, gain, run.command).closure_max : 0.0;
+    if (terms.gravity) terms.gravity->torque(kernel.q(), w.pre);
+    add_torques(w.pre, run.feedforward, w.sample_torque);
+    kernel.record_sample(k, closure, gain, run.command, w.sample_torque, b);
+    if (!law_command(law, terms, b, k, nt, run, w, next.data())) {
       run.singular = k;
       return;
     }
     run.command = next;
     std::copy(next.data(), next.data() + nt, run.commands + nt * k);
+    if (terms.friction) {  // the feed-forward at the commanded motion theta_z
+      friction_torque(terms, w.theta_z, run.feedforward);
+      std::copy(run.feedforward.data(), run.feedforward.data() + nt, run.torques + nt * k);
+    }
+    add_torques(w.pre, run.feedforward, run.period_torque);
   }
 }
 

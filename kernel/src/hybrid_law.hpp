@@ -7,11 +7,15 @@
 // goes to the very BLAS routines NumPy calls, with NumPy's arguments (its matmul's
 // cblas_dgemm / cblas_dgemv calls for these layouts). Those routines are given by
 // address (flexarm/kernel_law.py finds NumPy's own and checks them against NumPy).
+// One exception: the friction feed-forward's tanh is the C library's, which NumPy's own
+// (SIMD) tanh differs from by an ulp at some arguments; a law with that term agrees with
+// the Python law to rounding, not bit for bit (tests/test_compiled_terms.py derives how far).
 #pragma once
 
 #include <cstdint>
 
 #include "kernel.hpp"
+#include "hybrid_terms.hpp"
 
 namespace flexarm_kernel {
 
@@ -59,16 +63,23 @@ struct HybridRun {
   const double* z_desired = nullptr;  // (rows, 12) row-major [m, rad]
   Vector h_desired;                // (12,) [N, N m]
   double* commands = nullptr;      // (rows, n_theta) row-major, written [rad/s]
+  const double* z_dot = nullptr;   // (rows, 12) planned task velocity (the terms') [m/s, rad/s]
+  double* torques = nullptr;       // (rows, n_theta) the feed-forward torque, written [N m]
   Vector command;                  // the command held into sample `begin`, updated [rad/s]
   Vector xi;                       // the integral state (12,), updated [N s, N m s]
+  Vector zeta;                     // the K_zi integral's state (12,), updated [m s, rad s]
+  Vector feedforward;              // held into sample `begin`, updated (empty: none) [N m]
+  Vector period_torque;            // held over the period before `begin` (empty: none) [N m]
   long singular = -1;              // the sample whose J_Dtheta was singular (-1: none)
 };
 
 /// Samples run.begin .. run.end - 1 of the scenario's loop (sample_loop._sample_run with
-/// the plain hybrid law on the kernel plant): the period with the command held (no
-/// feed-forward), the sample into b, the law. Stops before the command of a sample whose
-/// J_Dtheta is singular (run.singular set; the caller raises as the Python law does).
-void run_hybrid(StepKernel& kernel, const HybridLaw& law, const Vector& gain,
-                const SampleBuffers& b, HybridRun& run);
+/// the hybrid law and its built-in terms on the kernel plant): the period with the command
+/// and its torque held (the last sample torque plus feed-forward), the sample torque at the
+/// new state, the sample into b, the law and its feed-forward. Stops before the command of
+/// a sample whose J_Dtheta is singular (run.singular set; the caller raises as the Python
+/// law does).
+void run_hybrid(StepKernel& kernel, const HybridLaw& law, const HybridTerms& terms,
+                const Vector& gain, const SampleBuffers& b, HybridRun& run);
 
 }  // namespace flexarm_kernel

@@ -1,0 +1,192 @@
+"""The hybrid law's built-in terms compiled (control/scenario/compiled_terms.py, kernel/src/hybrid_terms.cpp).
+
+The reference is the Python law on the same kernel plant (``FLEXARM_COMPILED_LAW=0``),
+on the shipped UR5 pair (gravity compensation, velocity feed-forward) and the same pair
+with the URDF's joint friction, the friction feed-forward and the K_zi integral.
+
+Tolerances. Gravity compensation, the velocity feed-forward and the position integral
+are each the Python term's IEEE operations in its order (Pinocchio's own
+``computeGeneralizedGravity``, elementwise products and sums, ``numpy.clip``'s
+comparisons): every recorded column must be the same double, so the tolerance is
+none. The friction feed-forward's ``tanh`` is the C library's, while NumPy uses its
+own SIMD ``tanh``; they differ by about an ulp at some arguments. How far such a
+difference travels through the closed loop is measured, not guessed: the Python run
+is repeated with its friction torque scaled by ``1 ± 4 eps`` and ``1 ± 16 eps``
+(coherent errors of 4 and 16 ulps at every sample, against the two ``tanh``
+implementations' sign-varying difference of about an ulp), and the compiled run must
+stay within four times the largest of those runs' differences of each column (the
+loop's response to ulp-sized torque errors is irregular: steep ``tanh`` at a small
+velocity band), plus the rounding of the column's own scale (8 eps). The redundant
+pairs (Panda, xArm7) carry the posture task, which the kernel does not run: they keep
+Python.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexarm.control import run_experiment
+from flexarm.control.config.loader import parse_config, resolve_path, tomllib
+from flexarm.control.config.pair import build_pair
+from flexarm.control.laws.friction_feedforward import FrictionFeedforward
+from flexarm.control.laws.gains import PositionIntegral
+from flexarm.control.laws.gravity_compensation import GravityCompensation
+from flexarm.control.laws.hybrid import SymmetricHybridController
+from flexarm.control.scenario import compiled_law as compiled_module
+from flexarm.control.scenario.compiled_terms import term_constants
+from flexarm.control.scenario.run_setup import prepare_run
+from flexarm.kernel import AVAILABLE
+from flexarm.kernel_law import LAW_ENV
+
+pytestmark = pytest.mark.skipif(not AVAILABLE, reason="the compiled kernel is not built")
+
+REPO = Path(__file__).resolve().parents[1]
+EPS = np.finfo(float).eps
+DAMPING = (10.0, 10.0, 5.0, 5.0, 2.0, 2.0)  # [N m s/rad]
+FRICTION = 1.0  # [N m]
+ARRAYS = ("t", "z", "h", "f_r_solver", "deflections", "report", "closure", "references",
+          "command", "theta", "theta_dot", "configurations", "feedforward_torque")  # fmt: skip
+
+
+def _pair(data: dict, duration: float, **task):
+    data = dict(data, task=dict(data["task"], duration=duration, **task))
+    cfg = parse_config(data, REPO / "examples")
+    return cfg, build_pair(cfg)
+
+
+def _example(name: str) -> dict:
+    return tomllib.loads((REPO / "examples" / f"{name}.toml").read_text())
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return _pair(_example("ur5_pair"), 1.2)
+
+
+@pytest.fixture(scope="module")
+def ur5_friction(tmp_path_factory):
+    """The UR5 pair with the URDF's joint friction (as tests/test_friction_feedforward.py)."""
+    src = resolve_path("example-robot-data:ur_description/urdf/ur5_robot.urdf", REPO, "urdf")
+    values = iter(DAMPING)
+    text = re.sub(
+        r'<dynamics damping="0.0" friction="0.0"/>',
+        lambda m: f'<dynamics damping="{next(values)}" friction="{FRICTION}"/>',
+        src.read_text(),
+    )
+    urdf = tmp_path_factory.mktemp("ur5") / "ur5_friction.urdf"
+    urdf.write_text(text)
+    data = _example("ur5_pair")
+    data["arm"] = [dict(a, urdf=str(urdf)) for a in data["arm"]]
+    return _pair(data, 1.2, friction_feedforward=True, K_zi=5.0)
+
+
+def _run(monkeypatch, pair_cfg, compiled: bool, experiment=None, law=None):
+    """A run with the compiled law or the Python law: (result, compiled calls)."""
+    cfg, pair = pair_cfg
+    calls = []
+    original = compiled_module.run_compiled
+
+    def spy(*args):
+        calls.append(1)
+        return original(*args)
+
+    monkeypatch.setattr(compiled_module, "run_compiled", spy)
+    monkeypatch.setenv(LAW_ENV, "1" if compiled else "0")
+    exp = cfg.experiment if experiment is None else experiment
+    result = run_experiment(
+        pair.system, cfg.law, exp, servo=pair.servo, kernel="compiled", controller=law
+    )
+    return result, len(calls)
+
+
+def _fields(a, b):
+    for field in ARRAYS:
+        x, y = getattr(a, field), getattr(b, field)
+        if x is None or y is None:
+            assert x is y, field
+            continue
+        yield field, np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+
+
+def test_gravity_and_velocity_feedforward_bit_for_bit(monkeypatch, ur5):
+    cfg, _ = ur5
+    assert cfg.experiment.gravity_compensation and cfg.experiment.velocity_feedforward
+    compiled, n_compiled = _run(monkeypatch, ur5, True)
+    python, n_python = _run(monkeypatch, ur5, False)
+    assert (n_compiled, n_python) == (1, 0)
+    for field, a, b in _fields(compiled, python):
+        np.testing.assert_array_equal(a, b, err_msg=field)
+    # gravity compensation is not zero on this arm: the term was exercised
+    assert np.abs(compiled.report).max() > 0
+
+
+def _scaled_friction(monkeypatch, factor: float):
+    torque = FrictionFeedforward.torque
+    monkeypatch.setattr(FrictionFeedforward, "torque", lambda self, v: torque(self, v) * factor)
+
+
+def test_friction_and_position_integral_to_rounding(monkeypatch, ur5_friction):
+    cfg, _ = ur5_friction
+    assert cfg.experiment.friction_feedforward and np.any(cfg.experiment.K_zi)
+    compiled, n_compiled = _run(monkeypatch, ur5_friction, True)
+    python, n_python = _run(monkeypatch, ur5_friction, False)
+    assert (n_compiled, n_python) == (1, 0)
+    perturbed = []
+    for factor in (1 + 4 * EPS, 1 - 4 * EPS, 1 + 16 * EPS, 1 - 16 * EPS):
+        with monkeypatch.context() as m:
+            _scaled_friction(m, factor)
+            perturbed.append(_run(m, ur5_friction, False)[0])
+    assert np.abs(python.feedforward_torque).max() > 0  # the term was exercised
+    for field, a, b in _fields(compiled, python):
+        spread = max(np.abs(np.asarray(getattr(r, field), float) - b).max() for r in perturbed)
+        reach = 4 * spread + 8 * EPS * max(np.abs(b).max(), 1.0)
+        assert np.abs(a - b).max() <= reach, field
+
+
+def test_the_integrals_are_handed_back(monkeypatch, ur5):
+    # the K_zi integral without friction: bit for bit, and zeta handed back to the term
+    cfg, pair = ur5
+    exp = dataclasses.replace(cfg.experiment, K_zi=5.0)
+    states, runs = [], []
+    for compiled in (True, False):
+        law = prepare_run(pair.system, cfg.law, exp, pair.servo, None).law
+        runs.append(_run(monkeypatch, ur5, compiled, exp, law))
+        states.append(law.terms.find(PositionIntegral).state.copy())
+    assert [n for _, n in runs] == [1, 0]
+    assert np.any(states[0] != 0.0)
+    np.testing.assert_array_equal(states[0], states[1])
+    for field, a, b in _fields(runs[0][0], runs[1][0]):
+        np.testing.assert_array_equal(a, b, err_msg=field)
+
+
+def test_other_terms_keep_python(monkeypatch, ur5):
+    cfg, pair = ur5
+    exp = dataclasses.replace(cfg.experiment, inertia_feedforward=True)
+    _, n = _run(monkeypatch, ur5, True, exp)
+    assert n == 0  # the inertia feed-forward is not compiled: the Python law
+    law = prepare_run(pair.system, cfg.law, cfg.experiment, pair.servo, None).law
+    assert term_constants(law) is not None
+    gravity = law.terms.find(GravityCompensation)
+    gravity.sample_torque = lambda state: None  # an instance that overrides its method
+    assert term_constants(law) is None
+
+
+def test_a_held_integral_or_a_subclassed_term_keeps_python(ur5_friction):
+    cfg, pair = ur5_friction
+    law = prepare_run(pair.system, cfg.law, cfg.experiment, pair.servo, None).law
+    assert term_constants(law) is not None
+    law.terms.find(PositionIntegral).hold = True
+    assert term_constants(law) is None
+
+    class MyGravity(GravityCompensation):
+        pass
+
+    args = (law.servo_gain, law.selection, law.K_zp, law.K_hp, law.control_period)
+    for term, compiled in ((GravityCompensation(), True), (MyGravity(), False)):
+        other = SymmetricHybridController(pair.system, *args, law=cfg.law, terms=[term])
+        assert (term_constants(other) is not None) is compiled
