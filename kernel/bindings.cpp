@@ -12,6 +12,7 @@
 #include "src/hybrid_law.hpp"
 #include "src/kernel.hpp"
 #include "src/kkt.hpp"
+#include "src/qp_law.hpp"
 
 namespace py = pybind11;
 using namespace flexarm_kernel;
@@ -161,6 +162,132 @@ py::tuple run_law(StepKernel& k, const SampleRecord& rec, const HybridLaw& law, 
   return py::make_tuple(run.command, run.xi, run.singular);
 }
 
+
+// ------------------------------------------------------------- the QP law (qp_law.hpp)
+// Built from a dict of arrays (flexarm/kernel_qp_law.py names every key).
+template <class T>
+T item(const py::dict& d, const char* key) {
+  if (!d.contains(key)) throw InputError(std::string("the QP law's setup lacks ") + key);
+  return d[key].cast<T>();
+}
+
+std::unique_ptr<QPLaw> make_qp_law(const py::dict& d) {
+  QPLawConfig c;
+  c.rate_gain = item<Vector>(d, "rate_gain");
+  c.force_gain = item<Vector>(d, "force_gain");
+  c.xi_gain = item<Vector>(d, "xi_gain");
+  c.integral_gain = item<Vector>(d, "integral_gain");
+  c.servo_gain = item<Vector>(d, "servo_gain");
+  c.selection = item<Vector>(d, "selection");
+  c.integral = item<bool>(d, "integral");
+  c.rank = item<int>(d, "rank");
+  c.damping = item<double>(d, "damping");
+  c.singular_threshold = item<double>(d, "singular_threshold");
+  c.control_period = item<double>(d, "control_period");
+  c.row_weights = item<Vector>(d, "row_weights");
+  c.posture_weight = item<double>(d, "posture_weight");
+  c.eps_abs = item<double>(d, "eps_abs");
+  c.always_solve = item<bool>(d, "always_solve");
+  for (const auto& t : item<py::list>(d, "limits")) {
+    const auto lim = t.cast<std::tuple<int, Vector, Vector, double>>();
+    c.limits.push_back(LimitSpec{std::get<0>(lim), std::get<1>(lim), std::get<2>(lim),
+                                 std::get<3>(lim)});
+  }
+  c.velocity_feedforward = item<bool>(d, "velocity_feedforward");
+  c.gravity = item<bool>(d, "gravity");
+  c.inertia = item<bool>(d, "inertia");
+  if (d.contains("posture")) {
+    const auto p = d["posture"].cast<py::dict>();
+    c.posture.gain = item<Vector>(p, "gain");
+    c.posture.q_nominal = item<Vector>(p, "q_nominal");
+    c.posture.arm_index = item<std::vector<int>>(p, "arm_index");
+    c.posture.arm_v = item<std::vector<std::vector<int>>>(p, "arm_v");
+    c.posture.arm_cols = item<std::vector<std::vector<int>>>(p, "arm_cols");
+    c.posture.arm_rank = item<std::vector<int>>(p, "arm_rank");
+  }
+  c.retime = d.contains("retimer");
+  if (c.retime) {
+    const auto r = d["retimer"].cast<py::dict>();
+    RetimeSpec& s = c.retimer;
+    s.plan.start = item<Vector3>(r, "start");
+    s.plan.goal = item<Vector3>(r, "goal");
+    s.plan.t0 = item<double>(r, "t0");
+    s.plan.duration = item<double>(r, "duration");
+    s.selection3 = item<Vector>(r, "selection3");
+    s.cap = item<Vector>(r, "cap");
+    s.control_period = c.control_period;
+    s.horizon = item<double>(r, "horizon");
+    s.bandwidth = item<double>(r, "bandwidth");
+    s.steps = item<int>(r, "steps");
+    s.refresh = item<int>(r, "refresh");
+    s.inverse = LawInverse{c.rank, c.damping, c.singular_threshold};
+  }
+  c.model = std::string(item<py::bytes>(d, "model"));
+  c.object_frames = item<std::array<int, 2>>(d, "object_frames");
+  c.theta_idx_v = item<std::vector<int>>(d, "theta_idx_v");
+  c.theta_idx_q = item<std::vector<int>>(d, "theta_idx_q");
+  return std::make_unique<QPLaw>(c);
+}
+
+Vector held(const py::object& x) { return x.is_none() ? Vector() : x.cast<Vector>(); }
+py::object none_if_empty(const Vector& x) {
+  return x.size() ? py::object(py::cast(x)) : py::object(py::none());
+}
+
+// Samples begin .. end - 1 (run) or the settling before t = 0 (settle, begin < 0).
+py::tuple run_qp_law(QPLaw& law, StepKernel& k, const SampleRecord& rec, long begin, long end,
+                     int first_steps, int n_sub, py::array z_desired, py::array zdot_desired,
+                     const Vector& h_desired, py::array commands, py::array torques,
+                     py::array log, const Vector& command, const py::object& ff,
+                     const py::object& tau_period, long rest_periods, double rest_tolerance) {
+  const py::ssize_t rows = rec.b.rows;
+  const py::ssize_t nt = static_cast<py::ssize_t>(k.theta_indices().size());
+  QPRun run;
+  run.begin = begin;
+  run.end = end;
+  run.first_steps = first_steps;
+  run.n_sub = n_sub;
+  run.h_desired = h_desired;
+  run.command = command;
+  run.ff = held(ff);
+  run.tau_period = held(tau_period);
+  run.rest_periods = rest_periods;
+  run.rest_tolerance = rest_tolerance;
+  if (begin < 0) {
+    run.z_desired = checked(z_desired, "z_desired", {12});
+    py::gil_scoped_release release;
+    settle_qp(k, law, rec.gain, rec.b, run);
+  } else {
+    run.z_desired = checked(z_desired, "z_desired", {rows, 12});
+    run.zdot_desired = checked(zdot_desired, "zdot_desired", {rows, 12});
+    run.commands = checked(commands, "commands", {rows, nt});
+    run.torques = checked(torques, "torques", {rows, nt});
+    run.log = checked(log, "log", {rows, 8});
+    py::gil_scoped_release release;
+    run_qp(k, law, rec.gain, rec.b, run);
+  }
+  return py::make_tuple(run.command, none_if_empty(run.ff), none_if_empty(run.tau_period),
+                        run.periods, run.v_max, run.law_seconds);
+}
+
+void bind_qp_law(py::module_& m) {
+  py::register_exception<SingularError>(m, "KernelSingularError", PyExc_RuntimeError);
+  py::class_<QPLaw>(m, "QPLaw", "The QP law compiled, one run's state (qp_law.hpp)")
+      .def(py::init(&make_qp_law), py::arg("setup"))
+      .def("run", &run_qp_law, py::arg("kernel"), py::arg("record"), py::arg("begin"),
+           py::arg("end"), py::arg("first_steps"), py::arg("n_sub"), py::arg("z_desired"),
+           py::arg("zdot_desired"), py::arg("h_desired"), py::arg("commands"),
+           py::arg("torques"), py::arg("log"), py::arg("command"), py::arg("ff"),
+           py::arg("tau_period"), py::arg("rest_periods"), py::arg("rest_tolerance"),
+           "samples begin..end-1 (begin < 0: the settling): (command, ff, tau_period, "
+           "periods, v_max, law_seconds)")
+      .def_property_readonly("xi", [](QPLaw& l) { return Vector(l.xi()); })
+      .def_property_readonly("retimer_state", [](QPLaw& l) {
+        PlanRetimer* r = l.retimer();
+        if (!r) return py::object(py::none());
+        return py::object(py::make_tuple(r->tau(), r->rate(), r->rate_dot(), r->last_target()));
+      });
+}
 }  // namespace
 
 PYBIND11_MODULE(_kernel, m) {
@@ -283,4 +410,5 @@ PYBIND11_MODULE(_kernel, m) {
                                   kin.translation[0], kin.translation[1]);
           },
           "(J_object (12, nv), R_b1, R_b2, p_b1, p_b2)");
+  bind_qp_law(m);
 }

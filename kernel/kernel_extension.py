@@ -27,6 +27,12 @@ SOURCES = [
     "kernel/src/control.cpp",
     "kernel/src/hybrid_law.cpp",
     "kernel/src/model_io.cpp",
+    "kernel/src/law_kinematics.cpp",
+    "kernel/src/box_qp.cpp",
+    "kernel/src/law_terms.cpp",
+    "kernel/src/lookahead.cpp",
+    "kernel/src/qp_law.cpp",
+    "kernel/src/qp_run.cpp",
 ]
 
 

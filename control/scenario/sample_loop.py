@@ -140,6 +140,11 @@ def run_samples(
     ctx = _LoopContext(system, ctrl, desired, servo_gain)
     make = plant if plant is not None else (KernelPlant if compiled else PythonPlant)
     plant = make(ctx, q0, integrator, n_sub, desired.t.size)
+    from flexarm.control.scenario.compiled_qp import run_compiled_qp
+
+    log = run_compiled_qp(plant, ctx, q0, n_sub, (rest_periods, rest_tolerance), progress_label)
+    if log is not None:  # the QP law compiled: the rest start and the samples in the kernel
+        return log
     held = (np.zeros(ctx.n_theta), None, None)  # command, feed-forward, torque over the period
     rest = None
     if rest_periods:
