@@ -20,8 +20,13 @@ Measured on the same machine, in the same process, on the same recorded inputs:
   at every step of every sample, :attr:`~flexarm.control.laws.retiming.PlanRetimer.lookahead`
   ``"svd"``, ``refresh`` 1), the baseline of the same run;
 * **the limit scenario's whole run**: ``run_experiment`` of ``examples/panda_limits.toml``
-  once the pair is built, QP law and re-timing, its real-time factor with the look-ahead
-  as shipped and with the reference look-ahead (target: at least 10x).
+  once the pair is built, QP law and re-timing, its real-time factor with the QP law
+  compiled in the kernel (:mod:`flexarm.control.scenario.compiled_qp`, the default), with
+  the Python law (``FLEXARM_COMPILED_LAW=0``) and with the reference look-ahead, interleaved
+  (target: at least 10x);
+* **the compiled QP law per sample**: on the examples that use the QP law, the compiled
+  law's own time per sample (timed inside the kernel, ``CompiledQPLaw.law_seconds``)
+  against the Python law's in the same run of this script.
 
 Prints the best of ``--repeat`` for each, and the load average at start and end. Run with
 ``python benchmarks/bench_controller.py``.
@@ -43,6 +48,7 @@ from flexarm.control.config.pair import build_pair, config_controller
 from flexarm.control.config.qp_table import qp_factory
 from flexarm.control.laws.interface import ControlLaw
 from flexarm.control.scenario.servo import VelocityServo
+from flexarm.kernel_law import LAW_ENV
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -140,32 +146,66 @@ def example_fractions(repeat: int) -> None:
             ref = ("  reference look-ahead", pair.system, pair.servo, cfg.experiment, cfg.law)
             cases.append((*ref, _reference(factory)))
     for name, system, servo, exp, law, factory in cases:
-        best = None
+        best, compiled = None, np.inf
         for _ in range(max(1, repeat)):
             times = []
             run_experiment(system, law, exp, servo=servo, controller=_timed(factory, times))
             if best is None or np.mean(times) < np.mean(best):
                 best = times
+            if not name.startswith(" "):  # the same law compiled, if the run takes it
+                compiled = min(compiled, _compiled_per_sample(system, servo, exp, law, factory))
         mean, p99, period = np.mean(best), np.percentile(best, 99), exp.control_period
         print(
             f"{name:26s} {1e6 * mean:16.1f} {100 * mean / period:13.1f}% {100 * p99 / period:6.1f}%"
         )
+        if np.isfinite(compiled):
+            label = "  compiled in the kernel"
+            print(f"{label:26s} {1e6 * compiled:16.1f} {100 * compiled / period:13.1f}%"
+                  f" {'-':>7s}  (Python / compiled {mean / compiled:.1f})")  # fmt: skip
+
+
+def _compiled_per_sample(system, servo, exp, law, factory) -> float:
+    """The compiled QP law's own time per sample in a run [s] (``inf``: the run keeps Python)."""
+    laws = []
+
+    def make(*args):
+        laws.append(factory(*args))
+        return laws[-1]
+
+    run_experiment(system, law, exp, servo=servo, controller=make)
+    run = getattr(laws[-1], "compiled_run", None)
+    return np.inf if run is None or not run.samples else run.law_seconds / run.samples
 
 
 def limits_real_time(repeat: int) -> None:
     """``examples/panda_limits.toml``'s run: real-time factor, shipped and reference look-ahead."""
     pair = build_pair(REPO / "examples" / "panda_limits.toml")
     cfg, factory = pair.config, config_controller(pair.config)
-    walls = {"shipped": np.inf, "reference": np.inf}
-    for _ in range(repeat):
-        for name, ctl in (("shipped", factory), ("reference", _reference(factory))):
-            start = time.perf_counter()
-            run_experiment(pair.system, cfg.law, cfg.experiment, servo=pair.servo, controller=ctl)
-            walls[name] = min(walls[name], time.perf_counter() - start)
+    cases = (("compiled", factory, "1"), ("Python", factory, "0"),
+             ("reference", _reference(factory), "0"))  # fmt: skip
+    walls = {name: np.inf for name, _, _ in cases}
+    before = os.environ.get(LAW_ENV)
+    try:
+        for _ in range(repeat):  # interleaved rounds
+            for name, ctl, env in cases:
+                os.environ[LAW_ENV] = env
+                start = time.perf_counter()
+                run_experiment(
+                    pair.system, cfg.law, cfg.experiment, servo=pair.servo, controller=ctl
+                )
+                walls[name] = min(walls[name], time.perf_counter() - start)
+    finally:
+        if before is None:
+            os.environ.pop(LAW_ENV, None)
+        else:
+            os.environ[LAW_ENV] = before
+    labels = {"compiled": "QP law compiled", "Python": "Python QP law",
+              "reference": "Python, reference look-ahead"}  # fmt: skip
     for name, wall in walls.items():
         rt = cfg.experiment.duration / wall
-        print(f"panda_limits run, {name:9s} look-ahead: {wall:.3f} s wall, {rt:.1f}x real time")
-    print(f"reference / shipped: {walls['reference'] / walls['shipped']:.2f}")
+        print(f"panda_limits run, {labels[name]:29s}: {wall:.3f} s wall, {rt:.1f}x real time")
+    print(f"Python / compiled: {walls['Python'] / walls['compiled']:.2f}; "
+          f"reference / Python: {walls['reference'] / walls['Python']:.2f}")  # fmt: skip
 
 
 def main() -> None:
