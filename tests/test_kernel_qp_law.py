@@ -9,8 +9,9 @@ compiled law (Eigen's products and SVDs, a warm start from a slightly different
 previous solution) stops at another such point than the Python law. A run is
 therefore defined only to within how much the CSV moves when ProxSuite's stopping
 point moves within its tolerance. That is measured here on the reference itself:
-the Python law with ``eps_abs`` and with ``eps_abs / 100`` (a run near the exact QP
-solutions), per CSV column, :math:`\\delta`. The compiled run and the Python run each
+the Python law with ``eps_abs`` and with ``eps_abs / 10`` (a run nearer the exact QP
+solutions; ProxSuite still reaches ``1e-11`` on every sample, checked, where ``1e-12``
+fails and its fallback changes the run), per CSV column, :math:`\\delta`. The compiled run and the Python run each
 lie within about :math:`\\delta` of the exact-QP run, so by the triangle inequality
 they may differ by :math:`2\\delta`; on top, rounding (the look-ahead's Cholesky,
 the SVDs) of :data:`ROUNDING` times each column's scale. Both are taken per column
@@ -20,8 +21,7 @@ magnitude more (checked: :func:`test_tolerance_sees_a_wrong_law`).
 
 The log's active bounds (count per sample) must agree except where the reference
 itself is not decided: samples at which the two Python runs (``eps_abs`` and
-``eps_abs / 100``) already disagree, or whose bound multiplier is within the
-solver's noise.
+``eps_abs / 10``) already disagree.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ QP_EXAMPLES = ("panda_limits", "panda_limits_fast")
 #: through the loop (the hybrid law's kernel-against-Python comparison, docs/kernel.md).
 ROUNDING = 1e-9
 #: How much tighter the reference's near-exact run solves its QPs [-].
-TIGHTER = 100.0
+TIGHTER = 10.0
 
 
 def _run(monkeypatch, pair, compiled: bool, **options):
@@ -90,6 +90,7 @@ def _tolerance(runs) -> np.ndarray:
     """Per CSV column: 2 delta + ROUNDING * scale (module docstring)."""
     system = runs["pair"].system
     ref = run_table(system, runs["python"][0])
+    assert runs["tight"][1].log()["qp_solved"].all()  # else delta is not the stopping point's
     tight = run_table(system, runs["tight"][0])
     delta = np.max(np.abs(ref - tight), axis=0)
     return 2.0 * delta + ROUNDING * np.max(np.abs(ref), axis=0)
@@ -140,7 +141,8 @@ def test_state_handed_back(runs):
 
 
 def test_tolerance_sees_a_wrong_law(monkeypatch, runs):
-    # the same run with the compiled law and a position gain 1 % off: far outside
+    # the same run with the compiled law and a position gain 1 % off: far outside (the
+    # law's tolerance is a stopping point's, not a parameter's)
     pair = runs["pair"]
     gain = dict(pair.config.qp_options or {}).get("position_gain", 0.1)
     wrong, _ = _run(monkeypatch, pair, True, position_gain=gain * 1.01)
@@ -173,7 +175,7 @@ def test_what_it_does_not_know_keeps_python(monkeypatch):
     for factory in (sub, user_term):
         laws = []
 
-        def make(*args, factory=factory):
+        def make(*args, factory=factory, laws=laws):
             laws.append(factory(*args))
             return laws[-1]
 
