@@ -131,6 +131,8 @@ def test_log_to_tolerance(runs):
 
 
 def test_state_handed_back(runs):
+    rest_c, rest_p = runs["compiled"][0].rest, runs["python"][0].rest
+    assert rest_c.periods == rest_p.periods > 0  # the rest start settled in the kernel
     law_c, law_p = runs["compiled"][1], runs["python"][1]
     xi_c, xi_p = law_c.integral_state, law_p.integral_state
     scale = np.abs(xi_p).max()
@@ -189,3 +191,22 @@ def test_bad_setup_names_its_field(monkeypatch):
     with pytest.raises(InvalidInputError, match="qp_law setup"):
         compiled_qp_law({"rate_gain": np.zeros(12)}, 14)
     assert qp_setup is not None
+
+
+def test_progress_chunks_and_rest_bit_for_bit(monkeypatch):
+    # with a progress bar the samples run in chunks: the same C++ state, the same run
+    from flexarm.control.scenario import compiled_qp
+
+    pair = build_pair(REPO / "examples" / "panda_limits_fast.toml")
+    cfg = pair.config
+    exp = dataclasses.replace(cfg.experiment, duration=0.6)  # 61 samples: three chunks
+    monkeypatch.setenv(LAW_ENV, "1")
+    factory = qp_factory(dict(cfg.qp_options or {}))
+    runs = [
+        run_experiment(pair.system, cfg.law, exp, servo=pair.servo, controller=factory, progress=p)
+        for p in (False, True)
+    ]
+    assert runs[0].t.size > 2 * compiled_qp.PROGRESS_CHUNK
+    assert runs[0].rest == runs[1].rest and runs[0].rest.periods > 0  # settled in the kernel
+    for field in ("report", "command", "feedforward_torque", "configurations"):
+        np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field))

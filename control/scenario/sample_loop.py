@@ -133,6 +133,7 @@ def run_samples(
         The plant's record (``plant.log``), as many rows as samples were taken
         (fewer than ``desired`` has when the plant ended the run early).
     """
+    from flexarm.control.scenario.compiled_qp import run_compiled_qp
     from flexarm.control.scenario.plants import KernelPlant, PythonPlant
     from flexarm.control.scenario.rest import settle
 
@@ -140,8 +141,6 @@ def run_samples(
     ctx = _LoopContext(system, ctrl, desired, servo_gain)
     make = plant if plant is not None else (KernelPlant if compiled else PythonPlant)
     plant = make(ctx, q0, integrator, n_sub, desired.t.size)
-    from flexarm.control.scenario.compiled_qp import run_compiled_qp
-
     log = run_compiled_qp(plant, ctx, q0, n_sub, (rest_periods, rest_tolerance), progress_label)
     if log is not None:  # the QP law compiled: the rest start and the samples in the kernel
         return log
