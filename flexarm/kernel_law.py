@@ -156,9 +156,11 @@ class TermConstants(NamedTuple):
     """The built-in terms of a compiled hybrid law, as arrays (``flexarm.control`` forms them).
 
     Attributes:
-        gravity_model: The kernel's model bytes for the gravity compensation
-            :math:`g_\\theta(q)` (``None``: no such term).
-        theta_idx_v: The actuated joints' indices in :math:`v`.
+        kinematics: The law's own model for gravity compensation and the posture task
+            (:func:`flexarm.kernel_qp_law.model_setup`'s dict), or ``None`` without either.
+        gravity: Whether the gravity compensation :math:`g_\\theta(q)` is a sample torque.
+        posture: The posture task's arrays (the compiled QP law's ``posture`` dict), or
+            ``None`` without one.
         task_rates: The task-rate terms in the law's list order, each ``"velocity"``
             (:math:`S\\dot z_d`) or ``"integral"`` (:math:`K_{zi}\\zeta`).
         selection: :math:`S` ``(12,)`` [-] (velocity feed-forward).
@@ -168,8 +170,9 @@ class TermConstants(NamedTuple):
             [N m s/rad, N m, rad/s], or ``None``.
     """
 
-    gravity_model: bytes | None
-    theta_idx_v: tuple
+    kinematics: dict | None
+    gravity: bool
+    posture: dict | None
     task_rates: tuple
     selection: np.ndarray
     integral: tuple
@@ -179,7 +182,7 @@ class TermConstants(NamedTuple):
 def no_terms() -> TermConstants:
     """The constants of a law without terms."""
     z = np.zeros(12)
-    return TermConstants(None, (), (), z, (z, z, z), None)
+    return TermConstants(None, False, None, (), z, (z, z, z), None)
 
 
 class HeldState(NamedTuple):
@@ -305,7 +308,7 @@ def _terms_handle(terms: TermConstants, n_theta: int):
     )
     gain, step, bound = (np.asarray(x, dtype=float) for x in terms.integral)
     return _ext.HybridTerms(
-        terms.gravity_model, list(terms.theta_idx_v), list(terms.task_rates),
+        terms.kinematics, bool(terms.gravity), terms.posture, list(terms.task_rates),
         np.asarray(terms.selection, dtype=float), gain, step, bound,
         friction is not None, c, f, band,
     )  # fmt: skip

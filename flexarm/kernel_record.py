@@ -22,7 +22,7 @@ __all__ = ["STEP_SOLVERS", "Period", "SampleRecord", "Sensors"]
 STEP_SOLVERS = ("tree", "proxsuite")
 
 
-def serialized_model(model: pin.Model) -> bytes:
+def _model_bytes(model: pin.Model) -> bytes:
     """Pinocchio's binary serialization of ``model`` (what the kernel loads)."""
     buf = pin.serialization.StreamBuffer()
     model.saveToBinary(buf)
@@ -45,7 +45,7 @@ def _kernel_args(system, step: tuple, qp: tuple, step_solver: str) -> dict:
     dt, beta, damping, implicit_springs = step
     eps_abs, rank_tol, max_iter = qp
     return dict(
-        model=serialized_model(system.model),
+        model=_model_bytes(system.model),
         constrained=[int(i) for i in system.constrained_idx],
         object_frames=[int(a.object_frame) for a in system.arms],
         theta_idx_v=[int(i) for i in fm.theta_idx_v],

@@ -137,18 +137,46 @@ std::unique_ptr<HybridLaw> make_law(const Vector& rate_gain, const Vector& force
   return law;
 }
 
-// The hybrid law's built-in terms (hybrid_terms.hpp); model: the kernel's model bytes, or
-// None without gravity compensation; task_rates: "velocity" or "integral", in list order.
-std::unique_ptr<HybridTerms> make_terms(const py::object& model, std::vector<int> theta_idx_v,
+// A law's setup is a dict of arrays (flexarm/kernel_qp_law.py names every key).
+template <class T>
+T item(const py::dict& d, const char* key) {
+  if (!d.contains(key)) throw InputError(std::string("the law's setup lacks ") + key);
+  return d[key].cast<T>();
+}
+
+// The posture task of the redundant arms (compiled_qp._posture_setup's dict).
+PostureSpec posture_spec(const py::dict& p) {
+  PostureSpec spec;
+  spec.gain = item<Vector>(p, "gain");
+  spec.q_nominal = item<Vector>(p, "q_nominal");
+  spec.arm_index = item<std::vector<int>>(p, "arm_index");
+  spec.arm_v = item<std::vector<std::vector<int>>>(p, "arm_v");
+  spec.arm_cols = item<std::vector<std::vector<int>>>(p, "arm_cols");
+  spec.arm_rank = item<std::vector<int>>(p, "arm_rank");
+  return spec;
+}
+
+// The hybrid law's built-in terms (hybrid_terms.hpp). kinematics: kernel_qp_law.model_setup's
+// dict (the law's own model) or None when neither gravity nor the posture task is active;
+// posture: the posture task's dict or None; task_rates: "velocity" or "integral", in order.
+std::unique_ptr<HybridTerms> make_terms(const py::object& kinematics, bool gravity,
+                                        const py::object& posture,
                                         const std::vector<std::string>& task_rates,
                                         const Vector& selection, const Vector& zi_gain,
                                         const Vector& zi_step, const Vector& zi_max,
                                         bool friction, const Vector& fr_damping,
                                         const Vector& fr_friction, const Vector& fr_band) {
   auto terms = std::make_unique<HybridTerms>();
-  if (!model.is_none())
-    terms->gravity = std::make_unique<GravityTorque>(std::string(py::bytes(model)),
-                                                     std::move(theta_idx_v));
+  if (!kinematics.is_none()) {
+    const auto d = kinematics.cast<py::dict>();
+    terms->kin = std::make_unique<LawKinematics>(
+        std::string(item<py::bytes>(d, "model")), item<std::array<int, 2>>(d, "object_frames"),
+        item<std::vector<int>>(d, "theta_idx_v"));
+  }
+  terms->gravity = gravity;
+  if (!posture.is_none()) terms->posture = posture_spec(posture.cast<py::dict>());
+  if ((gravity || terms->posture.active()) && !terms->kin)
+    throw InputError("gravity compensation and the posture task need the law's kinematics");
   for (const std::string& kind : task_rates) {
     if (kind == "velocity")
       terms->task_rates.push_back(TaskRateKind::VelocityFeedforward);
@@ -206,12 +234,6 @@ py::tuple run_law(StepKernel& k, const SampleRecord& rec, const HybridLaw& law,
 
 
 // ------------------------------------------------------------- the QP law (qp_law.hpp)
-// Built from a dict of arrays (flexarm/kernel_qp_law.py names every key).
-template <class T>
-T item(const py::dict& d, const char* key) {
-  if (!d.contains(key)) throw InputError(std::string("the QP law's setup lacks ") + key);
-  return d[key].cast<T>();
-}
 
 std::unique_ptr<QPLaw> make_qp_law(const py::dict& d) {
   QPLawConfig c;
@@ -238,15 +260,7 @@ std::unique_ptr<QPLaw> make_qp_law(const py::dict& d) {
   c.velocity_feedforward = item<bool>(d, "velocity_feedforward");
   c.gravity = item<bool>(d, "gravity");
   c.inertia = item<bool>(d, "inertia");
-  if (d.contains("posture")) {
-    const auto p = d["posture"].cast<py::dict>();
-    c.posture.gain = item<Vector>(p, "gain");
-    c.posture.q_nominal = item<Vector>(p, "q_nominal");
-    c.posture.arm_index = item<std::vector<int>>(p, "arm_index");
-    c.posture.arm_v = item<std::vector<std::vector<int>>>(p, "arm_v");
-    c.posture.arm_cols = item<std::vector<std::vector<int>>>(p, "arm_cols");
-    c.posture.arm_rank = item<std::vector<int>>(p, "arm_rank");
-  }
+  if (d.contains("posture")) c.posture = posture_spec(d["posture"].cast<py::dict>());
   c.retime = d.contains("retimer");
   if (c.retime) {
     const auto r = d["retimer"].cast<py::dict>();
@@ -365,7 +379,7 @@ PYBIND11_MODULE(_kernel, m) {
            py::arg("gemv"), py::arg("ilp64"));
 
   py::class_<HybridTerms>(m, "HybridTerms", "The hybrid law's built-in terms (hybrid_terms.hpp)")
-      .def(py::init(&make_terms), py::arg("model"), py::arg("theta_idx_v"),
+      .def(py::init(&make_terms), py::arg("kinematics"), py::arg("gravity"), py::arg("posture"),
            py::arg("task_rates"), py::arg("selection"), py::arg("zi_gain"), py::arg("zi_step"),
            py::arg("zi_max"), py::arg("friction"), py::arg("fr_damping"),
            py::arg("fr_friction"), py::arg("fr_band"));

@@ -1,24 +1,24 @@
 """The hybrid law's built-in terms compiled (control/scenario/compiled_terms.py, kernel/src/hybrid_terms.cpp).
 
 The reference is the Python law on the same kernel plant (``FLEXARM_COMPILED_LAW=0``),
-on the shipped UR5 pair (gravity compensation, velocity feed-forward) and the same pair
-with the URDF's joint friction, the friction feed-forward and the K_zi integral.
+on the shipped UR5 pair (gravity compensation, velocity feed-forward), the same pair
+with the URDF's joint friction, the friction feed-forward and the K_zi integral, and
+the shipped Panda pair (the redundant arms' posture task).
 
 Tolerances. Gravity compensation, the velocity feed-forward and the position integral
 are each the Python term's IEEE operations in its order (Pinocchio's own
 ``computeGeneralizedGravity``, elementwise products and sums, ``numpy.clip``'s
 comparisons): every recorded column must be the same double, so the tolerance is
 none. The friction feed-forward's ``tanh`` is the C library's, while NumPy uses its
-own SIMD ``tanh``; they differ by about an ulp at some arguments. How far such a
-difference travels through the closed loop is measured, not guessed: the Python run
-is repeated with its friction torque scaled by ``1 ± 4 eps`` and ``1 ± 16 eps``
-(coherent errors of 4 and 16 ulps at every sample, against the two ``tanh``
-implementations' sign-varying difference of about an ulp), and the compiled run must
-stay within four times the largest of those runs' differences of each column (the
-loop's response to ulp-sized torque errors is irregular: steep ``tanh`` at a small
-velocity band), plus the rounding of the column's own scale (8 eps). The redundant
-pairs (Panda, xArm7) carry the posture task, which the kernel does not run: they keep
-Python.
+own SIMD ``tanh`` (they differ by about an ulp at some arguments), and the posture
+task's null-space projector comes from Eigen's SVD instead of LAPACK's (the same
+projector to a few ulps). How far such differences travel through the closed loop is
+measured, not guessed: the Python run is repeated with the term's output scaled by
+``1 ± 4 eps`` and ``1 ± 16 eps`` (coherent errors of 4 and 16 ulps at every sample,
+against the libraries' sign-varying differences of about an ulp), and the compiled
+run must stay within four times the largest of those runs' differences of each
+column (the loop's response to ulp-sized errors is irregular: steep ``tanh`` at a
+small velocity band), plus the rounding of the column's own scale (8 eps).
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from flexarm.control.laws.friction_feedforward import FrictionFeedforward
 from flexarm.control.laws.gains import PositionIntegral
 from flexarm.control.laws.gravity_compensation import GravityCompensation
 from flexarm.control.laws.hybrid import SymmetricHybridController
+from flexarm.control.laws.posture import PostureTerm
 from flexarm.control.scenario import compiled_law as compiled_module
 from flexarm.control.scenario.compiled_terms import term_constants
 from flexarm.control.scenario.run_setup import prepare_run
@@ -66,6 +67,11 @@ def _example(name: str) -> dict:
 @pytest.fixture(scope="module")
 def ur5():
     return _pair(_example("ur5_pair"), 1.2)
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return _pair(_example("panda_pair"), 0.8)
 
 
 @pytest.fixture(scope="module")
@@ -125,23 +131,41 @@ def test_gravity_and_velocity_feedforward_bit_for_bit(monkeypatch, ur5):
     assert np.abs(compiled.report).max() > 0
 
 
-def _scaled_friction(monkeypatch, factor: float):
-    torque = FrictionFeedforward.torque
-    monkeypatch.setattr(FrictionFeedforward, "torque", lambda self, v: torque(self, v) * factor)
-
-
 def test_friction_and_position_integral_to_rounding(monkeypatch, ur5_friction):
     cfg, _ = ur5_friction
     assert cfg.experiment.friction_feedforward and np.any(cfg.experiment.K_zi)
     compiled, n_compiled = _run(monkeypatch, ur5_friction, True)
     python, n_python = _run(monkeypatch, ur5_friction, False)
     assert (n_compiled, n_python) == (1, 0)
-    perturbed = []
+    assert np.abs(python.feedforward_torque).max() > 0  # the term was exercised
+    perturbed = _perturbed_runs(monkeypatch, ur5_friction, FrictionFeedforward, "torque")
+    _assert_within_rounding(compiled, python, perturbed)
+
+
+def test_posture_task_to_rounding(monkeypatch, panda):
+    # the redundant Pandas: posture task, gravity compensation, velocity feed-forward
+    law = prepare_run(panda[1].system, panda[0].law, panda[0].experiment, panda[1].servo).law
+    assert law.posture is not None
+    compiled, n_compiled = _run(monkeypatch, panda, True)
+    python, n_python = _run(monkeypatch, panda, False)
+    assert (n_compiled, n_python) == (1, 0)
+    perturbed = _perturbed_runs(monkeypatch, panda, PostureTerm, "joint_rate")
+    _assert_within_rounding(compiled, python, perturbed)
+
+
+def _perturbed_runs(monkeypatch, pair_cfg, cls, method: str) -> list:
+    """Python runs with ``cls.method``'s output scaled by 1 +- 4 eps and 1 +- 16 eps."""
+    original = getattr(cls, method)
+    runs = []
     for factor in (1 + 4 * EPS, 1 - 4 * EPS, 1 + 16 * EPS, 1 - 16 * EPS):
         with monkeypatch.context() as m:
-            _scaled_friction(m, factor)
-            perturbed.append(_run(m, ur5_friction, False)[0])
-    assert np.abs(python.feedforward_torque).max() > 0  # the term was exercised
+            m.setattr(cls, method, lambda self, x, f=factor: original(self, x) * f)
+            runs.append(_run(m, pair_cfg, False)[0])
+    return runs
+
+
+def _assert_within_rounding(compiled, python, perturbed) -> None:
+    """Each column within 4x the perturbed runs' largest difference, plus 8 eps of its scale."""
     for field, a, b in _fields(compiled, python):
         spread = max(np.abs(np.asarray(getattr(r, field), float) - b).max() for r in perturbed)
         reach = 4 * spread + 8 * EPS * max(np.abs(b).max(), 1.0)

@@ -44,7 +44,7 @@ from flexarm.control.scenario.sample_log import RestStart
 from flexarm.control.scenario.trajectory import QuinticTrajectory
 from flexarm.kernel_qp_law import LOG_WIDTH, HeldInputs, compiled_qp_law, model_setup
 
-__all__ = ["PROGRESS_CHUNK", "qp_setup", "run_compiled_qp"]
+__all__ = ["PROGRESS_CHUNK", "posture_setup", "qp_setup", "run_compiled_qp"]
 
 #: Samples per C++ call when a progress bar is shown.
 PROGRESS_CHUNK = 25
@@ -95,7 +95,7 @@ def qp_setup(ctx, plant) -> dict | None:
         "theta_idx_q": [int(i) for i in ctx._theta_q], **model_setup(law.system),
     }  # fmt: skip
     if PostureTerm in kinds:
-        setup["posture"] = _posture_setup(law)
+        setup["posture"] = posture_setup(law)
     if retime is not None:
         setup["retimer"] = retime
     return setup
@@ -114,7 +114,8 @@ def _limit_setup(law) -> list:
     return out
 
 
-def _posture_setup(law) -> dict:
+def posture_setup(law) -> dict:
+    """The posture task's arrays for the kernel (its active arms, gains, nominal configuration)."""
     task = law.posture.task
     arms = task.active_arms
     return {

@@ -12,18 +12,21 @@ with these built-in terms, each exactly as its Python class computes it
 * :class:`~flexarm.control.laws.gains.PositionIntegral`, the task rate
   :math:`K_{zi}\\zeta` with its clipped integral;
 * :class:`~flexarm.control.laws.friction_feedforward.FrictionFeedforward`, the
-  feed-forward :math:`c\\,v + F_c\\tanh(v/v_b)` at the commanded motion.
+  feed-forward :math:`c\\,v + F_c\\tanh(v/v_b)` at the commanded motion;
+* :class:`~flexarm.control.laws.posture.PostureTerm`, the null-space posture rate of
+  the redundant arms (the compiled QP law's ``posture_rate``, Eigen's SVD).
 
-A law with any other active term (the posture task, the inertia feed-forward, a
-user's term), a subclass of one of these, an instance that overrides one of their
+A law with any other active term (the inertia feed-forward, a user's term), a subclass of one of these, an instance that overrides one of their
 methods, a kind listed twice or a held position integral keeps the Python loop: :func:`term_constants`
 returns ``None``.
 
-*Decision.* With the friction feed-forward the compiled law agrees with the Python
-law to rounding, not bit for bit: NumPy evaluates ``tanh`` with its own SIMD code,
-which differs from the C library's by an ulp at about a quarter of the arguments on
-this machine (and differently on others); every other term gives the Python law's
-doubles (``tests/test_compiled_terms.py``).
+*Decision.* With the friction feed-forward or the posture task the compiled law
+agrees with the Python law to rounding, not bit for bit: NumPy evaluates ``tanh``
+with its own SIMD code, which differs from the C library's by an ulp at about a
+quarter of the arguments on this machine (and differently on others), and the posture
+task's null-space projector comes from Eigen's SVD rather than LAPACK's (the same
+projector to rounding); every other term gives the Python law's doubles
+(``tests/test_compiled_terms.py``).
 """
 
 from __future__ import annotations
@@ -33,9 +36,11 @@ import numpy as np
 from flexarm.control.laws.friction_feedforward import FrictionFeedforward
 from flexarm.control.laws.gains import PositionIntegral
 from flexarm.control.laws.gravity_compensation import GravityCompensation
+from flexarm.control.laws.posture import PostureTerm
 from flexarm.control.laws.velocity_feedforward import VelocityFeedforward
+from flexarm.control.scenario.compiled_qp import posture_setup
 from flexarm.kernel_law import TermConstants, no_terms
-from flexarm.kernel_record import serialized_model
+from flexarm.kernel_qp_law import model_setup
 
 __all__ = ["COMPILED_TERMS", "term_constants"]
 
@@ -45,6 +50,7 @@ COMPILED_TERMS = {
     VelocityFeedforward: ("task_rate", "setup"),
     PositionIntegral: ("task_rate", "rate", "setup", "reset"),
     FrictionFeedforward: ("feedforward_torque", "torque", "setup"),
+    PostureTerm: ("joint_rate", "rate", "error", "setup"),
 }
 
 
@@ -66,8 +72,10 @@ def term_constants(law) -> TermConstants | None:
         if isinstance(term, PositionIntegral) and term.hold:
             return None
     system = law.system
-    gravity = next((t for t in active if isinstance(t, GravityCompensation)), None)
-    model = None if gravity is None else serialized_model(system.model)
+    gravity = any(isinstance(t, GravityCompensation) for t in active)
+    posture = next((t for t in active if isinstance(t, PostureTerm)), None)
+    kinematics = model_setup(system) if gravity or posture is not None else None
+    posture = None if posture is None else posture_setup(law)
     rates = tuple(_rate_kind(t) for t in active if "task_rate" in t.kinds)
     velocity = next((t for t in active if isinstance(t, VelocityFeedforward)), None)
     selection = np.zeros(12) if velocity is None else np.asarray(velocity.selection, float)
@@ -80,8 +88,7 @@ def term_constants(law) -> TermConstants | None:
     )
     friction = next((t for t in active if isinstance(t, FrictionFeedforward)), None)
     constants = None if friction is None else _friction(friction, law.servo_gain.size)
-    theta = tuple(int(i) for i in system.fmodel.theta_idx_v)
-    return TermConstants(model, theta, rates, selection, bounds, constants)
+    return TermConstants(kinematics, gravity, posture, rates, selection, bounds, constants)
 
 
 def _rate_kind(term) -> str:

@@ -41,7 +41,7 @@ namespace {
 /// Scratch of the law, sized once per run.
 struct LawScratch {
   Vector ez, eh, task_rate, force, w;
-  Vector theta_z, theta_h, pre, sample_torque;
+  Vector theta_z, theta_h, pre, sample_torque, motion;
   std::vector<double> A, P;  // (Vt^T / s) row-major (nt, r); J^+ row-major (nt, 12)
   LawScratch(long nt, long r)
       : ez(12), eh(12), task_rate(12), force(12), w(r), theta_z(nt), theta_h(nt),
@@ -83,7 +83,8 @@ bool pseudo_inverse(const HybridLaw& law, const SampleBuffers& b, long nt, long 
 
 /// The law at sample k of the record: the command (eqs. 27-29), xi advanced.
 bool law_command(const HybridLaw& law, const HybridTerms& terms, const SampleBuffers& b,
-                 long k, long nt, HybridRun& run, LawScratch& w, double* command) {
+                 long k, long nt, const Vector& q, HybridRun& run, LawScratch& w,
+                 double* command) {
   position_error(law, run.z_desired + 12 * k, b.z + 12 * k, b.rotation + 9 * k, w.ez);
   const double* h = b.h + 12 * k;
   const Vector& h_d = run.h_desired;
@@ -102,6 +103,12 @@ bool law_command(const HybridLaw& law, const HybridTerms& terms, const SampleBuf
   law.blas.matvec_t(12, nt, b.J, 12, w.force.data(), w.theta_h.data());
   for (long i = 0; i < nt; ++i)
     command[i] = w.theta_z(i) + w.theta_h(i) / law.servo_gain(i);
+  w.motion = w.theta_z;
+  if (terms.posture.active()) {  // cmd = theta_z + theta_h + theta_n; motion theta_z + theta_n
+    const Vector theta_n = posture_rate(terms.posture, *terms.kin, q);
+    for (long i = 0; i < nt; ++i) command[i] = command[i] + theta_n(i);
+    for (long i = 0; i < nt; ++i) w.motion(i) = w.theta_z(i) + theta_n(i);
+  }
   return true;
 }
 
@@ -130,8 +137,8 @@ void check_run(const StepKernel& kernel, const HybridLaw& law, const HybridTerms
     throw InputError("the terms' task rates need zeta (12) and the planned velocities");
   if (terms.friction && (!run.torques || terms.fr_damping.size() != nt))
     throw InputError("the friction feed-forward needs its record and n_theta constants");
-  if (terms.gravity && terms.gravity->nq() != kernel.nq())
-    throw InputError("the gravity term's model is not the kernel's");
+  if ((terms.gravity || terms.posture.active()) && (!terms.kin || terms.kin->nq() != kernel.nq()))
+    throw InputError("the gravity or posture term's model is not the kernel's");
   if (!law.blas.gemm || !law.blas.gemv) throw InputError("the BLAS routines are not given");
 }
 
@@ -148,17 +155,17 @@ void run_hybrid(StepKernel& kernel, const HybridLaw& law, const HybridTerms& ter
     const int n = k ? run.n_sub : run.first_steps;
     const double closure =
         n > 0 ? kernel.advance(n, run.period_torque, gain, run.command).closure_max : 0.0;
-    if (terms.gravity) terms.gravity->torque(kernel.q(), w.pre);
+    if (terms.gravity) w.pre = terms.kin->gravity_theta(kernel.q());
     add_torques(w.pre, run.feedforward, w.sample_torque);
     kernel.record_sample(k, closure, gain, run.command, w.sample_torque, b);
-    if (!law_command(law, terms, b, k, nt, run, w, next.data())) {
+    if (!law_command(law, terms, b, k, nt, kernel.q(), run, w, next.data())) {
       run.singular = k;
       return;
     }
     run.command = next;
     std::copy(next.data(), next.data() + nt, run.commands + nt * k);
-    if (terms.friction) {  // the feed-forward at the commanded motion theta_z
-      friction_torque(terms, w.theta_z, run.feedforward);
+    if (terms.friction) {  // the feed-forward at the commanded motion
+      friction_torque(terms, w.motion, run.feedforward);
       std::copy(run.feedforward.data(), run.feedforward.data() + nt, run.torques + nt * k);
     }
     add_torques(w.pre, run.feedforward, run.period_torque);

@@ -3,37 +3,7 @@
 
 #include <cmath>
 
-#include <pinocchio/algorithm/rnea.hpp>
-#include <pinocchio/multibody.hpp>
-
-#include "model_io.hpp"
-
 namespace flexarm_kernel {
-
-struct GravityTorque::Impl {
-  pinocchio::Model model;
-  pinocchio::Data data;
-  std::vector<int> theta;
-};
-
-GravityTorque::GravityTorque(const std::string& model_bytes, std::vector<int> theta_idx_v)
-    : impl_(std::make_unique<Impl>()) {
-  load_model(model_bytes, impl_->model);
-  impl_->data = pinocchio::Data(impl_->model);
-  for (int i : theta_idx_v)
-    if (i < 0 || i >= impl_->model.nv) throw InputError("a joint index is outside v");
-  impl_->theta = std::move(theta_idx_v);
-}
-
-GravityTorque::~GravityTorque() = default;
-
-int GravityTorque::nq() const { return impl_->model.nq; }
-
-void GravityTorque::torque(const Vector& q, Vector& out) {
-  const Vector& g = pinocchio::computeGeneralizedGravity(impl_->model, impl_->data, q);
-  out.resize(static_cast<Eigen::Index>(impl_->theta.size()));
-  for (size_t i = 0; i < impl_->theta.size(); ++i) out(static_cast<Eigen::Index>(i)) = g(impl_->theta[i]);
-}
 
 namespace {
 // numpy.clip of doubles: _NPY_MIN(_NPY_MAX(x, lo), hi), NaN kept.

@@ -1,40 +1,28 @@
 // The hybrid law's built-in terms compiled (flexarm.control.laws: gravity compensation,
-// velocity feed-forward, the K_zi position integral, friction feed-forward), each the
-// Python term's NumPy operations in their order, so that the compiled law with these
-// terms gives the Python law's doubles (friction's tanh aside: hybrid_law.hpp says why).
+// velocity feed-forward, the K_zi position integral, friction feed-forward, the posture
+// task), each the Python term's NumPy operations in their order, so that the compiled law
+// with the first three gives the Python law's doubles; friction's tanh and the posture
+// task's SVD are another library's, to rounding (hybrid_law.hpp says why). Gravity and
+// the posture task use the QP law's LawKinematics and posture_rate (law_terms.hpp).
 #pragma once
 
 #include <memory>
-#include <string>
 #include <vector>
 
 #include "kernel.hpp"
+#include "law_kinematics.hpp"
+#include "law_terms.hpp"
 
 namespace flexarm_kernel {
-
-/// g_theta(q) = g(q)[theta] (GravityCompensation.sample_torque): Pinocchio's
-/// computeGeneralizedGravity on the kernel's own model.
-class GravityTorque {
- public:
-  GravityTorque(const std::string& model_bytes, std::vector<int> theta_idx_v);
-  ~GravityTorque();
-  GravityTorque(const GravityTorque&) = delete;
-  GravityTorque& operator=(const GravityTorque&) = delete;
-  /// out (n_theta,) [N m] at the configuration q (nq,).
-  void torque(const Vector& q, Vector& out);
-  int nq() const;
-
- private:
-  struct Impl;
-  std::unique_ptr<Impl> impl_;
-};
 
 /// A task-rate term, in the law's list order (TermList.task_rate adds them in that order).
 enum class TaskRateKind { VelocityFeedforward, PositionIntegral };
 
 /// The active built-in terms of a compiled hybrid law (absent ones empty).
 struct HybridTerms {
-  std::unique_ptr<GravityTorque> gravity;  // the sample torque g_theta(q) (null: none)
+  std::unique_ptr<LawKinematics> kin;      // the law's own model (gravity, posture; null: neither)
+  bool gravity = false;                    // the sample torque g_theta(q)
+  PostureSpec posture;                     // the null-space posture rate (inactive: empty)
   std::vector<TaskRateKind> task_rates;    // task-rate terms in list order
   Vector selection;      // VelocityFeedforward: diagonal of S (12,) [-]
   Vector zi_gain;        // PositionIntegral: S K_zi (12,) [1/s]
