@@ -3,7 +3,9 @@
 The reference is the Python law on the same kernel plant (``FLEXARM_COMPILED_LAW=0``),
 on the shipped UR5 pair (gravity compensation, velocity feed-forward), the same pair
 with the URDF's joint friction, the friction feed-forward and the K_zi integral, and
-the shipped Panda pair (the redundant arms' posture task).
+the shipped Panda and xArm7 pairs (the redundant arms' posture task; the xArm7's with
+friction, K_zi and gravity). ``ur5_joints`` (flexible joints, motor-side sensing) keeps
+the Python law: the kernel runs no measured-state view.
 
 Tolerances. Gravity compensation, the velocity feed-forward and the position integral
 are each the Python term's IEEE operations in its order (Pinocchio's own
@@ -67,6 +69,11 @@ def _example(name: str) -> dict:
 @pytest.fixture(scope="module")
 def ur5():
     return _pair(_example("ur5_pair"), 1.2)
+
+
+@pytest.fixture(scope="module")
+def xarm7():
+    return _pair(_example("xarm7_friction"), 1.2)
 
 
 @pytest.fixture(scope="module")
@@ -162,6 +169,18 @@ def _perturbed_runs(monkeypatch, pair_cfg, cls, method: str) -> list:
             m.setattr(cls, method, lambda self, x, f=factor: original(self, x) * f)
             runs.append(_run(m, pair_cfg, False)[0])
     return runs
+
+
+def test_xarm7_friction_example_to_rounding(monkeypatch, xarm7):
+    # the shipped xArm7 pair: friction feed-forward, K_zi, posture task, gravity, velocity
+    cfg, _ = xarm7
+    assert cfg.experiment.friction_feedforward and np.any(cfg.experiment.K_zi)
+    compiled, n_compiled = _run(monkeypatch, xarm7, True)
+    python, n_python = _run(monkeypatch, xarm7, False)
+    assert (n_compiled, n_python) == (1, 0)
+    perturbed = _perturbed_runs(monkeypatch, xarm7, FrictionFeedforward, "torque")
+    perturbed += _perturbed_runs(monkeypatch, xarm7, PostureTerm, "joint_rate")
+    _assert_within_rounding(compiled, python, perturbed)
 
 
 def _assert_within_rounding(compiled, python, perturbed) -> None:
