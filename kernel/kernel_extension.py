@@ -26,7 +26,14 @@ SOURCES = [
     "kernel/src/schur.cpp",
     "kernel/src/control.cpp",
     "kernel/src/hybrid_law.cpp",
+    "kernel/src/hybrid_terms.cpp",
     "kernel/src/model_io.cpp",
+    "kernel/src/law_kinematics.cpp",
+    "kernel/src/box_qp.cpp",
+    "kernel/src/law_terms.cpp",
+    "kernel/src/lookahead.cpp",
+    "kernel/src/qp_law.cpp",
+    "kernel/src/qp_run.cpp",
 ]
 
 
