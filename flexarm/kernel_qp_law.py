@@ -18,10 +18,16 @@ call for all the samples, and the rest start before ``t = 0`` in another
 (:mod:`flexarm.control.scenario.compiled_qp`); this module only knows arrays.
 
 **To rounding, not bit for bit.** The compiled law forms its products with Eigen
-(the Python law with NumPy's BLAS), takes its own SVD of the predicted Jacobian
-(Eigen's Jacobi SVD against LAPACK's), and ProxSuite stops each QP within its
-``eps_abs``: the results agree to the closed loop's propagation of those
-differences (``tests/test_kernel_qp_law.py`` derives the tolerance).
+(the Python law with NumPy's BLAS), takes its own SVDs of the predicted Jacobian and
+of each arm's posture Jacobian (Eigen's Jacobi SVD against LAPACK's), its own
+Cholesky factor in the look-ahead, and ProxSuite stops each warm-started QP anywhere
+within ``eps_abs``. The last dominates: the tolerance (``tests/test_kernel_qp_law.py``)
+is, per CSV column, twice the change of the Python run when ``eps_abs`` is tightened
+tenfold (how far a run moves when its QPs stop elsewhere within their tolerance),
+plus ``1e-9`` of the column's scale for the roundings; the log's active bounds are
+equal wherever two such Python runs agree. Measured on ``panda_limits`` and
+``panda_limits_fast``: at most 1.0e-7 N of 10-22 N of internal force, 1e-11 m of
+object position, 3e-9 rad/s of command; every active bound equal.
 ``FLEXARM_COMPILED_LAW=0`` (:data:`~flexarm.kernel_law.LAW_ENV`) turns it off.
 """
 

@@ -53,6 +53,12 @@ UNIT_SECONDS = {
     "kernel/src/control.cpp": 17.9,
     "kernel/src/schur.cpp": 15.5,
     "kernel/src/hybrid_law.cpp": 4.7,
+    "kernel/src/law_kinematics.cpp": 61.7,
+    "kernel/src/box_qp.cpp": 30.2,
+    "kernel/src/lookahead.cpp": 15.9,
+    "kernel/src/law_terms.cpp": 12.3,
+    "kernel/src/qp_law.cpp": 9.5,
+    "kernel/src/qp_run.cpp": 1.7,
 }
 #: Environment variables that set the number of parallel units (first found wins).
 JOBS_ENV = ("FLEXARM_BUILD_JOBS", "NPY_NUM_BUILD_JOBS")
