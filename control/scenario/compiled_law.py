@@ -9,7 +9,8 @@ without a measured-state view), :func:`run_compiled` runs the samples of
 (:class:`flexarm.kernel_law.CompiledHybridLaw`): per sample the control period, the
 sample into the record and eqs. (27)-(29), as the Python loop does, bit for bit
 (:mod:`flexarm.kernel_law` says how). Every other law, plant or setting keeps the
-Python loop unchanged; so does ``FLEXARM_COMPILED_LAW=0``.
+Python loop unchanged; so does ``FLEXARM_COMPILED_LAW=0``. (The QP law, terms included,
+has its own compiled run: :mod:`flexarm.control.scenario.compiled_qp`.)
 
 *Decisions.* The rest start before ``t = 0`` stays in Python (the Python law, the
 same kernel): it is usually empty (the start is at rest) and then costs nothing.
