@@ -210,3 +210,31 @@ def test_progress_chunks_and_rest_bit_for_bit(monkeypatch):
     assert runs[0].rest == runs[1].rest and runs[0].rest.periods > 0  # settled in the kernel
     for field in ("report", "command", "feedforward_torque", "configurations"):
         np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field))
+
+
+def test_singular_raises_as_python(monkeypatch):
+    # a threshold above every conditioning of J_Dtheta: singular at sample 0 on both paths
+    from flexarm.adam.system import adam_system
+    from flexarm.control.scenario.experiment import Experiment
+    from flexarm.exceptions import SingularityError
+
+    system, exp = adam_system(), Experiment(duration=0.1, rest_start=False)
+
+    def factory(system, gain, exp, law):
+        return QPHybridController.from_experiment(system, gain, exp, law, singular_threshold=0.999)
+
+    from flexarm.control.scenario import compiled_qp
+
+    made = []
+    real = compiled_qp.compiled_qp_law
+    monkeypatch.setattr(
+        compiled_qp, "compiled_qp_law", lambda *a: made.append(real(*a)) or made[-1]
+    )
+    messages = []
+    for compiled in (True, False):
+        monkeypatch.setenv(LAW_ENV, "1" if compiled else "0")
+        with pytest.raises(SingularityError) as info:
+            run_experiment(system, "paper", exp, controller=factory)
+        messages.append(str(info.value))
+    assert made[0] is not None and made[1] is None  # the kernel raised the first
+    assert messages[0] == messages[1]
