@@ -42,9 +42,12 @@ from flexarm.control.scenario.run import run_experiment
 from flexarm.exceptions import InvalidInputError
 from flexarm.kernel import AVAILABLE
 from flexarm.kernel_law import LAW_ENV
+from flexarm.kernel_path import _ext
 from flexarm.kernel_qp_law import compiled_qp_law
 
-pytestmark = pytest.mark.skipif(not AVAILABLE, reason="the compiled kernel is not built")
+pytestmark = pytest.mark.skipif(
+    not AVAILABLE or not hasattr(_ext, "QPLaw"), reason="the compiled kernel is not built"
+)
 
 REPO = Path(__file__).resolve().parents[1]
 #: Every shipped example whose law is the QP law.
