@@ -17,7 +17,8 @@ they may differ by :math:`2\\delta`; on top, rounding (the look-ahead's Cholesky
 the SVDs) of :data:`ROUNDING` times each column's scale. Both are taken per column
 over the whole run. A compiled law that differed in any real way (a missing term,
 a bound off, the look-ahead's window one node off) moves the columns by orders of
-magnitude more (checked: :func:`test_tolerance_sees_a_wrong_law`).
+magnitude more (checked: :func:`test_tolerance_sees_a_wrong_law`). Measured, the
+compiled run uses at most 59 % of the tolerance (a tip deflection of ``panda_limits``).
 
 The log's active bounds (count per sample) must agree except where the reference
 itself is not decided: samples at which the two Python runs (``eps_abs`` and
