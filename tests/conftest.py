@@ -306,3 +306,30 @@ def bounded():
         return out.get("value")
 
     return run
+
+
+#: The joint friction written into example-robot-data's UR5 by :func:`ur5_friction_urdf`.
+UR5_DAMPING = (10.0, 10.0, 5.0, 5.0, 2.0, 2.0)  # [N m s/rad]
+UR5_FRICTION = 1.0  # [N m]
+
+
+@pytest.fixture(scope="session")
+def ur5_friction_urdf(tmp_path_factory) -> Path:
+    """example-robot-data's UR5 with viscous damping and Coulomb friction on every joint.
+
+    Damping :data:`UR5_DAMPING`, friction :data:`UR5_FRICTION` (tests of the friction
+    feed-forward and of its compiled twin).
+    """
+    from flexarm.control.config.loader import resolve_path
+
+    repo = Path(__file__).resolve().parents[1]
+    src = resolve_path("example-robot-data:ur_description/urdf/ur5_robot.urdf", repo, "urdf")
+    values = iter(UR5_DAMPING)
+    text = re.sub(
+        r'<dynamics damping="0.0" friction="0.0"/>',
+        lambda m: f'<dynamics damping="{next(values)}" friction="{UR5_FRICTION}"/>',
+        src.read_text(),
+    )
+    urdf = tmp_path_factory.mktemp("ur5") / "ur5_friction.urdf"
+    urdf.write_text(text)
+    return urdf

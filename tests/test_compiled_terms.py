@@ -26,14 +26,13 @@ small velocity band), plus the rounding of the column's own scale (8 eps).
 from __future__ import annotations
 
 import dataclasses
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from flexarm.control import run_experiment
-from flexarm.control.config.loader import parse_config, resolve_path, tomllib
+from flexarm.control.config.loader import parse_config, tomllib
 from flexarm.control.config.pair import build_pair
 from flexarm.control.laws.friction_feedforward import FrictionFeedforward
 from flexarm.control.laws.gains import PositionIntegral
@@ -50,8 +49,6 @@ pytestmark = pytest.mark.skipif(not AVAILABLE, reason="the compiled kernel is no
 
 REPO = Path(__file__).resolve().parents[1]
 EPS = np.finfo(float).eps
-DAMPING = (10.0, 10.0, 5.0, 5.0, 2.0, 2.0)  # [N m s/rad]
-FRICTION = 1.0  # [N m]
 ARRAYS = ("t", "z", "h", "f_r_solver", "deflections", "report", "closure", "references",
           "command", "theta", "theta_dot", "configurations", "feedforward_torque")  # fmt: skip
 
@@ -82,19 +79,10 @@ def panda():
 
 
 @pytest.fixture(scope="module")
-def ur5_friction(tmp_path_factory):
-    """The UR5 pair with the URDF's joint friction (as tests/test_friction_feedforward.py)."""
-    src = resolve_path("example-robot-data:ur_description/urdf/ur5_robot.urdf", REPO, "urdf")
-    values = iter(DAMPING)
-    text = re.sub(
-        r'<dynamics damping="0.0" friction="0.0"/>',
-        lambda m: f'<dynamics damping="{next(values)}" friction="{FRICTION}"/>',
-        src.read_text(),
-    )
-    urdf = tmp_path_factory.mktemp("ur5") / "ur5_friction.urdf"
-    urdf.write_text(text)
+def ur5_friction(ur5_friction_urdf):
+    """The UR5 pair with the URDF's joint friction (conftest.ur5_friction_urdf)."""
     data = _example("ur5_pair")
-    data["arm"] = [dict(a, urdf=str(urdf)) for a in data["arm"]]
+    data["arm"] = [dict(a, urdf=str(ur5_friction_urdf)) for a in data["arm"]]
     return _pair(data, 1.2, friction_feedforward=True, K_zi=5.0)
 
 
@@ -117,6 +105,14 @@ def _run(monkeypatch, pair_cfg, compiled: bool, experiment=None, law=None):
     return result, len(calls)
 
 
+def _both(monkeypatch, pair_cfg):
+    """The compiled and the Python law's runs, the compiled loop having run only in the first."""
+    compiled, n_compiled = _run(monkeypatch, pair_cfg, True)
+    python, n_python = _run(monkeypatch, pair_cfg, False)
+    assert (n_compiled, n_python) == (1, 0)
+    return compiled, python
+
+
 def _fields(a, b):
     for field in ARRAYS:
         x, y = getattr(a, field), getattr(b, field)
@@ -129,9 +125,7 @@ def _fields(a, b):
 def test_gravity_and_velocity_feedforward_bit_for_bit(monkeypatch, ur5):
     cfg, _ = ur5
     assert cfg.experiment.gravity_compensation and cfg.experiment.velocity_feedforward
-    compiled, n_compiled = _run(monkeypatch, ur5, True)
-    python, n_python = _run(monkeypatch, ur5, False)
-    assert (n_compiled, n_python) == (1, 0)
+    compiled, python = _both(monkeypatch, ur5)
     for field, a, b in _fields(compiled, python):
         np.testing.assert_array_equal(a, b, err_msg=field)
     # gravity compensation is not zero on this arm: the term was exercised
@@ -141,9 +135,7 @@ def test_gravity_and_velocity_feedforward_bit_for_bit(monkeypatch, ur5):
 def test_friction_and_position_integral_to_rounding(monkeypatch, ur5_friction):
     cfg, _ = ur5_friction
     assert cfg.experiment.friction_feedforward and np.any(cfg.experiment.K_zi)
-    compiled, n_compiled = _run(monkeypatch, ur5_friction, True)
-    python, n_python = _run(monkeypatch, ur5_friction, False)
-    assert (n_compiled, n_python) == (1, 0)
+    compiled, python = _both(monkeypatch, ur5_friction)
     assert np.abs(python.feedforward_torque).max() > 0  # the term was exercised
     perturbed = _perturbed_runs(monkeypatch, ur5_friction, FrictionFeedforward, "torque")
     _assert_within_rounding(compiled, python, perturbed)
@@ -153,9 +145,7 @@ def test_posture_task_to_rounding(monkeypatch, panda):
     # the redundant Pandas: posture task, gravity compensation, velocity feed-forward
     law = prepare_run(panda[1].system, panda[0].law, panda[0].experiment, panda[1].servo).law
     assert law.posture is not None
-    compiled, n_compiled = _run(monkeypatch, panda, True)
-    python, n_python = _run(monkeypatch, panda, False)
-    assert (n_compiled, n_python) == (1, 0)
+    compiled, python = _both(monkeypatch, panda)
     perturbed = _perturbed_runs(monkeypatch, panda, PostureTerm, "joint_rate")
     _assert_within_rounding(compiled, python, perturbed)
 
@@ -175,9 +165,7 @@ def test_xarm7_friction_example_to_rounding(monkeypatch, xarm7):
     # the shipped xArm7 pair: friction feed-forward, K_zi, posture task, gravity, velocity
     cfg, _ = xarm7
     assert cfg.experiment.friction_feedforward and np.any(cfg.experiment.K_zi)
-    compiled, n_compiled = _run(monkeypatch, xarm7, True)
-    python, n_python = _run(monkeypatch, xarm7, False)
-    assert (n_compiled, n_python) == (1, 0)
+    compiled, python = _both(monkeypatch, xarm7)
     perturbed = _perturbed_runs(monkeypatch, xarm7, FrictionFeedforward, "torque")
     perturbed += _perturbed_runs(monkeypatch, xarm7, PostureTerm, "joint_rate")
     _assert_within_rounding(compiled, python, perturbed)

@@ -10,39 +10,29 @@ to within 1 mm and 2 mrad, the internal wrench within 1 % of its target.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import UR5_DAMPING, UR5_FRICTION
 
 from flexarm import kernel as fk
 from flexarm.control import Experiment, run_experiment
-from flexarm.control.config.loader import parse_config, resolve_path, tomllib
+from flexarm.control.config.loader import parse_config, tomllib
 from flexarm.control.config.pair import build_pair
 from flexarm.exceptions import InvalidInputError
 from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
 
 REPO = Path(__file__).resolve().parents[1]
-DAMPING = (10.0, 10.0, 5.0, 5.0, 2.0, 2.0)  # [N m s/rad]
-FRICTION = 1.0  # [N m]
+DAMPING, FRICTION = UR5_DAMPING, UR5_FRICTION  # what conftest.ur5_friction_urdf writes
 
 
 @pytest.fixture(scope="module")
-def config_data(tmp_path_factory):
-    src = resolve_path("example-robot-data:ur_description/urdf/ur5_robot.urdf", REPO, "urdf")
-    values = iter(DAMPING)
-    text = re.sub(
-        r'<dynamics damping="0.0" friction="0.0"/>',
-        lambda m: f'<dynamics damping="{next(values)}" friction="{FRICTION}"/>',
-        src.read_text(),
-    )
-    urdf = tmp_path_factory.mktemp("ur5") / "ur5_friction.urdf"
-    urdf.write_text(text)
+def config_data(ur5_friction_urdf):
     data = tomllib.loads((REPO / "examples" / "ur5_pair.toml").read_text())
-    data["arm"] = [dict(a, urdf=str(urdf)) for a in data["arm"]]
+    data["arm"] = [dict(a, urdf=str(ur5_friction_urdf)) for a in data["arm"]]
     return data
 
 

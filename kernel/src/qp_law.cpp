@@ -57,6 +57,23 @@ Vector QPLaw::sample_torque(const Vector& q) {
   return c_.gravity ? kin_.gravity_theta(q) : Vector();
 }
 
+namespace {
+/// Joint j's interval of one limit (limits.py's interval): velocity (kind 1), position as
+/// a rate over the next sample (kind 2), effort through the servo (kind 3).
+void limit_interval(const LimitSpec& lim, long j, const Vector& theta, const Vector& theta_dot,
+                    const Vector& pre, double& l, double& u) {
+  if (lim.kind == 1) {
+    l = lim.a(j), u = lim.b(j);
+  } else if (lim.kind == 2) {
+    l = lim.gain * (lim.a(j) - theta(j)), u = lim.gain * (lim.b(j) - theta(j));
+  } else {
+    const double g = pre.size() ? pre(j) : 0.0;
+    l = theta_dot(j) + (-lim.a(j) - g) / lim.b(j);
+    u = theta_dot(j) + (lim.a(j) - g) / lim.b(j);
+  }
+}
+}  // namespace
+
 void QPLaw::box(const Vector& theta, const Vector& theta_dot, const Vector& pre,
                 Box& out) const {
   const long n = theta.size();
@@ -67,15 +84,7 @@ void QPLaw::box(const Vector& theta, const Vector& theta_dot, const Vector& pre,
   for (const LimitSpec& lim : c_.limits) {
     for (long j = 0; j < n; ++j) {
       double l, u;
-      if (lim.kind == 1) {
-        l = lim.a(j), u = lim.b(j);
-      } else if (lim.kind == 2) {
-        l = lim.gain * (lim.a(j) - theta(j)), u = lim.gain * (lim.b(j) - theta(j));
-      } else {
-        const double g = pre.size() ? pre(j) : 0.0;
-        l = theta_dot(j) + (-lim.a(j) - g) / lim.b(j);
-        u = theta_dot(j) + (lim.a(j) - g) / lim.b(j);
-      }
+      limit_interval(lim, j, theta, theta_dot, pre, l, u);
       const double new_lo = clip(l, out.lo(j), out.hi(j));
       const double new_hi = clip(u, new_lo, out.hi(j));
       if (new_lo > out.lo(j)) out.lo_kind(j) = lim.kind;
@@ -97,15 +106,7 @@ bool QPLaw::inside(const Vector& theta, const Vector& theta_dot, const Vector& p
   for (const LimitSpec& lim : c_.limits) {
     for (long j = 0; j < n; ++j) {
       double l, u;
-      if (lim.kind == 1) {
-        l = lim.a(j), u = lim.b(j);
-      } else if (lim.kind == 2) {
-        l = lim.gain * (lim.a(j) - theta(j)), u = lim.gain * (lim.b(j) - theta(j));
-      } else {
-        const double g = pre.size() ? pre(j) : 0.0;
-        l = theta_dot(j) + (-lim.a(j) - g) / lim.b(j);
-        u = theta_dot(j) + (lim.a(j) - g) / lim.b(j);
-      }
+      limit_interval(lim, j, theta, theta_dot, pre, l, u);
       if (!(l < c(j) && c(j) < u)) return false;  // a NaN fails
     }
   }
