@@ -11,6 +11,7 @@ import shutil
 import sys
 import sysconfig
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -308,28 +309,30 @@ def bounded():
     return run
 
 
-#: The joint friction written into example-robot-data's UR5 by :func:`ur5_friction_urdf`.
-UR5_DAMPING = (10.0, 10.0, 5.0, 5.0, 2.0, 2.0)  # [N m s/rad]
-UR5_FRICTION = 1.0  # [N m]
+class FrictionURDF(NamedTuple):
+    """A URDF with joint friction written in: its path, damping [N m s/rad] and friction [N m]."""
+
+    path: Path
+    damping: tuple
+    friction: float
 
 
 @pytest.fixture(scope="session")
-def ur5_friction_urdf(tmp_path_factory) -> Path:
-    """example-robot-data's UR5 with viscous damping and Coulomb friction on every joint.
-
-    Damping :data:`UR5_DAMPING`, friction :data:`UR5_FRICTION` (tests of the friction
-    feed-forward and of its compiled twin).
+def ur5_friction_urdf(tmp_path_factory) -> FrictionURDF:
+    """example-robot-data's UR5 with viscous damping 10/10/5/5/2/2 N m s/rad and 1 N m of
+    Coulomb friction on every joint (tests of the friction feed-forward and its compiled twin).
     """
     from flexarm.control.config.loader import resolve_path
 
+    damping, friction = (10.0, 10.0, 5.0, 5.0, 2.0, 2.0), 1.0
     repo = Path(__file__).resolve().parents[1]
     src = resolve_path("example-robot-data:ur_description/urdf/ur5_robot.urdf", repo, "urdf")
-    values = iter(UR5_DAMPING)
+    values = iter(damping)
     text = re.sub(
         r'<dynamics damping="0.0" friction="0.0"/>',
-        lambda m: f'<dynamics damping="{next(values)}" friction="{UR5_FRICTION}"/>',
+        lambda m: f'<dynamics damping="{next(values)}" friction="{friction}"/>',
         src.read_text(),
     )
     urdf = tmp_path_factory.mktemp("ur5") / "ur5_friction.urdf"
     urdf.write_text(text)
-    return urdf
+    return FrictionURDF(urdf, damping, friction)

@@ -82,7 +82,7 @@ def panda():
 def ur5_friction(ur5_friction_urdf):
     """The UR5 pair with the URDF's joint friction (conftest.ur5_friction_urdf)."""
     data = _example("ur5_pair")
-    data["arm"] = [dict(a, urdf=str(ur5_friction_urdf)) for a in data["arm"]]
+    data["arm"] = [dict(a, urdf=str(ur5_friction_urdf.path)) for a in data["arm"]]
     return _pair(data, 1.2, friction_feedforward=True, K_zi=5.0)
 
 

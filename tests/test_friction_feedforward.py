@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import UR5_DAMPING, UR5_FRICTION
 
 from flexarm import kernel as fk
 from flexarm.control import Experiment, run_experiment
@@ -26,13 +25,15 @@ from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
 
 REPO = Path(__file__).resolve().parents[1]
-DAMPING, FRICTION = UR5_DAMPING, UR5_FRICTION  # what conftest.ur5_friction_urdf writes
+DAMPING = (10.0, 10.0, 5.0, 5.0, 2.0, 2.0)  # [N m s/rad], as conftest.ur5_friction_urdf writes
+FRICTION = 1.0  # [N m]
 
 
 @pytest.fixture(scope="module")
 def config_data(ur5_friction_urdf):
+    assert (ur5_friction_urdf.damping, ur5_friction_urdf.friction) == (DAMPING, FRICTION)
     data = tomllib.loads((REPO / "examples" / "ur5_pair.toml").read_text())
-    data["arm"] = [dict(a, urdf=str(ur5_friction_urdf)) for a in data["arm"]]
+    data["arm"] = [dict(a, urdf=str(ur5_friction_urdf.path)) for a in data["arm"]]
     return data
 
 
