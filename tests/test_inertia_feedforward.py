@@ -29,6 +29,7 @@ from flexarm.control.laws.interface import (
 from flexarm.control.laws.limits import default_limits
 from flexarm.control.laws.qp_law import QPHybridController
 from flexarm.exceptions import InvalidInputError
+from flexarm.kernel_law import LAW_ENV
 from flexarm.state import SystemState
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -128,7 +129,10 @@ def test_it_shrinks_the_internal_force_swing_of_the_fast_motion(pair, controller
     assert on * factor < off, (off, on)
 
 
-def test_without_motion_it_changes_nothing(pair):
+def test_without_motion_it_changes_nothing(pair, monkeypatch):
+    # Both runs on the Python law: the compiled law does not run the inertia feed-forward,
+    # and with the posture task it agrees with the Python law to rounding, not bit for bit.
+    monkeypatch.setenv(LAW_ENV, "0")
     exp = dataclasses.replace(pair.config.experiment, motion_distance=0.0, duration=0.3)
     runs = [
         run_experiment(

@@ -42,7 +42,9 @@ def test_every_kernel_unit_has_a_measured_time(pc):
 
 @pytest.mark.parametrize("jobs", [1, 2, 3])
 def test_longest_first_is_within_the_bound_of_the_best_schedule(pc, jobs):
-    units = list(pc.UNIT_SECONDS)
+    # the best schedule by exhaustive search (jobs ** units assignments): the ten longest
+    # units keep it at 59049 cases; the rule and its bound do not depend on the count
+    units = sorted(pc.UNIT_SECONDS, key=pc.UNIT_SECONDS.get, reverse=True)[:10]
     costs = [pc.UNIT_SECONDS[u] for u in units]
     best = min(
         max(sum(c for c, a in zip(costs, assign, strict=True) if a == k) for k in range(jobs))
@@ -50,7 +52,8 @@ def test_longest_first_is_within_the_bound_of_the_best_schedule(pc, jobs):
     )
     lpt = pc.estimate_seconds(units, jobs)
     assert best <= lpt <= (4 / 3 - 1 / (3 * jobs)) * best + 1e-9  # Graham's bound of the rule
-    assert pc.estimate_seconds(units, 1) == sum(costs)
+    # one core: the sum, added longest first (its rounding: a few ulps of the total)
+    assert pc.estimate_seconds(units, 1) == pytest.approx(sum(costs), rel=len(costs) * 1e-16)
 
 
 def test_the_jobs_follow_the_environment(pc, monkeypatch):
