@@ -42,6 +42,7 @@ from flexarm.control.laws.posture import PostureTerm
 from flexarm.control.scenario import compiled_law as compiled_module
 from flexarm.control.scenario.compiled_terms import term_constants
 from flexarm.control.scenario.run_setup import prepare_run
+from flexarm.exceptions import SingularityError
 from flexarm.kernel import AVAILABLE
 from flexarm.kernel_law import LAW_ENV
 
@@ -193,6 +194,25 @@ def test_the_integrals_are_handed_back(monkeypatch, ur5):
     np.testing.assert_array_equal(states[0], states[1])
     for field, a, b in _fields(runs[0][0], runs[1][0]):
         np.testing.assert_array_equal(a, b, err_msg=field)
+
+
+def test_a_singular_sample_raises_as_python_with_the_posture_task(monkeypatch, panda):
+    # a threshold above every conditioning of J_Dtheta, no rest start: the compiled run stops
+    # at sample 0 and hands it to the Python law, whose posture task needs the sampled state
+    cfg, pair = panda
+    exp = dataclasses.replace(cfg.experiment, rest_start=False, duration=0.1)
+    messages = []
+    for compiled in (True, False):
+        base = prepare_run(pair.system, cfg.law, exp, pair.servo).law
+        args = (base.servo_gain, base.selection, base.K_zp, base.K_hp, base.control_period)
+        law = SymmetricHybridController(
+            pair.system, *args, law=cfg.law, K_i=base.K_i, singular_threshold=0.999
+        )
+        assert law.posture is not None and term_constants(law) is not None
+        with pytest.raises(SingularityError) as info:
+            _run(monkeypatch, panda, compiled, exp, law)
+        messages.append(str(info.value))
+    assert messages[0] == messages[1]
 
 
 def test_other_terms_keep_python(monkeypatch, ur5):

@@ -39,13 +39,18 @@ def moving(adam):
     return q, 0.3 * rng.standard_normal(adam.nv)
 
 
-def test_the_terms_are_those_of_the_pass(adam, moving):
-    q, v = moving
-    state = SystemState(adam, q, v)
-    M, nle, bias = direct_terms(adam, q, v)
+def _assert_direct_terms(state, system, q, v):
+    """The state's M, nle and bias are a direct pass's at (q, v), bit for bit."""
+    M, nle, bias = direct_terms(system, q, v)
     np.testing.assert_array_equal(state.M, M)
     np.testing.assert_array_equal(state.nle, nle)
     np.testing.assert_array_equal(state.bias_object, bias)
+
+
+def test_the_terms_are_those_of_the_pass(adam, moving):
+    q, v = moving
+    state = SystemState(adam, q, v)
+    _assert_direct_terms(state, adam, q, v)
 
 
 def test_an_update_refreshes_the_terms(adam, moving):
@@ -53,10 +58,7 @@ def test_an_update_refreshes_the_terms(adam, moving):
     state = SystemState(adam)
     state.M, state.nle, state.bias_object  # noqa: B018 (read at q0)
     state.update(q, v)
-    M, nle, bias = direct_terms(adam, q, v)
-    np.testing.assert_array_equal(state.M, M)
-    np.testing.assert_array_equal(state.nle, nle)
-    np.testing.assert_array_equal(state.bias_object, bias)
+    _assert_direct_terms(state, adam, q, v)
 
 
 def test_the_terms_survive_an_overwritten_matrix(adam, moving):
@@ -66,8 +68,5 @@ def test_the_terms_survive_an_overwritten_matrix(adam, moving):
     tree, diag = state.tree_matrix()
     tree *= 1e3
     diag += 1.0
-    M, nle, bias = direct_terms(adam, q, v)
-    np.testing.assert_array_equal(state.M, M)
-    np.testing.assert_array_equal(state.nle, nle)
-    np.testing.assert_array_equal(state.bias_object, bias)
+    _assert_direct_terms(state, adam, q, v)
     np.testing.assert_array_equal(state.M, state.M.T)

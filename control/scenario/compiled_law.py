@@ -3,15 +3,15 @@
 When a run's law is the symmetric hybrid law (:class:`SymmetricHybridController`
 itself, ``law="paper"`` or ``"integral"``) whose active terms are all built-in ones
 the kernel knows (gravity compensation, velocity and friction feed-forward, the
-position integral, the posture task: :mod:`flexarm.control.scenario.compiled_terms`) on the kernel's
-rigid plant (:class:`~flexarm.control.scenario.plants.KernelPlant` without a
-measured-state view), :func:`run_compiled` runs the samples of
+position integral, the posture task: :mod:`flexarm.control.scenario.compiled_terms`)
+on the kernel's rigid plant (:class:`~flexarm.control.scenario.plants.KernelPlant`
+without a measured-state view), :func:`run_compiled` runs the samples of
 :func:`~flexarm.control.scenario.sample_loop.run_samples` in one C++ call
 (:class:`flexarm.kernel_law.CompiledHybridLaw`): per sample the control period with
 the command and its torque held, the sample torque, the sample into the record,
 eqs. (27)-(29) and the terms, as the Python loop does, bit for bit
-(:mod:`flexarm.kernel_law` says how; the friction feed-forward to rounding,
-:mod:`~flexarm.control.scenario.compiled_terms` says why). Every other law, term,
+(:mod:`flexarm.kernel_law` says how; the friction feed-forward and the posture task
+to rounding, :mod:`~flexarm.control.scenario.compiled_terms` says why). Every other law, term,
 plant or setting keeps the Python loop unchanged; so does ``FLEXARM_COMPILED_LAW=0``.
 (The QP law, terms included, has its own compiled run:
 :mod:`flexarm.control.scenario.compiled_qp`.)

@@ -191,11 +191,24 @@ class KernelPlant:
         )
 
     def recorded(self, k: int) -> PlantSample:
-        """Sample ``k`` as the record holds it, for a plain law (no state, sample torque, view)."""
-        rec = self.rec
+        """Sample ``k`` as the record holds it, the kernel standing at its state.
+
+        The compiled law's run stops there (a singular :math:`J_{D\\theta}`) and hands the
+        sample to the Python law; a law whose terms read the state (the posture task,
+        gravity compensation) gets it as :meth:`sample` gives it (no measured-state view:
+        the compiled law runs without one).
+        """
+        rec, ctx = self.rec, self.ctx
         meas = TaskMeasurement(rec.z[k], rec.h[k], rec.rotation_object_to_world[k])
+        state = f_h = pre = None
+        if self.split:
+            self.aux_state.update(self.kern.q, self.kern.v, check=False)
+            state = self.aux_state
+            pre = ctx.pre_torque(state)
+            if ctx.needs_state:
+                f_h = hand_wrenches_from_task(state, meas.h, meas.rotation_object_to_world)
         return PlantSample(
-            meas, rec.task_jacobian, rec.q[k], rec.theta_dot[k], None, None, rec.svd, None
+            meas, rec.task_jacobian, rec.q[k], rec.theta_dot[k], state, f_h, rec.svd, pre
         )
 
     def log(self, commands, torques, rest):
