@@ -87,11 +87,12 @@ def bounded_joints(model: pin.Model, idx_v: Sequence[int] | None = None):
     """
     keep = None if idx_v is None else {int(i) for i in idx_v}
     iq, iv, lo, hi = [], [], [], []
+    lower_all, upper_all = model.lowerPositionLimit, model.upperPositionLimit  # read once
     for j in model.joints[1:]:
         if j.nq != 1 or j.nv != 1 or (keep is not None and j.idx_v not in keep):
             continue
-        lower = model.lowerPositionLimit[j.idx_q]
-        upper = model.upperPositionLimit[j.idx_q]
+        lower = lower_all[j.idx_q]
+        upper = upper_all[j.idx_q]
         if np.isfinite(lower) and np.isfinite(upper) and upper < 1e300:
             iq.append(j.idx_q)
             iv.append(j.idx_v)

@@ -16,6 +16,8 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
+from .system_cache import system_memo
+
 __all__ = ["STEP_SOLVERS", "Period", "SampleRecord", "Sensors"]
 
 #: How :class:`StepKernel` solves the step's KKT system (``step_solver``).
@@ -38,13 +40,32 @@ def _kernel_args(system, step: tuple, qp: tuple, step_solver: str) -> dict:
         qp: ``(eps_abs, rank_tol, max_iter)``, checked.
         step_solver: One of :data:`STEP_SOLVERS`.
     """
+    dt, beta, damping, implicit_springs = step
+    eps_abs, rank_tol, max_iter = qp
+    return dict(
+        **system_memo(system, ("kernel_args",), lambda: _system_args(system)),
+        dt=dt,
+        beta=beta,
+        damping=damping,
+        implicit_springs=implicit_springs,
+        eps_abs=eps_abs,
+        rank_tol=rank_tol,
+        max_iter=max_iter,
+        step_solver=step_solver,
+    )
+
+
+def _system_args(system) -> dict:
+    """The arguments of ``flexarm._kernel.StepKernel`` that only ``system`` gives (read-only).
+
+    Made once per system (:func:`flexarm.system_cache.system_memo`): the model's archive
+    alone costs a serialization of every body.
+    """
     fm, obj = system.fmodel, system.object
     ev = fm.e_idx_v
     jd = getattr(fm, "joint_dynamics", None)
     none = np.zeros(0)
-    dt, beta, damping, implicit_springs = step
-    eps_abs, rank_tol, max_iter = qp
-    return dict(
+    args = dict(
         model=_model_bytes(system.model),
         constrained=[int(i) for i in system.constrained_idx],
         object_frames=[int(a.object_frame) for a in system.arms],
@@ -53,23 +74,19 @@ def _kernel_args(system, step: tuple, qp: tuple, step_solver: str) -> dict:
         e_idx_q=[int(i) for i in fm.e_idx_q],
         K_ee=np.ascontiguousarray(fm.K[np.ix_(ev, ev)]),
         C_ee=np.ascontiguousarray(fm.C[np.ix_(ev, ev)]),
-        e_rest=np.asarray(fm.e_rest, dtype=float),
-        dt=dt,
-        beta=beta,
-        damping=damping,
-        implicit_springs=implicit_springs,
-        eps_abs=eps_abs,
-        rank_tol=rank_tol,
-        max_iter=max_iter,
+        e_rest=np.array(fm.e_rest, dtype=float),
         object_mass=obj.mass,
-        object_inertia=obj.inertia,
-        grasp1=obj.grasp_placements[0].translation,
-        grasp2=obj.grasp_placements[1].translation,
-        joint_damping=none if jd is None else jd.damping,
-        joint_friction=none if jd is None else jd.friction,
+        object_inertia=np.array(obj.inertia, dtype=float),
+        grasp1=np.array(obj.grasp_placements[0].translation),
+        grasp2=np.array(obj.grasp_placements[1].translation),
+        joint_damping=none if jd is None else np.array(jd.damping, dtype=float),
+        joint_friction=none if jd is None else np.array(jd.friction, dtype=float),
         friction_band=1e-3 if jd is None else jd.velocity_band,
-        step_solver=step_solver,
     )
+    for value in args.values():
+        if isinstance(value, np.ndarray):
+            value.flags.writeable = False
+    return args
 
 
 class Period(NamedTuple):

@@ -10,6 +10,9 @@ force at rest satisfy the deflection rows of eq. (21) and the loop closure,
 solved by Newton iterations on :math:`(e, f_r)` with the Jacobian
 :math:`[[K_{ee}, A_e^T], [A_e, 0]]` (minimum-norm steps, since :math:`A` may be
 rank-deficient).
+
+The answer depends on the system and its inputs only: it is computed once per
+system and input (:func:`flexarm.system_cache.system_memo`), every run's start.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from .constraint import grasp_constraint
 from .cooperative import CooperativeSystem
 from .exceptions import ConvergenceError
 from .state import SystemState
+from .system_cache import system_memo
 
 __all__ = ["ClosedChainEquilibrium", "closed_chain_equilibrium"]
 
@@ -56,9 +60,28 @@ def closed_chain_equilibrium(
 
     Raises:
         ConvergenceError: no convergence.
+        InvalidInputError: a ``q`` of the wrong size or not finite.
     """
+    q = system.q0 if q is None else system.fmodel.check_q(q)
+    tol, max_iter = float(tol), int(max_iter)
+    key = ("closed_chain_equilibrium", q.tobytes(), tol, max_iter)
+    held = system_memo(system, key, lambda: _frozen(_equilibrium(system, q, tol, max_iter)))
+    return held._replace(
+        q=held.q.copy(), f_r=held.f_r.copy(), joint_torques=held.joint_torques.copy()
+    )
+
+
+def _frozen(eq: ClosedChainEquilibrium) -> ClosedChainEquilibrium:
+    """``eq`` with read-only arrays (the memo's copy)."""
+    for arr in (eq.q, eq.f_r, eq.joint_torques):
+        arr.flags.writeable = False
+    return eq
+
+
+def _equilibrium(system, q, tol: float, max_iter: int) -> ClosedChainEquilibrium:
+    """The Newton iterations of :func:`closed_chain_equilibrium` from ``q`` (checked)."""
     fm = system.fmodel
-    state = SystemState(system, system.q0 if q is None else q)
+    state = SystemState(system, q)
     e_v, th = fm.e_idx_v, fm.theta_idx_v
     n_e = e_v.size
     lam = np.zeros(system.n_constraints)

@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError
+from .system_cache import system_memo
 
 __all__ = [
     "STABILITY_LIMIT",
@@ -37,14 +38,23 @@ def highest_spring_frequency(system: CooperativeSystem, q=None) -> float:
     Schur complement of the mass matrix,
     :math:`M_{ee} - M_{e\\theta}M_{\\theta\\theta}^{-1}M_{\\theta e}` (the
     inertia a deflection sees when the joints move freely; the grasp
-    constraint can only lower the top frequency), at ``q`` (default ``q0``).
+    constraint can only lower the top frequency), at ``q`` (default ``q0``); computed
+    once per system and ``q`` (:func:`flexarm.system_cache.system_memo`).
     """
     fm = system.fmodel
     if fm.n_e == 0:
         return 0.0
+    q = system.q0 if q is None else fm.check_q(q)
+    key = ("highest_spring_frequency", q.tobytes())
+    return system_memo(system, key, lambda: _highest_frequency(system, q))
+
+
+def _highest_frequency(system: CooperativeSystem, q) -> float:
+    """:func:`highest_spring_frequency` at ``q`` (checked) [rad/s]."""
+    fm = system.fmodel
     model = system.model
     data = model.createData()
-    M = pin.crba(model, data, system.q0 if q is None else fm.check_q(q))
+    M = pin.crba(model, data, q)
     M = np.triu(M) + np.triu(M, 1).T
     e, th = fm.e_idx_v, fm.theta_idx_v
     M_ee = M[np.ix_(e, e)]

@@ -74,6 +74,7 @@ from flexarm.control.laws.interface import (
     trusted_output,
 )
 from flexarm.control.laws.posture import PostureTerm
+from flexarm.control.laws.task_kinematics import jacobian_rank, rest_jacobian_rank
 from flexarm.control.laws.terms import FeedforwardStep, LawSetup, TaskStep, TermList
 from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError, SingularityError
@@ -156,11 +157,10 @@ class SymmetricHybridController(Controller):
         self.singular_threshold = check_positive("singular_threshold", singular_threshold)
         self.damping = check_positive("damping", damping, allow_zero=True)
         self._theta = system.fmodel.theta_idx_v
-        J = self.task_jacobian(SystemState(system))
-        sv = np.linalg.svd(J, compute_uv=False)
-        self.rank = int(np.sum(sv > 1e-9 * max(sv[0], 1.0)))
-        row_norm = np.linalg.norm(J, axis=1)
-        self.controllable = row_norm > 1e-9 * max(row_norm.max(), 1.0)
+        if type(self).task_jacobian is SymmetricHybridController.task_jacobian:
+            self.rank, self.controllable = rest_jacobian_rank(system)  # once per system
+        else:  # a subclass's own J_Dtheta
+            self.rank, self.controllable = jacobian_rank(self.task_jacobian(SystemState(system)))
         self._xi = np.zeros(12)
         # The law's constant factors, formed once in the order eqs. (27)-(29)
         # apply them (the same values as forming them at every sample).

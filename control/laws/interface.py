@@ -55,6 +55,7 @@ from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import as_finite_vector
 from flexarm.joints import bounded_joints
 from flexarm.state import SystemState
+from flexarm.system_cache import system_memo
 from flexarm.workspace import (
     U_MATRIX,
     hand_to_stick,
@@ -135,7 +136,15 @@ class JointLimits:
 
     @classmethod
     def from_system(cls, system: CooperativeSystem) -> JointLimits:
-        """The limits Pinocchio read from the URDFs (continuous joints: no position limit)."""
+        """The limits Pinocchio read from the URDFs (continuous joints: no position limit).
+
+        Read once per system (:func:`flexarm.system_cache.system_memo`: the limits are
+        frozen, their arrays read-only).
+        """
+        return system_memo(system, ("joint_limits", cls), lambda: cls._read(system))
+
+    @classmethod
+    def _read(cls, system: CooperativeSystem) -> JointLimits:
         model = system.model
         idx = np.asarray(system.fmodel.theta_idx_v, dtype=int)
         n = idx.size

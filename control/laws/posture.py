@@ -48,6 +48,7 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import as_finite_vector
 from flexarm.state import SystemState
+from flexarm.system_cache import system_memo
 
 __all__ = [
     "DEFAULT_POSTURE_GAIN",
@@ -70,16 +71,13 @@ def joint_angles(system: CooperativeSystem, q) -> np.ndarray:
     One-coordinate joints give their coordinate; continuous (cos, sin) joints
     their angle.
     """
-    model, fm = system.model, system.fmodel
+    fm = system.fmodel
     out = np.empty(fm.n_theta)
-    joint_of_v = _joint_of_v(model)
-    for k, iv in enumerate(fm.theta_idx_v):
-        j = joint_of_v[int(iv)]
-        jm = model.joints[j]
-        if jm.nq == 1:
-            out[k] = q[jm.idx_q]
+    for k, (idx_q, nq) in enumerate(_theta_coordinates(system)):
+        if nq == 1:
+            out[k] = q[idx_q]
         else:
-            out[k] = np.arctan2(q[jm.idx_q + 1], q[jm.idx_q])
+            out[k] = np.arctan2(q[idx_q + 1], q[idx_q])
     return out
 
 
@@ -87,8 +85,13 @@ def theta_q_indices(system: CooperativeSystem) -> np.ndarray | None:
     """Indices in ``q`` of the actuated joints if each has one coordinate (else ``None``).
 
     Then ``q[idx]`` is :func:`~flexarm.control.laws.posture.joint_angles` without its
-    per-call joint lookup (the scenario's loop records it at every sample).
+    per-call joint lookup (the scenario's loop records it at every sample). Found once
+    per system (:func:`flexarm.system_cache.system_memo`; a read-only array).
     """
+    return system_memo(system, ("theta_q_indices",), lambda: _theta_q_indices(system))
+
+
+def _theta_q_indices(system: CooperativeSystem) -> np.ndarray | None:
     model = system.model
     idx = []
     for iv in system.fmodel.theta_idx_v:
@@ -96,7 +99,21 @@ def theta_q_indices(system: CooperativeSystem) -> np.ndarray | None:
         if model.joints[j].nq != 1 or model.joints[j].nv != 1:
             return None
         idx.append(model.joints[j].idx_q)
-    return np.array(idx, dtype=int)
+    out = np.array(idx, dtype=int)
+    out.flags.writeable = False
+    return out
+
+
+def _theta_coordinates(system: CooperativeSystem) -> tuple[tuple[int, int], ...]:
+    """``(idx_q, nq)`` of each actuated joint, in ``theta_idx_v`` order (once per system)."""
+
+    def find():
+        model = system.model
+        joint_of_v = _joint_of_v(model)
+        joints = [model.joints[joint_of_v[int(iv)]] for iv in system.fmodel.theta_idx_v]
+        return tuple((int(jm.idx_q), int(jm.nq)) for jm in joints)
+
+    return system_memo(system, ("theta_coordinates",), find)
 
 
 def _joint_of_v(model) -> dict[int, int]:
@@ -190,27 +207,30 @@ def _nominal_configuration(system: CooperativeSystem, nominal) -> np.ndarray:
     q_nom = system.q0.copy()
     if nominal is None:
         return q_nom
-    fm, model = system.fmodel, system.model
+    fm = system.fmodel
     nominal = as_finite_vector("nominal_posture", nominal, fm.n_theta)
-    jv = _joint_of_v(model)
-    for k, iv in enumerate(fm.theta_idx_v):
-        jm = model.joints[jv[int(iv)]]
-        if jm.nq == 1:
-            q_nom[jm.idx_q] = nominal[k]
+    for k, (idx_q, nq) in enumerate(_theta_coordinates(system)):
+        if nq == 1:
+            q_nom[idx_q] = nominal[k]
         else:
-            q_nom[jm.idx_q : jm.idx_q + 2] = np.cos(nominal[k]), np.sin(nominal[k])
+            q_nom[idx_q : idx_q + 2] = np.cos(nominal[k]), np.sin(nominal[k])
     return q_nom
 
 
-def _arm_ranks(system: CooperativeSystem, q) -> list[int]:
-    """Rank of each arm's :math:`J_{bi\\theta}` at ``q``."""
+def _arm_ranks(system: CooperativeSystem, q) -> tuple[int, ...]:
+    """Rank of each arm's :math:`J_{bi\\theta}` at ``q`` (once per system and ``q``)."""
+    q = system.fmodel.check_q(q)
+    return system_memo(system, ("arm_ranks", q.tobytes()), lambda: _ranks_at(system, q))
+
+
+def _ranks_at(system: CooperativeSystem, q) -> tuple[int, ...]:
     state = SystemState(system, q)
     ranks = []
     for i, arm in enumerate(system.arms):
         J = state.J_object[i][:, arm.theta_idx_v]
         sv = np.linalg.svd(J, compute_uv=False)
         ranks.append(int(np.sum(sv > _RANK_TOL * max(sv[0], 1.0))))
-    return ranks
+    return tuple(ranks)
 
 
 def _posture_gain(gain, n: int, columns, redundant, control_period: float) -> np.ndarray:

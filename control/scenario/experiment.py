@@ -25,6 +25,7 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import check_positive
 from flexarm.state import SystemState
+from flexarm.system_cache import system_memo
 from flexarm.workspace import workspace_position
 
 __all__ = ["PLANTS", "Experiment", "check_workspace", "theta_names"]
@@ -199,24 +200,13 @@ def check_workspace(system: CooperativeSystem, trajectory: QuinticTrajectory, q)
     The reach of an arm is the sum of the distances between successive joint
     origins from its base to its hand at ``q``; the hands are carried rigidly
     with the object. Raises :class:`InvalidInputError` naming the trajectory.
+    The reaches at ``q`` are found once per system and ``q``
+    (:func:`flexarm.system_cache.system_memo`).
     """
-    model = system.model
-    data = model.createData()
-    pin.framesForwardKinematics(model, data, q)
-    state = SystemState(system, q)
-    p_obj = workspace_position(state).z[:3]
+    q = system.fmodel.check_q(q)
+    reaches = system_memo(system, ("arm_reach", q.tobytes()), lambda: _arm_reaches(system, q))
     samples = trajectory.samples()
-    for i, arm in enumerate(system.arms):
-        chain = []
-        j = arm.hand_joint
-        while j > 0:
-            chain.append(data.oMi[j].translation)
-            j = model.parents[j]
-        hand = data.oMf[arm.hand_frame].translation
-        pts = [hand, *chain]
-        reach = sum(np.linalg.norm(a - b) for a, b in itertools.pairwise(pts))
-        base = chain[-1]
-        offset = hand - p_obj
+    for i, (reach, base, offset) in enumerate(reaches):
         # All samples at once (this runs at every run_experiment).
         dists = np.linalg.norm(samples + (offset - base), axis=1)
         far = np.flatnonzero(dists > reach * (1 - 1e-6))
@@ -230,8 +220,34 @@ def check_workspace(system: CooperativeSystem, trajectory: QuinticTrajectory, q)
             )
 
 
+def _arm_reaches(system: CooperativeSystem, q) -> tuple:
+    """Per arm at ``q``: its reach [m], its base's origin and the hand's offset from the object [m]."""
+    model = system.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    p_obj = workspace_position(SystemState(system, q)).z[:3]
+    out = []
+    for arm in system.arms:
+        chain = []
+        j = arm.hand_joint
+        while j > 0:
+            chain.append(np.array(data.oMi[j].translation))  # copies: data is local
+            j = model.parents[j]
+        hand = np.array(data.oMf[arm.hand_frame].translation)
+        pts = [hand, *chain]
+        reach = sum(np.linalg.norm(a - b) for a, b in itertools.pairwise(pts))
+        base, offset = chain[-1], hand - p_obj
+        base.flags.writeable = offset.flags.writeable = False
+        out.append((reach, base, offset))
+    return tuple(out)
+
+
 def theta_names(system: CooperativeSystem) -> tuple[str, ...]:
-    """Names of the actuated joints, in the order of ``system.fmodel.theta_idx_v``."""
+    """Names of the actuated joints, in the order of ``system.fmodel.theta_idx_v`` (once per system)."""
+    return system_memo(system, ("theta_names",), lambda: _theta_names(system))
+
+
+def _theta_names(system: CooperativeSystem) -> tuple[str, ...]:
     model = system.model
     names = {}
     for j in range(1, model.njoints):

@@ -16,6 +16,7 @@ differ only in what one sample does (:mod:`flexarm.control.scenario.plants`).
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import numpy as np
@@ -29,6 +30,7 @@ from flexarm.integrator import SemiImplicitEuler
 from flexarm.measurement import Measurement
 from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
+from flexarm.system_cache import system_memo
 from flexarm.workspace import workspace_position
 
 __all__ = ["RunSetup", "prepare_run"]
@@ -77,17 +79,12 @@ def prepare_run(
             a motion leaving an arm's reach.
     """
     n_sub = exp.steps_per_sample()
-    servo = servo or VelocityServo.adam()
-    servo.check_system(system)
-    gain = servo.gain
+    gain = _servo_gain(system, servo)
     ctrl, name = _law(system, gain, exp, law, controller)
     direction = np.asarray(exp.motion_direction, dtype=float)  # checked by Experiment
     direction = direction / np.linalg.norm(direction)  # the default (0, 1, 0): R_a(0)'s y axis
     q0 = closed_chain_equilibrium(system).q
-    measurement = Measurement(system)  # the plan starts where the law measures the object
-    q_seen = measurement.configuration(q0) if measurement.active else q0
-    wp0 = workspace_position(SystemState(system, q_seen))
-    R0, p0, rotvec0 = wp0.rotation_object_to_world, wp0.z[:3], wp0.z[3:6]
+    R0, p0, rotvec0 = _object_pose(system, q0)
     traj = QuinticTrajectory(
         p0, p0 + exp.motion_distance * (R0 @ direction), 0.0, exp.motion_duration
     )
@@ -101,6 +98,51 @@ def prepare_run(
     return RunSetup(
         ctrl, name, gain, q0, R0, desired, integ, n_sub, rest_periods, exp.rest_tolerance
     )
+
+
+def _servo_gain(system, servo: VelocityServo | None) -> np.ndarray:
+    """:math:`\\Lambda` of ``servo`` (``None``: ADAM's), the servo checked against ``system``.
+
+    ADAM's servos are made once, and checked once per system
+    (:func:`flexarm.system_cache.system_memo`); the caller gets its own gain.
+    """
+    if servo is not None:
+        servo.check_system(system)
+        return servo.gain
+    adam = _adam_servo()
+    return system_memo(system, ("adam_servo_checked",), lambda: _checked_gain(adam, system)).copy()
+
+
+@functools.cache
+def _adam_servo() -> VelocityServo:
+    return VelocityServo.adam()
+
+
+def _checked_gain(servo: VelocityServo, system) -> np.ndarray:
+    servo.check_system(system)
+    gain = servo.gain
+    gain.flags.writeable = False
+    return gain
+
+
+def _object_pose(system, q0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:math:`R_a(0)`, the object's position [m] and rotation vector [rad] as the law sees ``q0``.
+
+    At the measured configuration of ``q0`` when flexible joints are unmeasured
+    (:mod:`flexarm.measurement`); once per system and ``q0``, copies returned.
+    """
+
+    def pose():
+        measurement = Measurement(system)  # the plan starts where the law measures the object
+        q_seen = measurement.configuration(q0) if measurement.active else q0
+        wp0 = workspace_position(SystemState(system, q_seen))
+        out = (wp0.rotation_object_to_world, wp0.z[:3], wp0.z[3:6])
+        for arr in out:
+            arr.flags.writeable = False
+        return out
+
+    held = system_memo(system, ("object_pose", np.asarray(q0).tobytes()), pose)
+    return tuple(arr.copy() for arr in held)
 
 
 def _law(system, gain, exp: Experiment, law: str, controller) -> tuple[object, str]:

@@ -67,14 +67,42 @@ class QuinticTrajectory:
 
     def positions(self, ts) -> np.ndarray:
         """:meth:`position` at each time of ``ts``, ``(n, 3)`` [m] (the same values, bit for bit)."""
-        s = np.array([self._progress(float(t)) for t in np.ravel(ts)])
+        s = self._progresses(ts)
         return self.start + (self.goal - self.start) * s[:, None]
 
     def velocities(self, ts) -> np.ndarray:
         """:meth:`velocity` at each time of ``ts``, ``(n, 3)`` [m/s] (the same values)."""
-        ds = np.array([self._rate(float(t)) for t in np.ravel(ts)])
+        ds = self._rates(ts)
         out = (self.goal - self.start) * ds[:, None]
         out[ds == 0.0] = 0.0
+        return out
+
+    def _taus(self, ts) -> np.ndarray:
+        """:math:`(t - t_0)/T` at each time of ``ts`` [-], as :meth:`_progress` forms it."""
+        return (np.ravel(np.asarray(ts, dtype=float)) - self.t0) / self.duration
+
+    def _progresses(self, ts) -> np.ndarray:
+        """:meth:`_progress` at each time of ``ts``, bit for bit.
+
+        The clip as Python's ``min(max(x, 0.0), 1.0)`` takes it (which operand wins a
+        tie), the powers by Python's own ``**`` (the C library's ``pow``: NumPy's power
+        may take another routine), the rest elementwise in the same order.
+        """
+        x = self._taus(ts)
+        x = np.where(0.0 > x, 0.0, x)
+        tau = np.where(1.0 < x, 1.0, x)
+        cube = np.array([v**3 for v in tau.tolist()], dtype=float)
+        return cube * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+
+    def _rates(self, ts) -> np.ndarray:
+        """:meth:`_rate` at each time of ``ts``, bit for bit (as :meth:`_progresses`)."""
+        tau = self._taus(ts)
+        inside = ~((tau <= 0.0) | (tau >= 1.0))
+        out = np.zeros(tau.size)
+        t_in = tau[inside]
+        sq = np.array([v**2 for v in t_in.tolist()], dtype=float)
+        sq_rest = np.array([v**2 for v in (1.0 - t_in).tolist()], dtype=float)
+        out[inside] = 30.0 * sq * sq_rest / self.duration
         return out
 
     def samples(self, n: int = 50) -> np.ndarray:

@@ -1,0 +1,65 @@
+"""What depends only on a cooperative system, computed once per system.
+
+A run's set-up asks the same questions of its system at every
+:func:`~flexarm.control.run_experiment`: the held statics at ``q0``, the springs'
+highest frequency, the model's binary archive for the kernel, the joints' layout and
+limits. :func:`system_memo` answers each once per system and keeps the answer as long
+as the system lives.
+
+**The key.** Entries hang off the system itself (a :class:`weakref.WeakKeyDictionary`,
+by identity): a system that dies takes its entries with it, and a new system (even
+one at the same address) starts empty, never another's. Within a system, the key
+names the question and every input it reads beyond the system (a configuration as its
+bytes, a tolerance), so another ``q`` is another entry.
+
+**What is assumed.** A :class:`~flexarm.cooperative.CooperativeSystem` is not changed
+once built (flexarm never changes one: its Pinocchio model, springs, object and
+``q0``). A key that reads ``q0`` holds its bytes, so even an edited ``q0`` is asked
+afresh. An entry's arrays are read-only; a caller that hands one to a user copies it.
+"""
+
+from __future__ import annotations
+
+import weakref
+from collections.abc import Callable, Hashable
+from typing import TypeVar
+
+__all__ = ["MAX_ENTRIES", "clear_system_memo", "system_memo"]
+
+#: Most entries kept per system; beyond, its entries start over (a loop over many
+#: configurations of one system does not grow the memo without bound).
+MAX_ENTRIES = 64
+
+T = TypeVar("T")
+
+_MEMO: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def system_memo(system, key: Hashable, compute: Callable[[], T]) -> T:
+    """``compute()`` once per ``(system, key)``; later calls return the same object.
+
+    Args:
+        system: The system the answer belongs to (held weakly, by identity).
+        key: The question and its inputs beyond the system (hashable; arrays as bytes).
+        compute: Computes the answer (an exception is raised and nothing is kept).
+    """
+    entries = _MEMO.get(system)
+    if entries is None:
+        entries = _MEMO[system] = {}
+    try:
+        return entries[key]
+    except KeyError:
+        pass
+    value = compute()
+    if len(entries) >= MAX_ENTRIES:
+        entries.clear()
+    entries[key] = value
+    return value
+
+
+def clear_system_memo(system=None) -> None:
+    """Forget the answers of ``system`` (``None``: of every system)."""
+    if system is None:
+        _MEMO.clear()
+    else:
+        _MEMO.pop(system, None)
