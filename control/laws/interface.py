@@ -136,11 +136,7 @@ class JointLimits:
 
     @classmethod
     def from_system(cls, system: CooperativeSystem) -> JointLimits:
-        """The limits Pinocchio read from the URDFs (continuous joints: no position limit).
-
-        Read once per system (:func:`flexarm.system_cache.system_memo`: the limits are
-        frozen, their arrays read-only).
-        """
+        """The limits Pinocchio read from the URDFs (continuous joints: none), once per system."""
         return system_memo(system, ("joint_limits", cls), lambda: cls._read(system))
 
     @classmethod
