@@ -114,11 +114,44 @@ def law_paths(system, exp: Experiment, repeat: int) -> None:
                 f"target >= 150: {verdict}), Python law {best['python'] * 1e3:7.1f} ms "
                 f"({rtf_p:6.1f}x): compiled / Python = {best['compiled'] / best['python']:.2f}"
             )
+            os.environ[LAW_ENV] = "1"
+            python_part(system, law, exp, repeat)
     finally:
         if saved is None:
             os.environ.pop(LAW_ENV, None)
         else:
             os.environ[LAW_ENV] = saved
+
+
+def _timed_run(system, law: str, exp: Experiment) -> tuple[float, float]:
+    """One compiled-law run: its wall time and that of its one C++ call ``run_hybrid`` [s]."""
+    from flexarm import kernel_law
+
+    run, inside = kernel_law.CompiledHybridLaw.run, [0.0]
+
+    def timed(self, *args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return run(self, *args, **kwargs)
+        finally:
+            inside[0] += time.perf_counter() - t0
+
+    kernel_law.CompiledHybridLaw.run = timed
+    try:
+        t0 = time.perf_counter()
+        run_experiment(system, law, exp, kernel="compiled")
+        return time.perf_counter() - t0, inside[0]
+    finally:
+        kernel_law.CompiledHybridLaw.run = run
+
+
+def python_part(system, law: str, exp: Experiment, repeat: int) -> None:
+    """The compiled-law run's Python part: ``run_experiment`` minus ``run_hybrid`` (best of)."""
+    parts = [_timed_run(system, law, exp) for _ in range(repeat)]
+    best = min(wall - cxx for wall, cxx in parts)
+    cxx = min(c for _, c in parts)
+    print(f"  {law:8s} compiled: Python around run_hybrid {best * 1e3:5.2f} ms, run_hybrid "
+          f"{cxx * 1e3:5.1f} ms (best of {repeat})")  # fmt: skip
 
 
 def worker() -> int:
@@ -127,9 +160,8 @@ def worker() -> int:
     run_experiment(system, "paper", Experiment(duration=0.15))  # warm-up (imports, caches)
     print(f"ready {Path(sys.modules['flexarm'].__file__).parent.parent}", flush=True)
     for line in sys.stdin:
-        t0 = time.perf_counter()
-        run_experiment(system, line.strip(), exp, kernel="compiled")
-        print(f"{time.perf_counter() - t0!r}", flush=True)
+        wall, cxx = _timed_run(system, line.strip(), exp)
+        print(f"{wall!r} {cxx!r}", flush=True)
     return 0
 
 
@@ -144,10 +176,12 @@ def _start_worker(root: Path, env: dict | None = None) -> subprocess.Popen:
     return proc
 
 
-def _time(proc: subprocess.Popen, law: str) -> float:
+def _time(proc: subprocess.Popen, law: str) -> tuple[float, float]:
+    """A worker's run of ``law``: its wall time and its Python part (without ``run_hybrid``) [s]."""
     proc.stdin.write(law + "\n")
     proc.stdin.flush()
-    return float(proc.stdout.readline())
+    wall, cxx = (float(x) for x in proc.stdout.readline().split())
+    return wall, wall - cxx
 
 
 def against_baseline(baseline: Path, repeat: int, duration: float) -> None:
@@ -165,15 +199,18 @@ def against_baseline(baseline: Path, repeat: int, duration: float) -> None:
     try:
         for law in ("paper", "integral"):
             best = {name: np.inf for name in procs}
+            python = dict(best)
             for _ in range(repeat):
                 for name, proc in procs.items():
-                    best[name] = min(best[name], _time(proc, law))
+                    wall, part = _time(proc, law)
+                    best[name], python[name] = min(best[name], wall), min(python[name], part)
             for name, t in best.items():
                 rtf = duration / t
                 verdict = "ok" if rtf >= 150 else "MISSED"
                 print(
                     f"  {law:8s} {name:18s} {t * 1e3:6.1f} ms ({rtf:6.1f}x real time, target "
-                    f">= 150: {verdict}): / baseline = {t / best['baseline']:.2f}"
+                    f">= 150: {verdict}): / baseline = {t / best['baseline']:.2f}; Python "
+                    f"around run_hybrid {python[name] * 1e3:5.2f} ms"
                 )
     finally:
         for proc in procs.values():

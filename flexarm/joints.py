@@ -140,7 +140,7 @@ def check_configuration(model: pin.Model, q, field: str = "q") -> np.ndarray:
     return q
 
 
-def limit_violations(model: pin.Model, q, idx_v: Sequence[int] | None = None):
+def limit_violations(model: pin.Model, q, idx_v: Sequence[int] | None = None, bounds=None):
     """Number of (bounded, one-coordinate) joints of ``q`` outside their limits.
 
     Args:
@@ -148,11 +148,13 @@ def limit_violations(model: pin.Model, q, idx_v: Sequence[int] | None = None):
         q: A configuration ``(nq,)``, or a stack of them ``(N, nq)`` (one joint
             lookup for the whole trajectory; the scenario counts once after its loop).
         idx_v: Count only the joints with these velocity indices (default all).
+        bounds: :func:`bounded_joints` ``(model, idx_v)`` if already known (the
+            scenario's, found once per system); then ``idx_v`` is not read.
 
     Returns:
         An ``int`` for one configuration, an ``(N,)`` integer array for a stack.
     """
-    iq, _, lo, hi = bounded_joints(model, idx_v)
+    iq, _, lo, hi = bounded_joints(model, idx_v) if bounds is None else bounds
     x = np.asarray(q)[..., iq]
     out = (x < lo - LIMIT_TOLERANCE) | (x > hi + LIMIT_TOLERANCE)
     if x.ndim == 1:

@@ -19,7 +19,8 @@ import numpy as np
 from flexarm.control.laws.posture import joint_angles, theta_q_indices
 from flexarm.control.scenario.experiment import theta_names
 from flexarm.exceptions import InvalidInputError
-from flexarm.joints import limit_violations
+from flexarm.joints import bounded_joints, limit_violations
+from flexarm.system_cache import system_memo
 from flexarm.workspace import rotation_vectors
 
 __all__ = [
@@ -147,13 +148,25 @@ def experiment_result(
         theta,
         log.theta_dot,
         theta_names(system),
-        np.asarray(limit_violations(system.model, log.q, fm.theta_idx_v), dtype=int),
+        np.asarray(limit_violations(system.model, log.q, bounds=_theta_bounds(system)), dtype=int),
         log.q,
         z_d.copy(),
         law_log,
         log.torque,
         log.rest,
     )
+
+
+def _theta_bounds(system) -> tuple:
+    """:func:`~flexarm.joints.bounded_joints` of the actuated joints, once per system (read-only)."""
+
+    def bounds():
+        out = bounded_joints(system.model, system.fmodel.theta_idx_v)
+        for arr in out:
+            arr.flags.writeable = False
+        return out
+
+    return system_memo(system, ("theta_bounds",), bounds)
 
 
 def report_columns(system, t, z, h, rotation_object_to_world, q, rotation_initial) -> np.ndarray:

@@ -25,7 +25,7 @@ The plants (the contract: :mod:`flexarm.control.scenario.plants`):
   **linear ZOH model** (:mod:`flexarm.control.scenario.linear_plant`).
 
 The desired task vectors of every sample are made before the loop
-(:meth:`QuinticTrajectory.positions`, the same values as ``position(t)``).
+(:meth:`QuinticTrajectory.sampled`, the same values as ``position(t)``).
 """
 
 from __future__ import annotations
@@ -85,12 +85,12 @@ def desired_task(
         n_samples: Number of samples.
         control_period: Sample time [s].
     """
-    t = np.arange(n_samples) * control_period
+    t, positions, velocities = trajectory.sampled(n_samples, control_period)
     z = np.zeros((n_samples, 12))
-    z[:, :3] = trajectory.positions(t)
+    z[:, :3] = positions
     z[:, 3:6] = rotvec0
     z_dot = np.zeros((n_samples, 12))
-    z_dot[:, :3] = trajectory.velocities(t)
+    z_dot[:, :3] = velocities
     return DesiredTask(t, z, z_dot, np.asarray(h_desired, dtype=float), trajectory)
 
 

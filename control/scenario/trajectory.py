@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,12 +68,26 @@ class QuinticTrajectory:
 
     def positions(self, ts) -> np.ndarray:
         """:meth:`position` at each time of ``ts``, ``(n, 3)`` [m] (the same values, bit for bit)."""
-        s = self._progresses(ts)
-        return self.start + (self.goal - self.start) * s[:, None]
+        return self._positions(self._progresses(ts))
 
     def velocities(self, ts) -> np.ndarray:
         """:meth:`velocity` at each time of ``ts``, ``(n, 3)`` [m/s] (the same values)."""
-        ds = self._rates(ts)
+        return self._velocities(self._rates(ts))
+
+    def sampled(self, n: int, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Times ``k * period`` of ``n`` samples [s], :meth:`positions` [m] and :meth:`velocities` [m/s].
+
+        The progress and rate at those times depend on :attr:`t0`, :attr:`duration` and
+        the grid only: found once per grid (:func:`_grid_progress`).
+        """
+        t = np.arange(n) * period
+        s, ds = _grid_progress(self, int(n), float(period))
+        return t, self._positions(s), self._velocities(ds)
+
+    def _positions(self, s) -> np.ndarray:
+        return self.start + (self.goal - self.start) * s[:, None]
+
+    def _velocities(self, ds) -> np.ndarray:
         out = (self.goal - self.start) * ds[:, None]
         out[ds == 0.0] = 0.0
         return out
@@ -108,3 +123,17 @@ class QuinticTrajectory:
     def samples(self, n: int = 50) -> np.ndarray:
         """``n`` positions along the motion, for workspace checks [m]."""
         return self.positions(self.t0 + np.linspace(0.0, self.duration, n))
+
+
+def _grid_progress(trajectory: QuinticTrajectory, n: int, period: float):
+    """:math:`s` and :math:`\\dot s` [1/s] at ``k * period``, ``k < n``: read-only, once per grid."""
+    return _progress_on_grid(trajectory.t0, trajectory.duration, n, period)
+
+
+@functools.lru_cache(maxsize=16)
+def _progress_on_grid(t0: float, duration: float, n: int, period: float):
+    shape = QuinticTrajectory(np.zeros(3), np.zeros(3), t0, duration)
+    t = np.arange(n) * period
+    s, ds = shape._progresses(t), shape._rates(t)
+    s.flags.writeable = ds.flags.writeable = False
+    return s, ds
