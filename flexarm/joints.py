@@ -30,6 +30,7 @@ __all__ = [
     "bounded_joints",
     "check_configuration",
     "limit_violations",
+    "limits_key",
     "lock_joints",
     "set_joint_values",
 ]
@@ -99,6 +100,16 @@ def bounded_joints(model: pin.Model, idx_v: Sequence[int] | None = None):
             lo.append(lower)
             hi.append(upper)
     return (np.array(iq, dtype=int), np.array(iv, dtype=int), np.array(lo), np.array(hi))
+
+
+def limits_key(model: pin.Model) -> tuple[bytes, ...]:
+    """The joint limits (position, velocity, effort) as bytes: a memo's key where they are read.
+
+    (:mod:`flexarm.system_cache`: limits may be edited in place, so an answer that reads
+    them is asked afresh when they change.)
+    """
+    limits = (model.lowerPositionLimit, model.upperPositionLimit)
+    return tuple(a.tobytes() for a in (*limits, model.velocityLimit, model.effortLimit))
 
 
 def check_configuration(model: pin.Model, q, field: str = "q") -> np.ndarray:

@@ -111,6 +111,7 @@ class StepKernel:
             by ProxSuite's tolerance, ``docs/kernel.md``); ``None``: :data:`SENSOR_ENV`.
         spring_frequency: :func:`~flexarm.step_springs.highest_spring_frequency` if
             known (an integrator's ``omega_max``), not computed again [rad/s].
+        q: The configuration it starts at, at rest [rad, m] (default ``system.q0``).
 
     Raises:
         KernelUnavailableError: the extension is not usable here (or the tree step
@@ -131,6 +132,7 @@ class StepKernel:
         step_solver: str = "tree",
         sensor_solver: str | None = None,
         spring_frequency: float | None = None,
+        q=None,
     ):
         if not AVAILABLE:
             raise KernelUnavailableError(
@@ -174,7 +176,7 @@ class StepKernel:
                 "or the Python path can)"
             ) from None
         self._k.set_tree_sensors(self.sensor_solver == "tree")
-        self.set_state(system.q0, np.zeros(system.nv))
+        self.set_state(system.q0 if q is None else q, np.zeros(system.nv))
 
     # ------------------------------------------------------------------ state
     def set_state(self, q, v) -> None:
@@ -339,16 +341,9 @@ class StepKernel:
             SolverError: ProxSuite did not reach its tolerance.
         """
         none = self._none
+        tau, tau_ff = none if tau is None else tau, none if tau_ff is None else tau_ff
         try:
-            return self._k.record(
-                rec.handle,
-                k,
-                n,
-                velocity_command,
-                none if tau is None else tau,
-                none if tau_ff is None else tau_ff,
-                closure,
-            )
+            return self._k.record(rec.handle, k, n, velocity_command, tau, tau_ff, closure)
         except _ext.KernelSolverError as exc:
             raise SolverError(str(exc)) from None
         except (_ext.KernelInputError, TypeError) as exc:

@@ -64,7 +64,8 @@ def closed_chain_equilibrium(
     """
     q = system.q0 if q is None else system.fmodel.check_q(q)
     tol, max_iter = float(tol), int(max_iter)
-    key = ("closed_chain_equilibrium", q.tobytes(), tol, max_iter)
+    gravity = system.model.gravity.linear.tobytes()
+    key = ("closed_chain_equilibrium", q.tobytes(), tol, max_iter, gravity)
     held = system_memo(system, key, lambda: _frozen(_equilibrium(system, q, tol, max_iter)))
     return held._replace(
         q=held.q.copy(), f_r=held.f_r.copy(), joint_torques=held.joint_torques.copy()

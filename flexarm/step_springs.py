@@ -45,7 +45,7 @@ def highest_spring_frequency(system: CooperativeSystem, q=None) -> float:
     if fm.n_e == 0:
         return 0.0
     q = system.q0 if q is None else fm.check_q(q)
-    key = ("highest_spring_frequency", q.tobytes())
+    key = ("highest_spring_frequency", q.tobytes(), system.model.armature.tobytes(), fm.K.tobytes())
     return system_memo(system, key, lambda: _highest_frequency(system, q))
 
 

@@ -12,10 +12,12 @@ one at the same address) starts empty, never another's. Within a system, the key
 names the question and every input it reads beyond the system (a configuration as its
 bytes, a tolerance), so another ``q`` is another entry.
 
-**What is assumed.** A :class:`~flexarm.cooperative.CooperativeSystem` is not changed
-once built (flexarm never changes one: its Pinocchio model, springs, object and
-``q0``). A key that reads ``q0`` holds its bytes, so even an edited ``q0`` is asked
-afresh. An entry's arrays are read-only; a caller that hands one to a user copies it.
+**What is assumed.** The bodies, joints and frames of a system's model are not changed
+once it is built (flexarm never changes them). What is edited in place in practice is
+part of the key of every answer that reads it: ``q0`` (its bytes), the joint limits
+(a configuration scales its velocity limits; a test moves a position limit), the
+armature, the gravity and the springs' matrices. An entry's arrays are read-only; a
+caller that hands one on copies it.
 """
 
 from __future__ import annotations

@@ -53,7 +53,7 @@ from flexarm.control.laws.option_checks import check_joint_limits
 from flexarm.cooperative import CooperativeSystem
 from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import as_finite_vector
-from flexarm.joints import bounded_joints
+from flexarm.joints import bounded_joints, limits_key
 from flexarm.state import SystemState
 from flexarm.system_cache import system_memo
 from flexarm.workspace import (
@@ -137,7 +137,8 @@ class JointLimits:
     @classmethod
     def from_system(cls, system: CooperativeSystem) -> JointLimits:
         """The limits Pinocchio read from the URDFs (continuous joints: none), once per system."""
-        return system_memo(system, ("joint_limits", cls), lambda: cls._read(system))
+        key = ("joint_limits", cls, *limits_key(system.model))
+        return system_memo(system, key, lambda: cls._read(system))
 
     @classmethod
     def _read(cls, system: CooperativeSystem) -> JointLimits:

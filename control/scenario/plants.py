@@ -54,6 +54,7 @@ from flexarm.kernel import StepKernel
 from flexarm.kkt import KKTSolver
 from flexarm.measurement import Measurement
 from flexarm.state import SystemState
+from flexarm.system_cache import system_memo
 
 __all__ = ["KernelPlant", "LawView", "PlantSample", "PythonPlant", "add_torques", "law_view"]
 
@@ -126,7 +127,8 @@ class LawView:
 
 def law_view(system, q0) -> LawView | None:
     """A :class:`LawView` if ``system`` has unmeasured joint springs, else ``None``."""
-    return LawView(system, q0) if Measurement(system).active else None
+    active = system_memo(system, ("unmeasured_springs",), lambda: Measurement(system).active)
+    return LawView(system, q0) if active else None
 
 
 class KernelPlant:
@@ -141,8 +143,8 @@ class KernelPlant:
             integ.beta,
             implicit_springs=integ.implicit_springs,
             spring_frequency=integ.omega_max,
+            q=q0,
         )
-        kern.set_state(q0, np.zeros(system.nv))
         self.kern = kern
         self.rec = kern.sample_record(n_rows, ctx.gain)
         self._scratch = None

@@ -59,7 +59,7 @@ def start_acceleration(ctx, q0) -> float:
         s = view.sample(state, fd.f_h, pre)
     command, ff = ctx.command(-1, s)
     tau = add_torques(add_torques(gain * command, pre), ff)
-    return float(np.max(np.abs(forward_dynamics(state, tau, solver).ddq)))
+    return float(np.max(np.abs(forward_dynamics(state, tau, solver, wrenches=False).ddq)))
 
 
 def settle(plant, ctx, q0, n_sub: int, max_periods: int, tolerance: float):

@@ -19,7 +19,7 @@ import numpy as np
 from flexarm.control.laws.posture import joint_angles, theta_q_indices
 from flexarm.control.scenario.experiment import theta_names
 from flexarm.exceptions import InvalidInputError
-from flexarm.joints import bounded_joints, limit_violations
+from flexarm.joints import bounded_joints, limit_violations, limits_key
 from flexarm.system_cache import system_memo
 from flexarm.workspace import rotation_vectors
 
@@ -158,7 +158,7 @@ def experiment_result(
 
 
 def _theta_bounds(system) -> tuple:
-    """:func:`~flexarm.joints.bounded_joints` of the actuated joints, once per system (read-only)."""
+    """:func:`~flexarm.joints.bounded_joints` of the actuated joints, once per system and limits."""
 
     def bounds():
         out = bounded_joints(system.model, system.fmodel.theta_idx_v)
@@ -166,7 +166,7 @@ def _theta_bounds(system) -> tuple:
             arr.flags.writeable = False
         return out
 
-    return system_memo(system, ("theta_bounds",), bounds)
+    return system_memo(system, ("theta_bounds", *limits_key(system.model)), bounds)
 
 
 def report_columns(system, t, z, h, rotation_object_to_world, q, rotation_initial) -> np.ndarray:

@@ -110,7 +110,8 @@ def _servo_gain(system, servo: VelocityServo | None) -> np.ndarray:
         servo.check_system(system)
         return servo.gain
     adam = _adam_servo()
-    return system_memo(system, ("adam_servo_checked",), lambda: _checked_gain(adam, system)).copy()
+    key = ("adam_servo_checked", system.model.armature.tobytes())
+    return system_memo(system, key, lambda: _checked_gain(adam, system)).copy()
 
 
 @functools.cache

@@ -121,8 +121,8 @@ class QuinticTrajectory:
         return out
 
     def samples(self, n: int = 50) -> np.ndarray:
-        """``n`` positions along the motion, for workspace checks [m]."""
-        return self.positions(self.t0 + np.linspace(0.0, self.duration, n))
+        """``n`` positions along the motion, for workspace checks [m] (progress once per grid)."""
+        return self._positions(_progress_along(self.t0, self.duration, int(n)))
 
 
 def _grid_progress(trajectory: QuinticTrajectory, n: int, period: float):
@@ -137,3 +137,12 @@ def _progress_on_grid(t0: float, duration: float, n: int, period: float):
     s, ds = shape._progresses(t), shape._rates(t)
     s.flags.writeable = ds.flags.writeable = False
     return s, ds
+
+
+@functools.lru_cache(maxsize=16)
+def _progress_along(t0: float, duration: float, n: int):
+    """:math:`s` at ``t0 + linspace(0, duration, n)``: read-only, once per grid."""
+    shape = QuinticTrajectory(np.zeros(3), np.zeros(3), t0, duration)
+    s = shape._progresses(t0 + np.linspace(0.0, duration, n))
+    s.flags.writeable = False
+    return s
