@@ -188,6 +188,34 @@ def test_quintic_batches_are_the_pointwise_values_bit_for_bit(quintic):
     assert not np.signbit(q.velocities([0.0, 9.0])).any()  # +0.0 outside the motion
 
 
+def test_quintic_grids_are_the_pointwise_values_bit_for_bit():
+    """The vectorised progress (clip, Python's powers) and the grids found once per grid.
+
+    Random plans and times (before, across and after the motion, on its ends): every
+    batch is the pointwise values' bits, signs of zeros included; a grid asked twice
+    gives the same bits, and what it returns is the caller's own.
+    """
+    rng = np.random.default_rng(29)
+    for trial in range(40):
+        start, goal = rng.normal(size=(2, 3))
+        t0, duration = (0.0, 4.0) if trial == 0 else (rng.uniform(0, 2), rng.uniform(0.1, 5))
+        q = QuinticTrajectory(start, goal, t0, duration)
+        ts = np.concatenate([rng.uniform(-1, 9, 60), [t0, t0 + duration, 0.0]])
+        pos, vel = q.positions(ts), q.velocities(ts)
+        assert pos.tobytes() == np.array([q.position(t) for t in ts]).tobytes()
+        assert vel.tobytes() == np.array([q.velocity(t) for t in ts]).tobytes()
+        n, period = int(rng.integers(1, 500)), float(rng.choice([0.015, 0.01, 1 / 3]))
+        for _ in range(2):  # the second from the grid's cache
+            t, p, v = q.sampled(n, period)
+            grid = np.arange(n) * period
+            assert t.tobytes() == grid.tobytes()
+            assert p.tobytes() == q.positions(grid).tobytes()
+            assert v.tobytes() == q.velocities(grid).tobytes()
+            p[:] = np.nan  # the caller's own arrays
+        along = q.t0 + np.linspace(0.0, q.duration, 50)
+        assert q.samples().tobytes() == q.positions(along).tobytes()
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [
