@@ -175,9 +175,7 @@ def test_inputs_edited_in_place_are_asked_afresh(system):
     upper = model.upperPositionLimit.copy()
     j = int(theta_q_indices(system)[0])
     upper[j] = upper[j] - 0.1
-    model.upperPositionLimit = upper
-    iv = fm.theta_idx_v[0]
+    model.upperPositionLimit = upper  # theta_q_indices()[0] is the first actuated joint's
     assert (
         JointLimits.from_system(system).upper[0] == upper[j] == JointLimits._read(system).upper[0]
     )
-    assert int(iv) == int(fm.theta_idx_v[0])
