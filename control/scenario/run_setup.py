@@ -26,14 +26,51 @@ from flexarm.control.scenario.sample_loop import DesiredTask, desired_task
 from flexarm.control.scenario.servo import VelocityServo
 from flexarm.control.scenario.trajectory import QuinticTrajectory
 from flexarm.cooperative import CooperativeSystem
+from flexarm.input_checks import check_positive
 from flexarm.integrator import SemiImplicitEuler
 from flexarm.measurement import Measurement
 from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
+from flexarm.step_springs import spring_treatment
 from flexarm.system_cache import system_memo
 from flexarm.workspace import workspace_position
 
-__all__ = ["RunSetup", "prepare_run"]
+__all__ = ["RigidStep", "RunSetup", "prepare_run"]
+
+
+class RigidStep:
+    """The rigid plant's semi-implicit step: its settings, its integrator built on first use.
+
+    The kernel's plant reads the settings only (it steps in C++); a Python plant's
+    :meth:`step` builds the :class:`~flexarm.integrator.SemiImplicitEuler` (the springs
+    treated as the model asks) once, then steps it.
+
+    Args:
+        system: The cooperative system.
+        dt: Physics step [s].
+        beta: Loop-closure gain [-].
+
+    Raises:
+        InvalidInputError: a step that is not positive or a negative ``beta``.
+    """
+
+    def __init__(self, system: CooperativeSystem, dt: float, beta: float):
+        self.system = system
+        self.dt = check_positive("dt", dt)
+        self.beta = check_positive("beta", beta, allow_zero=True)
+        self.implicit_springs, self.omega_max = spring_treatment(system, self.dt, None)
+        self._integrator = None
+
+    @property
+    def integrator(self) -> SemiImplicitEuler:
+        """The :class:`~flexarm.integrator.SemiImplicitEuler` of these settings (made once)."""
+        if self._integrator is None:
+            self._integrator = SemiImplicitEuler(self.system, self.dt, beta=self.beta)
+        return self._integrator
+
+    def step(self, *args, **kwargs):
+        """:meth:`SemiImplicitEuler.step <flexarm.integrator.SemiImplicitEuler.step>`."""
+        return self.integrator.step(*args, **kwargs)
 
 
 class RunSetup(NamedTuple):
@@ -46,7 +83,8 @@ class RunSetup(NamedTuple):
         q0: The start, joints held under gravity [rad, m].
         rotation_initial: :math:`R_a(0)`, the object's initial rotation (object to world).
         desired: The desired task vectors of every sample.
-        integrator: The rigid plant's physics step.
+        integrator: The rigid plant's physics step (:class:`RigidStep`: its settings, and
+            its :class:`~flexarm.integrator.SemiImplicitEuler` once a Python plant steps).
         n_sub: Physics steps per control period.
         rest_periods: Most control periods settled before ``t = 0`` (0: no rest start).
         rest_tolerance: Settled when every velocity is below it [rad/s, m/s].
@@ -58,7 +96,7 @@ class RunSetup(NamedTuple):
     q0: np.ndarray
     rotation_initial: np.ndarray
     desired: DesiredTask
-    integrator: SemiImplicitEuler
+    integrator: RigidStep
     n_sub: int
     rest_periods: int
     rest_tolerance: float
@@ -89,7 +127,7 @@ def prepare_run(
         p0, p0 + exp.motion_distance * (R0 @ direction), 0.0, exp.motion_duration
     )
     check_workspace(system, traj, q0)
-    integ = SemiImplicitEuler(system, exp.physics_step, beta=exp.baumgarte_beta)
+    integ = RigidStep(system, exp.physics_step, exp.baumgarte_beta)
     n_samples = round(exp.duration / exp.control_period) + 1
     h_d = np.zeros(12)
     h_d[6:] = exp.internal_wrench()  # a number each, or three components
