@@ -37,6 +37,7 @@ struct StepKernel::Impl {
   SchurKKT sensor_schur;
   Vector zero_d;  // M's "extra" diagonal: none (the armature is the tree's own)
   bool tree_sensors = false;  // StepKernel::set_tree_sensors
+  bool has_mimic = false;     // the model has mimic joints (update() zeroes J)
   bool m_current = false;     // M holds the mass matrix of the current state
   bool nle_current = false;   // nle holds the nonlinear effects of the current state
   bool pass_current = false;  // data holds forward_pass() of the current state
@@ -77,6 +78,7 @@ struct StepKernel::Impl {
     check();
     J[0].setZero(6, nv);
     J[1].setZero(6, nv);
+    has_mimic = !model.mimicking_joints.empty();
     M.setZero(nv, nv);
     A.setZero(m, nv);
     bvec.setZero(m);
@@ -162,11 +164,15 @@ struct StepKernel::Impl {
       nle_current = true;
     }
     a_current = false;
+    // getFrameJacobian writes the columns of the frame's supporting joints (the
+    // others stay the zeros of the constructor; a mimic joint adds to a column, so
+    // then J is zeroed first) and data.oMf[fid] = oMi * placement, which is what
+    // updateFramePlacement would compute again.
     for (int i = 0; i < 2; ++i) {
       const auto fid = static_cast<pinocchio::FrameIndex>(cfg.object_frames[i]);
-      J[i].setZero();
+      if (has_mimic) J[i].setZero();
       pinocchio::getFrameJacobian(model, data, fid, LWA, J[i]);
-      oMb[i] = pinocchio::updateFramePlacement(model, data, fid);
+      oMb[i] = data.oMf[fid];
     }
     closure_now = closure();
   }

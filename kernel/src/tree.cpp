@@ -177,10 +177,8 @@ void TreeFactor::factorize(const pinocchio::Data& data, const Vector& d) {
   for (int i = 1; i < nj; ++i) {
     Joint& J = joints_[i];
     J.S = data.J.middleCols(J.iv, J.nv);
-    if (J.massless)
-      J.Faa.setZero();
-    else
-      J.Faa = data.oinertias[i].matrix();
+    J.faa_set = !J.massless;  // a massless body's F_aa is zero until a child adds to it
+    if (J.faa_set) data.oinertias[i].matrix(J.Faa);
     if (J.kind != Kind::Simple) {
       const long c = static_cast<long>(J.open.size());
       J.Far.setZero();
@@ -192,6 +190,10 @@ void TreeFactor::factorize(const pinocchio::Data& data, const Vector& d) {
   }
   for (int i = nj - 1; i > 0; --i) {
     Joint& J = joints_[i];
+    if (!J.faa_set) {  // a massless leaf
+      J.Faa.setZero();
+      J.faa_set = true;
+    }
     if (J.kind == Kind::Scalar) {
       factor_scalar(J);
       continue;
@@ -204,11 +206,31 @@ void TreeFactor::factorize(const pinocchio::Data& data, const Vector& d) {
     const double dd = J.S.col(0).dot(J.u) + d(J.iv) + xdiag_(J.iv);
     check_pivot(dd, i);
     J.dinv = 1.0 / dd;
-    if (J.parent > 0) {
-      Matrix6& Fp = joints_[J.parent].Faa;
-      Fp += J.Faa;
-      Fp.noalias() -= (J.dinv * J.u) * J.u.transpose();
-    }
+    if (J.parent > 0) add_reduced(joints_[J.parent], J.Faa, J.u, J.dinv);
+  }
+}
+
+// P.Faa += F, then P.Faa -= (dinv u) u^T column by column as Eigen's outer product
+// does (each element (P + F) - u_c (dinv u_r), the same operations). A massless
+// parent's first child writes 0 + F - ... (the sum with the zero it replaces, which
+// turns a -0 into +0 as before) without zeroing it first.
+void TreeFactor::add_reduced(Joint& P, const Matrix6& F, const Vector6& u, double dinv) {
+  const Vector6 du = dinv * u;
+  if (P.faa_set) {
+    for (int c = 0; c < 6; ++c) P.Faa.col(c) = (P.Faa.col(c) + F.col(c)) - u(c) * du;
+  } else {
+    for (int c = 0; c < 6; ++c) P.Faa.col(c) = (Vector6::Zero() + F.col(c)) - u(c) * du;
+    P.faa_set = true;
+  }
+}
+
+// P.Faa += F (F the whole term), a massless parent's first write 0 + F.
+void TreeFactor::add_faa(Joint& P, const Matrix6& F) {
+  if (P.faa_set) {
+    P.Faa += F;
+  } else {
+    P.Faa = Matrix6::Zero() + F;
+    P.faa_set = true;
   }
 }
 
@@ -224,8 +246,7 @@ void TreeFactor::factor_scalar(Joint& J) {
   J.dinv = 1.0 / gii;
   if (J.parent == 0) return;
   Joint& P = joints_[J.parent];
-  P.Faa += J.Faa;
-  P.Faa.noalias() -= (J.dinv * J.u) * J.u.transpose();
+  add_reduced(P, J.Faa, J.u, J.dinv);
   for (long m = 0; m < c; ++m) {
     const int pm = J.to_parent[m];
     P.Far.col(pm) += J.Far.col(1 + m) - (J.dinv * J.uo(m)) * J.u;
@@ -252,7 +273,7 @@ void TreeFactor::factor_block(Joint& J) {
   if (J.parent == 0) return;
   Joint& P = joints_[J.parent];
   const Matrix Pw = -(J.U * J.Dinv) * J.U.transpose();  // - U G_ii^{-1} U^T on [a_p; x_O]
-  P.Faa += J.Faa + Pw.topLeftCorner<6, 6>();
+  add_faa(P, J.Faa + Pw.topLeftCorner<6, 6>());
   for (long m = 0; m < c; ++m) {
     const int pm = J.to_parent[m];
     P.Far.col(pm) += J.Far.col(nv + m) + Pw.block(0, 6 + m, 6, 1);

@@ -71,6 +71,7 @@ class TreeFactor {
     int parent = 0, iv = 0, nv = 0;
     Kind kind = Kind::Simple;
     bool massless = false;       // zero spatial inertia
+    bool faa_set = false;        // factorize: Faa written (else an implied zero)
     std::vector<int> open;       // open ancestor coordinates (v indices), ascending
     std::vector<int> to_parent;  // position of each open coordinate in the parent's rest
     Matrix X_rest;               // constant X on x_i x [x_i; x_open] (nv x k)
@@ -88,6 +89,8 @@ class TreeFactor {
     Row ys;
   };
   void factor_scalar(Joint& J);
+  void add_reduced(Joint& P, const Matrix6& F, const Vector6& u, double dinv);
+  void add_faa(Joint& P, const Matrix6& F);
   void factor_block(Joint& J);
   void back_general(Joint& J, long k);
   void forward_general(Joint& J, Eigen::Ref<Matrix> R, long k);
