@@ -39,11 +39,11 @@ struct ForwardStep : pinocchio::fusion::JointUnaryVisitorBase<ForwardStep> {
     const pinocchio::JointIndex i = jmodel.id();
     const pinocchio::JointIndex parent = model.parents[i];
     jmodel.calc(jdata.derived(), q, v);
-    data.liMi[i] = model.jointPlacements[i] * jdata.M();
+    const pinocchio::SE3 liMi = model.jointPlacements[i] * jdata.M();  // not stored: unread
     if (parent > 0)
-      data.oMi[i] = data.oMi[parent] * data.liMi[i];
+      data.oMi[i] = data.oMi[parent] * liMi;
     else
-      data.oMi[i] = data.liMi[i];
+      data.oMi[i] = liMi;
     jmodel.jointCols(data.J) = data.oMi[i].act(jdata.S());
     data.ov[i] = data.oMi[i].act(jdata.v());
     data.oa_gf[i] = data.oMi[i].act(jdata.c());
@@ -54,13 +54,12 @@ struct ForwardStep : pinocchio::fusion::JointUnaryVisitorBase<ForwardStep> {
     data.oa_gf[i] += data.oa_gf[parent];
     if (massless) {
       data.oinertias[i].setZero();
-      data.oh[i].setZero();
       data.of[i].setZero();
       return;
     }
     data.oinertias[i] = data.oMi[i].act(model.inertias[i]);
-    data.oh[i] = data.oinertias[i] * data.ov[i];
-    data.of[i] = data.oinertias[i] * data.oa_gf[i] + data.ov[i].cross(data.oh[i]);
+    const pinocchio::Force h = data.oinertias[i] * data.ov[i];  // the momentum (not stored)
+    data.of[i] = data.oinertias[i] * data.oa_gf[i] + data.ov[i].cross(h);
   }
 };
 
@@ -293,8 +292,13 @@ void TreeFactor::solve_chunk(Eigen::Ref<Matrix> R, bool with_body_forces) {
   const long k = R.cols();
   for (int i = 1; i < nj; ++i) {
     Joint& J = joints_[i];
-    J.la.setZero(6, k);
-    if (with_body_forces) J.la.col(0) = body_forces_[i];
+    J.la.resize(6, k);
+    if (with_body_forces) {
+      J.la.col(0) = body_forces_[i];
+      J.la.rightCols(k - 1).setZero();
+    } else {
+      J.la.setZero();
+    }
     if (J.kind != Kind::Simple) {
       J.lr.leftCols(k).setZero();
       J.lr.topLeftCorner(J.nv, k) = R.middleRows(J.iv, J.nv);

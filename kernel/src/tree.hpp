@@ -40,12 +40,13 @@ class TreeFactor {
   TreeFactor(const pinocchio::Model& model, const Matrix& X_const);
 
   /// One pass over the joints at (q, v), Pinocchio's joint visitors as in the first
-  /// pass of ABA (world convention): placements data.liMi, data.oMi, world joint
-  /// Jacobians data.J, body velocities data.ov, the bias accelerations of zero ddq
-  /// in the gravity field data.oa_gf (a - g), world inertias data.oinertias and
-  /// momenta data.oh, and each body's bias force data.of = I (a - g) + v x* I v, so
-  /// that nle = sum_i J_i^T of_i (what RNEA's backward pass sums). Massless bodies
-  /// (the lumped links' joint frames) skip their inertia terms (all zero).
+  /// pass of ABA (world convention): placements data.oMi, world joint Jacobians
+  /// data.J, body velocities data.ov, the bias accelerations of zero ddq in the
+  /// gravity field data.oa_gf (a - g), world inertias data.oinertias, and each body's
+  /// bias force data.of = I (a - g) + v x* I v, so that nle = sum_i J_i^T of_i (what
+  /// RNEA's backward pass sums). data.liMi and the momenta data.oh, which nothing
+  /// reads, are left as they were. Massless bodies (the lumped links' joint frames)
+  /// skip their inertia terms (all zero).
   void forward_pass(const pinocchio::Model& model, pinocchio::Data& data, const Vector& q,
                     const Vector& v) const;
 
