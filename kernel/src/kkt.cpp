@@ -30,13 +30,20 @@ KKTSolver::KKTSolver(double eps_abs, double rank_tol, int max_iter)
 
 KKTSolver::~KKTSolver() = default;
 
+// The same operations as Eigen's maxCoeff(&i) (the first largest) and outer
+// product update (G_ab -= G_bj G_aj, column by column) in plain loops: the
+// factorised block is 6 x 6 or so, where Eigen's dynamic-size expressions cost
+// more than their arithmetic.
 int pivoted_cholesky_rank(Matrix& G, double tol) {
   const long r = G.rows();
   for (long j = 0; j < r; ++j) {
     long p = j;
-    G.diagonal().tail(r - j).maxCoeff(&p);
-    p += j;
-    const double ajj = G(p, p);
+    double ajj = G(j, j);
+    for (long i = j + 1; i < r; ++i)
+      if (G(i, i) > ajj) {
+        ajj = G(i, i);
+        p = i;
+      }
     if (j == 0 && (!(ajj > 0.0))) return 0;
     if (ajj <= tol) return static_cast<int>(j);
     if (p != j) {
@@ -44,11 +51,10 @@ int pivoted_cholesky_rank(Matrix& G, double tol) {
       G.col(p).swap(G.col(j));
     }
     const double l = std::sqrt(ajj);
-    G.col(j).tail(r - j - 1) /= l;
-    const long k = r - j - 1;
-    if (k > 0) {
-      G.bottomRightCorner(k, k).noalias() -=
-          G.col(j).tail(k) * G.col(j).tail(k).transpose();
+    for (long a = j + 1; a < r; ++a) G(a, j) /= l;
+    for (long b = j + 1; b < r; ++b) {
+      const double gb = G(b, j);
+      for (long a = j + 1; a < r; ++a) G(a, b) -= gb * G(a, j);
     }
   }
   return static_cast<int>(r);
