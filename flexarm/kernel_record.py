@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .system_cache import system_memo
+from .system_cache import inertia_key, system_memo
 
 __all__ = ["STEP_SOLVERS", "Period", "SampleRecord", "Sensors"]
 
@@ -59,7 +59,7 @@ def _system_key(system) -> tuple:
     """The memo's key of :func:`_system_args`: what may be edited in place is part of it."""
     fm, m = system.fmodel, system.model
     edited = (m.armature, m.gravity.linear, fm.K, fm.C, fm.e_rest)
-    return ("kernel_args", *(np.asarray(a).tobytes() for a in edited))
+    return ("kernel_args", inertia_key(m), *(np.asarray(a).tobytes() for a in edited))
 
 
 def _system_args(system) -> dict:

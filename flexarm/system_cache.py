@@ -12,12 +12,14 @@ one at the same address) starts empty, never another's. Within a system, the key
 names the question and every input it reads beyond the system (a configuration as its
 bytes, a tolerance), so another ``q`` is another entry.
 
-**What is assumed.** The bodies, joints and frames of a system's model are not changed
-once it is built (flexarm never changes them). What is edited in place in practice is
-part of the key of every answer that reads it: ``q0`` (its bytes), the joint limits
-(a configuration scales its velocity limits; a test moves a position limit), the
-armature, the gravity and the springs' matrices. An entry's arrays are read-only; a
-caller that hands one on copies it.
+**What is assumed.** The joints and frames of a system's model (its tree and its
+placements) are not changed once it is built (flexarm never changes them). What is
+edited in place in practice is part of the key of every answer that reads it:
+``q0`` (its bytes), the joint limits (a configuration scales its velocity limits; a
+test moves a position limit), the armature, the gravity, the springs' matrices and
+the bodies' inertias (:func:`inertia_key`: a payload set on ``model.inertias``, as
+:meth:`flexarm.identify.arm_model.ArmModel.set_payload` does on its own model). An
+entry's arrays are read-only; a caller that hands one on copies it.
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ import weakref
 from collections.abc import Callable, Hashable
 from typing import TypeVar
 
-__all__ = ["MAX_ENTRIES", "clear_system_memo", "system_memo"]
+import numpy as np
+
+__all__ = ["MAX_ENTRIES", "clear_system_memo", "inertia_key", "system_memo"]
 
 #: Most entries kept per system; beyond, its entries start over (a loop over many
 #: configurations of one system does not grow the memo without bound).
@@ -65,3 +69,13 @@ def clear_system_memo(system=None) -> None:
         _MEMO.clear()
     else:
         _MEMO.pop(system, None)
+
+
+def inertia_key(model) -> bytes:
+    """The bodies' inertias of ``model`` as bytes (mass, first moments, inertia tensor).
+
+    Part of the key of every answer that reads the masses (statics, spring
+    frequencies, the kernel's model archive), so that inertias edited in place are
+    asked afresh.
+    """
+    return np.array([inertia.toDynamicParameters() for inertia in model.inertias]).tobytes()

@@ -179,3 +179,24 @@ def test_inputs_edited_in_place_are_asked_afresh(system):
     assert (
         JointLimits.from_system(system).upper[0] == upper[j] == JointLimits._read(system).upper[0]
     )
+
+
+def test_inertias_edited_in_place_are_asked_afresh(system):
+    """Masses set on ``model.inertias`` (a payload, as ArmModel.set_payload does on its own
+    model): the statics, the spring frequency and the kernel's model archive are fresh."""
+    model = system.model
+    tree = (1e-3, 0.2, True, False), (1e-10, 1e-7, 1000), "tree"
+    before = closed_chain_equilibrium(system)
+    omega = highest_spring_frequency(system)
+    archive = _kernel_args(system, *tree)["model"]
+    for j in range(1, model.njoints):  # every body 1.5 times heavier (massless ones stay so)
+        body = model.inertias[j]
+        model.inertias[j] = pin.Inertia(1.5 * body.mass, body.lever, 1.5 * body.inertia)
+    heavier = closed_chain_equilibrium(system)
+    assert not np.array_equal(heavier.q, before.q)
+    _same(tuple(heavier), tuple(_equilibrium(system, system.q0, 1e-11, 50)))
+    assert highest_spring_frequency(system) != omega
+    assert highest_spring_frequency(system) == _highest_frequency(system, system.q0)
+    fresh = _kernel_args(system, *tree)["model"]
+    assert fresh != archive
+    assert fresh == _system_args(system)["model"]
