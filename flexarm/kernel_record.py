@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .system_cache import inertia_key, system_memo
+from .system_cache import dynamics_key, system_memo
 
 __all__ = ["STEP_SOLVERS", "Period", "SampleRecord", "Sensors"]
 
@@ -42,8 +42,9 @@ def _kernel_args(system, step: tuple, qp: tuple, step_solver: str) -> dict:
     """
     dt, beta, damping, implicit_springs = step
     eps_abs, rank_tol, max_iter = qp
+    key = ("kernel_args", *dynamics_key(system))
     return dict(
-        **system_memo(system, _system_key(system), lambda: _system_args(system)),
+        **system_memo(system, key, lambda: _system_args(system)),
         dt=dt,
         beta=beta,
         damping=damping,
@@ -53,13 +54,6 @@ def _kernel_args(system, step: tuple, qp: tuple, step_solver: str) -> dict:
         max_iter=max_iter,
         step_solver=step_solver,
     )
-
-
-def _system_key(system) -> tuple:
-    """The memo's key of :func:`_system_args`: what may be edited in place is part of it."""
-    fm, m = system.fmodel, system.model
-    edited = (m.armature, m.gravity.linear, fm.K, fm.C, fm.e_rest)
-    return ("kernel_args", inertia_key(m), *(np.asarray(a).tobytes() for a in edited))
 
 
 def _system_args(system) -> dict:

@@ -26,7 +26,7 @@ from .constraint import grasp_constraint
 from .cooperative import CooperativeSystem
 from .exceptions import ConvergenceError
 from .state import SystemState
-from .system_cache import inertia_key, system_memo
+from .system_cache import dynamics_key, system_memo
 
 __all__ = ["ClosedChainEquilibrium", "closed_chain_equilibrium"]
 
@@ -64,10 +64,7 @@ def closed_chain_equilibrium(
     """
     q = system.q0 if q is None else system.fmodel.check_q(q)
     tol, max_iter = float(tol), int(max_iter)
-    gravity = system.model.gravity.linear.tobytes()
-    fm = system.fmodel
-    edited = (gravity, inertia_key(system.model), fm.K.tobytes(), fm.e_rest.tobytes())
-    key = ("closed_chain_equilibrium", q.tobytes(), tol, max_iter, *edited)
+    key = ("closed_chain_equilibrium", q.tobytes(), tol, max_iter, *dynamics_key(system))
     held = system_memo(system, key, lambda: _frozen(_equilibrium(system, q, tol, max_iter)))
     return held._replace(
         q=held.q.copy(), f_r=held.f_r.copy(), joint_torques=held.joint_torques.copy()

@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError
-from .system_cache import inertia_key, system_memo
+from .system_cache import dynamics_key, system_memo
 
 __all__ = [
     "STABILITY_LIMIT",
@@ -45,8 +45,7 @@ def highest_spring_frequency(system: CooperativeSystem, q=None) -> float:
     if fm.n_e == 0:
         return 0.0
     q = system.q0 if q is None else fm.check_q(q)
-    masses = (system.model.armature.tobytes(), inertia_key(system.model))
-    key = ("highest_spring_frequency", q.tobytes(), *masses, fm.K.tobytes())
+    key = ("highest_spring_frequency", q.tobytes(), *dynamics_key(system))
     return system_memo(system, key, lambda: _highest_frequency(system, q))
 
 

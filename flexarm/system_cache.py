@@ -17,8 +17,10 @@ placements) are not changed once it is built (flexarm never changes them). What 
 edited in place in practice is part of the key of every answer that reads it:
 ``q0`` (its bytes), the joint limits (a configuration scales its velocity limits; a
 test moves a position limit), the armature, the gravity, the springs' matrices and
-the bodies' inertias (:func:`inertia_key`: a payload set on ``model.inertias``, as
-:meth:`flexarm.identify.arm_model.ArmModel.set_payload` does on its own model). An
+the bodies' inertias (a payload set on ``model.inertias``, as
+:meth:`flexarm.identify.arm_model.ArmModel.set_payload` does on its own model). The
+answers that read the dynamics (statics, spring frequency, the kernel's arguments) key
+on one :func:`dynamics_key` of all of them, so that none of them can miss one. An
 entry's arrays are read-only; a caller that hands one on copies it.
 """
 
@@ -30,7 +32,7 @@ from typing import TypeVar
 
 import numpy as np
 
-__all__ = ["MAX_ENTRIES", "clear_system_memo", "inertia_key", "system_memo"]
+__all__ = ["MAX_ENTRIES", "clear_system_memo", "dynamics_key", "system_memo"]
 
 #: Most entries kept per system; beyond, its entries start over (a loop over many
 #: configurations of one system does not grow the memo without bound).
@@ -71,11 +73,15 @@ def clear_system_memo(system=None) -> None:
         _MEMO.pop(system, None)
 
 
-def inertia_key(model) -> bytes:
-    """The bodies' inertias of ``model`` as bytes (mass, first moments, inertia tensor).
+def dynamics_key(system) -> tuple[bytes, ...]:
+    """What of a system's dynamics may be edited in place, as bytes: a memo's key.
 
-    Part of the key of every answer that reads the masses (statics, spring
-    frequencies, the kernel's model archive), so that inertias edited in place are
-    asked afresh.
+    The bodies' inertias (mass, first moments, inertia tensor), the armature, the
+    gravity, and the springs' stiffness, damping and rest deflections. Part of the key
+    of every answer that reads the dynamics, so that an input edited in place is
+    asked afresh (~50 us: the inertias are read body by body).
     """
-    return np.array([inertia.toDynamicParameters() for inertia in model.inertias]).tobytes()
+    model, fm = system.model, system.fmodel
+    inertias = np.array([inertia.toDynamicParameters() for inertia in model.inertias])
+    edited = (inertias, model.armature, model.gravity.linear, fm.K, fm.C, fm.e_rest)
+    return tuple(np.asarray(a).tobytes() for a in edited)

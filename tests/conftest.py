@@ -149,8 +149,18 @@ def flexarm_command() -> list[str]:
 PENDULUM_BASES = (pin.SE3.Identity(), pin.SE3(np.eye(3), np.array([0.3, 0.0, 0.0])))
 
 
-def _pendulum_urdf(damping=0.0, friction=0.0) -> str:
-    """A 1 kg bar, 1 m pivot-to-hand, swinging about x; ``<dynamics>`` on its joint."""
+def _pendulum_urdf(damping=0.0, friction=0.0, finger=False) -> str:
+    """A 1 kg bar, 1 m pivot-to-hand, swinging about x; ``<dynamics>`` on its joint.
+
+    With ``finger``, a massless link on a joint of its own halfway down the bar (a body
+    with no inertia and no child).
+    """
+    finger_urdf = """
+  <link name="finger"/>
+  <joint name="flick" type="revolute">
+    <parent link="bar"/><child link="finger"/><origin xyz="0 0 -0.25"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="10" velocity="10"/>
+  </joint>"""
     return f"""<robot name="pendulum">
   <link name="base"/>
   <link name="bar">
@@ -165,28 +175,30 @@ def _pendulum_urdf(damping=0.0, friction=0.0) -> str:
   </joint>
   <joint name="wrist" type="fixed">
     <parent link="bar"/><child link="hand"/><origin xyz="0 0 -0.5"/>
-  </joint>
+  </joint>{finger_urdf if finger else ""}
 </robot>"""
 
 
-def _pendulum_pair(damping=0.0, friction=0.0, angle=0.0, **kwargs) -> CooperativeSystem:
+def _pendulum_pair(
+    damping=0.0, friction=0.0, angle=0.0, finger=False, **kwargs
+) -> CooperativeSystem:
     """Two pendulums on one axis whose tips hold a light box: one welded swing."""
-    urdf = _pendulum_urdf(damping, friction)
+    urdf = _pendulum_urdf(damping, friction, finger)
     model = FlexibleModel.from_urdf(combine_urdfs([urdf, urdf], PENDULUM_BASES)).model
-    q0 = np.full(2, angle)
+    q0 = np.full(model.nq, angle)
     obj = box_between_hands(model, q0, ("arm1_hand", "arm2_hand"), 0.5, (0.3, 0.05, 0.05))
     return CooperativeSystem([urdf, urdf], PENDULUM_BASES, ("hand", "hand"), obj, q0, **kwargs)
 
 
 @pytest.fixture(scope="session")
 def pendulum_urdf():
-    """``pendulum_urdf(damping [N m s/rad], friction [N m]) -> str``."""
+    """``pendulum_urdf(damping [N m s/rad], friction [N m], finger=False) -> str``."""
     return _pendulum_urdf
 
 
 @pytest.fixture(scope="session")
 def pendulum_pair():
-    """``pendulum_pair(damping, friction, angle [rad], **CooperativeSystem kwargs)``."""
+    """``pendulum_pair(damping, friction, angle [rad], finger, **CooperativeSystem kwargs)``."""
     return _pendulum_pair
 
 

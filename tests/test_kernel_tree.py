@@ -25,10 +25,8 @@ import pytest
 from flexarm import kernel as fk
 from flexarm import kernel_record
 from flexarm.adam.system import adam_system
-from flexarm.cooperative import CooperativeSystem, box_between_hands, combine_urdfs
 from flexarm.integrator import SemiImplicitEuler, implicit_spring_terms
 from flexarm.kkt import KKTSolver
-from flexarm.model import FlexibleModel
 from flexarm.state import SystemState
 
 EPS = np.finfo(float).eps
@@ -234,46 +232,15 @@ def test_an_unknown_step_solver_is_an_input_error(adam):
     assert info.value.field == "step_solver"
 
 
-_FINGER_PENDULUM = """<robot name="pendulum">
-  <link name="base"/>
-  <link name="bar">
-    <inertial><origin xyz="0 0 -0.5"/><mass value="1.0"/>
-      <inertia ixx="0.01" iyy="0.01" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial>
-  </link>
-  <link name="hand"/>
-  <link name="finger"/>
-  <joint name="swing" type="revolute">
-    <parent link="base"/><child link="bar"/><axis xyz="1 0 0"/>
-    <limit lower="-3" upper="3" effort="10" velocity="10"/>
-  </joint>
-  <joint name="wrist" type="fixed">
-    <parent link="bar"/><child link="hand"/><origin xyz="0 0 -0.5"/>
-  </joint>
-  <joint name="flick" type="revolute">
-    <parent link="bar"/><child link="finger"/><origin xyz="0 0 -0.25"/><axis xyz="0 1 0"/>
-    <limit lower="-3" upper="3" effort="10" velocity="10"/>
-  </joint>
-</robot>"""
+def test_a_massless_leaf_body_is_factorised_as_the_dense_matrix(pendulum_pair):
+    """Pendulums with a massless finger on a joint of its own (a body with no inertia and
+    no child: tree.cpp gives it a zero reduced inertia of its own) solve as the dense H, at
+    two states in turn (the second factorisation must not read the first one's blocks).
 
-
-def _finger_pair() -> CooperativeSystem:
-    """Two pendulums holding a box, each bar with a massless finger on a joint of its own: a
-    body with no inertia and no child (tree.cpp gives it a zero reduced inertia of its own).
-
-    Not among the fixture's systems: the two swings and three weld rows lock the chain (the
-    rows are dependent), which the step tests above do not expect."""
-    bases = (pin.SE3.Identity(), pin.SE3(np.eye(3), np.array([0.3, 0.0, 0.0])))
-    urdfs = [_FINGER_PENDULUM, _FINGER_PENDULUM]
-    model = FlexibleModel.from_urdf(combine_urdfs(urdfs, bases)).model
-    q0 = np.zeros(model.nq)
-    obj = box_between_hands(model, q0, ("arm1_hand", "arm2_hand"), 0.5, (0.3, 0.05, 0.05))
-    return CooperativeSystem(urdfs, bases, ("hand", "hand"), obj, q0)
-
-
-def test_a_massless_leaf_body_is_factorised_as_the_dense_matrix():
-    """The massless leaf solves as the dense H, at two states in turn (the second
-    factorisation must not read the first one's blocks)."""
-    system = _finger_pair()
+    Not among the fixture's systems: the two swings and three weld rows lock the chain
+    (the rows are dependent), which the step tests above do not expect.
+    """
+    system = pendulum_pair(finger=True)
     leaves = set(range(1, system.model.njoints)) - set(system.model.parents[1:])
     assert any(system.model.inertias[j].mass == 0.0 for j in leaves)
     kern = fk.StepKernel(system, DT_COUPLED, implicit_springs=True)

@@ -72,6 +72,7 @@ def test_a_failed_computation_keeps_nothing():
 
 
 def test_entries_die_with_their_owner_and_stay_bounded():
+    gc.collect()  # earlier tests' unreachable systems leave the memo now, not below
     owner = _Owner()
     system_memo(owner, "k", lambda: 1)
     assert owner in system_cache._MEMO

@@ -78,10 +78,10 @@ class QuinticTrajectory:
         """Times ``k * period`` of ``n`` samples [s], :meth:`positions` [m] and :meth:`velocities` [m/s].
 
         The progress and rate at those times depend on :attr:`t0`, :attr:`duration` and
-        the grid only: found once per grid (:func:`_grid_progress`).
+        the grid only: found once per grid (:func:`_progress_on_grid`).
         """
         t = np.arange(n) * period
-        s, ds = _grid_progress(self, int(n), float(period))
+        s, ds = _progress_on_grid(self.t0, self.duration, int(n), float(period))
         return t, self._positions(s), self._velocities(ds)
 
     def _positions(self, s) -> np.ndarray:
@@ -125,13 +125,9 @@ class QuinticTrajectory:
         return self._positions(_progress_along(self.t0, self.duration, int(n)))
 
 
-def _grid_progress(trajectory: QuinticTrajectory, n: int, period: float):
-    """:math:`s` and :math:`\\dot s` [1/s] at ``k * period``, ``k < n``: read-only, once per grid."""
-    return _progress_on_grid(trajectory.t0, trajectory.duration, n, period)
-
-
 @functools.lru_cache(maxsize=16)
 def _progress_on_grid(t0: float, duration: float, n: int, period: float):
+    """:math:`s` and :math:`\\dot s` [1/s] at ``k * period``, ``k < n``: read-only, once per grid."""
     shape = QuinticTrajectory(np.zeros(3), np.zeros(3), t0, duration)
     t = np.arange(n) * period
     s, ds = shape._progresses(t), shape._rates(t)
