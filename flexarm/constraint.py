@@ -46,7 +46,7 @@ class GraspConstraint(NamedTuple):
 def grasp_constraint(state: SystemState) -> GraspConstraint:
     """Constraint matrix, drift term and closure error of the grasp (eqs. 17-19)."""
     sel = state.system.constrained_idx
-    A = state.J_object[0] - state.J_object[1]
+    A = state.relative_jacobian()
     drift = state.bias_object[0] - state.bias_object[1]
     error = state.closure_error()
     if sel.size != 6:

@@ -112,7 +112,7 @@ def build_forward_dynamics_kkt(
         b = -con.drift - alpha * con.velocity_error - beta * con.error
     else:
         sel = state.system.constrained_idx
-        A = state.J_object[0] - state.J_object[1]
+        A = state.relative_jacobian()
         b = state.bias_object[1] - state.bias_object[0]
         if sel.size != 6:
             A, b = A[sel], b[sel]

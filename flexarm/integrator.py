@@ -32,6 +32,8 @@ Two integrators:
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import pinocchio as pin
 
@@ -63,10 +65,26 @@ _VECTOR_JOINTS = frozenset(f"JointModel{a}{x}" for a in "RP" for x in "XYZ") | {
 __all__ = [
     "RK4",
     "SemiImplicitEuler",
+    "StepPeriod",
     "highest_spring_frequency",
     "implicit_spring_terms",
     "project_to_constraint",
 ]
+
+
+class StepPeriod(NamedTuple):
+    """What :meth:`SemiImplicitEuler.advance` returns for ``n`` steps.
+
+    Attributes:
+        f_r: Internal force :math:`\\mu/\\Delta t` of the last step, ``(6,)`` [N, N m].
+        impulse: Its impulse :math:`\\mu` (constrained rows) [N s, N m s].
+        closure_max: Largest closure error :math:`\\max|c(q)|` after each step (all six
+            directions) [m or rad].
+    """
+
+    f_r: np.ndarray
+    impulse: np.ndarray
+    closure_max: float
 
 
 class SemiImplicitEuler:
@@ -154,22 +172,71 @@ class SemiImplicitEuler:
             tau, servo_gain, velocity_command = self._check_step_inputs(
                 state, tau, servo_gain, velocity_command
             )
-        fast = (
-            None
-            if self._direct is None
-            else self._direct.solve(state, tau, servo_gain, velocity_command)
-        )
-        if fast is None:
+        return self._advance(state, 1, tau, servo_gain, velocity_command, False).f_r
+
+    def advance(
+        self,
+        state: SystemState,
+        n: int,
+        tau=None,
+        servo_gain=None,
+        velocity_command=None,
+        check=True,
+    ) -> StepPeriod:
+        """Advance ``state`` by ``n`` steps in place with the inputs held (one control period).
+
+        The same steps as ``n`` calls of :meth:`step`, bit for bit, in one loop (as
+        :meth:`flexarm.kernel.StepKernel.advance`).
+
+        Args:
+            state: Current state of this integrator's system; updated in place.
+            n: Number of steps.
+            tau, servo_gain, velocity_command: As :meth:`step`, held over the period.
+            check: Validate the inputs.
+
+        Returns:
+            :class:`StepPeriod`: the last step's internal force and impulse, the largest
+            closure error after each step.
+
+        Raises:
+            InvalidInputError: As :meth:`step`; ``n`` not a whole number >= 0.
+        """
+        if check:
+            if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
+                raise InvalidInputError("n", n, "a whole number of steps >= 0")
+            tau, servo_gain, velocity_command = self._check_step_inputs(
+                state, tau, servo_gain, velocity_command
+            )
+        return self._advance(state, int(n), tau, servo_gain, velocity_command, True)
+
+    def _advance(self, state, n, tau, servo_gain, velocity_command, track) -> StepPeriod:
+        """``n`` steps: the direct step's loop, the reference solve where it stops."""
+        done, f_r, impulse, c_max = 0, None, self.last_impulse, 0.0
+        direct = self._direct
+        while done < n:
+            if direct is not None:
+                integrate = None if self._vector_space else self._q_next
+                out = direct.advance(
+                    state, n - done, tau, servo_gain, velocity_command, integrate, track
+                )
+                if out.steps:
+                    done += out.steps
+                    f_r, impulse, c_max = out.f_r, out.impulse, max(c_max, out.closure_max)
+                if done == n:
+                    break
             v_next, impulse = self._reference_solve(state, tau, servo_gain, velocity_command)
             f_r = np.zeros(6)
             f_r[self.system.constrained_idx] = impulse / self.dt
-        else:
-            v_next, impulse, f_r = fast
-        dq = v_next * self.dt
-        q_next = state.q + dq if self._vector_space else pin.integrate(state.model, state.q, dq)
+            state.update(self._q_next(state.q, v_next * self.dt), v_next, check=False)
+            done += 1
+            if track:
+                c_max = max(c_max, float(np.abs(state.closure_error()).max()))
         self.last_impulse = impulse
-        state.update(q_next, v_next, check=False)
-        return f_r
+        return StepPeriod(np.zeros(6) if f_r is None else f_r, impulse, c_max)
+
+    def _q_next(self, q, dq):
+        """:math:`q \\oplus \\Delta q` (``q + dq`` where every joint is revolute or prismatic)."""
+        return q + dq if self._vector_space else pin.integrate(self.system.model, q, dq)
 
     def _reference_solve(self, state, tau, servo_gain, velocity_command):
         """:math:`v^+` and :math:`\\mu` from :meth:`step_system` and the solver."""
@@ -210,7 +277,7 @@ class SemiImplicitEuler:
             con = grasp_constraint(state)
             return KKTSystem(H, -(state.M @ state.v + dt * f), con.A, (-self.beta / dt) * con.error)
         # The rows of grasp_constraint (eqs. 17-18) without its drift term.
-        A = state.J_object[0] - state.J_object[1]
+        A = state.relative_jacobian()
         c = state.closure_error()
         if self._select is not None:
             A, c = A[self._select], c[self._select]

@@ -25,17 +25,23 @@ the state's mass matrix, then the rows' Schur complement. Its multiplier is
 The rows are those :func:`~flexarm.kkt.reduce_rows` keeps, decided by its two
 tests each step from one Gram matrix (:meth:`DirectStep.kept_rows`); when they
 are dependent (a singular configuration) or :math:`E` couples coordinates that
-are not on one branch of the tree, :meth:`DirectStep.solve` returns ``None``
-and the integrator solves the reference system instead.
+are not on one branch of the tree, :meth:`DirectStep.advance` stops before
+that step and the integrator solves the reference system for it.
+
+:meth:`DirectStep.advance` takes a period's steps with the inputs held in one
+loop (as the kernel's ``advance``): the force map made once, each quantity
+read once a step.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 import scipy.linalg.lapack
 
-__all__ = ["DirectStep"]
+__all__ = ["Advanced", "DirectStep", "Kept"]
 
 _dpstrf = scipy.linalg.lapack.dpstrf
 #: Every row kept.
@@ -61,104 +67,182 @@ class DirectStep:
         self._c_gain = beta / dt
         self._rank_tol2 = rank_tol**2
         self._th = fm.theta_idx_v
-        self._e_q, self._e_rest = fm.e_idx_q, fm.e_rest
+        self._e_q = fm.e_idx_q
+        # x - 0.0 is x (signed zeros too): no subtraction where every rest deflection is zero
+        self._e_rest = fm.e_rest if np.any(fm.e_rest) else None
         self._jd = fm.joint_dynamics
         self._E_dt = None if H_extra is None else H_extra / dt
         self.on_tree = H_extra is None or _on_branches(system.model, H_extra)
         self._rows = system.constrained_idx
-        self._kept = {}  # pattern of G_ii > tol2 -> (index of the kept rows, their f_r rows)
+        self._select = None if self._rows.size == 6 else self._rows
+        self._kept = {}  # pattern of G_ii > tol2 -> _kept_rows(pattern)
+        self._last_rows = _ALL  # the rows of the last _rows_of
         self._linear = _LinearForce(fm, system.nv, d_struct, self._E_dt)
         self._gain_key = self._linear_map = None
 
-    def solve(self, state, tau, servo_gain, velocity_command):
-        """:math:`v^+` [rad/s, m/s], the impulse :math:`\\mu` of the constrained rows
-        [N s, N m s] and :math:`f_r` (6,) [N, N m] of one step from ``state`` (inputs unchecked).
+    def advance(self, state, n: int, tau, servo_gain, velocity_command, integrate, track: bool):
+        """Up to ``n`` steps of ``state`` in place with the inputs held (inputs unchecked).
 
-        ``None`` when the reference system must be solved instead (module
-        docstring); then ``state`` is untouched. Otherwise the state's Pinocchio
-        data holds the step's factorisation (its mass matrix is overwritten), so
-        the caller updates ``state`` next.
+        Each step: the rows' tests, the generalised force, the Baumgarte term
+        from the state's closure error, one ``forwardDynamics``, :math:`v^+ = v +
+        \\Delta v`, :math:`q^+` by ``integrate(q, v^+ \\Delta t)`` and the state's
+        :meth:`~flexarm.state.SystemState.update_for_step` (the pass the next step reads).
+
+        Args:
+            state: The state, advanced in place.
+            n: Steps to take.
+            tau, servo_gain, velocity_command: As
+                :meth:`~flexarm.integrator.SemiImplicitEuler.step`.
+            integrate: :math:`q^+` of ``(q, dq)``; ``None``: ``q + dq`` (every joint
+                revolute or prismatic).
+            track: Record the largest closure error after each step.
+
+        Returns:
+            :class:`Advanced`. Fewer than ``n`` steps where the next one must solve
+            the reference system (module docstring); ``state`` is then that step's start.
         """
-        kept = self.kept_rows(state) if self.on_tree else None
-        if kept is None:
-            return None
-        _, f_rows, A = kept
-        v = state.v
-        tau_tree, d = self._generalized_force(state, tau, servo_gain, velocity_command)
-        c = state.closure_error()
-        if f_rows is not _ALL:
-            c = c[f_rows]
-        gamma = self._c_gain * c + A @ v  # -b_r
-        H_dt, H_dt_diag = state.tree_matrix()  # the state's M, overwritten by H / dt
-        H_dt *= self._inv_dt
-        H_dt_diag += d
-        if self._E_dt is not None:
-            H_dt += self._E_dt
-        dv = pin.forwardDynamics(state.model, state.data, tau_tree, A, gamma, 0.0)
-        f_r = np.zeros(6)
-        f_r[f_rows] = -state.data.lambda_c
-        return v + dv, (f_r if self._rows.size == 6 else f_r[self._rows]) * self.dt, f_r
+        if not self.on_tree:
+            return _NOTHING
+        model, data, dt, inv_dt = state.model, state.data, self.dt, self._inv_dt
+        th, e_q, e_rest, jd, E_dt = self._th, self._e_q, self._e_rest, self._jd, self._E_dt
+        W, d, x_cmd = self._force_map(servo_gain, velocity_command)
+        rows_of, forward, S_f, c_max = self._rows_of, pin.forwardDynamics, None, 0.0
+        for k in range(n):
+            J1, J2 = state.object_jacobians
+            kept = rows_of(J1 - J2)
+            if kept is None:
+                return self._advanced(k, data, S_f, c_max)
+            A, S_c, S_f = kept
+            v, c = state.v, state.closure_error()
+            if track and k:  # the closure after the last step (NaN carries on to the end)
+                c_max = max(c_max, max(map(abs, c.tolist())))
+            x = state.q.take(e_q)
+            if e_rest is not None:
+                x -= e_rest
+            tau_tree = W.dot(np.concatenate((x, v) if x_cmd is None else (x, v, x_cmd)))
+            if tau is not None:
+                tau_tree[th] += tau
+            d_k = d if jd is None else self._friction(v, d, tau_tree)
+            gamma = A.dot(v)  # -b_r = beta c_r / dt + A_r v
+            gamma += S_c.dot(c)
+            H_dt, H_dt_diag = state.tree_matrix()  # the state's M, overwritten by H / dt
+            H_dt *= inv_dt
+            H_dt_diag += d_k
+            if E_dt is not None:
+                H_dt += E_dt
+            v_next = v + forward(model, data, tau_tree, A, gamma, 0.0)
+            dq = v_next * dt
+            state.update_for_step(
+                state.q + dq if integrate is None else integrate(state.q, dq), v_next
+            )
+        if track and n:
+            c_max = max(c_max, float(np.abs(state.closure_error()).max()))
+        return self._advanced(n, data, S_f, c_max)
 
-    def _generalized_force(self, state, tau, servo_gain, velocity_command):
-        """:math:`u - Dv - (E/\\Delta t)v` [N m, N] and the implicit diagonal ``D``.
+    def _advanced(self, k: int, data, S_f, c_max: float) -> Advanced:
+        """:class:`Advanced` after ``k`` steps: the last one's multiplier is still the data's
+        (the state's passes do not write it)."""
+        if not k:
+            return Advanced(0, None, None, c_max)
+        f_r = S_f.dot(data.lambda_c)
+        impulse = (f_r if self._select is None else f_r.take(self._select)) * self.dt
+        return Advanced(k, f_r, impulse, c_max)
 
-        The linear part is one product with the map of :class:`_LinearForce`,
-        made again only when the servo gains change.
-        """
+    def _force_map(self, servo_gain, velocity_command):
+        """``(W, D, command)`` of :class:`_LinearForce` for these gains (made again only
+        when they change), the command ``None`` where ``W`` has no command columns."""
         key = None if servo_gain is None else servo_gain.tobytes()
         if key != self._gain_key or self._linear_map is None:
             self._linear_map = self._linear.at(servo_gain)
             self._gain_key = key
         W, d, W_cmd = self._linear_map
-        x = state.q[self._e_q] - self._e_rest
         if servo_gain is not None and velocity_command is not None:
-            tau_tree = W @ np.concatenate((x, state.v, velocity_command))
-        else:
-            tau_tree = W_cmd @ np.concatenate((x, state.v))
+            return W, d, velocity_command
+        return W_cmd, d, None
+
+    def _friction(self, v, d, tau_tree):
+        """The URDF joint friction linearised about ``v`` (implicit): its torque added to
+        ``tau_tree`` in place, the implicit diagonal with its slope returned."""
         th = self._th
-        if tau is not None:
-            tau_tree[th] += tau
-        if self._jd is not None:  # URDF joint friction, linearised about v (implicit)
-            v_th = state.v[th]
-            lin = self._jd.linearization(v_th)
-            d = d.copy()
-            d[th] += lin.slope
-            tau_tree[th] += lin.torque
-        return tau_tree, d
+        lin = self._jd.linearization(v[th])
+        d = d.copy()
+        d[th] += lin.slope
+        tau_tree[th] += lin.torque
+        return d
 
-    def kept_rows(self, state):
-        """The grasp rows :func:`~flexarm.kkt.reduce_rows` keeps at ``state``, by its tests.
+    def kept_rows(self, A):
+        """The grasp rows :func:`~flexarm.kkt.reduce_rows` keeps of :math:`A = J_{b1} - J_{b2}`.
 
-        Its two tests from one Gram matrix :math:`G = AA^T` of all rows: rows
-        whose squared norm :math:`G_{ii}` is at most ``tol2`` are dropped, and the
-        pivoted Cholesky of :math:`G` (LAPACK ``dpstrf``, the same tolerance)
-        gives the rank. A dropped row cannot be a pivot while a kept row's
-        remaining pivot exceeds ``tol2``, so this is the rank of the kept rows
-        as :func:`~flexarm.kkt.reduce_rows` finds it on them.
+        Its two tests from one Gram matrix :math:`G = AA^T` of the constrained
+        rows: rows whose squared norm :math:`G_{ii}` is at most ``tol2`` are
+        dropped, and the pivoted Cholesky of :math:`G` (LAPACK ``dpstrf``, the
+        same tolerance) gives the rank. A dropped row cannot be a pivot while a
+        kept row's remaining pivot exceeds ``tol2``, so this is the rank of the
+        kept rows as :func:`~flexarm.kkt.reduce_rows` finds it on them.
+
+        Args:
+            A: All six rows ``(6, nv)`` [-, m].
 
         Returns:
-            ``(rows, f_rows, A_r)``: the kept rows of the constrained ones (a
-            slice of all or an index), their directions among the six of
-            :math:`f_r` and :math:`c` (likewise) and the rows themselves;
-            ``None`` if they are dependent.
+            :class:`Kept`; ``None`` if the rows are dependent.
         """
-        J = state.J_object
-        A = J[0] - J[1]
-        if self._rows.size != 6:
-            A = A.take(self._rows, axis=0)
-        G = np.dot(A, A.T)
+        kept = self._rows_of(A)
+        return None if kept is None else Kept(self._last_rows, *kept)
+
+    def _rows_of(self, A):
+        """:meth:`kept_rows` as ``(A_r, S_c, S_f)`` (the step's loop), ``None`` if dependent."""
+        if self._select is not None:
+            A = A.take(self._select, 0)
+        G = A.dot(A.T)
         rn = G.diagonal().tolist()
-        tol2 = self._rank_tol2 * max(1.0, max(rn))
+        top = max(rn)
+        tol2 = self._rank_tol2 * (top if top > 1.0 else 1.0)
         pattern = tuple([x > tol2 for x in rn])
         kept = self._kept.get(pattern)
         if kept is None:
-            kept = self._kept[pattern] = _kept_rows(pattern, self._rows)
-        rows, f_rows, r = kept
-        if r > 1:
-            _, _, rank, _ = _dpstrf(G.T, tol=tol2, overwrite_a=True)  # G.T: G, in Fortran order
-            if rank < r:
-                return None
-        return rows, f_rows, (A if rows is _ALL else A.take(rows, axis=0))
+            kept = self._kept[pattern] = _kept_rows(pattern, self._rows, self._c_gain)
+        rows, S_c, S_f, r = kept
+        if r > 1 and _dpstrf(G.T, tol2, 0, 1)[2] < r:  # G.T: G, in Fortran order
+            return None
+        self._last_rows = rows
+        return (A if rows is _ALL else A.take(rows, 0)), S_c, S_f
+
+
+class Kept(NamedTuple):
+    """The kept rows of one step (:meth:`DirectStep.kept_rows`).
+
+    Attributes:
+        rows: The kept rows of the constrained ones (a slice of all, or an index).
+        A: The rows themselves ``(r, nv)`` [-, m].
+        S_c: ``(r, 6)``: :math:`\\beta/\\Delta t` [1/s] times the kept directions of
+            the closure error, the rows' Baumgarte term :math:`S_c c`.
+        S_f: ``(6, r)``: :math:`f_r = S_f \\lambda_c` from Pinocchio's multiplier
+            (:math:`-f_r` on the kept directions, zero elsewhere).
+    """
+
+    rows: object
+    A: np.ndarray
+    S_c: np.ndarray
+    S_f: np.ndarray
+
+
+class Advanced(NamedTuple):
+    """What :meth:`DirectStep.advance` did.
+
+    Attributes:
+        steps: Steps taken.
+        f_r: :math:`f_r` ``(6,)`` of the last one [N, N m] (``None`` if none).
+        impulse: Its impulse :math:`\\mu` of the constrained rows [N s, N m s].
+        closure_max: Largest :math:`|c(q)|` after each step, if tracked [m or rad].
+    """
+
+    steps: int
+    f_r: np.ndarray | None
+    impulse: np.ndarray | None
+    closure_max: float
+
+
+_NOTHING = Advanced(0, None, None, 0.0)
 
 
 class _LinearForce:
@@ -196,15 +280,23 @@ class _LinearForce:
         return W, d, W_cmd
 
 
-def _kept_rows(pattern: tuple[bool, ...], directions: np.ndarray):
-    """``(rows, f_rows, count)`` for a pattern of kept rows (:meth:`DirectStep.kept_rows`)."""
-    if all(pattern):
-        return _ALL, (_ALL if directions.size == 6 else directions), len(pattern)
-    rows = np.flatnonzero(pattern)
-    rows.flags.writeable = False
-    f_rows = directions[rows]
-    f_rows.flags.writeable = False
-    return rows, f_rows, rows.size
+def _kept_rows(pattern: tuple[bool, ...], directions: np.ndarray, c_gain: float):
+    """``(rows, S_c, S_f, count)`` for a pattern of kept rows (:meth:`DirectStep.kept_rows`).
+
+    ``S_c`` has one entry a row, ``c_gain``: :math:`S_c c` is the same number as
+    ``c_gain * c[f_rows]``; ``S_f`` puts minus Pinocchio's multiplier on the kept directions.
+    """
+    rows = _ALL if all(pattern) else np.flatnonzero(pattern)
+    f_rows = directions if rows is _ALL else directions[rows]
+    r = f_rows.size
+    S_c = np.zeros((r, 6))
+    S_c[np.arange(r), f_rows] = c_gain
+    S_f = np.zeros((6, r))
+    S_f[f_rows, np.arange(r)] = -1.0
+    for a in (rows, S_c, S_f):
+        if isinstance(a, np.ndarray):
+            a.flags.writeable = False
+    return rows, S_c, S_f, r
 
 
 def _on_branches(model: pin.Model, E: np.ndarray) -> bool:

@@ -23,6 +23,7 @@ from .exceptions import InvalidInputError
 __all__ = ["SystemState"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_WORLD = pin.Convention.WORLD
 
 
 @functools.lru_cache(maxsize=8)
@@ -42,12 +43,13 @@ class SystemState:
         M: Joint-space mass matrix (symmetric) [kg, kg m^2].
         nle: Coriolis, centrifugal and gravity terms :math:`h + g` [N, N m].
         J_object: The two object-frame Jacobians :math:`J_{bi}`, world-aligned
-            at the object frame, ``(2, 6, nv)``.
+            at the object frame, ``(2, 6, nv)`` (stacked on first use).
+        object_jacobians: The same two, as a pair of ``(6, nv)`` arrays.
         J_hand: The two hand-frame Jacobians :math:`J_{hi}`, ``(2, 6, nv)``
             (computed on first use after an update).
         bias_object: :math:`\\dot J_{bi}\\dot q`, classical accelerations of the
             object frames at zero :math:`\\ddot q`, ``(2, 6)`` [m/s^2, rad/s^2].
-        transform_object_to_world: Poses of the two object frames.
+        transform_object_to_world: Poses of the two object frames (a pair of ``pin.SE3``).
         transform_hand_to_world: Poses of the two hand frames (on first use).
     """
 
@@ -61,14 +63,12 @@ class SystemState:
         self._hand_frames = [a.hand_frame for a in system.arms]
         self._lower = _strict_lower(system.nv)
         self._e_idx_q = system.fmodel.e_idx_q
-        self.J_object = np.zeros((2, 6, system.nv))
         n = system.nv
         self._tree_M = self.data.M  # Pinocchio's M (upper triangle), a view
         self._tree_M_diag = self._tree_M.T.reshape(-1)[:: n + 1]
         self._M = self._nle = None
-        self._overwritten = False
+        self._stale = False
         self._bias = np.zeros((2, 6))
-        self.transform_object_to_world = [pin.SE3.Identity(), pin.SE3.Identity()]
         self._hand = None
         self._closure = None
         self._bias_valid = False
@@ -89,19 +89,51 @@ class SystemState:
             v = fm.check_v(v)
         self.q = q
         self.v = v
+        pin.computeAllTerms(self.model, self.data, q, v)
+        self._stale = False
+        self._read_pass()
+
+    def update_for_step(self, q, v) -> None:
+        """Set ``(q, v)`` (unchecked) with the pass the physics step reads, no more.
+
+        Pinocchio's ``crba`` (world convention) and ``nonLinearEffects``: the mass
+        matrix, the joints' placements and Jacobians, hence the object frames'
+        Jacobians and placements, are :meth:`update`'s bit for bit; :math:`h + g`
+        (``data.nle``, which the next step reads) to rounding. Every other term
+        (:attr:`M`, :attr:`nle`, :attr:`bias_object`, the hands') is read through
+        :meth:`update`'s pass, run once on first use. For
+        :meth:`flexarm.python_step.DirectStep.advance`.
+        """
+        self.q = q
+        self.v = v
         model, data = self.model, self.data
-        pin.computeAllTerms(model, data, q, v)
-        self._M = self._nle = None  # read from the pass on first use
-        self._overwritten = False
-        J, T = self.J_object, self.transform_object_to_world
+        pin.crba(model, data, q, _WORLD)
+        pin.nonLinearEffects(model, data, q, v)
+        self._stale = True
+        self._read_pass()
+
+    def _read_pass(self) -> None:
+        """The object frames' terms of the last pass; the rest read on first use."""
+        model, data = self.model, self.data
         of1, of2 = self._object_frames
-        J[0] = pin.getFrameJacobian(model, data, of1, _LWA)
-        J[1] = pin.getFrameJacobian(model, data, of2, _LWA)
-        T[0] = pin.updateFramePlacement(model, data, of1).copy()
-        T[1] = pin.updateFramePlacement(model, data, of2).copy()
-        self._hand = None
-        self._closure = None
+        # Each call returns a new array (a copy of the pass's), so they are kept as they are.
+        self.object_jacobians = (
+            pin.getFrameJacobian(model, data, of1, _LWA),
+            pin.getFrameJacobian(model, data, of2, _LWA),
+        )
+        self.transform_object_to_world = (
+            pin.updateFramePlacement(model, data, of1),
+            pin.updateFramePlacement(model, data, of2),
+        )
+        self._M = self._nle = self._J_object = self._hand = self._closure = None
         self._bias_valid = False
+
+    @property
+    def J_object(self) -> np.ndarray:
+        """The two object-frame Jacobians :math:`J_{bi}` stacked, ``(2, 6, nv)`` (made on first use)."""
+        if self._J_object is None:
+            self._J_object = np.array(self.object_jacobians)
+        return self._J_object
 
     @property
     def M(self) -> np.ndarray:
@@ -129,14 +161,15 @@ class SystemState:
         the state is updated next; read before that, its terms come from the
         pass run again.
         """
-        self._overwritten = True
+        self._stale = True
         return self._tree_M, self._tree_M_diag
 
     def _restore(self) -> None:
-        """Run the pass again if the step overwrote its mass matrix (a step that failed)."""
-        if self._overwritten:
+        """Run :meth:`update`'s pass again if the data does not hold it: the step overwrote
+        its mass matrix (a step that failed), or :meth:`update_for_step` ran a partial pass."""
+        if self._stale:
             pin.computeAllTerms(self.model, self.data, self.q, self.v)
-            self._overwritten = False
+            self._stale = False
 
     @property
     def bias_object(self) -> np.ndarray:
@@ -176,6 +209,11 @@ class SystemState:
         """Twists :math:`s_{bi} = J_{bi}\\dot q` of the two object frames, ``(2, 6)``."""
         return self.J_object @ self.v
 
+    def relative_jacobian(self) -> np.ndarray:
+        """:math:`A = J_{b1} - J_{b2}`, the grasp's six rows (eqs. 17-18), ``(6, nv)`` (a new array)."""
+        J1, J2 = self.object_jacobians
+        return J1 - J2
+
     def closure_error(self) -> np.ndarray:
         """Grasp closure error :math:`c(q)` over all six directions.
 
@@ -188,7 +226,7 @@ class SystemState:
         if self._closure is None:
             T1, T2 = self.transform_object_to_world
             self._closure = np.concatenate(
-                [T1.translation - T2.translation, pin.log3(T1.rotation @ T2.rotation.T)]
+                (T1.translation - T2.translation, pin.log3(T1.rotation.dot(T2.rotation.T)))
             )
         return self._closure
 

@@ -9,8 +9,6 @@ solution's scale. The rows' tests are checked against :func:`reduce_rows`.
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import numpy as np
 import pytest
 
@@ -70,9 +68,9 @@ def test_a_step_solves_the_reference_system(request, name):
     kkt = integ.step_system(state, tau, gain, command)
     ref = SchurKKTSolver().solve(kkt)
     v = state.v.copy()
-    out = integ._direct.solve(state, tau, gain, command)
-    assert out is not None, "the direct step fell back to the reference system"
-    v_next, impulse, f_r = out
+    out = integ._direct.advance(state, 1, tau, gain, command, integ._q_next, False)
+    assert out.steps == 1, "the direct step fell back to the reference system"
+    v_next, impulse, f_r = state.v, out.impulse, out.f_r
     red = reduce_rows(kkt.A, kkt.b, 1e-7)
     K = np.block([[kkt.H, red.A.T], [red.A, np.zeros((red.rank, red.rank))]])
     scale = max(np.max(np.abs(ref.x)), np.max(np.abs(ref.multiplier)))
@@ -105,17 +103,22 @@ def test_the_kept_rows_are_those_of_reduce_rows(adam, seed):
     }
     cases["dependent"][5] = cases["dependent"][0] - 2.0 * cases["dependent"][3]
     for label, A in cases.items():
-        state = SimpleNamespace(J_object=np.stack([A, np.zeros_like(A)]))
-        kept = step.kept_rows(state)
+        kept = step.kept_rows(A)
         red = reduce_rows(A, np.zeros(6), 1e-7)
         if red.basis is not None:
             assert kept is None, label
             continue
-        rows, f_rows, A_r = kept
         expected = np.arange(6) if red.rows is None else np.flatnonzero(red.rows)
-        np.testing.assert_array_equal(np.arange(6)[rows], expected, err_msg=label)
-        np.testing.assert_array_equal(np.arange(6)[f_rows], expected, err_msg=label)
-        np.testing.assert_array_equal(A_r, red.A, err_msg=label)
+        np.testing.assert_array_equal(np.arange(6)[kept.rows], expected, err_msg=label)
+        np.testing.assert_array_equal(kept.A, red.A, err_msg=label)
+        # Pinocchio's multiplier -f_r on the kept rows, scattered into f_r (zero elsewhere)
+        lam = rng.standard_normal(expected.size)
+        f_r = np.zeros(6)
+        f_r[expected] = -lam
+        np.testing.assert_array_equal(kept.S_f.dot(lam), f_r, err_msg=label)
+        # the Baumgarte term: beta/dt times the kept directions of the closure
+        c = rng.standard_normal(6)
+        np.testing.assert_array_equal(kept.S_c.dot(c), step._c_gain * c[expected], err_msg=label)
 
 
 def test_dependent_rows_step_on_the_reference_system(adam, monkeypatch):
@@ -126,7 +129,7 @@ def test_dependent_rows_step_on_the_reference_system(adam, monkeypatch):
     kkt = integ.step_system(state, None, gain, None)
     ref = SchurKKTSolver(residuals=False).solve(kkt)
     v = state.v.copy()
-    monkeypatch.setattr(DirectStep, "kept_rows", lambda self, state: None)
+    monkeypatch.setattr(DirectStep, "_rows_of", lambda self, A: None)
     integ.step(state, servo_gain=gain)
     np.testing.assert_array_equal(state.v, v + ref.x)
     np.testing.assert_array_equal(integ.last_impulse, ref.multiplier)
@@ -142,4 +145,4 @@ def test_a_coupling_across_the_arms_is_off_the_tree(adam):
     assert not _on_branches(adam.model, E)
     step = DirectStep(adam, 1e-3, 0.2, np.zeros(adam.nv), E)
     state, _ = moving_state(adam, 3)
-    assert step.solve(state, None, None, None) is None
+    assert step.advance(state, 1, None, None, None, None, False).steps == 0
