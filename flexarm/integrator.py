@@ -140,6 +140,7 @@ class SemiImplicitEuler:
         self._n_theta = system.fmodel.n_theta
         # Revolute and prismatic joints only: pin.integrate is q + dq, the same sums.
         self._vector_space = all(j.shortname() in _VECTOR_JOINTS for j in system.model.joints[1:])
+        self._integrate = None if self._vector_space else self._q_next  # the direct step's
         self._diag = np.diag_indices(system.nv)
         self._direct = (
             DirectStep(system, self.dt, self.beta, self._d_struct, self._H_extra)
@@ -172,7 +173,15 @@ class SemiImplicitEuler:
             tau, servo_gain, velocity_command = self._check_step_inputs(
                 state, tau, servo_gain, velocity_command
             )
-        return self._advance(state, 1, tau, servo_gain, velocity_command, False).f_r
+        direct = self._direct
+        if direct is not None:
+            out = direct.advance(
+                state, 1, tau, servo_gain, velocity_command, self._integrate, False
+            )
+            if out.steps:
+                self.last_impulse = out.impulse
+                return out.f_r
+        return self._reference_step(state, tau, servo_gain, velocity_command)
 
     def advance(
         self,
@@ -211,28 +220,33 @@ class SemiImplicitEuler:
 
     def _advance(self, state, n, tau, servo_gain, velocity_command, track) -> StepPeriod:
         """``n`` steps: the direct step's loop, the reference solve where it stops."""
-        done, f_r, impulse, c_max = 0, None, self.last_impulse, 0.0
+        done, f_r, c_max = 0, None, 0.0
         direct = self._direct
         while done < n:
             if direct is not None:
-                integrate = None if self._vector_space else self._q_next
                 out = direct.advance(
-                    state, n - done, tau, servo_gain, velocity_command, integrate, track
+                    state, n - done, tau, servo_gain, velocity_command, self._integrate, track
                 )
                 if out.steps:
                     done += out.steps
-                    f_r, impulse, c_max = out.f_r, out.impulse, max(c_max, out.closure_max)
+                    f_r, c_max = out.f_r, max(c_max, out.closure_max)
+                    self.last_impulse = out.impulse
                 if done == n:
                     break
-            v_next, impulse = self._reference_solve(state, tau, servo_gain, velocity_command)
-            f_r = np.zeros(6)
-            f_r[self.system.constrained_idx] = impulse / self.dt
-            state.update(self._q_next(state.q, v_next * self.dt), v_next, check=False)
+            f_r = self._reference_step(state, tau, servo_gain, velocity_command)
             done += 1
             if track:
                 c_max = max(c_max, float(np.abs(state.closure_error()).max()))
+        return StepPeriod(np.zeros(6) if f_r is None else f_r, self.last_impulse, c_max)
+
+    def _reference_step(self, state, tau, servo_gain, velocity_command):
+        """One step by the reference system (:meth:`step_system`); returns :math:`f_r`."""
+        v_next, impulse = self._reference_solve(state, tau, servo_gain, velocity_command)
+        f_r = np.zeros(6)
+        f_r[self.system.constrained_idx] = impulse / self.dt
+        state.update(self._q_next(state.q, v_next * self.dt), v_next, check=False)
         self.last_impulse = impulse
-        return StepPeriod(np.zeros(6) if f_r is None else f_r, impulse, c_max)
+        return f_r
 
     def _q_next(self, q, dq):
         """:math:`q \\oplus \\Delta q` (``q + dq`` where every joint is revolute or prismatic)."""

@@ -248,12 +248,8 @@ class PythonPlant:
 
     def sample(self, k, n, command, tau_period, ff) -> PlantSample:
         state, gain, th, ctx = self.state, self.gain, self.th, self.ctx
-        closure = 0.0
-        for _ in range(n):
-            self.integ.step(
-                state, tau_period, servo_gain=gain, velocity_command=command, check=False
-            )
-            closure = max(closure, float(np.max(np.abs(state.closure_error()))))
+        # n steps with the inputs held; the largest closure error after each step
+        closure = self.integ.advance(state, n, tau_period, gain, command, check=False).closure_max
         # Wrist sensors: the closed-chain solve at the sample, servo torque held since the last one.
         tau = gain * (command - state.v[th])
         view = self.view

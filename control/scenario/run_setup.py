@@ -72,6 +72,10 @@ class RigidStep:
         """:meth:`SemiImplicitEuler.step <flexarm.integrator.SemiImplicitEuler.step>`."""
         return self.integrator.step(*args, **kwargs)
 
+    def advance(self, *args, **kwargs):
+        """:meth:`SemiImplicitEuler.advance <flexarm.integrator.SemiImplicitEuler.advance>`."""
+        return self.integrator.advance(*args, **kwargs)
+
 
 class RunSetup(NamedTuple):
     """The parts of a run every plant shares (see the module docstring).
