@@ -14,8 +14,10 @@ On the ADAM pair, rounds interleaved so that load changes hit every figure alike
   Also printed: both at a violent random state (velocities of 0.3 rad/s or m/s
   on every coordinate), where the warm-started ProxSuite needs 2-3 iterations
   per step instead of about 1.
-* **Python path vs kernel**: :meth:`SemiImplicitEuler.step` against the kernel's step.
-  Target <= 10x (issue 29). Also printed: the Python reference step, the same step
+* **Python path vs kernel**: :meth:`SemiImplicitEuler.step` against the kernel's step,
+  and :meth:`SemiImplicitEuler.advance` in the scenario's periods (inputs held, as
+  the Python plant and :meth:`StepKernel.advance` step). Target <= 10x (issue 29).
+  Also printed: the Python reference step, the same step
   built by :meth:`SemiImplicitEuler.step_system` and solved by
   :class:`~flexarm.kkt.SchurKKTSolver` (how the Python path stepped before
   :mod:`flexarm.python_step`).
@@ -146,6 +148,16 @@ def main(argv=None) -> int:
             integ.step(py_state, servo_gain=gain, velocity_command=command, check=False)
         return (time.perf_counter() - t0) / m
 
+    def python_period():
+        """As the Python plant steps: periods of the scenario's n_sub steps with the inputs
+        held, validated once a period (SemiImplicitEuler.advance, as StepKernel.advance)."""
+        py_state.update(q, v)
+        periods = max(n // 10 // n_sub, 4)
+        t0 = time.perf_counter()
+        for _ in range(periods):
+            integ.advance(py_state, n_sub, None, gain, command)
+        return (time.perf_counter() - t0) / (periods * n_sub)
+
     schur = SchurKKTSolver(residuals=False)
 
     def reference_step():
@@ -203,6 +215,7 @@ def main(argv=None) -> int:
             "earlier": earlier_step,
             "python": python_step,
             "python_unchecked": python_step_unchecked,
+            "python_period": python_period,
             "reference": reference_step,
         },
         args.rounds,
@@ -224,6 +237,8 @@ def main(argv=None) -> int:
     r_ref = ratio(steps, "reference", "kernel")
     r_pyu = ratio(steps, "python_unchecked", "kernel")
     r_py_ref = ratio(steps, "python", "reference")
+    t_pyp = statistics.median(steps["python_period"]) * 1e6
+    r_pyp = ratio(steps, "python_period", "kernel")
     t_s, t_b = (statistics.median(scen[k]) for k in ("scenario", "bare"))
     rtf = exp.duration / t_s
     r_s = ratio(scen, "scenario", "bare")
@@ -256,6 +271,13 @@ def main(argv=None) -> int:
     print(f"  {'Python reference step (step_system + SchurKKTSolver)':62s} {t_ref:8.1f} us")
     print(f"  {'Python path / kernel':62s} {r_py:8.1f} x (<= 10: {verdict(r_py <= 10)})")
     print(f"  {'Python path, check=False / kernel':62s} {r_pyu:8.1f} x")
+    print(
+        f"  {f'Python path step in periods of {n_sub} (SemiImplicitEuler.advance)':62s} {t_pyp:8.1f} us"
+    )
+    print(
+        f"  {'Python path, periods / kernel (StepKernel.advance)':62s} {r_pyp:8.1f} x "
+        f"(<= 10: {verdict(r_pyp <= 10)})"
+    )
     print(f"  {'Python reference step / kernel':62s} {r_ref:8.1f} x")
     print(f"  {'Python path / Python reference step':62s} {r_py_ref:8.2f} x")
     print(

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from flexarm.adam.system import adam_system
+from flexarm.exceptions import InvalidInputError
 from flexarm.integrator import SemiImplicitEuler, project_to_constraint
 from flexarm.kkt import SchurKKTSolver, reduce_rows
 from flexarm.python_step import DirectStep, _on_branches
@@ -146,3 +147,62 @@ def test_a_coupling_across_the_arms_is_off_the_tree(adam):
     step = DirectStep(adam, 1e-3, 0.2, np.zeros(adam.nv), E)
     state, _ = moving_state(adam, 3)
     assert step.advance(state, 1, None, None, None, None, False).steps == 0
+
+
+@pytest.mark.parametrize("name", ["adam", "ur5_pair", "friction_pair", "torsion"])
+def test_a_period_is_its_steps_one_by_one(request, name):
+    """advance(n) with the inputs held = n calls of step, bit for bit; its closure_max is the
+    largest |c| after each step."""
+    system = request.getfixturevalue(name)
+    state, rng = moving_state(system, 4)
+    n_th = system.fmodel.n_theta
+    tau, gain = rng.standard_normal(n_th), rng.uniform(0.5, 2.0, n_th)
+    command = 0.1 * rng.standard_normal(n_th)
+    one = SystemState(system, state.q.copy(), state.v.copy())
+    integ, integ_one = SemiImplicitEuler(system, 1e-3), SemiImplicitEuler(system, 1e-3)
+    period = integ.advance(state, 7, tau, gain, command)
+    closures = []
+    for _ in range(7):
+        f_r = integ_one.step(one, tau, gain, command)
+        closures.append(np.max(np.abs(one.closure_error())))
+    np.testing.assert_array_equal(state.q, one.q)
+    np.testing.assert_array_equal(state.v, one.v)
+    np.testing.assert_array_equal(period.f_r, f_r)
+    np.testing.assert_array_equal(period.impulse, integ_one.last_impulse)
+    assert period.closure_max == max(closures)
+
+
+def test_a_period_takes_the_reference_step_where_the_rows_are_dependent(adam, monkeypatch):
+    """The loop stops before a step whose rows fail the tests; that step is the reference
+    solve and the loop goes on: the same as the steps one by one."""
+    state, rng = moving_state(adam, 5)
+    gain = rng.uniform(0.5, 2.0, adam.fmodel.n_theta)
+    one = SystemState(adam, state.q.copy(), state.v.copy())
+    integ = SemiImplicitEuler(adam, 1e-3)
+    calls = []
+    rows_of = DirectStep._rows_of
+
+    def third_dependent(self, A):
+        calls.append(1)
+        return None if len(calls) == 3 else rows_of(self, A)
+
+    monkeypatch.setattr(DirectStep, "_rows_of", third_dependent)
+    period = integ.advance(state, 5, None, gain, None)
+    assert len(calls) == 5  # steps 1, 2 direct, 3 refused (reference), 4, 5 direct
+    monkeypatch.setattr(DirectStep, "_rows_of", rows_of)
+    ref = SemiImplicitEuler(adam, 1e-3)
+    for k in range(5):
+        if k == 2:
+            f_r = ref._reference_step(one, None, gain, None)
+        else:
+            f_r = ref.step(one, None, gain, None)
+    np.testing.assert_array_equal(state.v, one.v)
+    np.testing.assert_array_equal(state.q, one.q)
+    np.testing.assert_array_equal(period.f_r, f_r)
+
+
+@pytest.mark.parametrize("n", [-1, 2.0, True, "3"])
+def test_a_period_of_a_wrong_length_is_refused(adam, n):
+    state, _ = moving_state(adam, 6)
+    with pytest.raises(InvalidInputError, match=r"^n: got"):
+        SemiImplicitEuler(adam, 1e-3).advance(state, n)

@@ -15,6 +15,7 @@ import pytest
 from flexarm.state import SystemState
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+EPS = np.finfo(float).eps
 
 
 def direct_terms(system, q, v):
@@ -70,3 +71,29 @@ def test_the_terms_survive_an_overwritten_matrix(adam, moving):
     diag += 1.0
     _assert_direct_terms(state, adam, q, v)
     np.testing.assert_array_equal(state.M, state.M.T)
+
+
+@pytest.mark.parametrize("system_name", ["adam", "ur5_pair"])
+def test_the_step_pass_reads_as_the_full_pass(request, system_name):
+    """update_for_step's partial pass (crba, nonLinearEffects): the object frames' Jacobians
+    and placements are computeAllTerms's bit for bit (the same kinematics recursion), its
+    h + g to rounding; every term read afterwards is the full pass's, bit for bit."""
+    system = request.getfixturevalue(system_name)
+    rng = np.random.default_rng(11)
+    q = system.q0 + 0.02 * rng.standard_normal(system.nq)
+    v = 0.3 * rng.standard_normal(system.nv)
+    full, step = SystemState(system, q, v), SystemState(system)
+    step.update_for_step(q, v)
+    for a, b in zip(step.object_jacobians, full.object_jacobians, strict=True):
+        np.testing.assert_array_equal(a, b)
+    for a, b in zip(step.transform_object_to_world, full.transform_object_to_world, strict=True):
+        np.testing.assert_array_equal(a.homogeneous, b.homogeneous)
+    np.testing.assert_array_equal(step.closure_error(), full.closure_error())
+    tree, _ = step.tree_matrix()  # the step reads (and overwrites) the pass's upper triangle
+    np.testing.assert_array_equal(np.triu(tree), np.triu(full.tree_matrix()[0]))
+    # h + g: the same sums of the bodies' terms in another order, nv roundings of the largest
+    nle = step.data.nle
+    scale = np.max(np.abs(full.nle))
+    np.testing.assert_allclose(nle, full.nle, rtol=0, atol=system.nv * EPS * scale)
+    _assert_direct_terms(step, system, q, v)
+    np.testing.assert_array_equal(step.J_hand, full.J_hand)
