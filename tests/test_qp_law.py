@@ -30,7 +30,7 @@ from flexarm.control.laws.posture import joint_angles
 from flexarm.control.laws.qp_law import BOUND_KINDS, QPHybridController
 from flexarm.control.scenario import run_setup as plant_module
 from flexarm.exceptions import InvalidInputError
-from flexarm.integrator import SemiImplicitEuler
+from flexarm.integrator import SemiImplicitEuler, StepPeriod
 from flexarm.joints import LIMIT_TOLERANCE
 
 LIMITS_TOML = Path(__file__).resolve().parents[1] / "examples" / "panda_limits.toml"
@@ -50,6 +50,15 @@ class RecordingEuler(SemiImplicitEuler):
             (joint_angles(state.system, state.q), state.v[fm.theta_idx_v].copy())
         )
         return out
+
+    def advance(self, state, n, tau=None, servo_gain=None, velocity_command=None, check=True):
+        """The period step by step (``advance`` is its steps one by one, bit for bit:
+        tests/test_python_step.py), each recorded."""
+        f_r, c_max = np.zeros(6), 0.0
+        for _ in range(n):
+            f_r = self.step(state, tau, servo_gain, velocity_command, check)
+            c_max = max(c_max, float(np.max(np.abs(state.closure_error()))))
+        return StepPeriod(f_r, self.last_impulse, c_max)
 
 
 @pytest.fixture(scope="module")
