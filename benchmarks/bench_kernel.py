@@ -54,6 +54,7 @@ from flexarm.kkt import SchurKKTSolver
 from flexarm.reference import FreeFlyerReference
 from flexarm.state import SystemState
 from flexarm.statics import closed_chain_equilibrium
+from flexarm.step_io import check_step_inputs
 
 
 def rounds_of(fns: dict, rounds: int) -> dict:
@@ -166,7 +167,7 @@ def main(argv=None) -> int:
         m = max(n // 10, 50)
         t0 = time.perf_counter()
         for _ in range(m):
-            t, g, c = integ._check_step_inputs(py_state, None, gain, command)
+            t, g, c = check_step_inputs(system, py_state, None, gain, command)
             dv = schur.solve(integ.step_system(py_state, t, g, c), check=False).x
             v_next = py_state.v + dv
             py_state.update(pin.integrate(system.model, py_state.q, v_next * dt), v_next, False)

@@ -32,8 +32,6 @@ Two integrators:
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 import pinocchio as pin
 
@@ -42,10 +40,10 @@ from .cooperative import CooperativeSystem
 from .dynamics import forward_dynamics
 from .exceptions import ConvergenceError, InvalidInputError, SolverError
 from .input_checks import as_finite_vector, check_positive
-from .input_numbers import MAX_MAGNITUDE
 from .kkt import KKTSolver, KKTSystem, SchurKKTSolver
 from .python_step import DirectStep
 from .state import SystemState
+from .step_io import StepPeriod, check_step_count, check_step_inputs, step_drivers
 from .step_springs import (
     check_step,
     highest_spring_frequency,
@@ -53,9 +51,6 @@ from .step_springs import (
     spring_treatment,
 )
 
-#: :data:`~flexarm.input_numbers.MAX_MAGNITUDE` squared, for :func:`_plain`.
-_MAX_SQUARED = MAX_MAGNITUDE**2
-_F64 = np.dtype(np.float64)
 #: Pinocchio joints whose configuration is their coordinate (``integrate`` adds).
 _VECTOR_JOINTS = frozenset(f"JointModel{a}{x}" for a in "RP" for x in "XYZ") | {
     "JointModelRevoluteUnaligned",
@@ -70,21 +65,6 @@ __all__ = [
     "implicit_spring_terms",
     "project_to_constraint",
 ]
-
-
-class StepPeriod(NamedTuple):
-    """What :meth:`SemiImplicitEuler.advance` returns for ``n`` steps.
-
-    Attributes:
-        f_r: Internal force :math:`\\mu/\\Delta t` of the last step, ``(6,)`` [N, N m].
-        impulse: Its impulse :math:`\\mu` (constrained rows) [N s, N m s].
-        closure_max: Largest closure error :math:`\\max|c(q)|` after each step (all six
-            directions) [m or rad].
-    """
-
-    f_r: np.ndarray
-    impulse: np.ndarray
-    closure_max: float
 
 
 class SemiImplicitEuler:
@@ -170,8 +150,8 @@ class SemiImplicitEuler:
                 without a gain.
         """
         if check:
-            tau, servo_gain, velocity_command = self._check_step_inputs(
-                state, tau, servo_gain, velocity_command
+            tau, servo_gain, velocity_command = check_step_inputs(
+                self.system, state, tau, servo_gain, velocity_command
             )
         direct = self._direct
         if direct is not None:
@@ -211,10 +191,9 @@ class SemiImplicitEuler:
             InvalidInputError: As :meth:`step`; ``n`` not a whole number >= 0.
         """
         if check:
-            if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
-                raise InvalidInputError("n", n, "a whole number of steps >= 0")
-            tau, servo_gain, velocity_command = self._check_step_inputs(
-                state, tau, servo_gain, velocity_command
+            check_step_count(n)
+            tau, servo_gain, velocity_command = check_step_inputs(
+                self.system, state, tau, servo_gain, velocity_command
             )
         return self._advance(state, int(n), tau, servo_gain, velocity_command, True)
 
@@ -259,7 +238,7 @@ class SemiImplicitEuler:
             sol = self.solver.solve(kkt, check=False)
         except SolverError as exc:
             raise SolverError(
-                f"{exc} {_drivers(state, tau, servo_gain, velocity_command)}"
+                f"{exc} {step_drivers(state, tau, servo_gain, velocity_command)}"
             ) from exc
         return (state.v + sol.x if self._increment else sol.x), sol.multiplier
 
@@ -322,54 +301,6 @@ class SemiImplicitEuler:
             d[th] += lin.slope
             f[th] += lin.torque + lin.slope * v_th
         return d, f
-
-    def _check_step_inputs(self, state, tau, servo_gain, velocity_command):
-        if not isinstance(state, SystemState) or state.system is not self.system:
-            raise InvalidInputError("state", type(state).__name__, "a SystemState of this system")
-        n = self._n_theta
-        if _plain(tau, n) and _plain(servo_gain, n) and _plain(velocity_command, n):
-            if servo_gain is None:
-                if velocity_command is None:
-                    return tau, servo_gain, velocity_command
-            elif min(servo_gain.tolist()) >= 0.0:
-                return tau, servo_gain, velocity_command
-        if tau is not None:
-            tau = as_finite_vector("tau", tau, n)
-        if servo_gain is not None:
-            servo_gain = as_finite_vector("servo_gain", servo_gain, n)
-            if np.any(servo_gain < 0.0):
-                raise InvalidInputError("servo_gain", servo_gain, "gains >= 0 [N m s/rad]")
-        if velocity_command is not None:
-            if servo_gain is None:
-                raise InvalidInputError(
-                    "velocity_command", velocity_command, "a servo_gain to act through"
-                )
-            velocity_command = as_finite_vector("velocity_command", velocity_command, n)
-        return tau, servo_gain, velocity_command
-
-
-def _plain(x, n: int) -> bool:
-    """``x`` is ``None`` or a float vector ``(n,)`` that :func:`as_finite_vector` accepts as it is.
-
-    Its sum of squares bounds every entry (NaN and inf fail it); anything else
-    goes through the full check and its error.
-    """
-    return x is None or (
-        type(x) is np.ndarray and x.dtype is _F64 and x.shape == (n,) and x.dot(x) <= _MAX_SQUARED
-    )
-
-
-def _drivers(state, tau, servo_gain, velocity_command) -> str:
-    """Which inputs drove a failed step, by size (for the solver's error message)."""
-    parts = [f"|q| = {np.max(np.abs(state.q)):.3g}", f"|v| = {np.max(np.abs(state.v)):.3g}"]
-    for name, x in (
-        ("tau", tau),
-        ("servo_gain", servo_gain),
-        ("velocity_command", velocity_command),
-    ):
-        if x is not None:
-            parts.append(f"|{name}| = {np.max(np.abs(x), initial=0.0):.3g}")
-    return "(step inputs: largest " + ", ".join(parts) + ")"
 
 
 def project_to_constraint(state: SystemState, tol: float = 1e-12, max_iter: int = 20) -> None:
