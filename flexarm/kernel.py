@@ -50,6 +50,7 @@ import numpy as np
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError, SolverError
 from .input_checks import as_finite_vector, check_positive
+from .input_numbers import MAX_MAGNITUDE
 from .kernel_path import (
     AVAILABLE,
     KERNEL_ENV,
@@ -144,10 +145,10 @@ class StepKernel:
         if why:
             raise KernelUnavailableError(f"the compiled kernel cannot run this system: {why}")
         self.system = system
-        self.dt = check_positive("dt", dt)
-        self.beta = check_positive("beta", beta, allow_zero=True)
+        self.dt = _positive("dt", dt)
+        self.beta = _positive("beta", beta, allow_zero=True)
         if spring_frequency is not None:
-            spring_frequency = check_positive("spring_frequency", spring_frequency, True)
+            spring_frequency = _positive("spring_frequency", spring_frequency, True)
         implicit_springs = spring_treatment(system, self.dt, implicit_springs, spring_frequency)[0]
         if step_solver not in STEP_SOLVERS:
             raise InvalidInputError("step_solver", step_solver, f"one of {STEP_SOLVERS}")
@@ -162,9 +163,9 @@ class StepKernel:
             system,
             (self.dt, self.beta, bool(damping), bool(implicit_springs)),
             (
-                check_positive("eps_abs", eps_abs),
-                check_positive("rank_tol", rank_tol),
-                int(check_positive("max_iter", max_iter)),
+                _positive("eps_abs", eps_abs),
+                _positive("rank_tol", rank_tol),
+                int(_positive("max_iter", max_iter)),
             ),
             step_solver,
         )
@@ -374,6 +375,22 @@ class StepKernel:
             return self._k.task_sample(tau)
         except _ext.KernelSolverError as exc:
             raise SolverError(str(exc)) from None
+
+
+def _positive(name: str, value, allow_zero: bool = False) -> float:
+    """:func:`~flexarm.input_checks.check_positive`, a plain number in range answered directly.
+
+    A Python ``float`` or ``int`` (not a subclass: no ``bool``, no NumPy scalar) that is
+    positive (or zero, with ``allow_zero``) and at most :data:`MAX_MAGNITUDE` is what
+    ``check_positive`` returns it as, ``float(value)``; anything else (NaN, inf, out
+    of range, another type) takes ``check_positive`` itself and its error. A kernel's
+    construction checks six of them per run (~8 us each the full way).
+    """
+    kind = type(value)
+    if (kind is float or kind is int) and (0 <= value if allow_zero else 0 < value):
+        if value <= MAX_MAGNITUDE:  # an int compared exactly, before any conversion
+            return float(value)
+    return check_positive(name, value, allow_zero=allow_zero)
 
 
 def _sensor_solver(name: str | None) -> str:

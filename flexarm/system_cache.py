@@ -79,9 +79,10 @@ def dynamics_key(system) -> tuple[bytes, ...]:
     The bodies' inertias (mass, first moments, inertia tensor), the armature, the
     gravity, and the springs' stiffness, damping and rest deflections. Part of the key
     of every answer that reads the dynamics, so that an input edited in place is
-    asked afresh (~50 us: the inertias are read body by body).
+    asked afresh (~15 us: the inertias are read body by body, through ``tolist``'s
+    references to the model's own, not a copy of each).
     """
     model, fm = system.model, system.fmodel
-    inertias = np.array([inertia.toDynamicParameters() for inertia in model.inertias])
+    inertias = np.array([inertia.toDynamicParameters() for inertia in model.inertias.tolist()])
     edited = (inertias, model.armature, model.gravity.linear, fm.K, fm.C, fm.e_rest)
     return tuple(np.asarray(a).tobytes() for a in edited)
