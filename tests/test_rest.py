@@ -20,6 +20,7 @@ from flexarm import kernel as fk
 from flexarm.adam.system import adam_system
 from flexarm.control import Experiment, run_experiment
 from flexarm.control.config.pair import build_pair
+from flexarm.control.scenario import rest
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = ("panda_pair", "ur5_pair")
@@ -82,3 +83,90 @@ def test_adams_start_is_already_at_rest():
     assert r.rest.periods == 0 and r.rest.acceleration < 1e-8
     off = run_experiment(system, "paper", dataclasses.replace(exp, rest_start=False))
     np.testing.assert_array_equal(r.report, off.report)
+
+
+# ---------------------------------------------------------------- the kept rest test
+# start_acceleration keeps what it computes at q0 before the law's command (a
+# _RestProbe per system and q0) and its second solve per commanded torque. Each kept
+# answer is compared with the solved test (today's code path, _solved_acceleration)
+# bit for bit: the same deterministic solves on the same inputs, so equality is exact.
+
+
+def _context(system, law: str, exp=None):
+    """The loop context of a run of ``law`` on ``system`` with its pre-start targets set."""
+    from flexarm.control.scenario.run_setup import prepare_run
+    from flexarm.control.scenario.sample_loop import _LoopContext
+
+    setup = prepare_run(system, law, exp or Experiment())
+    ctx = _LoopContext(system, setup.law, setup.desired, setup.servo_gain)
+    ctx.rest_targets = (setup.desired.z[0].copy(), np.zeros(12))
+    return ctx, setup.q0
+
+
+def _kept(ctx, q0) -> float:
+    acc = rest.start_acceleration(ctx, q0)
+    ctx.law.reset()  # as settle does: the test's command leaves no state in the law
+    return acc
+
+
+def _solved(ctx, q0) -> float:
+    acc = rest._solved_acceleration(ctx, q0, None)
+    ctx.law.reset()
+    return acc
+
+
+def _deflected(system, q0, size: float) -> np.ndarray:
+    """``q0`` with every deflection moved by ``size`` [m, rad]: not a rest."""
+    q = q0.copy()
+    q[system.fmodel.e_idx_q] += size
+    return q
+
+
+def test_the_kept_rest_test_is_the_solved_one_bit_for_bit():
+    system = adam_system()
+    (paper, q0), (integral, _) = _context(system, "paper"), _context(system, "integral")
+    assert rest._probe_allowed(paper) and rest._probe_allowed(integral)
+    for q in (q0, _deflected(system, q0, 1e-4)):
+        # paper first: the probe is made and its own solver's second solve used once;
+        # integral then commands another torque: a fresh solver solves both again
+        first = [_kept(ctx, q) for ctx in (paper, integral)]
+        again = [_kept(ctx, q) for ctx in (paper, integral)]  # from the kept torques
+        solved = [_solved(ctx, q) for ctx in (paper, integral)]
+        assert first == again == solved
+    assert solved[0] > rest.REST_ACCELERATION and solved[0] != solved[1]  # two torques
+    assert _solved(paper, q0) < rest.REST_ACCELERATION  # ADAM's start is a rest
+
+
+def test_a_start_not_at_rest_still_settles_with_the_kept_test(monkeypatch):
+    """ADAM with gravity tilted along y: the servos hold no torque at the start, so it
+    settles; the run is the solved test's run, bit for bit, on a second run as well."""
+    exp = dataclasses.replace(Experiment(), duration=0.1)
+    runs = []
+    for kept in (True, True, False):
+        system = adam_system() if not runs or not kept else runs[0][0]
+        system.model.gravity.linear = np.array([0.0, -0.5, -9.81])  # [m/s^2]
+        if not kept:
+            monkeypatch.setattr(rest, "_probe_allowed", lambda ctx: False)
+        runs.append((system, run_experiment(system, "paper", exp)))
+    (_, a), (_, b), (_, c) = runs
+    assert a.rest.periods > 0 and a.rest.acceleration > rest.REST_ACCELERATION
+    for r in (b, c):
+        assert r.rest == a.rest
+        np.testing.assert_array_equal(r.report, a.report)
+        np.testing.assert_array_equal(r.configurations, a.configurations)
+
+
+def test_the_kept_test_follows_a_system_edited_in_place():
+    """A system at rest, its gravity then tilted in place: the test is asked afresh
+    (a start that settles, as a fresh system with that gravity has it)."""
+    exp = dataclasses.replace(Experiment(), duration=0.1)
+    system = adam_system()
+    assert run_experiment(system, "paper", exp).rest.periods == 0
+    tilted = np.array([0.0, -0.5, -9.81])  # [m/s^2]
+    system.model.gravity.linear = tilted
+    edited = run_experiment(system, "paper", exp)
+    fresh = adam_system()
+    fresh.model.gravity.linear = tilted
+    again = run_experiment(fresh, "paper", exp)
+    assert edited.rest.periods > 0 and edited.rest == again.rest
+    np.testing.assert_array_equal(edited.report, again.report)
