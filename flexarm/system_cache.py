@@ -22,17 +22,25 @@ the bodies' inertias (a payload set on ``model.inertias``, as
 answers that read the dynamics (statics, spring frequency, the kernel's arguments) key
 on one :func:`dynamics_key` of all of them, so that none of them can miss one. An
 entry's arrays are read-only; a caller that hands one on copies it.
+
+**A run's one key.** Reading that key costs ~15-40 us (the inertias body by body), and
+a run's set-up asks for it four times (statics, spring frequency, kernel, rest start).
+Within :func:`dynamics_held` (a run's set-up, which edits nothing of its system) the
+first read is kept and answered to the others, on this thread only; outside it, every
+call reads the system afresh.
 """
 
 from __future__ import annotations
 
+import contextlib
+import threading
 import weakref
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Iterator
 from typing import TypeVar
 
 import numpy as np
 
-__all__ = ["MAX_ENTRIES", "clear_system_memo", "dynamics_key", "system_memo"]
+__all__ = ["MAX_ENTRIES", "clear_system_memo", "dynamics_held", "dynamics_key", "system_memo"]
 
 #: Most entries kept per system; beyond, its entries start over (a loop over many
 #: configurations of one system does not grow the memo without bound).
@@ -41,6 +49,7 @@ MAX_ENTRIES = 64
 T = TypeVar("T")
 
 _MEMO: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_HELD = threading.local()  # .keys: {id(system): [system, its dynamics_key or None]}
 
 
 def system_memo(system, key: Hashable, compute: Callable[[], T]) -> T:
@@ -80,9 +89,41 @@ def dynamics_key(system) -> tuple[bytes, ...]:
     gravity, and the springs' stiffness, damping and rest deflections. Part of the key
     of every answer that reads the dynamics, so that an input edited in place is
     asked afresh (~15 us: the inertias are read body by body, through ``tolist``'s
-    references to the model's own, not a copy of each).
+    references to the model's own, not a copy of each). Within :func:`dynamics_held`
+    of ``system``, read once.
     """
+    slot = getattr(_HELD, "keys", {}).get(id(system))
+    if slot is None or slot[0] is not system:
+        return _read_dynamics_key(system)
+    if slot[1] is None:
+        slot[1] = _read_dynamics_key(system)
+    return slot[1]
+
+
+def _read_dynamics_key(system) -> tuple[bytes, ...]:
+    """:func:`dynamics_key` read from the system."""
     model, fm = system.model, system.fmodel
     inertias = np.array([inertia.toDynamicParameters() for inertia in model.inertias.tolist()])
     edited = (inertias, model.armature, model.gravity.linear, fm.K, fm.C, fm.e_rest)
     return tuple(np.asarray(a).tobytes() for a in edited)
+
+
+@contextlib.contextmanager
+def dynamics_held(system) -> Iterator[None]:
+    """Within: :func:`dynamics_key` of ``system`` read once, on this thread.
+
+    For a caller that edits nothing of ``system``'s dynamics inside (a run's
+    set-up: :func:`flexarm.control.run_experiment`). Nested for the same system, the
+    outer one holds; an exception inside ends it as leaving does.
+    """
+    held = getattr(_HELD, "keys", None)
+    if held is None:
+        held = _HELD.keys = {}
+    if id(system) in held:
+        yield
+        return
+    held[id(system)] = [system, None]
+    try:
+        yield
+    finally:
+        del held[id(system)]

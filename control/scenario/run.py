@@ -57,6 +57,7 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.deflection_range import deflection_warning
 from flexarm.exceptions import ConvergenceError, FlexarmWarning, InvalidInputError, SolverError
 from flexarm.kernel import use_kernel
+from flexarm.system_cache import dynamics_held
 
 __all__ = [
     "CSV_COLUMNS",
@@ -125,14 +126,15 @@ def run_experiment(
     """
     given = (plant, contact, system, law, experiment, servo, controller, max_steps)
     choice, system, exp = _checked_inputs(*given)
-    setup = prepare_run(system, law, exp, servo, controller)
-    try:
-        return _run_on(choice, system, setup, exp, kernel, progress)
-    except (SolverError, ConvergenceError) as exc:
-        named = explain_failure(system, setup.servo_gain, exp, law, controller, exc)
-        if named is None:
-            raise
-        raise named from exc
+    with dynamics_held(system):  # the run edits nothing of its system: one dynamics key
+        setup = prepare_run(system, law, exp, servo, controller)
+        try:
+            return _run_on(choice, system, setup, exp, kernel, progress)
+        except (SolverError, ConvergenceError) as exc:
+            named = explain_failure(system, setup.servo_gain, exp, law, controller, exc)
+            if named is None:
+                raise
+            raise named from exc
 
 
 def _checked_inputs(plant, contact, system, law, experiment, servo, controller, max_steps):
