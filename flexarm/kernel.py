@@ -49,8 +49,7 @@ import numpy as np
 
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError, SolverError
-from .input_checks import as_finite_vector, check_positive
-from .input_numbers import MAX_MAGNITUDE
+from .input_checks import as_finite_vector
 from .kernel_path import (
     AVAILABLE,
     KERNEL_ENV,
@@ -61,7 +60,7 @@ from .kernel_path import (
     unsupported,
     use_kernel,
 )
-from .kernel_record import STEP_SOLVERS, Period, SampleRecord, Sensors, _kernel_args
+from .kernel_record import STEP_SOLVERS, Period, SampleRecord, Sensors, _kernel_args, _positive
 from .step_springs import spring_treatment
 
 #: The tree step's wrist-sensor solves, and the variable that picks one (default proxsuite).
@@ -375,22 +374,6 @@ class StepKernel:
             return self._k.task_sample(tau)
         except _ext.KernelSolverError as exc:
             raise SolverError(str(exc)) from None
-
-
-def _positive(name: str, value, allow_zero: bool = False) -> float:
-    """:func:`~flexarm.input_checks.check_positive`, a plain number in range answered directly.
-
-    A Python ``float`` or ``int`` (not a subclass: no ``bool``, no NumPy scalar) that is
-    positive (or zero, with ``allow_zero``) and at most :data:`MAX_MAGNITUDE` is what
-    ``check_positive`` returns it as, ``float(value)``; anything else (NaN, inf, out
-    of range, another type) takes ``check_positive`` itself and its error. A kernel's
-    construction checks six of them per run (~8 us each the full way).
-    """
-    kind = type(value)
-    if (kind is float or kind is int) and (0 <= value if allow_zero else 0 < value):
-        if value <= MAX_MAGNITUDE:  # an int compared exactly, before any conversion
-            return float(value)
-    return check_positive(name, value, allow_zero=allow_zero)
 
 
 def _sensor_solver(name: str | None) -> str:

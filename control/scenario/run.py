@@ -127,14 +127,20 @@ def run_experiment(
     given = (plant, contact, system, law, experiment, servo, controller, max_steps)
     choice, system, exp = _checked_inputs(*given)
     with dynamics_held(system):  # the run edits nothing of its system: one dynamics key
-        setup = prepare_run(system, law, exp, servo, controller)
-        try:
-            return _run_on(choice, system, setup, exp, kernel, progress)
-        except (SolverError, ConvergenceError) as exc:
-            named = explain_failure(system, setup.servo_gain, exp, law, controller, exc)
-            if named is None:
-                raise
-            raise named from exc
+        return _set_up_and_run(choice, system, exp, (law, servo, controller), kernel, progress)
+
+
+def _set_up_and_run(choice, system, exp, law_inputs: tuple, kernel, progress):
+    """The set-up and the run on ``choice``; a failure named by its cause if it can be."""
+    law, servo, controller = law_inputs
+    setup = prepare_run(system, law, exp, servo, controller)
+    try:
+        return _run_on(choice, system, setup, exp, kernel, progress)
+    except (SolverError, ConvergenceError) as exc:
+        named = explain_failure(system, setup.servo_gain, exp, law, controller, exc)
+        if named is None:
+            raise
+        raise named from exc
 
 
 def _checked_inputs(plant, contact, system, law, experiment, servo, controller, max_steps):
