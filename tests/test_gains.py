@@ -35,6 +35,35 @@ def test_the_selection_is_a_0_1_diagonal():
             selection_diagonal(bad)
 
 
+def _outcome(convert, value):
+    """What ``convert`` makes of ``value``: the array's bytes, or the error's field."""
+    try:
+        out = convert(value)
+    except InvalidInputError as exc:
+        return ("error", exc.field)
+    return ("value", out.dtype, out.shape, out.tobytes(), out.flags.writeable)
+
+
+def test_a_plain_gain_and_selection_are_what_the_full_conversion_makes():
+    """The direct paths (a Python float gain; a tuple of 0.0/1.0) against the full one
+    (the same number as a NumPy scalar, the same entries as an array), every edge."""
+    big = float(np.finfo(float).max)
+    for x in (0.0, -0.0, 2.5, 4.0, 5e-324, 1e300, big, -1.0, -5e-324, np.nan, np.inf, -np.inf):
+        a, b = (
+            _outcome(lambda v: diag12("K", v), x),
+            _outcome(lambda v: diag12("K", v), np.float64(x)),
+        )
+        assert a == b, x
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        s = tuple(float(v) for v in rng.integers(0, 2, 12))
+        assert _outcome(selection_diagonal, s) == _outcome(selection_diagonal, np.array(s))
+    for bad in ((0.5,) + (1.0,) * 11, (1.0,) * 11, (np.nan,) * 12, (True,) * 12, (1,) * 12):
+        assert _outcome(selection_diagonal, bad) == _outcome(
+            selection_diagonal, np.array(bad, float)
+        )
+
+
 # ------------------------------------------------- the K_zi integral as a term
 def _integral(K_zi=2.0, limit=0.05, selection=None, period=0.01):
     from flexarm.control.laws.terms import LawSetup

@@ -22,9 +22,17 @@ __all__ = ["LAWS", "PositionIntegral", "diag12", "law_gains", "selection_diagona
 #: The hybrid laws' force laws: eq. (29), and eq. (29) with the integral :math:`K_i\\xi`.
 LAWS = ("paper", "integral")
 
+_LARGEST = float(np.finfo(float).max)
+
 
 def diag12(name: str, value, allow_zero=True) -> np.ndarray:
-    """A gain given as a scalar, a 12-vector or a diagonal 12x12 matrix, as its diagonal ``(12,)``."""
+    """A gain given as a scalar, a 12-vector or a diagonal 12x12 matrix, as its diagonal ``(12,)``.
+
+    A Python ``float`` that is finite and not negative (the experiment's own gains) is
+    the same 12 entries directly; every other value takes the full conversion and checks.
+    """
+    if type(value) is float and 0.0 <= value <= _LARGEST:  # NaN and inf fail
+        return np.full(12, value)
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         arr = np.full(12, float(arr))
@@ -42,7 +50,14 @@ def diag12(name: str, value, allow_zero=True) -> np.ndarray:
 
 
 def selection_diagonal(value) -> np.ndarray:
-    """The diagonal of :math:`S` (12 entries, each 0 or 1) from a vector or a diagonal matrix."""
+    """The diagonal of :math:`S` (12 entries, each 0 or 1) from a vector or a diagonal matrix.
+
+    A tuple of 12 Python floats, each 0.0 or 1.0 (the experiment's own), is converted
+    directly; every other value takes the full conversion and checks.
+    """
+    if type(value) is tuple and len(value) == 12:
+        if all(type(x) is float and (x == 0.0 or x == 1.0) for x in value):
+            return np.array(value, dtype=float)
     arr = np.asarray(value, dtype=float)
     if arr.shape == (12, 12):
         if np.any(arr != np.diag(np.diag(arr))):
