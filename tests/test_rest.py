@@ -170,3 +170,17 @@ def test_the_kept_test_follows_a_system_edited_in_place():
     again = run_experiment(fresh, "paper", exp)
     assert edited.rest.periods > 0 and edited.rest == again.rest
     np.testing.assert_array_equal(edited.report, again.report)
+
+
+def test_the_kept_test_keeps_its_own_configuration():
+    """The probe holds a copy of ``q0``: the caller's array stays writable, and editing it
+    afterwards changes neither the kept answer nor a later one."""
+    system = adam_system()
+    ctx, q0 = _context(system, "paper")
+    q = _deflected(system, q0, 1e-4)
+    first = _kept(ctx, q)
+    assert q.flags.writeable
+    q_before = q.copy()
+    q[system.fmodel.e_idx_q] += 1e-3  # the caller's array edited in place
+    assert _kept(ctx, q_before) == first == _solved(ctx, q_before)
+    assert _kept(ctx, q) == _solved(ctx, q) != first

@@ -112,7 +112,7 @@ class _RestProbe:
     MAX_TORQUES = 8
 
     def __init__(self, system, q0):
-        state = SystemState(system, q0)
+        state = SystemState(system, np.array(q0, dtype=float))  # its own q: kept read-only
         solver = KKTSolver()
         th = system.fmodel.theta_idx_v
         self._system, self._q0, self._n_theta = system, state.q, th.size
