@@ -23,11 +23,12 @@ answers that read the dynamics (statics, spring frequency, the kernel's argument
 on one :func:`dynamics_key` of all of them, so that none of them can miss one. An
 entry's arrays are read-only; a caller that hands one on copies it.
 
-**A run's one key.** Reading that key costs ~15-40 us (the inertias body by body), and
-a run's set-up asks for it four times (statics, spring frequency, kernel, rest start).
-Within :func:`dynamics_held` (a run's set-up, which edits nothing of its system) the
-first read is kept and answered to the others, on this thread only; outside it, every
-call reads the system afresh.
+**A run's keys read once.** Reading a key costs tens of microseconds (the inertias body
+by body; the limits, copied out of the model), and a run asks for the dynamics key four
+times (statics, spring frequency, kernel, rest start) and the limits' twice (the law's
+limits, the result's bounds). Within :func:`keys_held` (a run, which edits nothing of its
+system) each key's first read (:func:`held_key`) is kept and answered to the others, on
+this thread only; outside it, every call reads the system afresh.
 """
 
 from __future__ import annotations
@@ -40,7 +41,14 @@ from typing import TypeVar
 
 import numpy as np
 
-__all__ = ["MAX_ENTRIES", "clear_system_memo", "dynamics_held", "dynamics_key", "system_memo"]
+__all__ = [
+    "MAX_ENTRIES",
+    "clear_system_memo",
+    "dynamics_key",
+    "held_key",
+    "keys_held",
+    "system_memo",
+]
 
 #: Most entries kept per system; beyond, its entries start over (a loop over many
 #: configurations of one system does not grow the memo without bound).
@@ -49,7 +57,7 @@ MAX_ENTRIES = 64
 T = TypeVar("T")
 
 _MEMO: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_HELD = threading.local()  # .keys: {id(system): [system, its dynamics_key or None]}
+_HELD = threading.local()  # .keys: {id(system): (system, {name: its key read once})}
 
 
 def system_memo(system, key: Hashable, compute: Callable[[], T]) -> T:
@@ -89,15 +97,10 @@ def dynamics_key(system) -> tuple[bytes, ...]:
     gravity, and the springs' stiffness, damping and rest deflections. Part of the key
     of every answer that reads the dynamics, so that an input edited in place is
     asked afresh (~15 us: the inertias are read body by body, through ``tolist``'s
-    references to the model's own, not a copy of each). Within :func:`dynamics_held`
-    of ``system``, read once.
+    references to the model's own, not a copy of each). Within :func:`keys_held` of
+    ``system``, read once.
     """
-    slot = getattr(_HELD, "keys", {}).get(id(system))
-    if slot is None or slot[0] is not system:
-        return _read_dynamics_key(system)
-    if slot[1] is None:
-        slot[1] = _read_dynamics_key(system)
-    return slot[1]
+    return held_key(system, "dynamics", lambda: _read_dynamics_key(system))
 
 
 def _read_dynamics_key(system) -> tuple[bytes, ...]:
@@ -108,13 +111,30 @@ def _read_dynamics_key(system) -> tuple[bytes, ...]:
     return tuple(np.asarray(a).tobytes() for a in edited)
 
 
-@contextlib.contextmanager
-def dynamics_held(system) -> Iterator[None]:
-    """Within: :func:`dynamics_key` of ``system`` read once, on this thread.
+def held_key(system, name: str, read: Callable[[], T]) -> T:
+    """``read()``, a key of what may be edited in place: once within :func:`keys_held`.
 
-    For a caller that edits nothing of ``system``'s dynamics inside (a run's
-    set-up: :func:`flexarm.control.run_experiment`). Nested for the same system, the
-    outer one holds; an exception inside ends it as leaving does.
+    Args:
+        system: The system the key is read from.
+        name: Which key (``"dynamics"``, ``"limits"``).
+        read: Reads it from the system (afresh at every call outside the scope).
+    """
+    slot = getattr(_HELD, "keys", {}).get(id(system))
+    if slot is None or slot[0] is not system:
+        return read()
+    keys = slot[1]
+    if name not in keys:
+        keys[name] = read()
+    return keys[name]
+
+
+@contextlib.contextmanager
+def keys_held(system) -> Iterator[None]:
+    """Within: each :func:`held_key` of ``system`` read once, on this thread.
+
+    For a caller that edits nothing of ``system`` inside (a run:
+    :func:`flexarm.control.run_experiment`). Nested for the same system, the outer one
+    holds; an exception inside ends it as leaving does.
     """
     held = getattr(_HELD, "keys", None)
     if held is None:
@@ -122,7 +142,7 @@ def dynamics_held(system) -> Iterator[None]:
     if id(system) in held:
         yield
         return
-    held[id(system)] = [system, None]
+    held[id(system)] = (system, {})
     try:
         yield
     finally:

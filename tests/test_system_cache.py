@@ -27,6 +27,7 @@ from flexarm.control.scenario.experiment import (
     theta_names,
 )
 from flexarm.control.scenario.trajectory import QuinticTrajectory
+from flexarm.joints import bounded_joints
 from flexarm.kernel_record import _kernel_args, _system_args
 from flexarm.state import SystemState
 from flexarm.statics import _equilibrium, closed_chain_equilibrium
@@ -204,7 +205,7 @@ def test_inertias_edited_in_place_are_asked_afresh(system):
 
 
 def test_a_held_dynamics_key_is_read_once_and_only_inside(system, monkeypatch):
-    """Inside dynamics_held the key is read once (and is the key read afresh); outside,
+    """Inside keys_held the key is read once (and is the key read afresh); outside,
     after an exception, for another system and on another thread it is read each time."""
     import threading
 
@@ -213,9 +214,9 @@ def test_a_held_dynamics_key_is_read_once_and_only_inside(system, monkeypatch):
     monkeypatch.setattr(system_cache, "_read_dynamics_key", lambda s: reads.append(s) or read(s))
     key = read(system)
     other = adam_system()
-    with system_cache.dynamics_held(system):
+    with system_cache.keys_held(system):
         assert system_cache.dynamics_key(system) == key
-        with system_cache.dynamics_held(system):  # nested: the outer one holds
+        with system_cache.keys_held(system):  # nested: the outer one holds
             assert system_cache.dynamics_key(system) is system_cache.dynamics_key(system)
         assert system_cache.dynamics_key(system) == key and reads == [system]
         system_cache.dynamics_key(other)
@@ -228,8 +229,32 @@ def test_a_held_dynamics_key_is_read_once_and_only_inside(system, monkeypatch):
     reads.clear()
     system.model.gravity.linear = np.array([0.0, -0.5, -9.81])  # [m/s^2], edited after
     assert system_cache.dynamics_key(system) != key and len(reads) == 1
-    with pytest.raises(RuntimeError), system_cache.dynamics_held(system):
+    with pytest.raises(RuntimeError), system_cache.keys_held(system):
         raise RuntimeError("inside")
     system_cache.dynamics_key(system)
     system_cache.dynamics_key(system)
     assert len(reads) == 3  # the scope ended with the exception
+
+
+def test_a_runs_limits_are_read_once_and_an_edit_between_runs_is_seen(system):
+    """The law's limits and the result's bounds share one read of the limits within a run;
+    a velocity limit edited in place before the next run is that run's (a fresh read)."""
+    from flexarm.control import Experiment, run_experiment
+    from flexarm.control.scenario.result import _theta_bounds
+
+    reads = []
+    with system_cache.keys_held(system):
+        for _ in range(3):
+            system_cache.held_key(system, "limits", lambda: reads.append(1) or "key")
+    assert reads == [1]
+    system_cache.held_key(system, "limits", lambda: reads.append(1) or "key")
+    assert reads == [1, 1]  # outside: every call reads
+    exp = Experiment(duration=0.05)
+    run_experiment(system, "paper", exp)
+    before = JointLimits.from_system(system)
+    system.model.velocityLimit = 0.5 * system.model.velocityLimit  # [rad/s], in place
+    run_experiment(system, "paper", exp)
+    after = JointLimits.from_system(system)
+    np.testing.assert_array_equal(after.velocity, JointLimits._read(system).velocity)
+    assert not np.array_equal(after.velocity, before.velocity)
+    _same(_theta_bounds(system), bounded_joints(system.model, system.fmodel.theta_idx_v))

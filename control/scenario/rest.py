@@ -134,7 +134,8 @@ class _RestProbe:
 
     def acceleration(self, tau) -> float:
         """Largest acceleration of the second solve with joint torques ``tau`` [N m]."""
-        key = np.asarray(tau).tobytes() + str(np.asarray(tau).dtype).encode()
+        tau = np.asarray(tau, dtype=float)  # as the solve reads it: the key is its bytes
+        key = tau.tobytes()
         acc = self._accelerations.get(key)
         if acc is not None:
             return acc
