@@ -57,6 +57,7 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.deflection_range import deflection_warning
 from flexarm.exceptions import ConvergenceError, FlexarmWarning, InvalidInputError, SolverError
 from flexarm.kernel import use_kernel
+from flexarm.system_cache import keys_held
 
 __all__ = [
     "CSV_COLUMNS",
@@ -125,6 +126,13 @@ def run_experiment(
     """
     given = (plant, contact, system, law, experiment, servo, controller, max_steps)
     choice, system, exp = _checked_inputs(*given)
+    with keys_held(system):  # a run edits nothing of its system: its keys read once
+        return _set_up_and_run(choice, system, exp, (law, servo, controller), kernel, progress)
+
+
+def _set_up_and_run(choice, system, exp, law_inputs: tuple, kernel, progress):
+    """The set-up and the run on ``choice``; a failure named by its cause if it can be."""
+    law, servo, controller = law_inputs
     setup = prepare_run(system, law, exp, servo, controller)
     try:
         return _run_on(choice, system, setup, exp, kernel, progress)
