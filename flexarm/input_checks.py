@@ -138,9 +138,21 @@ def check_positive(
 ) -> float:
     """Return ``value`` as a float if it is finite, positive and at most ``high``, else raise.
 
-    ``high`` defaults to :data:`MAX_MAGNITUDE`.
+    ``high`` defaults to :data:`MAX_MAGNITUDE`. A Python ``float`` or ``int`` (not a
+    subclass: no ``bool``, no NumPy scalar) in range is answered directly,
+    ``float(value)`` (a run checks a dozen settings; the full check costs ~8 us each);
+    anything else takes :func:`_checked_positive` and its error.
     """
     hi = MAX_MAGNITUDE if high is None else high
+    kind = type(value)
+    if (kind is float or kind is int) and (0 <= value if allow_zero else 0 < value):
+        if value <= hi:  # an int compared exactly, before any conversion
+            return float(value)
+    return _checked_positive(name, value, error, allow_zero, hi)
+
+
+def _checked_positive(name: str, value: Any, error, allow_zero: bool, hi: float) -> float:
+    """:func:`check_positive` the full way: :func:`checked_number`, then the sign and ``hi``."""
     x = float(checked_number(name, value, error, bound=max(hi, MAX_MAGNITUDE)))
     if allow_zero:
         if x < 0.0:

@@ -49,7 +49,7 @@ import numpy as np
 
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError, SolverError
-from .input_checks import as_finite_vector
+from .input_checks import as_finite_vector, check_positive
 from .kernel_path import (
     AVAILABLE,
     KERNEL_ENV,
@@ -60,7 +60,7 @@ from .kernel_path import (
     unsupported,
     use_kernel,
 )
-from .kernel_record import STEP_SOLVERS, Period, SampleRecord, Sensors, _kernel_args, _positive
+from .kernel_record import STEP_SOLVERS, Period, SampleRecord, Sensors, _kernel_args
 from .step_springs import spring_treatment
 
 #: The tree step's wrist-sensor solves, and the variable that picks one (default proxsuite).
@@ -144,10 +144,10 @@ class StepKernel:
         if why:
             raise KernelUnavailableError(f"the compiled kernel cannot run this system: {why}")
         self.system = system
-        self.dt = _positive("dt", dt)
-        self.beta = _positive("beta", beta, allow_zero=True)
+        self.dt = check_positive("dt", dt)
+        self.beta = check_positive("beta", beta, allow_zero=True)
         if spring_frequency is not None:
-            spring_frequency = _positive("spring_frequency", spring_frequency, True)
+            spring_frequency = check_positive("spring_frequency", spring_frequency, allow_zero=True)
         implicit_springs = spring_treatment(system, self.dt, implicit_springs, spring_frequency)[0]
         if step_solver not in STEP_SOLVERS:
             raise InvalidInputError("step_solver", step_solver, f"one of {STEP_SOLVERS}")
@@ -162,9 +162,9 @@ class StepKernel:
             system,
             (self.dt, self.beta, bool(damping), bool(implicit_springs)),
             (
-                _positive("eps_abs", eps_abs),
-                _positive("rank_tol", rank_tol),
-                int(_positive("max_iter", max_iter)),
+                check_positive("eps_abs", eps_abs),
+                check_positive("rank_tol", rank_tol),
+                int(check_positive("max_iter", max_iter)),
             ),
             step_solver,
         )

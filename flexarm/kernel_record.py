@@ -16,8 +16,6 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from .input_checks import check_positive
-from .input_numbers import MAX_MAGNITUDE
 from .system_cache import dynamics_key, system_memo
 
 __all__ = ["STEP_SOLVERS", "Period", "SampleRecord", "Sensors"]
@@ -56,22 +54,6 @@ def _kernel_args(system, step: tuple, qp: tuple, step_solver: str) -> dict:
         max_iter=max_iter,
         step_solver=step_solver,
     )
-
-
-def _positive(name: str, value, allow_zero: bool = False) -> float:
-    """:func:`~flexarm.input_checks.check_positive`, a plain number in range answered directly.
-
-    A Python ``float`` or ``int`` (not a subclass: no ``bool``, no NumPy scalar) that is
-    positive (or zero, with ``allow_zero``) and at most :data:`MAX_MAGNITUDE` is what
-    ``check_positive`` returns it as, ``float(value)``; anything else (NaN, inf, out
-    of range, another type) takes ``check_positive`` itself and its error. A kernel's
-    construction checks six of them per run (~8 us each the full way).
-    """
-    kind = type(value)
-    if (kind is float or kind is int) and (0 <= value if allow_zero else 0 < value):
-        if value <= MAX_MAGNITUDE:  # an int compared exactly, before any conversion
-            return float(value)
-    return check_positive(name, value, allow_zero=allow_zero)
 
 
 def _system_args(system) -> dict:

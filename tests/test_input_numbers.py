@@ -20,7 +20,13 @@ from hypothesis import strategies as st
 
 from flexarm.cli import main
 from flexarm.exceptions import InvalidInputError, InvalidSpecError
-from flexarm.input_checks import as_finite_vector, check_integer, check_positive, check_real
+from flexarm.input_checks import (
+    _checked_positive,
+    as_finite_vector,
+    check_integer,
+    check_positive,
+    check_real,
+)
 from flexarm.input_numbers import MAX_DEPTH, MAX_MAGNITUDE, check_tree, checked_number, text_depth
 
 REPO = Path(__file__).resolve().parents[1]
@@ -214,3 +220,27 @@ def test_check_tree_lets_through_only_finite_bounded_numbers(data):
         assert any(not math.isfinite(x) or abs(x) > MAX_MAGNITUDE for x in numbers(data))
         return
     assert all(math.isfinite(x) and abs(x) <= MAX_MAGNITUDE for x in numbers(data))
+
+
+@pytest.mark.parametrize("allow_zero", [False, True])
+@pytest.mark.parametrize("high", [None, 2.0, 1e15])
+def test_check_positive_answers_plain_numbers_as_its_full_check(allow_zero, high):
+    """check_positive answers a plain float or int in range directly: for every kind of input
+    (in range, zero, signed zero, out of range, NaN, inf, huge ints, bools, NumPy scalars,
+    text) the same value, type and sign, or the same error, as the full check."""
+    values = [1e-3, 0.0, -0.0, 1, 0, True, False, np.float64(2.0), np.int64(3), 10**400, -1]
+    values += [np.nan, np.inf, 1e12, 1e12 * (1 + 1e-15), 10**12, 10**12 + 1, "1", None, -1e-300]
+    values += [2.0, 2.0 * (1 + 1e-15), 2, 3, 1e15, 10**15, 10**15 + 1]
+    hi = MAX_MAGNITUDE if high is None else high
+
+    def outcome(check, *args):
+        try:
+            x = check(*args)
+        except InvalidInputError as exc:
+            return ("error", exc.field, str(exc))
+        return ("value", x, type(x), np.copysign(1.0, x))
+
+    for value in values:
+        fast = outcome(check_positive, "dt", value, InvalidInputError, allow_zero, high)
+        full = outcome(_checked_positive, "dt", value, InvalidInputError, allow_zero, hi)
+        assert fast == full, value

@@ -478,27 +478,6 @@ def test_bad_kernel_inputs_raise_flexarm_errors(adam):
         fk.StepKernel("not a system", 1e-3)
 
 
-@pytest.mark.parametrize("allow_zero", [False, True])
-def test_the_kernels_positive_checks_are_check_positive(allow_zero):
-    """StepKernel's own check answers plain numbers directly: for every kind of input
-    (in range, zero, signed zero, out of range, NaN, inf, huge ints, bools, NumPy
-    scalars, text) the same value, type and sign, or the same error, as check_positive."""
-    from flexarm.input_checks import check_positive
-
-    values = [1e-3, 0.0, -0.0, 1, 0, True, False, np.float64(2.0), np.int64(3), 10**400, -1]
-    values += [np.nan, np.inf, 1e12, 1e12 * (1 + 1e-15), 10**12, 10**12 + 1, "1", None, -1e-300]
-
-    def outcome(check, value):
-        try:
-            x = check("dt", value, allow_zero=allow_zero)
-        except InvalidInputError as exc:
-            return ("error", exc.field, str(exc))
-        return ("value", x, type(x), np.copysign(1.0, x))
-
-    for value in values:
-        assert outcome(fk._positive, value) == outcome(check_positive, value), value
-
-
 def test_without_the_extension_flexarm_says_so_and_runs_python():
     """Hide flexarm._kernel: the import warns, 'auto' runs Python, 'compiled' refuses."""
     code = """
