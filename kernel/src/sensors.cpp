@@ -2,7 +2,101 @@
 // hand wrenches), the kinematics the controller reads, and the tree solve's checks.
 #include "step_impl.hpp"
 
+#include <pinocchio/multibody/visitor.hpp>
+
 namespace flexarm_kernel {
+
+namespace {
+using RefVector = Eigen::Ref<const Vector>;  // the argument types of Pinocchio's passes
+
+// NLEForwardStep (rnea.hxx) and ForwardKinematicSecondStep's acceleration (kinematics.hxx)
+// at joint i, verbatim: one jcalc, liMi and v for both (each pass computes them with the
+// same formulas). The placements oMi and Jacobian columns J that forwardKinematics and
+// crba also write are the tree step's forward pass's, and so are crba's oYcrb = oMi
+// act(I) (oinertias, but for a massless body, which the pass leaves zero).
+struct DenseSensorForward : pinocchio::fusion::JointUnaryVisitorBase<DenseSensorForward> {
+  typedef boost::fusion::vector<const pinocchio::Model&, pinocchio::Data&, const RefVector&,
+                                const RefVector&, const RefVector&>
+      ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
+                   pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const pinocchio::Model& model, pinocchio::Data& data, const RefVector& q,
+                   const RefVector& v, const RefVector& a) {
+    const pinocchio::JointIndex i = jmodel.id();
+    const pinocchio::JointIndex parent = model.parents[i];
+    jmodel.calc(jdata.derived(), q.derived(), v.derived());
+    data.liMi[i] = model.jointPlacements[i] * jdata.M();
+    data.v[i] = jdata.v();
+    if (parent > 0) data.v[i] += data.liMi[i].actInv(data.v[parent]);
+    data.a_gf[i] = jdata.c() + (data.v[i] ^ jdata.v());
+    data.a_gf[i] += data.liMi[i].actInv(data.a_gf[parent]);
+    data.f[i] = model.inertias[i] * data.a_gf[i] + model.inertias[i].vxiv(data.v[i]);
+    data.a[i] =
+        jdata.S() * jmodel.JointMappedVelocitySelector(a) + jdata.c() + (data.v[i] ^ jdata.v());
+    data.a[i] += data.liMi[i].actInv(data.a[parent]);
+    if (model.inertias[i].mass() == 0.0)
+      data.oYcrb[i] = data.oMi[i].act(model.inertias[i]);
+    else
+      data.oYcrb[i] = data.oinertias[i];
+  }
+};
+
+// NLEBackwardStep and CrbaWorldConventionBackwardStep (crba.hxx) at joint i, verbatim
+// (models without mimic joints).
+struct DenseSensorBackward : pinocchio::fusion::JointUnaryVisitorBase<DenseSensorBackward> {
+  typedef boost::fusion::vector<const pinocchio::Model&, pinocchio::Data&> ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
+                   pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const pinocchio::Model& model, pinocchio::Data& data) {
+    algo_impl(jmodel, jdata, model, data);
+  }
+
+  template <typename JointModel>
+  static void algo_impl(const pinocchio::JointModelBase<JointModel>& jmodel,
+                        pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                        const pinocchio::Model& model, pinocchio::Data& data) {
+    typedef typename pinocchio::SizeDepType<JointModel::NV>::template ColsReturn<
+        pinocchio::Data::Matrix6x>::Type ColsBlock;
+    const pinocchio::JointIndex i = jmodel.id();
+    const pinocchio::JointIndex parent = model.parents[i];
+    jmodel.JointMappedVelocitySelector(data.nle) += jdata.S().transpose() * data.f[i];
+    if (parent > 0) data.f[parent] += data.liMi[i].act(data.f[i]);
+    ColsBlock Ag_cols = jmodel.jointCols(data.Ag);
+    ColsBlock J_cols = jmodel.jointExtendedModelCols(data.J);
+    pinocchio::motionSet::inertiaAction(data.oYcrb[i], J_cols, Ag_cols);
+    data.M.block(jmodel.idx_v(), jmodel.idx_v(), jmodel.nv(), data.nvSubtree[i]).noalias() =
+        J_cols.transpose() * data.Ag.middleCols(jmodel.idx_v(), data.nvSubtree[i]);
+    data.oYcrb[parent] += data.oYcrb[i];
+  }
+
+  static void algo_impl(const pinocchio::JointModelBase<pinocchio::JointModelMimic>&,
+                        pinocchio::JointDataBase<pinocchio::JointDataMimic>&,
+                        const pinocchio::Model&, pinocchio::Data&) {
+    throw InputError("the fused sensor passes do not take mimic joints");
+  }
+};
+}  // namespace
+
+void dense_sensor_passes(const pinocchio::Model& model, pinocchio::Data& data, const Vector& q,
+                         const Vector& v, const Vector& zero_a) {
+  const RefVector qr(q), vr(v), ar(zero_a);
+  data.nle.setZero();
+  data.v[0].setZero();
+  data.a_gf[0] = -model.gravity;
+  data.a[0].setZero();
+  data.oYcrb[0].setZero();
+  for (pinocchio::JointIndex i = 1; i < static_cast<pinocchio::JointIndex>(model.njoints); ++i)
+    DenseSensorForward::run(model.joints[i], data.joints[i],
+                            DenseSensorForward::ArgsType(model, data, qr, vr, ar));
+  for (pinocchio::JointIndex i = static_cast<pinocchio::JointIndex>(model.njoints - 1); i > 0; --i)
+    DenseSensorBackward::run(model.joints[i], data.joints[i],
+                             DenseSensorBackward::ArgsType(model, data));
+  data.M.diagonal() += model.armature;
+}
 
 Sensors StepKernel::sense(const Vector& tau) {
   Sensors out;

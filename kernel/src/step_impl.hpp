@@ -23,6 +23,14 @@ namespace flexarm_kernel {
 
 constexpr auto LWA = pinocchio::LOCAL_WORLD_ALIGNED;
 
+/// nonLinearEffects(q, v), forwardKinematics(q, v, zero_a) and crba(q, WORLD) bit for bit
+/// (data.nle, v, a, a_gf, f and the upper triangle of M with the armature; not crba's
+/// centroidal map), in one forward and one backward visit that take the placements,
+/// joint Jacobians and body inertias of the tree step's forward pass at the same (q, v)
+/// (sensors.cpp). No mimic joints.
+void dense_sensor_passes(const pinocchio::Model& model, pinocchio::Data& data, const Vector& q,
+                         const Vector& v, const Vector& zero_a);
+
 struct StepKernel::Impl {
   Config cfg;
   pinocchio::Model model;
@@ -262,6 +270,14 @@ struct StepKernel::Impl {
   // data.ov, oa_gf, oinertias and of alone (the next step skips a pass per sample).
   void sense_dense(const Vector& tau, std::array<Vector6, 2>& bias) {
     const bool pass = pass_current;
+    if (pass && tree_mode && !has_mimic && !nle_current && !a_current && !m_current) {
+      // The three passes at once on the step's forward pass (the same bits).
+      zero_a.setZero(nv);
+      dense_sensor_passes(model, data, q, v, zero_a);
+      nle = data.nle;
+      nle_current = a_current = true;
+      symmetric_mass_matrix();
+    }
     sensor_force(tau, true);
     bias_accelerations();  // A ddq = bias_2 - bias_1 (eq. 19)
     for (int i = 0; i < 2; ++i)
