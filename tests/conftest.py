@@ -133,6 +133,23 @@ def ur5_pair() -> CooperativeSystem:
 
 
 @pytest.fixture(scope="session")
+def drifted_state():
+    """``drifted_state(system, seed) -> (q, v, rng)``: a state off the equilibrium, joints and
+    deflections perturbed, moving (the kernel's tests start from it)."""
+
+    def drifted(system, seed: int):
+        fm = system.fmodel
+        rng = np.random.default_rng(seed)
+        dq = np.zeros(system.nv)
+        dq[fm.theta_idx_v] = 0.02 * rng.standard_normal(fm.n_theta)
+        dq[fm.e_idx_v] = 1e-4 * rng.standard_normal(fm.n_e)
+        q = pin.integrate(system.model, system.q0, dq)
+        return q, 0.05 * rng.standard_normal(system.nv), rng
+
+    return drifted
+
+
+@pytest.fixture(scope="session")
 def flexarm_command() -> list[str]:
     """The installed ``flexarm`` console script, as an argv prefix."""
     scripts = Path(sysconfig.get_path("scripts"))

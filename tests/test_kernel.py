@@ -78,21 +78,9 @@ def system(request):
     return request.getfixturevalue(request.param)
 
 
-def drifted_state(system, seed: int):
-    """A state off the equilibrium: joints and deflections perturbed, moving."""
-    fm = system.fmodel
-    rng = np.random.default_rng(seed)
-    dq = np.zeros(system.nv)
-    dq[fm.theta_idx_v] = 0.02 * rng.standard_normal(fm.n_theta)
-    dq[fm.e_idx_v] = 1e-4 * rng.standard_normal(fm.n_e)
-    q = pin.integrate(system.model, system.q0, dq)
-    v = 0.05 * rng.standard_normal(system.nv)
-    return q, v, rng
-
-
 # ------------------------------------------------------------- the model
 @needs_kernel
-def test_the_model_reaches_cpp_by_serialization_and_gives_pinocchios_terms(system):
+def test_the_model_reaches_cpp_by_serialization_and_gives_pinocchios_terms(system, drifted_state):
     kern = fk.StepKernel(system, 1e-3)
     assert kern._k.model_string() == system.model.saveToString()
     q, v, _ = drifted_state(system, 1)
@@ -111,7 +99,7 @@ def test_the_model_reaches_cpp_by_serialization_and_gives_pinocchios_terms(syste
 # ------------------------------------------------------------- the step
 @needs_kernel
 @pytest.mark.parametrize("implicit_springs", [False, True])
-def test_a_control_period_is_the_python_steps(system, implicit_springs):
+def test_a_control_period_is_the_python_steps(system, implicit_springs, drifted_state):
     """15 steps with the servo held: q, v, impulse and closure as SemiImplicitEuler."""
     q, v, rng = drifted_state(system, 2)
     fm = system.fmodel
@@ -134,7 +122,7 @@ def test_a_control_period_is_the_python_steps(system, implicit_springs):
 
 
 @needs_kernel
-def test_the_implicit_springs_change_the_step_as_dt2_K(adam):
+def test_the_implicit_springs_change_the_step_as_dt2_K(adam, drifted_state):
     """With implicit springs the step differs, by the dt^2 K term only (checked in Python)."""
     q, v, _ = drifted_state(adam, 3)
     out = []
@@ -153,7 +141,7 @@ def test_the_implicit_springs_change_the_step_as_dt2_K(adam):
 # ---------------------------------------------------------- the sensors
 @needs_kernel
 @pytest.mark.parametrize("sensor_solver", fk.SENSOR_SOLVERS)
-def test_wrist_sensors_are_forward_dynamics(system, sensor_solver):
+def test_wrist_sensors_are_forward_dynamics(system, sensor_solver, drifted_state):
     """Both sensor solves against the Python path's (ProxSuite to eps_abs = 1e-10)."""
     q, v, rng = drifted_state(system, 4)
     tau = rng.standard_normal(system.fmodel.n_theta)
@@ -170,7 +158,7 @@ def test_wrist_sensors_are_forward_dynamics(system, sensor_solver):
 
 
 @needs_kernel
-def test_tree_wrist_sensors_solve_their_kkt_system_to_rounding(system):
+def test_tree_wrist_sensors_solve_their_kkt_system_to_rounding(system, drifted_state):
     """sensor_solver="tree" is a direct solve: the KKT conditions of eqs. (19)-(22),
     H x + g + A^T lambda = 0 and A x = b, built in Python (crba, rnea: independent of the
     tree), hold to ~100 ulp of the terms' sizes, where ProxSuite stops at eps_abs."""
@@ -204,7 +192,7 @@ def test_the_sensor_solver_is_checked_and_read_from_the_environment(adam, monkey
 
 
 @needs_kernel
-def test_task_sample_is_the_controllers_measurement(adam):
+def test_task_sample_is_the_controllers_measurement(adam, drifted_state):
     q, v, rng = drifted_state(adam, 5)
     fm = adam.fmodel
     tau = rng.standard_normal(fm.n_theta)
@@ -244,7 +232,7 @@ def test_task_sample_is_the_controllers_measurement(adam):
 
 
 @needs_kernel
-def test_record_is_advance_then_task_sample_bit_for_bit(system):
+def test_record_is_advance_then_task_sample_bit_for_bit(system, drifted_state):
     """One call: the period as advance(), then the sample as task_sample() with the
     scenario's servo torque gain (command - theta_dot) + tau_ff, bit for bit (these
     are the law's inputs), into the record row and in the layouts the law is given."""

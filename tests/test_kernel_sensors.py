@@ -20,7 +20,6 @@ from __future__ import annotations
 import platform
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 from flexarm import kernel as fk
@@ -38,17 +37,6 @@ ROUND = 100 * np.finfo(float).eps
 )
 def system(request):
     return adam_system(**request.param)
-
-
-def _state(system, seed: int):
-    """A state off the equilibrium: joints and deflections perturbed, moving."""
-    fm = system.fmodel
-    rng = np.random.default_rng(seed)
-    dq = np.zeros(system.nv)
-    dq[fm.theta_idx_v] = 0.02 * rng.standard_normal(fm.n_theta)
-    dq[fm.e_idx_v] = 1e-4 * rng.standard_normal(fm.n_e)
-    q = pin.integrate(system.model, system.q0, dq)
-    return q, 0.05 * rng.standard_normal(system.nv), rng
 
 
 def _same(a, b, name):
@@ -72,7 +60,7 @@ def _check_sensors(system, states):
         assert a.rank == b.rank
 
 
-def test_the_fused_passes_give_pinocchios_sensors(system):
+def test_the_fused_passes_give_pinocchios_sensors(system, drifted_state):
     """Three states in turn: the first solve of each kernel's QP and two warm-started ones.
 
     Every model has massless bodies (the link models' intermediate joints), whose world
@@ -83,15 +71,15 @@ def test_the_fused_passes_give_pinocchios_sensors(system):
     assert any(model.inertias[j].mass == 0.0 for j in range(1, model.njoints))
     states = []
     for seed in (1, 2, 3):
-        q, v, rng = _state(system, seed)
+        q, v, rng = drifted_state(system, seed)
         states.append((q, v, rng.standard_normal(system.fmodel.n_theta)))
     _check_sensors(system, states)
 
 
-def test_the_fused_passes_read_the_steps_own_forward_pass(adam):
+def test_the_fused_passes_read_the_steps_own_forward_pass(adam, drifted_state):
     """After steps the sensors use the placements of the step's last forward pass (the
     scenario's case), not those of set_state: the same sensors as Pinocchio's passes there."""
-    q, v, rng = _state(adam, 4)
+    q, v, rng = drifted_state(adam, 4)
     kern = fk.StepKernel(adam, 1e-3)
     kern.set_state(q, v)
     tau = rng.standard_normal(adam.fmodel.n_theta)
