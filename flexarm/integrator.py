@@ -117,7 +117,6 @@ class SemiImplicitEuler:
         sel = system.constrained_idx
         self._select = None if sel.size == 6 else sel
         self.last_impulse = np.zeros(system.n_constraints)
-        self._n_theta = system.fmodel.n_theta
         # Revolute and prismatic joints only: pin.integrate is q + dq, the same sums.
         self._vector_space = all(j.shortname() in _VECTOR_JOINTS for j in system.model.joints[1:])
         self._integrate = None if self._vector_space else self._q_next  # the direct step's
@@ -153,7 +152,7 @@ class SemiImplicitEuler:
             tau, servo_gain, velocity_command = check_step_inputs(
                 self.system, state, tau, servo_gain, velocity_command
             )
-        direct = self._direct
+        direct = self._direct  # _advance for one step, without its period's bookkeeping
         if direct is not None:
             out = direct.advance(
                 state, 1, tau, servo_gain, velocity_command, self._integrate, False

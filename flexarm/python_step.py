@@ -76,7 +76,6 @@ class DirectStep:
         self._rows = system.constrained_idx
         self._select = None if self._rows.size == 6 else self._rows
         self._kept = {}  # pattern of G_ii > tol2 -> _kept_rows(pattern)
-        self._last_rows = _ALL  # the rows of the last _rows_of
         self._linear = _LinearForce(fm, system.nv, d_struct, self._E_dt)
         self._gain_key = self._linear_map = None
 
@@ -108,11 +107,10 @@ class DirectStep:
         W, d, x_cmd = self._force_map(servo_gain, velocity_command)
         rows_of, forward, S_f, c_max = self._rows_of, pin.forwardDynamics, None, 0.0
         for k in range(n):
-            J1, J2 = state.object_jacobians
-            kept = rows_of(J1 - J2)
+            kept = rows_of(state.relative_jacobian())
             if kept is None:
                 return self._advanced(k, data, S_f, c_max)
-            A, S_c, S_f = kept
+            _, A, S_c, S_f = kept
             v, c = state.v, state.closure_error()
             if track and k:  # the closure after the last step (NaN carries on to the end)
                 c_max = max(c_max, max(map(abs, c.tolist())))
@@ -187,10 +185,10 @@ class DirectStep:
             :class:`Kept`; ``None`` if the rows are dependent.
         """
         kept = self._rows_of(A)
-        return None if kept is None else Kept(self._last_rows, *kept)
+        return None if kept is None else Kept(*kept)
 
     def _rows_of(self, A):
-        """:meth:`kept_rows` as ``(A_r, S_c, S_f)`` (the step's loop), ``None`` if dependent."""
+        """:meth:`kept_rows` as a plain tuple (the step's loop), ``None`` if dependent."""
         if self._select is not None:
             A = A.take(self._select, 0)
         G = A.dot(A.T)
@@ -204,8 +202,7 @@ class DirectStep:
         rows, S_c, S_f, r = kept
         if r > 1 and _dpstrf(G.T, tol2, 0, 1)[2] < r:  # G.T: G, in Fortran order
             return None
-        self._last_rows = rows
-        return (A if rows is _ALL else A.take(rows, 0)), S_c, S_f
+        return rows, (A if rows is _ALL else A.take(rows, 0)), S_c, S_f
 
 
 class Kept(NamedTuple):

@@ -22,33 +22,17 @@ the bodies' inertias (a payload set on ``model.inertias``, as
 answers that read the dynamics (statics, spring frequency, the kernel's arguments) key
 on one :func:`dynamics_key` of all of them, so that none of them can miss one. An
 entry's arrays are read-only; a caller that hands one on copies it.
-
-**A run's keys read once.** Reading a key costs tens of microseconds (the inertias body
-by body; the limits, copied out of the model), and a run asks for the dynamics key four
-times (statics, spring frequency, kernel, rest start) and the limits' twice (the law's
-limits, the result's bounds). Within :func:`keys_held` (a run, which edits nothing of its
-system) each key's first read (:func:`held_key`) is kept and answered to the others, on
-this thread only; outside it, every call reads the system afresh.
 """
 
 from __future__ import annotations
 
-import contextlib
-import threading
 import weakref
-from collections.abc import Callable, Hashable, Iterator
+from collections.abc import Callable, Hashable
 from typing import TypeVar
 
 import numpy as np
 
-__all__ = [
-    "MAX_ENTRIES",
-    "clear_system_memo",
-    "dynamics_key",
-    "held_key",
-    "keys_held",
-    "system_memo",
-]
+__all__ = ["MAX_ENTRIES", "clear_system_memo", "dynamics_key", "system_memo"]
 
 #: Most entries kept per system; beyond, its entries start over (a loop over many
 #: configurations of one system does not grow the memo without bound).
@@ -57,7 +41,6 @@ MAX_ENTRIES = 64
 T = TypeVar("T")
 
 _MEMO: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_HELD = threading.local()  # .keys: {id(system): (system, {name: its key read once})}
 
 
 def system_memo(system, key: Hashable, compute: Callable[[], T]) -> T:
@@ -97,53 +80,9 @@ def dynamics_key(system) -> tuple[bytes, ...]:
     gravity, and the springs' stiffness, damping and rest deflections. Part of the key
     of every answer that reads the dynamics, so that an input edited in place is
     asked afresh (~15 us: the inertias are read body by body, through ``tolist``'s
-    references to the model's own, not a copy of each). Within :func:`keys_held` of
-    ``system``, read once.
+    references to the model's own, not a copy of each).
     """
-    return held_key(system, "dynamics", lambda: _read_dynamics_key(system))
-
-
-def _read_dynamics_key(system) -> tuple[bytes, ...]:
-    """:func:`dynamics_key` read from the system."""
     model, fm = system.model, system.fmodel
     inertias = np.array([inertia.toDynamicParameters() for inertia in model.inertias.tolist()])
     edited = (inertias, model.armature, model.gravity.linear, fm.K, fm.C, fm.e_rest)
     return tuple(np.asarray(a).tobytes() for a in edited)
-
-
-def held_key(system, name: str, read: Callable[[], T]) -> T:
-    """``read()``, a key of what may be edited in place: once within :func:`keys_held`.
-
-    Args:
-        system: The system the key is read from.
-        name: Which key (``"dynamics"``, ``"limits"``).
-        read: Reads it from the system (afresh at every call outside the scope).
-    """
-    slot = getattr(_HELD, "keys", {}).get(id(system))
-    if slot is None or slot[0] is not system:
-        return read()
-    keys = slot[1]
-    if name not in keys:
-        keys[name] = read()
-    return keys[name]
-
-
-@contextlib.contextmanager
-def keys_held(system) -> Iterator[None]:
-    """Within: each :func:`held_key` of ``system`` read once, on this thread.
-
-    For a caller that edits nothing of ``system`` inside (a run:
-    :func:`flexarm.control.run_experiment`). Nested for the same system, the outer one
-    holds; an exception inside ends it as leaving does.
-    """
-    held = getattr(_HELD, "keys", None)
-    if held is None:
-        held = _HELD.keys = {}
-    if id(system) in held:
-        yield
-        return
-    held[id(system)] = (system, {})
-    try:
-        yield
-    finally:
-        del held[id(system)]

@@ -204,51 +204,12 @@ def test_inertias_edited_in_place_are_asked_afresh(system):
     assert fresh == _system_args(system)["model"]
 
 
-def test_a_held_dynamics_key_is_read_once_and_only_inside(system, monkeypatch):
-    """Inside keys_held the key is read once (and is the key read afresh); outside,
-    after an exception, for another system and on another thread it is read each time."""
-    import threading
-
-    reads = []
-    read = system_cache._read_dynamics_key
-    monkeypatch.setattr(system_cache, "_read_dynamics_key", lambda s: reads.append(s) or read(s))
-    key = read(system)
-    other = adam_system()
-    with system_cache.keys_held(system):
-        assert system_cache.dynamics_key(system) == key
-        with system_cache.keys_held(system):  # nested: the outer one holds
-            assert system_cache.dynamics_key(system) is system_cache.dynamics_key(system)
-        assert system_cache.dynamics_key(system) == key and reads == [system]
-        system_cache.dynamics_key(other)
-        system_cache.dynamics_key(other)
-        assert reads == [system, other, other]  # another system: not held
-        thread = threading.Thread(target=system_cache.dynamics_key, args=(system,))
-        thread.start()
-        thread.join()
-        assert reads == [system, other, other, system]  # another thread: not held
-    reads.clear()
-    system.model.gravity.linear = np.array([0.0, -0.5, -9.81])  # [m/s^2], edited after
-    assert system_cache.dynamics_key(system) != key and len(reads) == 1
-    with pytest.raises(RuntimeError), system_cache.keys_held(system):
-        raise RuntimeError("inside")
-    system_cache.dynamics_key(system)
-    system_cache.dynamics_key(system)
-    assert len(reads) == 3  # the scope ended with the exception
-
-
-def test_a_runs_limits_are_read_once_and_an_edit_between_runs_is_seen(system):
-    """The law's limits and the result's bounds share one read of the limits within a run;
-    a velocity limit edited in place before the next run is that run's (a fresh read)."""
+def test_a_limit_edited_between_runs_is_the_next_runs(system):
+    """A velocity limit edited in place before the next run is that run's (a fresh read),
+    in the law's limits and in the result's bounds."""
     from flexarm.control import Experiment, run_experiment
     from flexarm.control.scenario.result import _theta_bounds
 
-    reads = []
-    with system_cache.keys_held(system):
-        for _ in range(3):
-            system_cache.held_key(system, "limits", lambda: reads.append(1) or "key")
-    assert reads == [1]
-    system_cache.held_key(system, "limits", lambda: reads.append(1) or "key")
-    assert reads == [1, 1]  # outside: every call reads
     exp = Experiment(duration=0.05)
     run_experiment(system, "paper", exp)
     before = JointLimits.from_system(system)

@@ -55,7 +55,7 @@ from flexarm.exceptions import InvalidInputError
 from flexarm.input_checks import as_finite_vector
 from flexarm.joints import bounded_joints, limits_key
 from flexarm.state import SystemState
-from flexarm.system_cache import held_key, system_memo
+from flexarm.system_cache import system_memo
 from flexarm.workspace import (
     U_MATRIX,
     hand_to_stick,
@@ -137,7 +137,7 @@ class JointLimits:
     @classmethod
     def from_system(cls, system: CooperativeSystem) -> JointLimits:
         """The limits Pinocchio read from the URDFs (continuous joints: none), once per system."""
-        key = ("joint_limits", cls, *held_key(system, "limits", lambda: limits_key(system.model)))
+        key = ("joint_limits", cls, *limits_key(system.model))
         return system_memo(system, key, lambda: cls._read(system))
 
     @classmethod

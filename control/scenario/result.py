@@ -20,7 +20,7 @@ from flexarm.control.laws.posture import joint_angles, theta_q_indices
 from flexarm.control.scenario.experiment import theta_names
 from flexarm.exceptions import InvalidInputError
 from flexarm.joints import bounded_joints, limit_violations, limits_key
-from flexarm.system_cache import held_key, system_memo
+from flexarm.system_cache import system_memo
 from flexarm.workspace import rotation_vectors
 
 __all__ = [
@@ -166,8 +166,7 @@ def _theta_bounds(system) -> tuple:
             arr.flags.writeable = False
         return out
 
-    limits = held_key(system, "limits", lambda: limits_key(system.model))
-    return system_memo(system, ("theta_bounds", *limits), bounds)
+    return system_memo(system, ("theta_bounds", *limits_key(system.model)), bounds)
 
 
 def report_columns(system, t, z, h, rotation_object_to_world, q, rotation_initial) -> np.ndarray:

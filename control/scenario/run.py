@@ -57,7 +57,6 @@ from flexarm.cooperative import CooperativeSystem
 from flexarm.deflection_range import deflection_warning
 from flexarm.exceptions import ConvergenceError, FlexarmWarning, InvalidInputError, SolverError
 from flexarm.kernel import use_kernel
-from flexarm.system_cache import keys_held
 
 __all__ = [
     "CSV_COLUMNS",
@@ -126,8 +125,7 @@ def run_experiment(
     """
     given = (plant, contact, system, law, experiment, servo, controller, max_steps)
     choice, system, exp = _checked_inputs(*given)
-    with keys_held(system):  # a run edits nothing of its system: its keys read once
-        return _set_up_and_run(choice, system, exp, (law, servo, controller), kernel, progress)
+    return _set_up_and_run(choice, system, exp, (law, servo, controller), kernel, progress)
 
 
 def _set_up_and_run(choice, system, exp, law_inputs: tuple, kernel, progress):
