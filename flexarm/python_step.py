@@ -44,6 +44,8 @@ import scipy.linalg.lapack
 __all__ = ["Advanced", "DirectStep", "Kept"]
 
 _dpstrf = scipy.linalg.lapack.dpstrf
+_WORLD = pin.Convention.WORLD
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Every row kept.
 _ALL = slice(None)
 
@@ -84,8 +86,12 @@ class DirectStep:
 
         Each step: the rows' tests, the generalised force, the Baumgarte term
         from the state's closure error, one ``forwardDynamics``, :math:`v^+ = v +
-        \\Delta v`, :math:`q^+` by ``integrate(q, v^+ \\Delta t)`` and the state's
-        :meth:`~flexarm.state.SystemState.update_for_step` (the pass the next step reads).
+        \\Delta v`, :math:`q^+` by ``integrate(q, v^+ \\Delta t)`` and
+        the pass the next step reads (Pinocchio's ``crba`` in the world convention and
+        ``nonLinearEffects``, the object frames' Jacobians and placements, the closure
+        error). The loop keeps these in locals and hands the state its last pass
+        (:meth:`~flexarm.state.SystemState.set_stepped`): the state's method calls and
+        attribute writes, each step, cost ~10 % of it.
 
         Args:
             state: The state, advanced in place.
@@ -105,16 +111,30 @@ class DirectStep:
         model, data, dt, inv_dt = state.model, state.data, self.dt, self._inv_dt
         th, e_q, e_rest, jd, E_dt = self._th, self._e_q, self._e_rest, self._jd, self._E_dt
         W, d, x_cmd = self._force_map(servo_gain, velocity_command)
-        rows_of, forward, S_f, c_max = self._rows_of, pin.forwardDynamics, None, 0.0
+        rows_of, forward = self._rows_of, pin.forwardDynamics
+        crba, nle, jacobian, placement, log3 = (
+            pin.crba,
+            pin.nonLinearEffects,
+            pin.getFrameJacobian,
+            pin.updateFramePlacement,
+            pin.log3,
+        )
+        of1, of2 = state._object_frames
+        # The step matrix is written over the pass's mass matrix (upper triangle): views.
+        H_dt, H_dt_diag = state.tree_matrix()
+        # The loop holds the state's terms in locals and hands the last pass back.
+        q, v = state.q, state.v
+        (J1, J2), (T1, T2) = state.object_jacobians, state.transform_object_to_world
+        c = state.closure_error()
+        S_f, closures = None, [] if track else None
         for k in range(n):
-            kept = rows_of(state.relative_jacobian())
+            kept = rows_of(J1 - J2)
             if kept is None:
-                return self._advanced(k, data, S_f, c_max)
+                if k:
+                    state.set_stepped(q, v, (J1, J2), (T1, T2), c)
+                return self._advanced(k, data, S_f, closures)
             _, A, S_c, S_f = kept
-            v, c = state.v, state.closure_error()
-            if track and k:  # the closure after the last step (NaN carries on to the end)
-                c_max = max(c_max, max(map(abs, c.tolist())))
-            x = state.q.take(e_q)
+            x = q.take(e_q)
             if e_rest is not None:
                 x -= e_rest
             tau_tree = W.dot(np.concatenate((x, v) if x_cmd is None else (x, v, x_cmd)))
@@ -123,23 +143,34 @@ class DirectStep:
             d_k = d if jd is None else self._friction(v, d, tau_tree)
             gamma = A.dot(v)  # -b_r = beta c_r / dt + A_r v
             gamma += S_c.dot(c)
-            H_dt, H_dt_diag = state.tree_matrix()  # the state's M, overwritten by H / dt
             H_dt *= inv_dt
             H_dt_diag += d_k
             if E_dt is not None:
                 H_dt += E_dt
-            v_next = v + forward(model, data, tau_tree, A, gamma, 0.0)
-            dq = v_next * dt
-            state.update_for_step(
-                state.q + dq if integrate is None else integrate(state.q, dq), v_next
+            v = v + forward(model, data, tau_tree, A, gamma, 0.0)
+            dq = v * dt
+            q = q + dq if integrate is None else integrate(q, dq)
+            # The pass the next step reads (SystemState.set_stepped): crba in the world
+            # convention (placements, joint Jacobians, M's upper triangle), h + g.
+            crba(model, data, q, _WORLD)
+            nle(model, data, q, v)
+            J1, J2 = jacobian(model, data, of1, _LWA), jacobian(model, data, of2, _LWA)
+            T1, T2 = placement(model, data, of1), placement(model, data, of2)
+            # flexarm.state.closure_of, written out (a call costs ~2 % of the step)
+            c = np.concatenate(
+                (T1.translation - T2.translation, log3(T1.rotation.dot(T2.rotation.T)))
             )
-        if track and n:
-            c_max = max(c_max, float(np.abs(state.closure_error()).max()))
-        return self._advanced(n, data, S_f, c_max)
+            if track:
+                closures.append(c)
+        if n:
+            state.set_stepped(q, v, (J1, J2), (T1, T2), c)
+        return self._advanced(n, data, S_f, closures)
 
-    def _advanced(self, k: int, data, S_f, c_max: float) -> Advanced:
+    def _advanced(self, k: int, data, S_f, closures) -> Advanced:
         """:class:`Advanced` after ``k`` steps: the last one's multiplier is still the data's
-        (the state's passes do not write it)."""
+        (the state's passes do not write it); the largest of the closure errors after
+        each step, if tracked (one reduction a period; NaN carries through it)."""
+        c_max = float(np.abs(closures).max()) if closures else 0.0
         if not k:
             return Advanced(0, None, None, c_max)
         f_r = S_f.dot(data.lambda_c)

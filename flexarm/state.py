@@ -20,7 +20,7 @@ import pinocchio as pin
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError
 
-__all__ = ["SystemState"]
+__all__ = ["SystemState", "closure_of"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _WORLD = pin.Convention.WORLD
@@ -93,24 +93,31 @@ class SystemState:
         self._stale = False
         self._read_pass()
 
-    def update_for_step(self, q, v) -> None:
-        """Set ``(q, v)`` (unchecked) with the pass the physics step reads, no more.
+    def set_stepped(self, q, v, object_jacobians, transforms, closure) -> None:
+        """Take ``(q, v)`` and the terms of the physics step's pass that ran at it (unchecked).
 
-        Pinocchio's ``crba`` (world convention) and ``nonLinearEffects``: the mass
-        matrix, the joints' placements and Jacobians, hence the object frames'
-        Jacobians and placements, are :meth:`update`'s bit for bit; :math:`h + g`
-        (``data.nle``, which the next step reads) to rounding. Every other term
-        (:attr:`M`, :attr:`nle`, :attr:`bias_object`, the hands') is read through
-        :meth:`update`'s pass, run once on first use. For
-        :meth:`flexarm.python_step.DirectStep.advance`.
+        For :meth:`flexarm.python_step.DirectStep.advance`: Pinocchio's ``crba`` in
+        the world convention and ``nonLinearEffects`` ran on :attr:`data` at ``(q,
+        v)``, no more. The mass matrix, the joints' placements and Jacobians, hence
+        the object frames' Jacobians and placements, are :meth:`update`'s bit for
+        bit; :math:`h + g` (``data.nle``, which the next step reads) to rounding.
+        Every other term (:attr:`M`, :attr:`nle`, :attr:`bias_object`, the hands')
+        is read through :meth:`update`'s pass, run again on first use.
+
+        Args:
+            q, v: The configuration and velocity the pass ran at.
+            object_jacobians: The object frames' Jacobians ``(J_b1, J_b2)`` of the pass.
+            transforms: Their placements ``(T_b1, T_b2)`` (``pin.SE3``, ``data.oMf``'s).
+            closure: :func:`closure_of` the placements, or ``None`` (made on first use).
         """
         self.q = q
         self.v = v
-        model, data = self.model, self.data
-        pin.crba(model, data, q, _WORLD)
-        pin.nonLinearEffects(model, data, q, v)
         self._stale = True
-        self._read_pass()
+        self.object_jacobians = object_jacobians
+        self.transform_object_to_world = transforms
+        self._M = self._nle = self._J_object = self._hand = None
+        self._closure = closure
+        self._bias_valid = False
 
     def _read_pass(self) -> None:
         """The object frames' terms of the last pass; the rest read on first use."""
@@ -166,7 +173,8 @@ class SystemState:
 
     def _restore(self) -> None:
         """Run :meth:`update`'s pass again if the data does not hold it: the step overwrote
-        its mass matrix (a step that failed), or :meth:`update_for_step` ran a partial pass."""
+        its mass matrix (a step that failed), or the physics step left its partial pass
+        (:meth:`set_stepped`)."""
         if self._stale:
             pin.computeAllTerms(self.model, self.data, self.q, self.v)
             self._stale = False
@@ -224,10 +232,7 @@ class SystemState:
         [m, rad]; its time derivative is :math:`(J_{b1} - J_{b2})\\dot q` near closure.
         """
         if self._closure is None:
-            T1, T2 = self.transform_object_to_world
-            self._closure = np.concatenate(
-                (T1.translation - T2.translation, pin.log3(T1.rotation.dot(T2.rotation.T)))
-            )
+            self._closure = closure_of(*self.transform_object_to_world)
         return self._closure
 
     def spring_force(self) -> np.ndarray:
@@ -239,3 +244,19 @@ class SystemState:
         kinetic = 0.5 * float(self.v @ self.M @ self.v)
         gravity = float(pin.computePotentialEnergy(self.model, self.data, self.q))
         return kinetic + gravity + self.system.fmodel.spring_energy(self.q)
+
+
+def closure_of(transform_b1_to_world: pin.SE3, transform_b2_to_world: pin.SE3) -> np.ndarray:
+    """Grasp closure error of two object-frame placements (:meth:`SystemState.closure_error`).
+
+    .. math::
+
+        c = \\begin{bmatrix} p_{b1} - p_{b2} \\\\ \\log(R_{b1} R_{b2}^T) \\end{bmatrix}
+
+    Returns:
+        ``(6,)`` [m, rad].
+    """
+    T1, T2 = transform_b1_to_world, transform_b2_to_world
+    return np.concatenate(
+        (T1.translation - T2.translation, pin.log3(T1.rotation.dot(T2.rotation.T)))
+    )

@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from flexarm.integrator import SemiImplicitEuler
 from flexarm.state import SystemState
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -75,15 +76,20 @@ def test_the_terms_survive_an_overwritten_matrix(adam, moving):
 
 @pytest.mark.parametrize("system_name", ["adam", "ur5_pair"])
 def test_the_step_pass_reads_as_the_full_pass(request, system_name):
-    """update_for_step's partial pass (crba, nonLinearEffects): the object frames' Jacobians
-    and placements are computeAllTerms's bit for bit (the same kinematics recursion), its
-    h + g to rounding; every term read afterwards is the full pass's, bit for bit."""
+    """The physics step's own pass (crba, nonLinearEffects; DirectStep.advance, handed to the
+    state by set_stepped): the object frames' Jacobians and placements and the closure error
+    are computeAllTerms's bit for bit (the same kinematics recursion, closure_of's
+    arithmetic), its h + g to rounding; every term read afterwards is the full pass's."""
     system = request.getfixturevalue(system_name)
     rng = np.random.default_rng(11)
-    q = system.q0 + 0.02 * rng.standard_normal(system.nq)
-    v = 0.3 * rng.standard_normal(system.nv)
-    full, step = SystemState(system, q, v), SystemState(system)
-    step.update_for_step(q, v)
+    q0 = system.q0 + 0.02 * rng.standard_normal(system.nq)
+    v0 = 0.3 * rng.standard_normal(system.nv)
+    step = SystemState(system, q0, v0)
+    integrator = SemiImplicitEuler(system, 1e-3)
+    assert integrator._direct.advance(step, 1, None, None, None, None, False).steps == 1
+    q, v = step.q, step.v
+    assert not np.array_equal(q, q0)
+    full = SystemState(system, q, v)
     for a, b in zip(step.object_jacobians, full.object_jacobians, strict=True):
         np.testing.assert_array_equal(a, b)
     for a, b in zip(step.transform_object_to_world, full.transform_object_to_world, strict=True):
