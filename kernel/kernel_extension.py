@@ -88,9 +88,12 @@ def kernel_extension() -> Pybind11Extension:
             ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", None),
         ],
         # No -march/-ffast-math: the portable SSE2 code path, as ProxSuite's portable
-        # build that flexarm loads in Python, so that results are reproducible.
+        # build that flexarm loads in Python, so that results are reproducible. -O3
+        # (GCC's inlining and loop optimisations, no reassociation) gives the same bits
+        # as -O2 and a ~4 % quicker step (docs/performance.md, "The build's
+        # optimisation level").
         extra_compile_args=[
-            "-O2",
+            "-O3",
             "-g0",
             "-Wno-deprecated-declarations",
             "-Wno-maybe-uninitialized",

@@ -40,26 +40,26 @@ __all__ = [
     "say",
 ]
 
-#: CPU seconds of each unit, g++ 12 -O2, measured one at a time on the 2-core
+#: CPU seconds of each unit, g++ 12 -O3, measured one at a time on the 2-core
 #: development machine (user time, so independent of its load): the order and
 #: the estimate; a unit not listed counts as their mean.
 UNIT_SECONDS = {
-    "kernel/src/sensors.cpp": 79.4,
-    "kernel/src/step.cpp": 72.9,
-    "kernel/src/tree.cpp": 63.1,
-    "kernel/src/kkt.cpp": 62.9,
-    "kernel/src/model_io.cpp": 28.4,
-    "kernel/bindings.cpp": 20.5,
-    "kernel/src/control.cpp": 17.9,
-    "kernel/src/schur.cpp": 15.5,
-    "kernel/src/hybrid_law.cpp": 6.3,
-    "kernel/src/hybrid_terms.cpp": 2.6,
-    "kernel/src/law_kinematics.cpp": 61.7,
-    "kernel/src/box_qp.cpp": 30.2,
-    "kernel/src/lookahead.cpp": 15.9,
-    "kernel/src/law_terms.cpp": 12.3,
-    "kernel/src/qp_law.cpp": 9.5,
-    "kernel/src/qp_run.cpp": 1.7,
+    "kernel/src/sensors.cpp": 88.57,
+    "kernel/src/law_kinematics.cpp": 87.1,
+    "kernel/src/step.cpp": 66.24,
+    "kernel/src/tree.cpp": 64.38,
+    "kernel/src/kkt.cpp": 60.24,
+    "kernel/src/box_qp.cpp": 36.82,
+    "kernel/src/model_io.cpp": 35.24,
+    "kernel/bindings.cpp": 23.05,
+    "kernel/src/control.cpp": 19.67,
+    "kernel/src/law_terms.cpp": 17.72,
+    "kernel/src/lookahead.cpp": 16.69,
+    "kernel/src/schur.cpp": 14.75,
+    "kernel/src/qp_law.cpp": 12.29,
+    "kernel/src/hybrid_law.cpp": 6.71,
+    "kernel/src/qp_run.cpp": 2.97,
+    "kernel/src/hybrid_terms.cpp": 2.35,
 }
 #: Environment variables that set the number of parallel units (first found wins).
 JOBS_ENV = ("FLEXARM_BUILD_JOBS", "NPY_NUM_BUILD_JOBS")
