@@ -26,6 +26,17 @@ finds those routines among the process's loaded libraries and checks them agains
 NumPy on products of the law's shapes; without them (another BLAS, another
 platform) :func:`compiled_hybrid_law` returns ``None`` and the Python law runs.
 ``FLEXARM_COMPILED_LAW=0`` (:data:`LAW_ENV`) turns the compiled law off.
+
+**One exception, by default: the inverse.** Where the law is undamped and
+:math:`J_{D\theta}` has full column rank (``rank == n_theta <= 12``: the ADAM pair,
+the UR5 pair), the compiled law solves :math:`J_{D\theta}^{+} S K_{zp} e_z` as the
+least-squares problem it is, by Householder QR (a quarter of the SVD's cost, ~6 %
+of the section-6 run), wherever :math:`\\|R\\|_F \\|R^{-1}\\|_F` certifies that the
+SVD route's singular test could not fire; elsewhere, and with
+``FLEXARM_LAW_INVERSE=svd`` (:data:`INVERSE_ENV`), it forms the SVD's pseudo-inverse
+with the Python law's arithmetic, bit for bit. The two inverses are the same
+least-squares solution to rounding; the runs they give differ to rounding
+(``tests/test_compiled_law.py`` measures how far).
 """
 
 from __future__ import annotations
@@ -41,6 +52,8 @@ from .exceptions import InvalidInputError, SolverError
 from .kernel_path import _ext
 
 __all__ = [
+    "INVERSES",
+    "INVERSE_ENV",
     "LAW_ENV",
     "CompiledHybridLaw",
     "HeldState",
@@ -48,11 +61,17 @@ __all__ = [
     "TermConstants",
     "compiled_hybrid_law",
     "law_enabled",
+    "law_inverse",
     "no_terms",
 ]
 
 #: Environment variable: ``0``, ``off``, ``false`` or ``python`` run the Python law.
 LAW_ENV = "FLEXARM_COMPILED_LAW"
+#: Environment variable: the compiled law's inverse of J_Dtheta, one of :data:`INVERSES`.
+INVERSE_ENV = "FLEXARM_LAW_INVERSE"
+#: ``qr`` (default): least squares by Householder QR where certified regular;
+#: ``svd``: the SVD's pseudo-inverse always (the Python law's arithmetic).
+INVERSES = ("qr", "svd")
 
 # The CBLAS symbols of NumPy's BLAS builds: (gemm, gemv, 64-bit integers).
 _SYMBOLS = (
@@ -75,6 +94,14 @@ class NumpyBlas(NamedTuple):
     gemv: int
     ilp64: bool
     library: str
+
+
+def law_inverse() -> str:
+    """:data:`INVERSE_ENV`'s inverse (default ``"qr"``), checked against :data:`INVERSES`."""
+    name = os.environ.get(INVERSE_ENV, "").strip().lower() or "qr"
+    if name not in INVERSES:
+        raise InvalidInputError(INVERSE_ENV, name, f"one of {INVERSES}")
+    return name
 
 
 def law_enabled() -> bool:
@@ -297,6 +324,7 @@ def compiled_hybrid_law(
         blas.gemv,
         blas.ilp64,
     )
+    handle.least_squares = law_inverse() == "qr"
     return CompiledHybridLaw(handle, _terms_handle(terms or no_terms(), n_theta), n_theta)
 
 

@@ -376,7 +376,10 @@ PYBIND11_MODULE(_kernel, m) {
       .def(py::init(&make_law), py::arg("rate_gain"), py::arg("force_gain"), py::arg("xi_gain"),
            py::arg("integral_gain"), py::arg("servo_gain"), py::arg("integral"), py::arg("rank"),
            py::arg("damping_sq"), py::arg("singular_threshold"), py::arg("gemm"),
-           py::arg("gemv"), py::arg("ilp64"));
+           py::arg("gemv"), py::arg("ilp64"))
+      .def_readwrite("least_squares", &HybridLaw::least_squares,
+                     "theta_z by Householder QR where J_Dtheta is certified regular (default); "
+                     "False: the SVD's pseudo-inverse, the Python law's arithmetic bit for bit");
 
   py::class_<HybridTerms>(m, "HybridTerms", "The hybrid law's built-in terms (hybrid_terms.hpp)")
       .def(py::init(&make_terms), py::arg("kinematics"), py::arg("gravity"), py::arg("posture"),

@@ -1,12 +1,23 @@
 """The hybrid law compiled in the kernel (control/scenario/compiled_law.py, flexarm/kernel_law.py).
 
 The reference is the Python law on the same kernel plant (``FLEXARM_COMPILED_LAW=0``).
-Tolerance: none. The compiled law performs each of the Python law's elementwise
-IEEE operations in the same order and hands its four products to the BLAS routines
-NumPy's ``matmul`` calls, with NumPy's arguments; the sensor solve, the SVD and the
-physics are the kernel's on both paths. Every input of every operation is therefore
-the same double, so every recorded column must be the same double: a difference of
-any size is a bug (and would not stay small: the loop feeds it back).
+
+With the SVD's pseudo-inverse (``FLEXARM_LAW_INVERSE=svd``, and always for the
+damped law): tolerance none. The compiled law performs each of the Python law's
+elementwise IEEE operations in the same order and hands its four products to the
+BLAS routines NumPy's ``matmul`` calls, with NumPy's arguments; the sensor solve,
+the SVD and the physics are the kernel's on both paths. Every input of every
+operation is therefore the same double, so every recorded column must be the same
+double: a difference of any size is a bug (and would not stay small: the loop feeds
+it back).
+
+With the default least-squares route (Householder QR where J_Dtheta is certified
+regular): the same least-squares solution to rounding, a few ulps apart at every
+sample. How far that travels through the closed loop is measured, not guessed: the
+Python run is repeated with its pseudo-inverse scaled by ``1 ± 4 eps`` and ``1 ± 16
+eps``, and the compiled run must stay within four times the largest of those runs'
+differences of each column, plus the rounding of the column's own scale (8 eps), as
+tests/test_compiled_terms.py does for the compiled terms.
 """
 
 from __future__ import annotations
@@ -19,9 +30,9 @@ from flexarm.control.scenario import compiled_law as compiled_module
 from flexarm.control.scenario.experiment import Experiment
 from flexarm.control.scenario.run import run_experiment
 from flexarm.control.scenario.run_setup import prepare_run
-from flexarm.exceptions import SingularityError
+from flexarm.exceptions import InvalidInputError, SingularityError
 from flexarm.kernel import AVAILABLE, SENSOR_ENV, SENSOR_SOLVERS
-from flexarm.kernel_law import LAW_ENV, numpy_blas
+from flexarm.kernel_law import INVERSE_ENV, LAW_ENV, law_inverse, numpy_blas
 
 pytestmark = pytest.mark.skipif(not AVAILABLE, reason="the compiled kernel is not built")
 
@@ -70,8 +81,9 @@ def _run(monkeypatch, system, name, exp, compiled: bool, law=None):
 
 @pytest.mark.parametrize("sensors", SENSOR_SOLVERS)
 @pytest.mark.parametrize("name", ["paper", "integral"])
-def test_section6_bit_for_bit(monkeypatch, system, blas, name, sensors):
+def test_section6_with_the_svd_inverse_bit_for_bit(monkeypatch, system, blas, name, sensors):
     monkeypatch.setenv(SENSOR_ENV, sensors)  # the same sensor solve on both paths
+    monkeypatch.setenv(INVERSE_ENV, "svd")
     exp = Experiment()
     law_c, law_p = _law(system, name, exp), _law(system, name, exp)
     compiled, n_compiled = _run(monkeypatch, system, name, exp, True, law_c)
@@ -87,6 +99,57 @@ def test_section6_bit_for_bit(monkeypatch, system, blas, name, sensors):
     np.testing.assert_array_equal(law_c.integral_state, law_p.integral_state)
     if name == "integral":
         assert np.any(law_c.integral_state != 0.0)
+
+
+EPS = np.finfo(float).eps
+
+
+def _perturbed_python_runs(monkeypatch, system, name, exp) -> list:
+    """Python runs with the law's pseudo-inverse scaled by 1 +- 4 eps and 1 +- 16 eps."""
+    original = SymmetricHybridController._pinv
+    runs = []
+    for factor in (1 + 4 * EPS, 1 - 4 * EPS, 1 + 16 * EPS, 1 - 16 * EPS):
+        with monkeypatch.context() as m:
+            m.setattr(
+                SymmetricHybridController,
+                "_pinv",
+                lambda self, J, svd=None, f=factor: original(self, J, svd) * f,
+            )
+            runs.append(_run(m, system, name, exp, False)[0])
+    return runs
+
+
+@pytest.mark.parametrize("name", ["paper", "integral"])
+def test_section6_least_squares_to_rounding(monkeypatch, system, blas, name):
+    exp = Experiment()
+    compiled, n_compiled = _run(monkeypatch, system, name, exp, True)
+    python, _ = _run(monkeypatch, system, name, exp, False)
+    monkeypatch.setenv(INVERSE_ENV, "svd")
+    by_svd, _ = _run(monkeypatch, system, name, exp, True)
+    monkeypatch.delenv(INVERSE_ENV)
+    assert n_compiled == 1
+    # the route was taken: the QR run is not the SVD route's bits (which are Python's)
+    assert not np.array_equal(compiled.report, by_svd.report)
+    perturbed = _perturbed_python_runs(monkeypatch, system, name, exp)
+    for field in ARRAYS:
+        a, b = getattr(compiled, field), getattr(python, field)
+        if a is None or b is None:
+            assert a is b, field
+            continue
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        spread = max(np.abs(np.asarray(getattr(r, field), float) - b).max() for r in perturbed)
+        reach = 4 * spread + 8 * EPS * max(np.abs(b).max(), 1.0)
+        assert np.abs(a - b).max() <= reach, field
+
+
+def test_the_inverse_is_checked(monkeypatch):
+    monkeypatch.setenv(INVERSE_ENV, "lu")
+    with pytest.raises(InvalidInputError, match=INVERSE_ENV):
+        law_inverse()
+    monkeypatch.setenv(INVERSE_ENV, " SVD ")
+    assert law_inverse() == "svd"
+    monkeypatch.delenv(INVERSE_ENV)
+    assert law_inverse() == "qr"
 
 
 def test_damped_inverse_bit_for_bit(monkeypatch, system, blas):

@@ -21,6 +21,12 @@ against the libraries' sign-varying differences of about an ulp), and the compil
 run must stay within four times the largest of those runs' differences of each
 column (the loop's response to ulp-sized errors is irregular: steep ``tanh`` at a
 small velocity band), plus the rounding of the column's own scale (8 eps).
+
+The UR5 pair's square J_Dtheta takes the compiled law's default least-squares
+inverse (Householder QR, flexarm.kernel_law), the same solution as the Python law's
+pseudo-inverse to rounding: the bit-for-bit tests pin the SVD's pseudo-inverse
+(``FLEXARM_LAW_INVERSE=svd``), and the default is measured like a term, by the
+pseudo-inverse scaled by ``1 ± 4 eps`` and ``1 ± 16 eps``.
 """
 
 from __future__ import annotations
@@ -44,7 +50,7 @@ from flexarm.control.scenario.compiled_terms import term_constants
 from flexarm.control.scenario.run_setup import prepare_run
 from flexarm.exceptions import SingularityError
 from flexarm.kernel import AVAILABLE
-from flexarm.kernel_law import LAW_ENV
+from flexarm.kernel_law import INVERSE_ENV, LAW_ENV
 
 pytestmark = pytest.mark.skipif(not AVAILABLE, reason="the compiled kernel is not built")
 
@@ -124,6 +130,7 @@ def _fields(a, b):
 
 
 def test_gravity_and_velocity_feedforward_bit_for_bit(monkeypatch, ur5):
+    monkeypatch.setenv(INVERSE_ENV, "svd")  # the SVD's pseudo-inverse: Python's arithmetic
     cfg, _ = ur5
     assert cfg.experiment.gravity_compensation and cfg.experiment.velocity_feedforward
     compiled, python = _both(monkeypatch, ur5)
@@ -133,12 +140,21 @@ def test_gravity_and_velocity_feedforward_bit_for_bit(monkeypatch, ur5):
     assert np.abs(compiled.report).max() > 0
 
 
+def test_the_least_squares_inverse_to_rounding(monkeypatch, ur5):
+    # the default inverse of the square 12 x 12 J_Dtheta: Householder QR (kernel_law)
+    compiled, python = _both(monkeypatch, ur5)
+    perturbed = _perturbed_runs(monkeypatch, ur5, SymmetricHybridController, "_pinv")
+    _assert_within_rounding(compiled, python, perturbed)
+
+
 def test_friction_and_position_integral_to_rounding(monkeypatch, ur5_friction):
     cfg, _ = ur5_friction
     assert cfg.experiment.friction_feedforward and np.any(cfg.experiment.K_zi)
     compiled, python = _both(monkeypatch, ur5_friction)
     assert np.abs(python.feedforward_torque).max() > 0  # the term was exercised
     perturbed = _perturbed_runs(monkeypatch, ur5_friction, FrictionFeedforward, "torque")
+    # and the least-squares inverse of its square J_Dtheta (kernel_law)
+    perturbed += _perturbed_runs(monkeypatch, ur5_friction, SymmetricHybridController, "_pinv")
     _assert_within_rounding(compiled, python, perturbed)
 
 
@@ -157,7 +173,7 @@ def _perturbed_runs(monkeypatch, pair_cfg, cls, method: str) -> list:
     runs = []
     for factor in (1 + 4 * EPS, 1 - 4 * EPS, 1 + 16 * EPS, 1 - 16 * EPS):
         with monkeypatch.context() as m:
-            m.setattr(cls, method, lambda self, x, f=factor: original(self, x) * f)
+            m.setattr(cls, method, lambda self, *a, f=factor: original(self, *a) * f)
             runs.append(_run(m, pair_cfg, False)[0])
     return runs
 
@@ -182,6 +198,7 @@ def _assert_within_rounding(compiled, python, perturbed) -> None:
 
 def test_the_integrals_are_handed_back(monkeypatch, ur5):
     # the K_zi integral without friction: bit for bit, and zeta handed back to the term
+    monkeypatch.setenv(INVERSE_ENV, "svd")
     cfg, pair = ur5
     exp = dataclasses.replace(cfg.experiment, K_zi=5.0)
     states, runs = [], []

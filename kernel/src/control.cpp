@@ -18,7 +18,7 @@ TaskSample StepKernel::task_sample(const Vector& tau) {
   return out;
 }
 
-void StepKernel::task_sample_into(const Vector& tau, TaskSample& out) {
+void StepKernel::task_sample_into(const Vector& tau, TaskSample& out, bool with_svd) {
   Sensors& sens = sensors_;
   sense_into(tau, sens);
   Kinematics& kin = kin_;  // scratch (no allocations per sample)
@@ -69,6 +69,7 @@ void StepKernel::task_sample_into(const Vector& tau, TaskSample& out) {
   J.middleRows<3>(9) = (R_a.transpose() * J.middleRows<3>(9)).eval();
   out.rotation_object_to_world = R_a;
   // Its SVD, for the law's pseudo-inverse (SymmetricHybridController._pinv).
+  if (!with_svd) return;
   Eigen::JacobiSVD<Matrix>& svd = svd_;
   svd.compute(J, Eigen::ComputeThinU | Eigen::ComputeThinV);
   out.svd_U = svd.matrixU();
@@ -77,7 +78,7 @@ void StepKernel::task_sample_into(const Vector& tau, TaskSample& out) {
 }
 
 void StepKernel::record_sample(long k, double closure, const Vector& gain, const Vector& command,
-                               const Vector& tau_ff, const SampleBuffers& b) {
+                               const Vector& tau_ff, const SampleBuffers& b, bool with_svd) {
   const auto& th = theta_indices();
   const long nt = static_cast<long>(th.size());
   const long r = std::min<long>(12, nt);
@@ -91,7 +92,7 @@ void StepKernel::record_sample(long k, double closure, const Vector& gain, const
   for (long i = 0; i < nt; ++i) tau(i) = gain(i) * (command(i) - vel(th[i]));
   if (tau_ff.size()) tau += tau_ff;
   TaskSample& ts = sample_;
-  task_sample_into(tau, ts);
+  task_sample_into(tau, ts, with_svd);
   Eigen::Map<Vector>(b.z + 12 * k, 12) = ts.z;
   Eigen::Map<Vector>(b.h + 12 * k, 12) = ts.h;
   Eigen::Map<Matrix3>(b.rotation + 9 * k) = ts.rotation_object_to_world;
@@ -101,6 +102,7 @@ void StepKernel::record_sample(long k, double closure, const Vector& gain, const
   Eigen::Map<Vector>(b.tau + nt * k, nt) = tau;
   b.closure[k] = closure;
   Eigen::Map<Matrix>(b.J, 12, nt) = ts.task_jacobian;
+  if (!with_svd) return;
   Eigen::Map<Matrix>(b.U, 12, r) = ts.svd_U;
   Eigen::Map<Vector>(b.s, r) = ts.svd_s;
   Eigen::Map<Matrix>(b.Vt, r, nt) = ts.svd_Vt;

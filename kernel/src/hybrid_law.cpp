@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <vector>
 
+#include <Eigen/QR>
+#include <Eigen/SVD>
 #include <pinocchio/spatial.hpp>
 
 namespace flexarm_kernel {
@@ -43,9 +45,16 @@ struct LawScratch {
   Vector ez, eh, task_rate, force, w;
   Vector theta_z, theta_h, pre, sample_torque, motion;
   std::vector<double> A, P;  // (Vt^T / s) row-major (nt, r); J^+ row-major (nt, 12)
+  // The least-squares route (least_squares_ready): J = Q R and R^{-1}; whether the
+  // record's SVD arrays are written by record_sample (else the law fills them itself
+  // when it needs them).
+  Eigen::HouseholderQR<Matrix> qr;
+  Matrix R, R_inv;
+  bool svd_in_record = true;
   LawScratch(long nt, long r)
       : ez(12), eh(12), task_rate(12), force(12), w(r), theta_z(nt), theta_h(nt),
-        A(static_cast<size_t>(nt * r)), P(static_cast<size_t>(nt * 12)) {}
+        A(static_cast<size_t>(nt * r)), P(static_cast<size_t>(nt * 12)), qr(12, nt),
+        R(nt, nt), R_inv(nt, nt) {}
 };
 
 /// e_z = z_d - z with the orientation error log(exp(z_d[3:6]) R_a^T) (eq. 28).
@@ -81,6 +90,41 @@ bool pseudo_inverse(const HybridLaw& law, const SampleBuffers& b, long nt, long 
   return true;
 }
 
+/// Whether the law may take the least-squares route at all: undamped, full column rank.
+bool least_squares_law(const HybridLaw& law, long nt) {
+  return law.least_squares && !law.damped && nt <= 12 && law.rank == nt;
+}
+
+/// The least-squares route at this sample: J = Q R (Householder QR of the record's
+/// J_Dtheta), taken when J is certified far from the SVD route's singular test
+/// (s_r < threshold s_1): with the Frobenius norm bounding the 2-norm,
+///
+///   s_min / s_max >= 1 / (||R||_F ||R^{-1}||_F) >= 2 threshold,
+///
+/// the factor 2 covering the SVD's own rounding of the ratio it would test (relative
+/// ~1e-15 cond(J)). Then theta_z = R^{-1} Q^T task_rate is the pseudo-inverse's
+/// least-squares solution to rounding. False (NaN included): the SVD route decides.
+bool least_squares_ready(const HybridLaw& law, const SampleBuffers& b, long nt,
+                         LawScratch& w) {
+  w.qr.compute(Eigen::Map<const Matrix>(b.J, 12, nt));
+  w.R = w.qr.matrixQR().topRows(nt).triangularView<Eigen::Upper>();
+  w.R_inv.setIdentity(nt, nt);
+  w.R.triangularView<Eigen::Upper>().solveInPlace(w.R_inv);
+  const double bound = w.R.norm() * w.R_inv.norm();
+  return bound * (2.0 * law.singular_threshold) <= 1.0;
+}
+
+/// The record's SVD arrays of J_Dtheta, as record_sample writes them (the same
+/// JacobiSVD of the same matrix), when record_sample was told not to.
+void fill_record_svd(const SampleBuffers& b, long nt) {
+  const long r = std::min<long>(12, nt);
+  const Matrix J = Eigen::Map<const Matrix>(b.J, 12, nt);
+  Eigen::JacobiSVD<Matrix> svd(J, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  Eigen::Map<Matrix>(b.U, 12, r) = svd.matrixU();
+  Eigen::Map<Vector>(b.s, r) = svd.singularValues();
+  Eigen::Map<Matrix>(b.Vt, r, nt) = svd.matrixV().transpose();
+}
+
 /// The law at sample k of the record: the command (eqs. 27-29), xi advanced.
 bool law_command(const HybridLaw& law, const HybridTerms& terms, const SampleBuffers& b,
                  long k, long nt, const Vector& q, HybridRun& run, LawScratch& w,
@@ -90,11 +134,18 @@ bool law_command(const HybridLaw& law, const HybridTerms& terms, const SampleBuf
   const Vector& h_d = run.h_desired;
   Vector& xi = run.xi;
   for (int i = 0; i < 12; ++i) w.eh(i) = h_d(i) - h[i];
-  if (!pseudo_inverse(law, b, nt, std::min<long>(12, nt), w)) return false;
+  const bool qr = least_squares_law(law, nt) && least_squares_ready(law, b, nt, w);
+  if (!qr) {
+    if (!w.svd_in_record) fill_record_svd(b, nt);
+    if (!pseudo_inverse(law, b, nt, std::min<long>(12, nt), w)) return false;
+  }
   for (int i = 0; i < 12; ++i) w.task_rate(i) = law.rate_gain(i) * w.ez(i);
   if (!terms.task_rates.empty())
     add_task_rates(terms, w.ez, run.z_dot + 12 * k, run.zeta, w.task_rate);
-  law.blas.matvec_t(12, nt, w.P.data(), 12, w.task_rate.data(), w.theta_z.data());
+  if (qr)
+    w.theta_z.noalias() = w.qr.solve(w.task_rate);
+  else
+    law.blas.matvec_t(12, nt, w.P.data(), 12, w.task_rate.data(), w.theta_z.data());
   for (int i = 0; i < 12; ++i) w.force(i) = law.force_gain(i) * w.eh(i);
   if (law.integral) {
     for (int i = 0; i < 12; ++i) xi(i) += law.xi_gain(i) * w.eh(i);
@@ -149,6 +200,7 @@ void run_hybrid(StepKernel& kernel, const HybridLaw& law, const HybridTerms& ter
   const long nt = static_cast<long>(kernel.theta_indices().size());
   check_run(kernel, law, terms, gain, b, run, nt);
   LawScratch w(nt, std::min<long>(12, nt));
+  w.svd_in_record = !least_squares_law(law, nt);  // the QR route reads no SVD
   Vector next(nt);
   run.singular = -1;
   for (long k = run.begin; k < run.end; ++k) {
@@ -157,7 +209,7 @@ void run_hybrid(StepKernel& kernel, const HybridLaw& law, const HybridTerms& ter
         n > 0 ? kernel.advance(n, run.period_torque, gain, run.command).closure_max : 0.0;
     if (terms.gravity) w.pre = terms.kin->gravity_theta(kernel.q());
     add_torques(w.pre, run.feedforward, w.sample_torque);
-    kernel.record_sample(k, closure, gain, run.command, w.sample_torque, b);
+    kernel.record_sample(k, closure, gain, run.command, w.sample_torque, b, w.svd_in_record);
     if (!law_command(law, terms, b, k, nt, kernel.q(), run, w, next.data())) {
       run.singular = k;
       return;

@@ -7,9 +7,12 @@
 // goes to the very BLAS routines NumPy calls, with NumPy's arguments (its matmul's
 // cblas_dgemm / cblas_dgemv calls for these layouts). Those routines are given by
 // address (flexarm/kernel_law.py finds NumPy's own and checks them against NumPy).
-// One exception: the friction feed-forward's tanh is the C library's, which NumPy's own
-// (SIMD) tanh differs from by an ulp at some arguments; a law with that term agrees with
-// the Python law to rounding, not bit for bit (tests/test_compiled_terms.py derives how far).
+// Two exceptions: the friction feed-forward's tanh is the C library's, which NumPy's own
+// (SIMD) tanh differs from by an ulp at some arguments; and, by default (HybridLaw::
+// least_squares), the undamped law at full column rank solves theta_z = J^+ task_rate by
+// Householder QR instead of the SVD's pseudo-inverse (the same least-squares solution, a
+// quarter of the SVD's cost). A law with either agrees with the Python law to rounding,
+// not bit for bit (tests/test_compiled_law.py and tests/test_compiled_terms.py derive how far).
 #pragma once
 
 #include <cstdint>
@@ -52,6 +55,11 @@ struct HybridLaw {
   double damping_sq = 0.0;             // lambda^2 of the damped inverse (0: none)
   bool damped = false;
   double singular_threshold = 1e-3;    // relative
+  // The undamped law at full column rank (rank == n_theta <= 12) solves theta_z =
+  // J^+ task_rate by Householder QR where J's condition is certified far from the
+  // singular threshold (hybrid_law.cpp, least_squares_ready); false: always the
+  // SVD's pseudo-inverse, the Python law's arithmetic bit for bit.
+  bool least_squares = true;
   Blas blas;
 };
 

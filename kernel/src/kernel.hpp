@@ -167,13 +167,16 @@ class StepKernel {
   /// Wrist sensors with joint torques tau, then the task vectors z, h, R_a and
   /// J_Dtheta (as SymmetricHybridController.measure and task_jacobian).
   TaskSample task_sample(const Vector& tau);
-  void task_sample_into(const Vector& tau, TaskSample& out);
+  /// with_svd false: out's SVD is left as it was (the compiled hybrid law's
+  /// least-squares route does not read it).
+  void task_sample_into(const Vector& tau, TaskSample& out, bool with_svd = true);
 
   /// Control sample k into the buffers b: the velocity servo's torque
   /// tau = gain (command - theta_dot) (+ tau_ff if not empty) at the current
-  /// state, then task_sample(tau); closure is recorded as given.
+  /// state, then task_sample(tau); closure is recorded as given. with_svd false:
+  /// b's SVD arrays are not written (task_sample_into).
   void record_sample(long k, double closure, const Vector& gain, const Vector& command,
-                     const Vector& tau_ff, const SampleBuffers& b);
+                     const Vector& tau_ff, const SampleBuffers& b, bool with_svd = true);
 
   /// Indices of the actuated joints in v; grasp points in the object frame.
   const std::vector<int>& theta_indices() const;
