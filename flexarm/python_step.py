@@ -93,6 +93,10 @@ class DirectStep:
         (:meth:`~flexarm.state.SystemState.set_stepped`): the state's method calls and
         attribute writes, each step, cost ~10 % of it.
 
+        Long because the loop is written out: a call of a helper in it costs ~2 % of
+        the step (measured: the pass, the closure each as a function), so its steps are
+        not split into functions.
+
         Args:
             state: The state, advanced in place.
             n: Steps to take.
