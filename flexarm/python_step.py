@@ -123,7 +123,7 @@ class DirectStep:
             pin.updateFramePlacement,
             pin.log3,
         )
-        of1, of2 = state._object_frames
+        of1, of2 = state.object_frames
         # The step matrix is written over the pass's mass matrix (upper triangle): views.
         H_dt, H_dt_diag = state.tree_matrix()
         # The loop holds the state's terms in locals and hands the last pass back.

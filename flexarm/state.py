@@ -23,7 +23,6 @@ from .exceptions import InvalidInputError
 __all__ = ["SystemState", "closure_of"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_WORLD = pin.Convention.WORLD
 
 
 @functools.lru_cache(maxsize=8)
@@ -59,7 +58,7 @@ class SystemState:
         self.system = system
         self.model = system.model
         self.data = self.model.createData()
-        self._object_frames = [a.object_frame for a in system.arms]
+        self._object_frames = tuple(a.object_frame for a in system.arms)
         self._hand_frames = [a.hand_frame for a in system.arms]
         self._lower = _strict_lower(system.nv)
         self._e_idx_q = system.fmodel.e_idx_q
@@ -134,6 +133,11 @@ class SystemState:
         )
         self._M = self._nle = self._J_object = self._hand = self._closure = None
         self._bias_valid = False
+
+    @property
+    def object_frames(self) -> tuple[int, int]:
+        """The two object frames' indices in the model (the grasp's, eqs. 17-18)."""
+        return self._object_frames
 
     @property
     def J_object(self) -> np.ndarray:
