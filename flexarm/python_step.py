@@ -41,11 +41,11 @@ import numpy as np
 import pinocchio as pin
 import scipy.linalg.lapack
 
+from .state import closure_of, step_pass
+
 __all__ = ["Advanced", "DirectStep", "Kept"]
 
 _dpstrf = scipy.linalg.lapack.dpstrf
-_WORLD = pin.Convention.WORLD
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Every row kept.
 _ALL = slice(None)
 
@@ -84,52 +84,33 @@ class DirectStep:
     def advance(self, state, n: int, tau, servo_gain, velocity_command, integrate, track: bool):
         """Up to ``n`` steps of ``state`` in place with the inputs held (inputs unchecked).
 
-        Each step: the rows' tests, the generalised force, the Baumgarte term
-        from the state's closure error, one ``forwardDynamics``, :math:`v^+ = v +
-        \\Delta v`, :math:`q^+` by ``integrate(q, v^+ \\Delta t)`` and
-        the pass the next step reads (Pinocchio's ``crba`` in the world convention and
-        ``nonLinearEffects``, the object frames' Jacobians and placements, the closure
-        error). The loop keeps these in locals and hands the state its last pass
-        (:meth:`~flexarm.state.SystemState.set_stepped`): the state's method calls and
-        attribute writes, each step, cost ~10 % of it.
-
-        Long because the loop is written out: a call of a helper in it costs ~2 % of
-        the step (measured: the pass, the closure each as a function), so its steps are
-        not split into functions.
+        Each step: the rows' tests, the generalised force, the Baumgarte term from the
+        closure error, one ``forwardDynamics``, :math:`v^+ = v + \\Delta v`, :math:`q^+`
+        by ``integrate(q, v^+ \\Delta t)``, then :func:`~flexarm.state.step_pass` (the
+        pass the next step reads) and :func:`~flexarm.state.closure_of`, the state's terms
+        in locals, its last pass handed back once (:meth:`~flexarm.state.SystemState.set_stepped`).
 
         Args:
             state: The state, advanced in place.
             n: Steps to take.
             tau, servo_gain, velocity_command: As
                 :meth:`~flexarm.integrator.SemiImplicitEuler.step`.
-            integrate: :math:`q^+` of ``(q, dq)``; ``None``: ``q + dq`` (every joint
-                revolute or prismatic).
+            integrate: :math:`q^+` of ``(q, dq)``; ``None``: ``q + dq``.
             track: Record the largest closure error after each step.
 
         Returns:
-            :class:`Advanced`. Fewer than ``n`` steps where the next one must solve
-            the reference system (module docstring); ``state`` is then that step's start.
+            :class:`Advanced`: fewer than ``n`` steps where the next one must solve the
+            reference system (module docstring), ``state`` then at that step's start.
         """
         if not self.on_tree:
             return _NOTHING
         model, data, dt, inv_dt = state.model, state.data, self.dt, self._inv_dt
         th, e_q, e_rest, jd, E_dt = self._th, self._e_q, self._e_rest, self._jd, self._E_dt
         W, d, x_cmd = self._force_map(servo_gain, velocity_command)
-        rows_of, forward = self._rows_of, pin.forwardDynamics
-        crba, nle, jacobian, placement, log3 = (
-            pin.crba,
-            pin.nonLinearEffects,
-            pin.getFrameJacobian,
-            pin.updateFramePlacement,
-            pin.log3,
-        )
-        of1, of2 = state.object_frames
-        # The step matrix is written over the pass's mass matrix (upper triangle): views.
-        H_dt, H_dt_diag = state.tree_matrix()
-        # The loop holds the state's terms in locals and hands the last pass back.
-        q, v = state.q, state.v
+        rows_of, forward, frames = self._rows_of, pin.forwardDynamics, state.object_frames
+        H_dt, H_dt_diag = state.tree_matrix()  # views of the pass's M, overwritten by H / dt
+        q, v, c = state.q, state.v, state.closure_error()
         (J1, J2), (T1, T2) = state.object_jacobians, state.transform_object_to_world
-        c = state.closure_error()
         S_f, closures = None, [] if track else None
         for k in range(n):
             kept = rows_of(J1 - J2)
@@ -138,9 +119,7 @@ class DirectStep:
                     state.set_stepped(q, v, (J1, J2), (T1, T2), c)
                 return self._advanced(k, data, S_f, closures)
             _, A, S_c, S_f = kept
-            x = q.take(e_q)
-            if e_rest is not None:
-                x -= e_rest
+            x = q.take(e_q) if e_rest is None else q.take(e_q) - e_rest
             tau_tree = W.dot(np.concatenate((x, v) if x_cmd is None else (x, v, x_cmd)))
             if tau is not None:
                 tau_tree[th] += tau
@@ -154,16 +133,8 @@ class DirectStep:
             v = v + forward(model, data, tau_tree, A, gamma, 0.0)
             dq = v * dt
             q = q + dq if integrate is None else integrate(q, dq)
-            # The pass the next step reads (SystemState.set_stepped): crba in the world
-            # convention (placements, joint Jacobians, M's upper triangle), h + g.
-            crba(model, data, q, _WORLD)
-            nle(model, data, q, v)
-            J1, J2 = jacobian(model, data, of1, _LWA), jacobian(model, data, of2, _LWA)
-            T1, T2 = placement(model, data, of1), placement(model, data, of2)
-            # flexarm.state.closure_of, written out (a call costs ~2 % of the step)
-            c = np.concatenate(
-                (T1.translation - T2.translation, log3(T1.rotation.dot(T2.rotation.T)))
-            )
+            J1, J2, T1, T2 = step_pass(model, data, q, v, frames)
+            c = closure_of(T1, T2)
             if track:
                 closures.append(c)
         if n:

@@ -20,9 +20,10 @@ import pinocchio as pin
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError
 
-__all__ = ["SystemState", "closure_of"]
+__all__ = ["SystemState", "closure_of", "step_pass"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_WORLD = pin.Convention.WORLD
 
 
 @functools.lru_cache(maxsize=8)
@@ -95,9 +96,8 @@ class SystemState:
     def set_stepped(self, q, v, object_jacobians, transforms, closure) -> None:
         """Take ``(q, v)`` and the terms of the physics step's pass that ran at it (unchecked).
 
-        For :meth:`flexarm.python_step.DirectStep.advance`: Pinocchio's ``crba`` in
-        the world convention and ``nonLinearEffects`` ran on :attr:`data` at ``(q,
-        v)``, no more. The mass matrix, the joints' placements and Jacobians, hence
+        For :meth:`flexarm.python_step.DirectStep.advance`: :func:`step_pass` ran on
+        :attr:`data` at ``(q, v)``, no more. The mass matrix, the joints' placements and Jacobians, hence
         the object frames' Jacobians and placements, are :meth:`update`'s bit for
         bit; :math:`h + g` (``data.nle``, which the next step reads) to rounding.
         Every other term (:attr:`M`, :attr:`nle`, :attr:`bias_object`, the hands')
@@ -263,4 +263,33 @@ def closure_of(transform_b1_to_world: pin.SE3, transform_b2_to_world: pin.SE3) -
     T1, T2 = transform_b1_to_world, transform_b2_to_world
     return np.concatenate(
         (T1.translation - T2.translation, pin.log3(T1.rotation.dot(T2.rotation.T)))
+    )
+
+
+def step_pass(model: pin.Model, data: pin.Data, q, v, object_frames) -> tuple:
+    """The pass the physics step reads at ``(q, v)``, and the object frames' terms of it.
+
+    Pinocchio's ``crba`` in the world convention (it writes the joints' placements
+    and Jacobians, and the mass matrix's upper triangle, as ``computeAllTerms``
+    does) and ``nonLinearEffects`` (:math:`h + g` in ``data.nle``); no more.
+
+    Args:
+        model, data: The system's model and a data of it (written).
+        q: Configuration ``(nq,)`` [rad, m] (unchecked).
+        v: Velocity ``(nv,)`` [rad/s, m/s] (unchecked).
+        object_frames: The two object frames' indices.
+
+    Returns:
+        ``(J_b1, J_b2, T_b1, T_b2)`` (a plain tuple: made once a step): the object
+        frames' Jacobians, world-aligned at the frame, ``(6, nv)`` (new arrays), and
+        their placements (``pin.SE3``).
+    """
+    of1, of2 = object_frames
+    pin.crba(model, data, q, _WORLD)
+    pin.nonLinearEffects(model, data, q, v)
+    return (
+        pin.getFrameJacobian(model, data, of1, _LWA),
+        pin.getFrameJacobian(model, data, of2, _LWA),
+        pin.updateFramePlacement(model, data, of1),
+        pin.updateFramePlacement(model, data, of2),
     )
