@@ -26,7 +26,10 @@ The rows are those :func:`~flexarm.kkt.reduce_rows` keeps, decided by its two
 tests each step from one Gram matrix (:meth:`DirectStep.kept_rows`); when they
 are dependent (a singular configuration) or :math:`E` couples coordinates that
 are not on one branch of the tree, :meth:`DirectStep.advance` stops before
-that step and the integrator solves the reference system for it.
+that step and the integrator solves the reference system for it. Where the rows
+moved less than :class:`~flexarm.row_certificate.RowCertificate`'s radius since the
+tests last ran, their answer is taken without running them (the same answer, bit for
+bit the same step).
 
 :meth:`DirectStep.advance` takes a period's steps with the inputs held in one
 loop (as the kernel's ``advance``): the force map made once, each quantity
@@ -41,13 +44,14 @@ import numpy as np
 import pinocchio as pin
 import scipy.linalg.lapack
 
+from .row_certificate import ALL_ROWS, RowCertificate
 from .state import closure_of, step_pass
 
 __all__ = ["Advanced", "DirectStep", "Kept"]
 
 _dpstrf = scipy.linalg.lapack.dpstrf
 #: Every row kept.
-_ALL = slice(None)
+_ALL = ALL_ROWS
 
 
 class DirectStep:
@@ -78,6 +82,8 @@ class DirectStep:
         self._rows = system.constrained_idx
         self._select = None if self._rows.size == 6 else self._rows
         self._kept = {}  # pattern of G_ii > tol2 -> _kept_rows(pattern)
+        self._pattern = None  # the last tests' pattern
+        self._sure = None  # a RowCertificate answer of the last tests
         self._linear = _LinearForce(fm, system.nv, d_struct, self._E_dt)
         self._gain_key = self._linear_map = None
 
@@ -194,14 +200,34 @@ class DirectStep:
         return None if kept is None else Kept(*kept)
 
     def _rows_of(self, A):
-        """:meth:`kept_rows` as a plain tuple (the step's loop), ``None`` if dependent."""
+        """:meth:`kept_rows` as a plain tuple (the step's loop), ``None`` if dependent.
+
+        Where :class:`RowCertificate` vouches for the last tests' answer at ``A``, that
+        answer without running them; otherwise the tests, and a certificate of theirs.
+        """
         if self._select is not None:
             A = A.take(self._select, 0)
+        sure = self._sure
+        if sure is not None:  # sure.covers(A), written out
+            D = (A - sure.A).ravel()
+            if sure.weight is not None:
+                D = D * sure.weight
+            if D.dot(D) < sure.limit:
+                rows = sure.rows
+                return rows, (A if rows is _ALL else A.take(rows, 0)), sure.S_c, sure.S_f
+        kept = self._tested(A)
+        if kept is not None:
+            self._sure = RowCertificate.of(A, self._kept[self._pattern], self._rank_tol2)
+        return kept
+
+    def _tested(self, A):
+        """The rows' two tests on ``A`` (the selected rows): the kept rows or ``None``."""
         G = A.dot(A.T)
         rn = G.diagonal().tolist()
         top = max(rn)
         tol2 = self._rank_tol2 * (top if top > 1.0 else 1.0)
         pattern = tuple([x > tol2 for x in rn])
+        self._pattern = pattern
         kept = self._kept.get(pattern)
         if kept is None:
             kept = self._kept[pattern] = _kept_rows(pattern, self._rows, self._c_gain)

@@ -17,6 +17,7 @@ from flexarm.exceptions import InvalidInputError
 from flexarm.integrator import SemiImplicitEuler, project_to_constraint
 from flexarm.kkt import SchurKKTSolver, reduce_rows
 from flexarm.python_step import DirectStep, _on_branches
+from flexarm.row_certificate import RowCertificate
 from flexarm.state import SystemState
 
 EPS = np.finfo(float).eps
@@ -120,6 +121,35 @@ def test_the_kept_rows_are_those_of_reduce_rows(adam, seed):
         # the Baumgarte term: beta/dt times the kept directions of the closure
         c = rng.standard_normal(6)
         np.testing.assert_array_equal(kept.S_c.dot(c), step._c_gain * c[expected], err_msg=label)
+
+
+def test_the_certificate_changes_no_bit_of_a_run(adam, monkeypatch):
+    """Periods with the certificate = periods with the tests run every step, bit for bit,
+    and the certificate answers most steps."""
+    state, rng = moving_state(adam, 6)
+    gain = rng.uniform(0.5, 2.0, adam.fmodel.n_theta)
+    command = 0.1 * rng.standard_normal(adam.fmodel.n_theta)
+    plain = SystemState(adam, state.q.copy(), state.v.copy())
+    integ, integ_plain = SemiImplicitEuler(adam, 1e-3), SemiImplicitEuler(adam, 1e-3)
+    tests = []
+    tested = DirectStep._tested
+
+    def counted(self, A):
+        tests.append(1)
+        return tested(self, A)
+
+    monkeypatch.setattr(DirectStep, "_tested", counted)
+    periods = [integ.advance(state, 10, None, gain, command) for _ in range(20)]
+    certified = len(tests)
+    assert certified < 20  # certified steps skip the tests
+    monkeypatch.setattr(RowCertificate, "of", classmethod(lambda cls, A, kept, tol2: None))
+    plain_periods = [integ_plain.advance(plain, 10, None, gain, command) for _ in range(20)]
+    assert len(tests) - certified == 200
+    np.testing.assert_array_equal(state.q, plain.q)
+    np.testing.assert_array_equal(state.v, plain.v)
+    for p, p_plain in zip(periods, plain_periods, strict=True):
+        np.testing.assert_array_equal(p.f_r, p_plain.f_r)
+        assert p.closure_max == p_plain.closure_max
 
 
 def test_dependent_rows_step_on_the_reference_system(adam, monkeypatch):
