@@ -84,6 +84,7 @@ class DirectStep:
         self._kept = {}  # pattern of G_ii > tol2 -> _kept_rows(pattern)
         self._pattern = None  # the last tests' pattern
         self._sure = None  # a RowCertificate answer of the last tests
+        self._answered = self._backoff = 0  # steps it answered; tested steps to wait
         self._linear = _LinearForce(fm, system.nv, d_struct, self._E_dt)
         self._gain_key = self._linear_map = None
 
@@ -213,12 +214,26 @@ class DirectStep:
             if sure.weight is not None:
                 D = D * sure.weight
             if D.dot(D) < sure.limit:
+                self._answered += 1
                 rows = sure.rows
                 return rows, (A if rows is _ALL else A.take(rows, 0)), sure.S_c, sure.S_f
         kept = self._tested(A)
         if kept is not None:
-            self._sure = RowCertificate.of(A, self._kept[self._pattern], self._rank_tol2)
+            self._certify(A)
         return kept
+
+    def _certify(self, A) -> None:
+        """A certificate of the tests' answer at ``A``, unless the last one did not last
+        (answered fewer than 8 steps): then the next 64 tested steps make none (an SVD
+        for a few steps' answers would cost more than the tests)."""
+        if self._backoff:
+            self._backoff -= 1
+            return
+        lasted = self._sure is None or self._answered >= 8
+        self._sure = RowCertificate.of(A, self._kept[self._pattern], self._rank_tol2)
+        self._answered = 0
+        if not lasted or self._sure is None:
+            self._backoff = 64
 
     def _tested(self, A):
         """The rows' two tests on ``A`` (the selected rows): the kept rows or ``None``."""

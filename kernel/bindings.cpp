@@ -369,6 +369,23 @@ PYBIND11_MODULE(_kernel, m) {
       py::arg("rank_tol"), py::arg("max_iter"),
       "One KKT solve as the kernel does it: (x, multiplier, rank, iterations).");
 
+  m.def(
+      "row_reductions",
+      [](const std::vector<Matrix>& As, double rank_tol, bool certificate) {
+        RowReduction red;
+        red.use_certificate = certificate;
+        py::list out;
+        for (const Matrix& A : As) {
+          const Vector b = Vector::Zero(A.rows());
+          red.reduce(A, b, rank_tol);
+          out.append(py::make_tuple(red.mode, red.rows, red.r, red.certified));
+        }
+        return out;
+      },
+      py::arg("As"), py::arg("rank_tol"), py::arg("certificate"),
+      "One RowReduction over a sequence of rows, as the step reduces them: (mode, rows, "
+      "rank, certified) each (kkt.hpp's RowCertificate; for the tests).");
+
   py::class_<SampleRecord>(m, "SampleRecord",
                            "Record arrays of a run, bound by StepKernel.sample_record");
 

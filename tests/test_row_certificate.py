@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from flexarm.kkt import reduce_rows
-from flexarm.python_step import DirectStep
+from flexarm.python_step import DirectStep, Kept
 
 
 def _answer(kept):
@@ -95,3 +95,86 @@ def test_a_near_dependent_answer_is_certified_only_where_safe(adam, decade):
     assert red.basis is None and red.rows is None and red.rank == 6
     assert not sure.covers(np.full_like(A0, np.nan))
     assert decade > -7  # within the tolerance's reach no certificate is given
+
+
+def test_a_certificate_that_does_not_last_backs_off(adam, monkeypatch):
+    """Rows that jump every step: after a certificate that answered no step, the next 64
+    tested steps make none (each would cost an SVD), and every answer is the tests'."""
+    from flexarm.row_certificate import RowCertificate
+
+    made = []
+    of = RowCertificate.of.__func__
+    monkeypatch.setattr(
+        RowCertificate, "of", classmethod(lambda cls, *a: made.append(1) or of(cls, *a))
+    )
+    rng = np.random.default_rng(7)
+    step = DirectStep(adam, 1e-3, 0.2, np.zeros(adam.nv), None)
+    fresh = DirectStep(adam, 1e-3, 0.2, np.zeros(adam.nv), None)
+    for _ in range(100):
+        A = rng.standard_normal((6, adam.nv))
+        tested = fresh._tested(A)  # the tests alone
+        assert _answer(step.kept_rows(A)) == _answer(tested and Kept(*tested))
+    assert len(made) == 3  # steps 1 and 2, then step 67 after 64 without
+
+
+# The kernel's RowReduction (kernel/src/kkt.cpp) carries the same certificate.
+
+
+def _kernel():
+    from flexarm import kernel as fk
+
+    return fk._ext
+
+
+def _kernel_answers(As, certificate):
+    """(mode, rows, rank, certified) of the kernel's RowReduction over ``As`` in turn."""
+    return _kernel().row_reductions([np.asarray(A, float) for A in As], 1e-7, certificate)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_kernels_certified_answer_is_its_tests_answer_to_the_edge(adam, seed):
+    """The kernel's certificate: inside the radius (the Python certificate's, the same
+    bound) the reduction is answered without the tests and equals theirs; just outside,
+    in the direction that moves the answer most, the tests run."""
+    from flexarm.row_certificate import RowCertificate
+
+    rng = np.random.default_rng(seed + 10)
+    for label, A0 in _certificate_cases(rng, adam.nv).items():
+        step = DirectStep(adam, 1e-3, 0.2, np.zeros(adam.nv), None)
+        step.kept_rows(A0)
+        sure = step._sure
+        assert isinstance(sure, RowCertificate)
+        kept = np.zeros(6, bool)
+        kept[sure.rows] = True
+        rho = (
+            np.sqrt(sure.limit)
+            if sure.weight is None
+            else 1.0 / sure.weight[~np.repeat(~kept, adam.nv)][0]
+        )
+        U, _, Vt = np.linalg.svd(A0[kept])
+        down = np.zeros_like(A0)
+        down[kept] = -np.outer(U[:, -1], Vt[-1])
+        for f, covered in ((0.999, True), (1.001, False)):
+            seq = [A0, A0 + f * rho * down]
+            got = _kernel_answers(seq, True)
+            plain = _kernel_answers(seq, False)
+            assert [g[:3] for g in got] == [p[:3] for p in plain], (label, f)
+            assert got[1][3] is covered, (label, f)
+            assert not any(p[3] for p in plain)
+            assert got[1][1] == np.flatnonzero(kept).tolist(), label
+        assert not _kernel_answers([A0, np.full_like(A0, np.nan)], True)[1][3]
+
+
+def test_the_kernels_certificate_backs_off_and_keeps_every_answer(adam):
+    """Rows that jump every step, then rows that move slowly: every answer is the tests'
+    own. The jumps' certificates answer nothing, so after the second one the next 64
+    tested steps make none (steps 3-66), nor after the third (67, then 68-131); the
+    certificate made at step 132 answers the slow rows from then on."""
+    rng = np.random.default_rng(8)
+    A0, N = rng.standard_normal((6, adam.nv)), rng.standard_normal((6, adam.nv))
+    jumps = [rng.standard_normal((6, adam.nv)) for _ in range(70)]
+    slow = [A0 + 1e-5 * k * N for k in range(100)]
+    got = _kernel_answers(jumps + slow, True)
+    plain = _kernel_answers(jumps + slow, False)
+    assert [g[:3] for g in got] == [p[:3] for p in plain]
+    assert [i + 1 for i, g in enumerate(got) if g[3]] == list(range(133, 171))

@@ -5,10 +5,12 @@
 #include "kkt.hpp"
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <proxsuite/proxqp/dense/dense.hpp>
 
 #ifdef PROXSUITE_VECTORIZE
@@ -60,30 +62,101 @@ int pivoted_cholesky_rank(Matrix& G, double tol) {
   return static_cast<int>(r);
 }
 
-void RowReduction::reduce(const Matrix& A_in, const Vector& b_in, double rank_tol) {
+// Weyl's inequality and the tests' rounding, as flexarm.row_certificate.RowCertificate
+// (its docstring gives the bound): the kept rows' radius rho = s / 2, s their smallest
+// singular value less the SVD's error bound; a dropped row's rho_z = tol (1 - 1e-6)
+// less the largest dropped row's norm; no certificate where rho^2 is within the
+// tolerance's or the rounding's reach.
+void RowCertificate::make(const Matrix& A, const std::vector<long>& kept, bool every,
+                          double rank_tol) {
+  valid = false;
+  answered = 0;
+  const long m = A.rows(), n = A.cols(), r = static_cast<long>(kept.size());
+  if (!r) return;
+  Matrix A_K(r, n);
+  for (long k = 0; k < r; ++k) A_K.row(k) = A.row(kept[k]);
+  constexpr double eps = std::numeric_limits<double>::epsilon();
+  const double s_min = Eigen::JacobiSVD<Matrix>(A_K).singularValues()(r - 1);
+  const double norm = A.norm();
+  const double rho = 0.5 * (s_min - 64.0 * n * eps * norm);
+  std::vector<bool> dropped(m, true);
+  for (long i : kept) dropped[i] = false;
+  double a_z = 0.0;
+  for (long i = 0; i < m; ++i)
+    if (dropped[i]) a_z = std::max(a_z, A.row(i).norm());
+  const double rank_tol2 = rank_tol * rank_tol;
+  const double rho_z = every ? std::numeric_limits<double>::infinity()
+                             : std::sqrt(rank_tol2) * (1.0 - 1e-6) - a_z;
+  const double a = norm + rho + (every ? 0.0 : std::sqrt(static_cast<double>(m)) * rho_z);
+  const double bound = 2.0 * rank_tol2 * std::max(1.0, a * a) +
+                       100.0 * static_cast<double>(n + r * r) * eps * a * a;
+  if (!(rho > 0.0 && rho * rho > bound && rho_z > 0.0)) return;
+  A0 = A;
+  w2.resize(m);
+  for (long i = 0; i < m; ++i) w2(i) = dropped[i] ? 1.0 / (rho_z * rho_z) : 1.0 / (rho * rho);
+  limit = 1.0 - 1e-10;  // the computed sum is low by at most ~(n + 4) eps of it
+  all = every;
+  rows = kept;
+  valid = true;
+}
+
+bool RowCertificate::covers(const Matrix& A) const {
+  if (!valid || A.rows() != A0.rows() || A.cols() != A0.cols()) return false;
+  double sum = 0.0;
+  for (long i = 0; i < A.rows(); ++i) sum += w2(i) * (A.row(i) - A0.row(i)).squaredNorm();
+  return sum < limit;  // NaN is not
+}
+
+void RowReduction::take_rows(const Matrix& A_in, const Vector& b_in) {
   const long n = A_in.cols();
+  mode = 1;
+  Ar.resize(rows.size(), n);
+  br.resize(rows.size());
+  for (size_t k = 0; k < rows.size(); ++k) {
+    Ar.row(k) = A_in.row(rows[k]);
+    br(k) = b_in(rows[k]);
+  }
+  A = &Ar;
+  b = &br;
+}
+
+// A new certificate after the tests, unless the last one did not last (then the next
+// 64 tested steps make none: an SVD for a few steps' answers would cost more).
+void RowReduction::certify(const Matrix& A_in, double rank_tol) {
+  if (cert_.backoff > 0) {
+    --cert_.backoff;
+    return;
+  }
+  const bool lasted = !cert_.valid || cert_.answered >= 8;
+  cert_.make(A_in, rows, mode == 0, rank_tol);
+  if (!lasted || !cert_.valid) cert_.backoff = 64;
+}
+
+void RowReduction::reduce(const Matrix& A_in, const Vector& b_in, double rank_tol) {
   const long m = A_in.rows();
   mode = 0;
-  rows.clear();
+  certified = false;
   r = m;
   A = &A_in;
   b = &b_in;
-  if (!m) return;
+  if (!m) {
+    rows.clear();
+    return;
+  }
+  if (use_certificate && cert_.covers(A_in)) {
+    ++cert_.answered;
+    certified = true;
+    rows = cert_.rows;
+    if (!cert_.all) take_rows(A_in, b_in);
+    r = A->rows();
+    return;
+  }
+  rows.clear();
   rn_ = A_in.rowwise().squaredNorm();
   const double tol2 = rank_tol * rank_tol * std::max(1.0, rn_.maxCoeff());
   for (long i = 0; i < m; ++i)
     if (rn_(i) > tol2) rows.push_back(i);
-  if (static_cast<long>(rows.size()) != m) {
-    mode = 1;
-    Ar.resize(rows.size(), n);
-    br.resize(rows.size());
-    for (size_t k = 0; k < rows.size(); ++k) {
-      Ar.row(k) = A_in.row(rows[k]);
-      br(k) = b_in(rows[k]);
-    }
-    A = &Ar;
-    b = &br;
-  }
+  if (static_cast<long>(rows.size()) != m) take_rows(A_in, b_in);
   r = A->rows();
   if (r > 1) {
     G_.noalias() = A->lazyProduct(A->transpose());
@@ -105,8 +178,11 @@ void RowReduction::reduce(const Matrix& A_in, const Vector& b_in, double rank_to
       A = &Ar;
       b = &br;
       r = keep;
+      cert_.valid = false;
+      return;
     }
   }
+  if (use_certificate) certify(A_in, rank_tol);
 }
 
 void RowReduction::expand(const Vector& y, long m, Vector& out) const {

@@ -20,9 +20,28 @@ struct KKTResult {
   int iterations = 0;
 };
 
+/// How far rows may move from where RowReduction's tests last ran with their answer
+/// unchanged (flexarm/row_certificate.py, the same bound): with D = A - A0,
+/// sum_i w2_i |D_i|^2 < limit certifies the kept rows (rows) and that they are
+/// independent. Decision only: within it the reduction is the tests' own, bit for bit.
+struct RowCertificate {
+  bool valid = false;
+  Matrix A0;
+  Vector w2;             // the squared weight of each row
+  double limit = 0.0;
+  bool all = false;      // every row kept (mode 0)
+  std::vector<long> rows;
+  int answered = 0;      // steps answered since it was made
+  int backoff = 0;       // tested steps before certifying again (a radius that did not last)
+  bool covers(const Matrix& A) const;
+  /// A certificate about A for the tests' answer (rows kept, every row if all), or none.
+  void make(const Matrix& A, const std::vector<long>& kept, bool every, double rank_tol);
+};
+
 /// The constraint rows as flexarm.kkt.KKTSolver reduces them: numerically zero
 /// rows dropped, the rest checked by a pivoted Cholesky of A A^T, replaced by the
-/// range basis of the eigendecomposition A A^T = U S^2 U^T if dependent.
+/// range basis of the eigendecomposition A A^T = U S^2 U^T if dependent. Where a
+/// RowCertificate of the last tests covers A, their answer without them.
 struct RowReduction {
   int mode = 0;               // 0: the rows as given, 1: zero rows dropped, 2: eigen basis
   std::vector<long> rows;     // mode 1: the rows kept
@@ -36,9 +55,15 @@ struct RowReduction {
   /// The minimum-norm multiplier of all m rows from that of the reduced rows.
   void expand(const Vector& y, long m, Vector& out) const;
 
+  bool certified = false;     // the last reduce() was answered by the certificate
+  bool use_certificate = true;
+
  private:
+  void take_rows(const Matrix& A_in, const Vector& b_in);
+  void certify(const Matrix& A_in, double rank_tol);
   Matrix G_;
   Vector rn_;
+  RowCertificate cert_;
 };
 
 /// Mirrors flexarm.kkt.KKTSolver: zero rows dropped, a pivoted Cholesky of
