@@ -102,8 +102,15 @@ void RowCertificate::make(const Matrix& A, const std::vector<long>& kept, bool e
 
 bool RowCertificate::covers(const Matrix& A) const {
   if (!valid || A.rows() != A0.rows() || A.cols() != A0.cols()) return false;
+  // column by column (the storage order); any order is within the limit's slack
+  const long m = A.rows(), size = A.size();
+  const double *a = A.data(), *a0 = A0.data(), *w = w2.data();
   double sum = 0.0;
-  for (long i = 0; i < A.rows(); ++i) sum += w2(i) * (A.row(i) - A0.row(i)).squaredNorm();
+  for (long j = 0; j < size; j += m)
+    for (long i = 0; i < m; ++i) {
+      const double d = a[j + i] - a0[j + i];
+      sum += w[i] * (d * d);
+    }
   return sum < limit;  // NaN is not
 }
 
