@@ -16,7 +16,10 @@ On the ADAM pair, rounds interleaved so that load changes hit every figure alike
   per step instead of about 1.
 * **Python path vs kernel**: :meth:`SemiImplicitEuler.step` against the kernel's step,
   and :meth:`SemiImplicitEuler.advance` in the scenario's periods (inputs held, as
-  the Python plant and :meth:`StepKernel.advance` step). Target <= 10x (issue 29).
+  the Python plant and :meth:`StepKernel.advance` step). Target <= 10x (issue 29), on the
+  periods' figure: both sides then time an ``n``-step call, as the Python plant and the
+  kernel step; one :meth:`SemiImplicitEuler.step` a call adds its input checks and its
+  call's set-up to every step (its verdict is printed too).
   Also printed: the Python reference step, the same step
   built by :meth:`SemiImplicitEuler.step_system` and solved by
   :class:`~flexarm.kkt.SchurKKTSolver` (how the Python path stepped before
