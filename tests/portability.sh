@@ -35,7 +35,7 @@ QUICK=(
     tests/test_compliant.py tests/test_kkt.py tests/test_integrator.py
     tests/test_beam_theory.py tests/test_linear_plant.py tests/test_workspace.py
     tests/test_hybrid.py tests/test_gravity_compensation.py tests/test_model.py
-    tests/test_sample_loop.py tests/test_scenario.py
+    tests/test_sample_loop.py tests/test_scenario.py tests/test_row_certificate.py
 )
 
 # name | environment assignment(s) | what the probe must show
