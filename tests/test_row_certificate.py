@@ -12,8 +12,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flexarm import kernel as fk
 from flexarm.kkt import reduce_rows
 from flexarm.python_step import DirectStep, Kept
+from flexarm.row_certificate import RowCertificate
 
 
 def _answer(kept):
@@ -88,20 +90,18 @@ def test_a_near_dependent_answer_is_certified_only_where_safe(adam, decade):
     sure = step._sure
     if sure is None:
         return
+    assert decade > -7  # within the tolerance's reach no certificate is given
     assert np.arange(6)[tested.rows].tolist() == list(range(6))
     A = A0 - 0.999 * np.sqrt(sure.limit) * np.outer(U[:, -1], Vt[-1])
     assert sure.covers(A)
     red = reduce_rows(A, np.zeros(6), 1e-7)
     assert red.basis is None and red.rows is None and red.rank == 6
     assert not sure.covers(np.full_like(A0, np.nan))
-    assert decade > -7  # within the tolerance's reach no certificate is given
 
 
 def test_a_certificate_that_does_not_last_backs_off(adam, monkeypatch):
     """Rows that jump every step: after a certificate that answered no step, the next 64
     tested steps make none (each would cost an SVD), and every answer is the tests'."""
-    from flexarm.row_certificate import RowCertificate
-
     made = []
     of = RowCertificate.of.__func__
     monkeypatch.setattr(
@@ -120,15 +120,9 @@ def test_a_certificate_that_does_not_last_backs_off(adam, monkeypatch):
 # The kernel's RowReduction (kernel/src/kkt.cpp) carries the same certificate.
 
 
-def _kernel():
-    from flexarm import kernel as fk
-
-    return fk._ext
-
-
 def _kernel_answers(As, certificate):
     """(mode, rows, rank, certified) of the kernel's RowReduction over ``As`` in turn."""
-    return _kernel().row_reductions([np.asarray(A, float) for A in As], 1e-7, certificate)
+    return fk._ext.row_reductions([np.asarray(A, float) for A in As], 1e-7, certificate)
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -136,8 +130,6 @@ def test_the_kernels_certified_answer_is_its_tests_answer_to_the_edge(adam, seed
     """The kernel's certificate: inside the radius (the Python certificate's, the same
     bound) the reduction is answered without the tests and equals theirs; just outside,
     in the direction that moves the answer most, the tests run."""
-    from flexarm.row_certificate import RowCertificate
-
     rng = np.random.default_rng(seed + 10)
     for label, A0 in _certificate_cases(rng, adam.nv).items():
         step = DirectStep(adam, 1e-3, 0.2, np.zeros(adam.nv), None)
@@ -178,3 +170,18 @@ def test_the_kernels_certificate_backs_off_and_keeps_every_answer(adam):
     plain = _kernel_answers(jumps + slow, False)
     assert [g[:3] for g in got] == [p[:3] for p in plain]
     assert [i + 1 for i, g in enumerate(got) if g[3]] == list(range(133, 171))
+
+
+@pytest.mark.parametrize("decade", range(-9, 1))
+def test_the_kernel_certifies_near_dependent_rows_where_python_does(adam, decade):
+    """The same near-dependent rows as above: the kernel's reduction answers the same rows
+    again from its certificate exactly where the Python certificate exists (the same
+    bound), and its answers are those of its tests."""
+    rng = np.random.default_rng(decade + 20)
+    U, _, Vt = np.linalg.svd(rng.standard_normal((6, adam.nv)), full_matrices=False)
+    A0 = (U * np.array([3.0, 2.0, 1.5, 1.0, 0.7, 10.0**decade])) @ Vt
+    step = DirectStep(adam, 1e-3, 0.2, np.zeros(adam.nv), None)
+    step.kept_rows(A0)
+    got = _kernel_answers([A0, A0], True)
+    assert [g[:3] for g in got] == [p[:3] for p in _kernel_answers([A0, A0], False)]
+    assert got[1][3] is (step._sure is not None)
