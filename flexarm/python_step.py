@@ -209,14 +209,9 @@ class DirectStep:
         if self._select is not None:
             A = A.take(self._select, 0)
         sure = self._sure
-        if sure is not None:  # sure.covers(A), written out
-            D = (A - sure.A).ravel()
-            if sure.weight is not None:
-                D = D * sure.weight
-            if D.dot(D) < sure.limit:
-                self._answered += 1
-                rows = sure.rows
-                return rows, (A if rows is _ALL else A.take(rows, 0)), sure.S_c, sure.S_f
+        if sure is not None and sure.covers(A):
+            self._answered += 1
+            return sure.kept(A)
         kept = self._tested(A)
         if kept is not None:
             self._certify(A)

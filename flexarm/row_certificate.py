@@ -89,6 +89,12 @@ class RowCertificate:
         weight = np.repeat(np.where(dropped, 1.0 / rho_z, 1.0 / rho), n)
         return cls(A.copy(), weight, slack, rows, kept[1], kept[2])
 
+    def kept(self, A):
+        """The tests' answer for ``A`` (covered): ``(rows, A_r, S_c, S_f)`` as
+        :meth:`flexarm.python_step.DirectStep._rows_of` gives it."""
+        rows = self.rows
+        return rows, (A if rows is ALL_ROWS else A.take(rows, 0)), self.S_c, self.S_f
+
     def covers(self, A) -> bool:
         """Whether ``A`` (the selected rows) is within the radius (NaN is not)."""
         D = (A - self.A).ravel()

@@ -20,7 +20,7 @@ import pinocchio as pin
 from .cooperative import CooperativeSystem
 from .exceptions import InvalidInputError
 
-__all__ = ["SystemState", "closure_of", "step_pass"]
+__all__ = ["SystemState", "closure_of", "object_frame_terms", "step_pass"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _WORLD = pin.Convention.WORLD
@@ -120,17 +120,9 @@ class SystemState:
 
     def _read_pass(self) -> None:
         """The object frames' terms of the last pass; the rest read on first use."""
-        model, data = self.model, self.data
-        of1, of2 = self._object_frames
-        # Each call returns a new array (a copy of the pass's), so they are kept as they are.
-        self.object_jacobians = (
-            pin.getFrameJacobian(model, data, of1, _LWA),
-            pin.getFrameJacobian(model, data, of2, _LWA),
-        )
-        self.transform_object_to_world = (
-            pin.updateFramePlacement(model, data, of1),
-            pin.updateFramePlacement(model, data, of2),
-        )
+        J1, J2, T1, T2 = object_frame_terms(self.model, self.data, self._object_frames)
+        self.object_jacobians = (J1, J2)
+        self.transform_object_to_world = (T1, T2)
         self._M = self._nle = self._J_object = self._hand = self._closure = None
         self._bias_valid = False
 
@@ -280,13 +272,27 @@ def step_pass(model: pin.Model, data: pin.Data, q, v, object_frames) -> tuple:
         object_frames: The two object frames' indices.
 
     Returns:
-        ``(J_b1, J_b2, T_b1, T_b2)`` (a plain tuple: made once a step): the object
-        frames' Jacobians, world-aligned at the frame, ``(6, nv)`` (new arrays), and
-        their placements (``pin.SE3``).
+        :func:`object_frame_terms` of the pass (a plain tuple: made once a step).
     """
-    of1, of2 = object_frames
     pin.crba(model, data, q, _WORLD)
     pin.nonLinearEffects(model, data, q, v)
+    return object_frame_terms(model, data, object_frames)
+
+
+def object_frame_terms(model: pin.Model, data: pin.Data, object_frames) -> tuple:
+    """The object frames' Jacobians and placements of the pass last run on ``data``.
+
+    Args:
+        model, data: The system's model and a data holding a pass's joint placements
+            and Jacobians (``computeAllTerms`` or :func:`step_pass`).
+        object_frames: The two object frames' indices.
+
+    Returns:
+        ``(J_b1, J_b2, T_b1, T_b2)``: the Jacobians, world-aligned at the frame,
+        ``(6, nv)`` (each call returns a new array, a copy of the pass's, so they are
+        kept as they are), and the placements (``pin.SE3``, ``data.oMf``'s).
+    """
+    of1, of2 = object_frames
     return (
         pin.getFrameJacobian(model, data, of1, _LWA),
         pin.getFrameJacobian(model, data, of2, _LWA),
